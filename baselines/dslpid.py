@@ -28,10 +28,10 @@ class StraightToTarget:
             raise ValueError(f"fraction must be in (0, 1], got {fraction}")
         self.fraction = float(fraction)
 
-    def reset(self, observation=None) -> None:  # stateless
-        return None
+    def reset(self, observation=None, world: int | None = None) -> None:  # noqa: ARG002
+        return None  # stateless
 
-    def act(self, observation) -> np.ndarray:
+    def act(self, observation, worlds=None) -> np.ndarray:  # noqa: ARG002 - stateless
         return self.fraction * (np.asarray(observation["target"])
                                 - np.asarray(observation["position"]))
 

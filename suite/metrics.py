@@ -51,10 +51,12 @@ class EpisodeMetrics:
 
 
 def _clean(x: float, digits: int = 9):
-    """JSON-stable float: rounded, None for NaN."""
+    """JSON-stable float: correctly rounded (Python's round of a float; numpy's round of a
+    np.float64 scales, rounds and unscales, which can differ in the last digit), None for
+    NaN."""
     if x is None or not math.isfinite(x):
         return None
-    return float(round(x, digits))
+    return round(float(x), digits)
 
 
 def bootstrap_ci(values, stat=np.mean, n_boot: int = 2000, seed: int = 0,

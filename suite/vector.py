@@ -12,10 +12,11 @@ arithmetic in the same order for rewards and metrics, and ``mujoco.batch`` steps
 ``mj_step`` bit for bit. ``tests/test_vector.py`` compares every record with the dm_control
 path, episode by episode.
 
-Agents: an agent whose ``batched`` attribute is true is called once per control step with the
-stacked observations of the running worlds ((n, k) arrays) and must give row i the action it
-would give world i alone (bit for bit); any other agent is copied once per world and called
-world by world.
+Agents: an agent whose ``batched`` attribute is true is reset per world with
+``reset(observation, world=i)`` and called once per control step with the stacked observations
+of the running worlds ((n, k) arrays) as ``act(observations, worlds=rows)``; it must give row k
+the action it would give world ``rows[k]`` alone (bit for bit) and keep any episode state per
+world. Any other agent is copied once per world and called world by world.
 """
 
 from __future__ import annotations
@@ -163,6 +164,8 @@ class VectorLanding:
         self.yaw = np.zeros(n)
         self.max_tilt = np.zeros(n)
         self.ret = np.zeros(n)
+        self.last_reward = np.zeros(n)  # the reward of each world's last control step
+        self.w_max_per_s = np.zeros(n)  # each world's episode w_max (1/s)
         self.touch_speed = np.full(n, np.nan)
         self.saved = np.array(self.batch.state, copy=True)
         self.metrics: list[EpisodeMetrics | None] = [None] * n
@@ -190,6 +193,8 @@ class VectorLanding:
         self.reason[i] = ""
         self.max_tilt[i] = 0.0
         self.ret[i] = 0.0
+        self.last_reward[i] = 0.0
+        self.w_max_per_s[i] = start.w_max_per_s
         self.touch_speed[i] = np.nan
         self.seed[i] = seed
         truth = Truth(b.qpos[i:i + 1], b.qvel[i:i + 1], self._com)
@@ -306,6 +311,7 @@ class VectorLanding:
         term = (oc != _NONE) & (oc != _TIMEOUT)
         steps_left = np.maximum(0, cfg.max_steps - self.step_count[rows])
         r = np.where(term, r * (1 + steps_left), r)
+        self.last_reward[rows] = r
         self.ret[rows] += r
         for k, i in enumerate(rows):
             if oc[k] != _NONE:
@@ -350,7 +356,10 @@ class VectorLanding:
             active[i] = True
             obs = self.observation(np.array([i]))
             one = {k: v[0] for k, v in obs.items()}
-            (agent if batched else agents[i]).reset(one)
+            if batched:
+                agent.reset(one, world=i)
+            else:
+                agents[i].reset(one)
 
         for i in range(self.n):
             launch(i)
@@ -358,7 +367,7 @@ class VectorLanding:
             rows = np.nonzero(active)[0]
             obs = self.observation(rows)
             if batched:
-                actions = np.asarray(agent.act(obs), dtype=float)
+                actions = np.asarray(agent.act(obs, worlds=rows), dtype=float)
             else:
                 actions = np.array([np.asarray(agents[i].act({k: v[k_] for k, v in obs.items()}),
                                                dtype=float).reshape(-1)

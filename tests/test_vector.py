@@ -55,3 +55,63 @@ def test_unbatched_agents_and_bad_actions():
     single = [run_episode(env, Nan(), s) for s in seeds]
     batch = VectorLanding("land_moderate", nworlds=3).run(Nan(), seeds)
     assert batch == single and {r["outcome"] for r in batch} == {"diverged"}
+
+
+def test_batched_sac_equals_single_episodes():
+    """Fails if the shipped SAC policy, acting for all running worlds in one forward pass with a
+    step count per world, gives any record that differs from flying each seed alone (e.g. a
+    BLAS product that rounds a row differently in a batch, or step counters shared between
+    worlds)."""
+    agent = make_agent("sac")
+    assert agent.batched
+    seeds = list(range(200, 211))
+    env = suite.load("crazyflie", "land_strong")
+    single = [run_episode(env, agent, s) for s in seeds]
+    batch = VectorLanding("land_strong", nworlds=4, nthread=2).run(make_agent("sac"), seeds)
+    assert batch == single
+
+
+def test_sac_forward_rows_equal_single_rows():
+    """Fails if row i of a batched forward pass of the SAC network is not bit-equal to the same
+    observation passed alone, for batch sizes that BLAS would block differently."""
+    policy = make_agent("sac").policy
+    rng = np.random.default_rng(0)
+    for n in (1, 2, 7, 64, 513):
+        feats = rng.normal(size=(n, 18)).astype(np.float32)
+        out = policy.network_output(feats)
+        for i in (0, n // 2, n - 1):
+            assert np.array_equal(out[i], policy.network_output(feats[i]))
+
+
+def test_records_round_np_float64_like_float():
+    """Fails if a record field that is a np.float64 (the single path's return) is rounded by
+    numpy's scale-round-unscale instead of Python's correctly rounded round: the two differ in
+    the last kept digit for this return of a protocol episode, and the batched path (Python
+    floats) then disagrees with the single path."""
+    from suite.metrics import EpisodeMetrics
+
+    x = -3087.4799699415
+    a, b = EpisodeMetrics(), EpisodeMetrics()
+    a.episode_return, b.episode_return = np.float64(x), float(x)
+    assert round(np.float64(x), 9) != round(x, 9)  # the trap itself
+    assert a.as_dict()["episode_return"] == b.as_dict()["episode_return"] == round(x, 9)
+
+
+@pytest.mark.parametrize("base", ["dslpid", "sac"])
+def test_batched_corrected_agents_equal_single_episodes(base):
+    """Fails if a +corr agent over a batched base (one corrector per world, one call of the
+    base for all worlds) gives any record that differs from flying each seed alone on a
+    drifting airframe: correctors shared between worlds, or the corrected belief computed
+    differently in a batch."""
+    from baselines import AgentContext
+
+    ctx = AgentContext(task="land_moderate_drift", airframe=104, options={"flights": 6})
+    agent = make_agent(base + "+corr", ctx)
+    assert agent.batched
+    seeds = list(range(300, 309))
+    env = suite.load("crazyflie", "land_moderate_drift", task_kwargs={"airframe": 104})
+    single = [run_episode(env, agent, s) for s in seeds]
+    batch = VectorLanding("land_moderate_drift", nworlds=4, nthread=2,
+                          task_kwargs={"airframe": 104}).run(make_agent(base + "+corr", ctx),
+                                                             seeds)
+    assert batch == single

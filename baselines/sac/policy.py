@@ -116,13 +116,18 @@ class NumpyPolicy:
                     f"{np.shape(observation[k])}, the policy was trained on {shape} (mismatched)")
 
     def network_output(self, feats: np.ndarray) -> np.ndarray:
+        """The MLP on (k,) or (n, k) features. Every row goes through the same (1, k) @ (k, h)
+        product (a stacked matmul over rows), so row i of a batch equals that row alone bit for
+        bit: a (n, k) @ (k, h) product would let the BLAS block the rows and round differently."""
         x = np.asarray(feats, dtype=np.float32)
+        lead = x.shape[:-1]
+        x = x.reshape(-1, 1, x.shape[-1])
         last = len(self.weights) - 1
         for i, (w, b) in enumerate(zip(self.weights, self.biases, strict=True)):
-            x = x @ w + b
+            x = np.matmul(x, w) + b
             if i < last:
                 x = self.activation(x)
-        return x
+        return x.reshape(*lead, x.shape[-1])
 
     def _inputs(self, observation, steps) -> dict:
         obs = {k: np.asarray(observation[k], dtype=np.float32) for k in self.observation_shapes}
@@ -147,20 +152,38 @@ class NumpyPolicy:
 
 class SACAgent:
     """The crazyland agent around a :class:`NumpyPolicy` (deterministic). Its only state is the
-    count of control steps since ``reset`` (the features' time input)."""
+    count of control steps since ``reset`` (the features' time input).
+
+    Batched (:mod:`suite.vector`): ``reset(obs, world=i)`` starts world i's episode and
+    ``act(obs, worlds=rows)`` acts for the stacked observations of those worlds in one forward
+    pass, each with its own step count; row k equals what world ``rows[k]`` alone would get."""
 
     name = "sac"
+    batched = True
 
     def __init__(self, policy: NumpyPolicy):
         self.policy = policy
         self.steps = 0
+        self._world_steps = np.zeros(0, dtype=np.int64)
 
-    def reset(self, observation=None) -> None:
-        self.steps = 0
+    def reset(self, observation=None, world: int | None = None) -> None:
         if observation is not None:
             self.policy.check_observation(observation)
+        if world is None:
+            self.steps = 0
+            return
+        if world >= len(self._world_steps):
+            grown = np.zeros(world + 1, dtype=np.int64)
+            grown[:len(self._world_steps)] = self._world_steps
+            self._world_steps = grown
+        self._world_steps[world] = 0
 
-    def act(self, observation) -> np.ndarray:
-        a = self.policy.act(observation, self.steps)
-        self.steps += 1
+    def act(self, observation, worlds=None) -> np.ndarray:
+        if worlds is None:
+            a = self.policy.act(observation, self.steps)
+            self.steps += 1
+            return a
+        worlds = np.asarray(worlds, dtype=np.int64)
+        a = self.policy.act(observation, self._world_steps[worlds])
+        self._world_steps[worlds] += 1
         return a
