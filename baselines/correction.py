@@ -45,7 +45,9 @@ def euler_matrix(euler_rad) -> np.ndarray:
 class CorrectedAgent:
     """Wraps ``base`` so that it acts on the error model's corrected belief (module docstring).
 
-    Single observations only (dicts of (k,) arrays), as the landing tasks give.
+    Single observations (dicts of (k,) arrays), as the landing tasks give; and batched like
+    its base (``reset(obs, world=i)``, ``act(obs, worlds=rows)``, :mod:`suite.vector`) when
+    the base is batched.
     """
 
     def __init__(self, base, model: ErrorModel, control_dt_s: float = DEFAULT_CONTROL_DT_S,
@@ -65,7 +67,9 @@ class CorrectedAgent:
         out["velocity"] = np.asarray(observation["velocity"]) + self.live.rate_m_s
         return out
 
-    def reset(self, observation) -> None:
+    def reset(self, observation, world: int | None = None) -> None:
+        if world is not None:
+            return self._reset_world(observation, world)
         v = np.asarray(observation["velocity"], dtype=float)
         if v.shape != (3,):
             raise ValueError(f"{self.name} takes single observations, got velocity {v.shape}")
@@ -73,14 +77,60 @@ class CorrectedAgent:
         self._first = np.array(observation["position"], dtype=float)
         self.base.reset(self._corrected(observation))
 
-    def act(self, observation):
+    def act(self, observation, worlds=None):
         """One control step. The episode loop hands the first ``act`` the reset's own
         observation (suite.evaluation.run_episode): that sample is not integrated twice."""
+        if worlds is not None:
+            return self._act_worlds(observation, worlds)
         first, self._first = self._first, None
         if first is None or not np.array_equal(first, observation["position"]):
             self.live.update(np.asarray(observation["velocity"], dtype=float),
                              euler_matrix(observation["euler"]), self.control_dt_s)
         return self.base.act(self._corrected(observation))
+
+    # ---- batched (suite.vector): one corrector per world, one call of a batched base ----
+    @property
+    def batched(self) -> bool:
+        """Batched exactly when the wrapped agent is: the corrections run world by world (the
+        same scalar maths as alone), the base acts once for all worlds."""
+        return bool(getattr(self.base, "batched", False))
+
+    def _world_state(self, world: int):
+        worlds = self.__dict__.setdefault("_worlds", {})
+        if world not in worlds:
+            worlds[world] = [IncrementalCorrection(self.model.rate), None]
+        return worlds[world]
+
+    def _reset_world(self, observation, world: int) -> None:
+        state = self._world_state(world)
+        v = np.asarray(observation["velocity"], dtype=float)
+        if v.shape != (3,):
+            raise ValueError(f"{self.name}: reset takes one world's observation, got velocity "
+                             f"{v.shape}")
+        state[0].reset(v, euler_matrix(observation["euler"]))
+        state[1] = np.array(observation["position"], dtype=float)
+        one = dict(observation)
+        one["position"] = np.asarray(observation["position"]) + state[0].error_m
+        one["velocity"] = np.asarray(observation["velocity"]) + state[0].rate_m_s
+        self.base.reset(one, world=world)
+
+    def _act_worlds(self, observation, worlds):
+        worlds = np.asarray(worlds)
+        pos = np.asarray(observation["position"])
+        vel = np.asarray(observation["velocity"])
+        eul = np.asarray(observation["euler"])
+        err, rate = np.empty(pos.shape), np.empty(vel.shape)
+        for k, i in enumerate(worlds):
+            live, first = self._world_state(int(i))
+            self._worlds[int(i)][1] = None
+            if first is None or not np.array_equal(first, pos[k]):
+                live.update(np.asarray(vel[k], dtype=float), euler_matrix(eul[k]),
+                            self.control_dt_s)
+            err[k], rate[k] = live.error_m, live.rate_m_s
+        out = dict(observation)
+        out["position"] = pos + err
+        out["velocity"] = vel + rate
+        return self.base.act(out, worlds=worlds)
 
     def describe(self) -> dict:
         return {"error_model": self.model.describe()}
