@@ -282,20 +282,29 @@ def test_render_ranks_by_iqm(small_board, small):
 
 
 def test_workers_give_identical_results(tmp_path, small_board):
-    """Fails if spreading the bench over worker processes changes any record."""
+    """Fails if spreading the bench over worker processes (one environment each, the local
+    backend) changes any record of the default (vector) run."""
     out = tmp_path / "w2"
     assert main(["bench", "--protocol", str(SMALL), "--out", str(out), "--quiet",
-                 "--no-replay", "--workers", "2"]) == 0
+                 "--no-replay", "--backend", "local", "--workers", "2"]) == 0
     a = results.load(small_board / "results" / "dslpid.json")
     b = results.load(out / "results" / "dslpid.json")
     assert a["episodes"] == b["episodes"] and a["summaries"] == b["summaries"]
 
 
 def test_vector_backend_gives_identical_results(tmp_path, small_board):
-    """Fails if running the bench on batched worlds (the vector backend) changes any record."""
+    """Fails if the bench in one process with one environment (the local backend, the
+    reference path) and on few batched worlds spread over two workers give any record other
+    than the default (vector) run's."""
+    out = tmp_path / "one"
+    assert main(["bench", "--protocol", str(SMALL), "--out", str(out), "--quiet",
+                 "--no-replay", "--backend", "local"]) == 0
+    a = results.load(small_board / "results" / "dslpid.json")
+    b = results.load(out / "results" / "dslpid.json")
+    assert a["episodes"] == b["episodes"] and a["summaries"] == b["summaries"]
     out = tmp_path / "vec"
     assert main(["bench", "--protocol", str(SMALL), "--out", str(out), "--quiet",
-                 "--no-replay", "--backend", "vector", "--worlds", "4", "--threads", "2"]) == 0
+                 "--no-replay", "--backend", "vector", "--worlds", "4", "--workers", "2"]) == 0
     a = results.load(small_board / "results" / "dslpid.json")
     b = results.load(out / "results" / "dslpid.json")
     assert a["episodes"] == b["episodes"] and a["summaries"] == b["summaries"]

@@ -32,6 +32,16 @@ def test_vector_backend_gives_the_same_result():
     assert [r for p in parts for r in p] == one["records"]
 
 
+def test_vector_groups_over_two_workers_give_the_same_result():
+    """Fails if spreading the batched groups of several tasks over two worker processes
+    changes a record or puts one in the wrong chunk."""
+    chunks = [c for i, t in enumerate(("land_calm", "land_extreme_drift"))
+              for c in parallel.split("dslpid", t, list(range(40 + i, 45 + i)), 2,
+                                      task_kwargs={"airframe": 3} if "drift" in t else None)]
+    local = parallel.run_chunks(chunks)
+    assert parallel.run_chunks(chunks, backend="vector", worlds=3, workers=2) == local
+
+
 def test_bad_backend_and_worker_count():
     """Fails if a bad backend or a worker count below 1 is accepted."""
     with pytest.raises(ValueError, match="unknown backend"):

@@ -31,7 +31,8 @@ def add_arguments(p) -> None:
     p.add_argument("--worlds", type=positive_int, default=64,
                    help="with --backend vector: worlds stepped together (default 64)")
     p.add_argument("--threads", type=positive_int, default=None,
-                   help="with --backend vector: MuJoCo threads (default: one per CPU)")
+                   help="with --backend vector: MuJoCo threads (default: one per CPU, or one "
+                        "per worker with --workers)")
     p.add_argument("--address", default=None,
                    help="Ray cluster address (default: start a local Ray instance)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
