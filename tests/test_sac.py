@@ -255,3 +255,28 @@ def test_config_errors_name_the_key_and_file(tmp_path, capsys):
     code, err = run_cli(capsys, "train", "sac", "--config", str(bad), "--frames", "10", "-o",
                         str(tmp_path / "r"))
     assert code == 2 and "optim.lr" in err
+
+
+@pytest.mark.parametrize("kind", ["batched", "parallel"])
+def test_parallel_environments_train_reproducibly(tmp_path, kind):
+    """Fails if training on two environments (--envs 2: two batched worlds in one torchrl env,
+    or a torchrl ParallelEnv of two worker processes) does not run, mixes the two
+    environments' episodes (an episode longer than the task's 500 steps, or more finished steps
+    than frames), or is not reproducible: two runs with the same seed must write the same
+    episodes."""
+    (tmp_path / "tiny.toml").write_text(TINY)
+    metrics = []
+    for k in (1, 2):
+        run = tmp_path / f"run{k}"
+        assert main(["train", "sac", "--config", str(tmp_path / "tiny.toml"), "--frames", "1200",
+                     "--seed", "5", "--threads", "1", "--envs", "2", "--env-kind", kind,
+                     "-o", str(run), "--quiet"]) == 0
+        summary = json.loads((run / "summary.json").read_text())
+        assert summary["envs"] == 2 and summary["env_kind"] == kind
+        assert summary["frames"] >= 1200
+        rows = (run / "metrics.csv").read_text().splitlines()[1:]
+        assert rows, "no episode finished"
+        steps = [int(r.split(",")[8]) for r in rows]
+        assert max(steps) <= 500 and sum(steps) <= summary["frames"]
+        metrics.append([r.split(",")[4:10] for r in rows])  # return .. alpha, not wall times
+    assert metrics[0] == metrics[1]

@@ -12,7 +12,7 @@ import torch  # noqa: E402
 import baselines  # noqa: E402
 from baselines.sac.features import features  # noqa: E402
 from baselines.torchrl_env import feature_norm, make_torchrl_env, seed_episode  # noqa: E402
-from baselines.torchrl_policies import AgentPolicy, dslpid_policy  # noqa: E402
+from baselines.torchrl_policies import AgentPolicy, dslpid_policy, make_torchrl_policy  # noqa: E402
 from suite.evaluation import run_episode  # noqa: E402
 
 
@@ -82,3 +82,37 @@ def test_transform_features_and_reward_scale():
     ref = run_episode(ref_env, baselines.make_agent("dslpid"), 5)
     total = float(td["next", "reward"].double().sum()) / 0.01
     assert total == pytest.approx(ref["episode_return"], rel=1e-3)
+
+
+def test_batched_torchrl_env_episodes_are_eval_episodes():
+    """Fails if an episode of the batched torchrl env (4 worlds, partial resets) is not the
+    task episode of its recorded seed: its length, landing error and return must be what
+    `crazyland eval` gives for that seed (to float32, the transform's dtype), for every episode
+    that ends in a 400-step rollout; or if the specs do not match what the env outputs."""
+    from torchrl.envs.utils import check_env_specs
+
+    import suite
+    from baselines import make_agent
+    from baselines.torchrl_vector_env import make_vector_torchrl_env
+    from suite.evaluation import run_episode
+
+    env = make_vector_torchrl_env("land_strong", 4, seed=3)
+    check_env_specs(env)
+    env.set_seed(3)
+    td = env.rollout(400, make_torchrl_policy("dslpid"), break_when_any_done=False)
+    assert td.batch_size == (4, 400)
+    nxt = td["next"]
+    done, seeds = nxt["done"][..., 0], nxt["episode_seed"]
+    dm, agent = suite.load("crazyflie", "land_strong"), make_agent("dslpid")
+    checked = 0
+    for w in range(4):
+        prev = 0
+        for e in torch.nonzero(done[w]).reshape(-1).tolist():
+            rec = run_episode(dm, agent, int(seeds[w, e]))
+            assert rec["steps"] == int(nxt["step_count"][w, e]) == e + 1 - prev
+            assert float(nxt["radial_error_m"][w, e]) == pytest.approx(rec["radial_error_m"],
+                                                                      rel=1e-6)
+            ret = float(nxt["reward"][w, prev:e + 1].double().sum())
+            assert ret == pytest.approx(rec["episode_return"], rel=1e-6)
+            prev, checked = e + 1, checked + 1
+    assert checked >= 8  # two episodes per world at least

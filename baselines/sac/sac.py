@@ -4,7 +4,9 @@
     summary = sac.train(utils.load_config(), "runs/sac0", episodes=1000, seed=0)
 
 The loop: a torchrl ``Collector`` steps the training task (w_max drawn per episode) with the
-stochastic actor; every batch goes into the uniform replay buffer; once ``init_random_frames``
+stochastic actor (``collector.envs`` > 1: that many worlds in one batched torchrl env, or a
+torchrl ``ParallelEnv`` of that many worker processes, ``frames_per_batch`` split between
+them); every batch goes into the uniform replay buffer; once ``init_random_frames``
 frames are in, ``utd_ratio`` gradient updates per collected frame follow (``SACLoss``: twin Q,
 TanhNormal actor, learned temperature; ``SoftUpdate`` of the target critics). Every
 ``eval.every_episodes`` episodes the deterministic policy (the actor, or with
@@ -26,7 +28,9 @@ Run folder::
 Resuming (the same command again) restores the networks, optimisers, temperature, replay
 buffer, counters and random-generator states of the newest checkpoint; the episode that was in
 flight when it was written restarts (its transitions stay in the buffer), so a resumed run is
-not bit-identical to an uninterrupted one. metrics.csv is cut back to the checkpoint.
+not bit-identical to an uninterrupted one. With ``collector.envs`` > 1 the environments'
+generators are not saved (with ``parallel`` they live in the worker processes): a resume
+reseeds them with seed + frames. metrics.csv is cut back to the checkpoint.
 """
 
 from __future__ import annotations
@@ -149,12 +153,14 @@ def _state_tensors(loss, opts, buffer, env) -> tuple[dict, dict]:
         for k, v in stored.items():
             tensors[f"buffer.{k}"] = v.cpu().numpy()
     tensors["rng.torch"] = torch.get_rng_state().numpy()
-    kind, keys, pos, has_gauss, cached = _env_random(env).get_state()
-    tensors["rng.env.keys"] = np.asarray(keys)
     meta = {"optimizer_groups": groups, "buffer_len": n,
             "buffer_cursor": int(buffer._writer._cursor),  # noqa: SLF001
-            "rng_env": {"kind": kind, "pos": int(pos), "has_gauss": int(has_gauss),
-                        "cached_gaussian": float(cached)}}
+            "rng_env": None}
+    if env is not None:  # one environment in this process (ParallelEnv: see train)
+        kind, keys, pos, has_gauss, cached = _env_random(env).get_state()
+        tensors["rng.env.keys"] = np.asarray(keys)
+        meta["rng_env"] = {"kind": kind, "pos": int(pos), "has_gauss": int(has_gauss),
+                           "cached_gaussian": float(cached)}
     return tensors, meta
 
 
@@ -171,6 +177,8 @@ def _restore_state(tensors: dict, meta: dict, loss, opts, buffer, env) -> None:
         buffer._writer._cursor = int(meta["buffer_cursor"])  # noqa: SLF001
     torch.set_rng_state(torch.from_numpy(tensors["rng.torch"].copy()))
     r = meta["rng_env"]
+    if env is None or r is None:
+        return
     _env_random(env).set_state((r["kind"], tensors["rng.env.keys"].copy(), r["pos"],
                                 r["has_gauss"], r["cached_gaussian"]))
 
@@ -236,9 +244,11 @@ def train(cfg: dict, run_dir: str | os.PathLike, episodes: int | None = None,
         torch.set_num_threads(int(threads))
     torch.manual_seed(int(seed))
 
-    env = utils.make_environment(cfg, seed=int(seed))
-    norm = utils.feature_norm_of(env)
-    amap = utils.action_map(cfg, float(env.action_spec.space.high.max()))
+    n_envs = int(cfg["collector"]["envs"])
+    env = utils.make_parallel_environment(cfg, seed=int(seed))
+    probe = env if n_envs == 1 else utils.make_environment(cfg)
+    norm = utils.feature_norm_of(probe)
+    amap = utils.action_map(cfg, float(probe.action_spec.space.high.max()))
     actor = utils.make_actor(cfg)
     critic = utils.make_critic(cfg)
     loss, target_updater = utils.make_loss(cfg, actor, critic)
@@ -257,16 +267,20 @@ def train(cfg: dict, run_dir: str | os.PathLike, episodes: int | None = None,
     if latest.is_file():
         man = ckpt.read_manifest(ck_root / latest.read_text().strip())
         st = man["training_state"]
-        _restore_state(ckpt.read_tensors(man, ckpt.STATE_FILE), st, loss, opts, buffer, env)
+        _restore_state(ckpt.read_tensors(man, ckpt.STATE_FILE), st, loss, opts, buffer,
+                       env if n_envs == 1 else None)
         state = ckpt.read_tensors(man, ckpt.STATE_FILE)
         ema = {k[4:]: v for k, v in state.items() if k.startswith("ema.")} or \
             utils.actor_tensors(actor)
         counters.update(st["counters"])
         rows = [r for r in rows if int(r["episode"]) <= counters["episodes"]]
         eval_rows = [r for r in eval_rows if int(r["episode"]) <= counters["episodes"]]
+        if n_envs > 1:  # the workers' generators live in their processes: reseed them
+            env.set_seed(int(seed) + int(counters["frames"]))
         if progress:
             print(f"resuming {run} from episode {counters['episodes']}, frame "
-                  f"{counters['frames']}")
+                  f"{counters['frames']}" + (f" (the {n_envs} environments reseeded with "
+                                             f"seed + frames)" if n_envs > 1 else ""))
     else:
         rows, eval_rows = [], []
 
@@ -299,7 +313,7 @@ def train(cfg: dict, run_dir: str | os.PathLike, episodes: int | None = None,
                               {ckpt.POLICY_FILE: deployed()})
 
     def save_checkpoint() -> None:
-        tensors, meta = _state_tensors(loss, opts, buffer, env)
+        tensors, meta = _state_tensors(loss, opts, buffer, env if n_envs == 1 else None)
         tensors.update({f"ema.{k}": v for k, v in ema.items()})
         man = policy_manifest(cfg, norm, amap, training_meta())
         man["training_state"] = {**meta, "counters": dict(counters)}
@@ -340,7 +354,7 @@ def train(cfg: dict, run_dir: str | os.PathLike, episodes: int | None = None,
     if counters["episodes"] == 0 and not eval_rows:
         run_eval()  # the untrained policy (with a prior: the prior itself) is the first "best"
     collector = utils.make_collector(cfg, env, policy)
-    ep_return, ep_steps = 0.0, 0
+    ep_return, ep_steps = [0.0] * n_envs, [0] * n_envs
     last = {"loss_qvalue": math.nan, "loss_actor": math.nan}
     t_wall, t_cpu = time.perf_counter(), time.process_time()
     eval_note = ""
@@ -351,18 +365,22 @@ def train(cfg: dict, run_dir: str | os.PathLike, episodes: int | None = None,
             n = batch.numel()
             counters["frames"] += n
             buffer.extend(batch.select(*utils.BUFFER_KEYS).reshape(-1))
-            rewards = batch["next", "reward"].reshape(-1).tolist()
-            dones = batch["next", "done"].reshape(-1).tolist()
-            errs = batch["next", "radial_error_m"].reshape(-1).tolist()
-            landed = batch["next", "landed"].reshape(-1).tolist()
-            w_max = batch["next", "episode_w_max_per_s"].reshape(-1).tolist()
+            per_env = batch.reshape(n_envs, -1)  # (envs, time): each row is one env's stream
+
+            def column(key, per_env=per_env):
+                return per_env["next", key].reshape(n_envs, -1).tolist()
+
+            rewards, dones, errs = column("reward"), column("done"), column("radial_error_m")
+            landed, w_max = column("landed"), column("episode_w_max_per_s")
             finished = []
-            for i in range(n):
-                ep_return += rewards[i] / scale
-                ep_steps += 1
-                if dones[i]:
-                    finished.append((ep_return, errs[i], landed[i], w_max[i], ep_steps))
-                    ep_return, ep_steps = 0.0, 0
+            for e in range(n_envs):
+                for i in range(len(rewards[e])):
+                    ep_return[e] += rewards[e][i] / scale
+                    ep_steps[e] += 1
+                    if dones[e][i]:
+                        finished.append((ep_return[e], errs[e][i], landed[e][i], w_max[e][i],
+                                         ep_steps[e]))
+                        ep_return[e], ep_steps[e] = 0.0, 0
             if counters["frames"] >= init_frames:
                 counters["owed_updates"] += utd * n
                 k = int(counters["owed_updates"])
@@ -427,6 +445,8 @@ def train(cfg: dict, run_dir: str | os.PathLike, episodes: int | None = None,
                 write_logs()
     finally:
         collector.shutdown()
+        if n_envs > 1 and not env.is_closed:
+            env.close()
         bar.close()
     if eval_rows == [] or int(eval_rows[-1]["episode"]) != counters["episodes"]:
         run_eval()
@@ -435,7 +455,9 @@ def train(cfg: dict, run_dir: str | os.PathLike, episodes: int | None = None,
     summary = {"run_dir": str(run), "command": command, "seed": int(seed),
                "episodes": counters["episodes"], "frames": counters["frames"],
                "updates": counters["updates"], "wall_s": round(counters["wall_s"], 1),
-               "cpu_s": round(counters["cpu_s"], 1), "best_episode": counters["best_episode"],
+               "cpu_s": round(counters["cpu_s"], 1), "envs": n_envs,
+               "env_kind": cfg["collector"]["env_kind"] if n_envs > 1 else "single",
+               "best_episode": counters["best_episode"],
                "best_score": counters["best_score"], "threads": torch.get_num_threads(),
                "last_eval": [r for r in eval_rows if int(r["episode"]) == counters["episodes"]]}
     write_json(run / "summary.json", summary)

@@ -105,8 +105,13 @@ def check_config(cfg: dict, path: str) -> None:
     need(cfg["network"]["init_scale"] > 0, "network.init_scale", "must be positive")
     need(cfg["network"]["activation"] in ACTIVATIONS, "network.activation",
          f"must be one of {', '.join(ACTIVATIONS)}")
-    for key in ("frames_per_batch",):
-        need(cfg["collector"][key] > 0, f"collector.{key}", "must be positive")
+    for key in ("frames_per_batch", "envs"):
+        need(isinstance(cfg["collector"][key], int) and cfg["collector"][key] > 0,
+             f"collector.{key}", "must be a positive integer")
+    need(cfg["collector"]["env_kind"] in ("batched", "parallel"), "collector.env_kind",
+         "must be 'batched' or 'parallel'")
+    need(cfg["collector"]["frames_per_batch"] % cfg["collector"]["envs"] == 0,
+         "collector.frames_per_batch", "must be a multiple of collector.envs")
     for key in ("batch_size", "lr", "utd_ratio"):
         need(cfg["optim"][key] > 0, f"optim.{key}", "must be positive")
     need(0 < cfg["optim"]["gamma"] <= 1, "optim.gamma", "must be in (0, 1]")
@@ -138,6 +143,38 @@ def make_environment(cfg: dict, seed: int | None = None, task: str | None = None
     return make_torchrl_env(task or cfg["env"]["task"],
                             task_kwargs=task_kwargs(cfg) if train else None, seed=seed,
                             reward_scale=cfg["env"]["reward_scale"])
+
+
+def _env_factory(cfg: dict, seed: int | None):
+    """What each ParallelEnv worker calls (picklable: a module function and plain data)."""
+    return make_environment(cfg, seed=seed)
+
+
+def make_parallel_environment(cfg: dict, seed: int | None = None):
+    """``collector.envs`` training environments: with 1, :func:`make_environment`; with more
+    and ``collector.env_kind = "batched"``, one torchrl env of that many worlds stepped together
+    in this process (:mod:`baselines.torchrl_vector_env`); with ``"parallel"``, torchrl's
+    :class:`~torchrl.envs.ParallelEnv` with one worker process per environment, each the same
+    transformed env (``set_seed(seed)`` seeds worker k with torchrl's k-th seed after
+    ``seed``). Either way the per-episode w_max draw of the config applies and the episodes
+    are reproducible from the seed."""
+    n = int(cfg["collector"]["envs"])
+    if n == 1:
+        return make_environment(cfg, seed=seed)
+    if cfg["collector"]["env_kind"] == "batched":
+        from baselines.torchrl_vector_env import make_vector_torchrl_env
+
+        return make_vector_torchrl_env(cfg["env"]["task"], n, task_kwargs=task_kwargs(cfg),
+                                       seed=seed, reward_scale=cfg["env"]["reward_scale"])
+    import functools
+
+    from torchrl.envs import EnvCreator, ParallelEnv
+
+    env = ParallelEnv(n, EnvCreator(functools.partial(_env_factory, cfg, None)),
+                      mp_start_method="fork")
+    if seed is not None:
+        env.set_seed(int(seed))
+    return env
 
 
 def action_map(cfg: dict, action_bound_m: float) -> ActionMap:

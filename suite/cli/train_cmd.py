@@ -22,6 +22,11 @@ def add_arguments(p) -> None:
     p.add_argument("--seed", type=nonneg_int, default=0, help="training seed (default 0)")
     p.add_argument("--threads", type=positive_int, default=None,
                    help="torch CPU threads (default: torch's)")
+    p.add_argument("--envs", type=positive_int, default=None,
+                   help="training environments (collector.envs; >1: batched worlds in one "
+                        "torchrl env, or with --env-kind parallel a torchrl ParallelEnv)")
+    p.add_argument("--env-kind", choices=["batched", "parallel"], default=None,
+                   help="collector.env_kind (default: the config's, batched)")
     p.add_argument("-o", "--out", required=True, metavar="RUN_DIR",
                    help="run folder: config, metrics.csv, eval.csv, checkpoints, best/, final/")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -45,7 +50,8 @@ def run(args) -> int:
     from baselines.sac import checkpoint, sac, utils
 
     try:
-        cfg = utils.load_config(args.config)
+        over = {k: v for k, v in (("envs", args.envs), ("env_kind", args.env_kind)) if v}
+        cfg = utils.load_config(args.config, overrides={"collector": over} if over else None)
     except utils.ConfigError as e:
         raise CLIError(str(e)) from None
     command = "crazyland " + " ".join(shlex.quote(a) for a in _argv(args))
@@ -68,8 +74,8 @@ def run(args) -> int:
 def _argv(args) -> list[str]:
     """The training command line, canonical (recorded in the run folder and checkpoints)."""
     out = ["train", args.algorithm]
-    for flag in ("config", "episodes", "frames", "seed", "threads"):
+    for flag in ("config", "episodes", "frames", "seed", "threads", "envs", "env_kind"):
         v = getattr(args, flag)
         if v is not None:
-            out += [f"--{flag}", str(v)]
+            out += [f"--{flag.replace('_', '-')}", str(v)]
     return [*out, "-o", args.out]

@@ -1,0 +1,129 @@
+"""The landing task as one batched torchrl environment: n worlds stepped together.
+
+    env = make_vector_torchrl_env("land_extreme", num_worlds=8, seed=0)
+    td = env.rollout(500, policy)          # td.batch_size == (8, T)
+
+:class:`VectorLandingEnv` is a torchrl :class:`~torchrl.envs.EnvBase` with ``batch_size``
+``(n,)`` over :class:`suite.vector.VectorLanding`: one ``step`` flies one control step of all
+n worlds (``mujoco.batch`` with the C plugin, the vectorized firmware), one ``reset`` with a
+``"_reset"`` mask restarts only the finished worlds. It has the keys, shapes (with the leading
+world axis), dtypes and per-episode info entries of the one-world wrapper
+(:mod:`baselines.torchrl_env`), and takes the same transform (:func:`make_transform`), so the
+SAC recipe trains on either without change (``collector.envs`` > 1 with
+``collector.env_kind = "batched"``).
+
+Episodes: each world's next episode is the task episode of a seed drawn from this env's own
+generator (``numpy.random.default_rng(seed)``, ``set_seed``), so world i's episode with drawn
+seed s is exactly ``crazyland eval``'s episode s of the task (tested); the one-world wrapper
+instead draws consecutive episodes from one task generator, so the two envs give different (and
+equally distributed) episode sequences. Every step carries ``episode_seed``, the seed of the
+episode each world is in, so any transition can be traced back to a reproducible episode.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+from tensordict import TensorDict, TensorDictBase
+from torchrl.data import Bounded, Composite, Unbounded
+from torchrl.envs import EnvBase, TransformedEnv
+
+from baselines.sac.features import OBSERVATION_SHAPES, FeatureNorm
+from baselines.torchrl_env import INFO_KEYS, make_transform
+from suite import vector as vec_lib
+
+_SEED_HIGH = 2**31 - 1
+
+
+class VectorLandingEnv(EnvBase):
+    """n landing worlds as one torchrl env (module docstring)."""
+
+    def __init__(self, task: str, num_worlds: int, task_kwargs: dict | None = None,
+                 nthread: int = 1, seed: int | None = None):
+        n = int(num_worlds)
+        if n < 1:
+            raise ValueError(f"num_worlds must be at least 1, got {num_worlds}")
+        super().__init__(batch_size=torch.Size([n]), device="cpu")
+        self.vec = vec_lib.VectorLanding(task, nworlds=n, nthread=nthread,
+                                         task_kwargs=dict(task_kwargs or {}))
+        self.task_name = task
+        self.rows = np.arange(n)
+        self._rng = np.random.default_rng(seed)
+        self.episode_seeds = np.full(n, -1, dtype=np.int64)  # the seed of each world's episode
+        bound = float(self.vec.cfg.action_bound_m)
+        obs = {k: Unbounded((n, *s), dtype=torch.float64) for k, s in OBSERVATION_SHAPES.items()}
+        obs.update({k: Unbounded((n,), dtype=torch.float32) for k in INFO_KEYS})
+        obs["episode_seed"] = Unbounded((n,), dtype=torch.int64)
+        self.observation_spec = Composite(obs, shape=(n,))
+        self.action_spec = Bounded(-bound, bound, shape=(n, 3), dtype=torch.float64)
+        self.reward_spec = Unbounded((n, 1), dtype=torch.float64)
+        self.full_done_spec = Composite(
+            {k: Bounded(0, 1, shape=(n, 1), dtype=torch.bool)
+             for k in ("done", "terminated", "truncated")}, shape=(n,))
+
+    @property
+    def norm(self) -> FeatureNorm:
+        """The feature normalisation of the task's airframe (as ``default_norm``)."""
+        return FeatureNorm.for_landing(self.vec.template.physics.params.hover_rotor_speed_rad_s,
+                                       self.vec.cfg.max_steps)
+
+    def _set_seed(self, seed: int | None) -> None:
+        self._rng = np.random.default_rng(seed)
+
+    def _observation(self) -> dict[str, torch.Tensor]:
+        obs = self.vec.observation(self.rows)
+        return {k: torch.from_numpy(np.ascontiguousarray(v, dtype=np.float64))
+                for k, v in obs.items()}
+
+    def _info(self) -> dict[str, torch.Tensor]:
+        v = self.vec
+        n = len(self.rows)
+        err, landed = np.full(n, np.nan), np.zeros(n)
+        for i in range(n):
+            m = v.metrics[i]
+            if m is not None:
+                err[i] = m.radial_error_m
+                landed[i] = float(m.outcome == "landed")
+        return {"episode_seed": torch.from_numpy(self.episode_seeds.copy()),
+                "radial_error_m": torch.from_numpy(err.astype(np.float32)),
+                "landed": torch.from_numpy(landed.astype(np.float32)),
+                "episode_w_max_per_s": torch.from_numpy(v.w_max_per_s.astype(np.float32))}
+
+    def _reset(self, tensordict: TensorDictBase | None = None, **kwargs) -> TensorDictBase:
+        mask = None if tensordict is None else tensordict.get("_reset", None)
+        worlds = self.rows if mask is None else np.nonzero(mask.reshape(-1).numpy())[0]
+        for i in worlds:
+            seed = int(self._rng.integers(_SEED_HIGH))
+            self.episode_seeds[i] = seed
+            self.vec._start(int(i), seed)  # noqa: SLF001 - the vector task's episode start
+            self.vec.metrics[i] = None
+        n = len(self.rows)
+        out = {**self._observation(), **self._info()}
+        out["radial_error_m"] = torch.full((n,), float("nan"))
+        out["landed"] = torch.zeros(n)
+        for k in ("done", "terminated", "truncated"):
+            out[k] = torch.zeros((n, 1), dtype=torch.bool)
+        return TensorDict(out, batch_size=self.batch_size)
+
+    def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
+        v = self.vec
+        action = tensordict.get("action").detach().to(torch.float64).numpy()
+        v.step(self.rows, action)
+        oc = v.outcome
+        done = oc != vec_lib._NONE  # noqa: SLF001
+        truncated = oc == vec_lib._TIMEOUT  # noqa: SLF001
+        out = {**self._observation(), **self._info()}
+        out["reward"] = torch.from_numpy(v.last_reward.copy()).reshape(-1, 1)
+        out["done"] = torch.from_numpy(done).reshape(-1, 1)
+        out["terminated"] = torch.from_numpy(done & ~truncated).reshape(-1, 1)
+        out["truncated"] = torch.from_numpy(truncated).reshape(-1, 1)
+        return TensorDict(out, batch_size=self.batch_size)
+
+
+def make_vector_torchrl_env(task: str, num_worlds: int, task_kwargs: dict | None = None,
+                            seed: int | None = None, norm: FeatureNorm | None = None,
+                            reward_scale: float = 1.0, nthread: int = 1) -> TransformedEnv:
+    """n worlds of a landing task as one transformed torchrl env (the one-world transform)."""
+    base = VectorLandingEnv(task, num_worlds, task_kwargs=task_kwargs, nthread=nthread,
+                            seed=seed)
+    return TransformedEnv(base, make_transform(norm or base.norm, reward_scale))
