@@ -160,8 +160,10 @@ def run(params_name: str = params_lib.NOMINAL, steps: int = 100_000, repeats: in
     p = params_lib.load(params_name)
     out = {"params": p.summary(), "physics_rate_hz": 500.0}
     out.update(physics_rates(p, steps=steps, repeats=repeats))
+    # batched runs of 5x the single-world substeps (about 1 s each at 1024 worlds): shorter
+    # runs on two threads of a shared machine measured the scheduler as much as the physics
     out.update(batch_rates(p, nworlds=batch_worlds, nthread=batch_threads,
-                           steps=max(10, steps // batch_worlds), repeats=repeats))
+                           steps=max(10, 5 * steps // batch_worlds), repeats=repeats))
     out.update(env_rate(episodes=env_episodes, repeats=max(1, repeats // 2)))
     out.update(hover_check(p))
     return out
@@ -199,7 +201,7 @@ def batch_rates(p: params_lib.ParameterSet, nworlds: int = 1024, nthread: int = 
 
 
 def scaling(task: str = "land_extreme", worlds=(1, 4, 16, 64, 256, 1024, 4096),
-            workers=(1, 2), nthread: int = 2, worker_episodes: int = 64,
+            workers=(1, 2), nthread: int = 2, worker_episodes: int = 400,
             p: params_lib.ParameterSet | None = None) -> dict:
     """Throughput against the number of batched worlds and of worker processes.
 

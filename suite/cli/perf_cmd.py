@@ -36,7 +36,7 @@ def run(args) -> int:
     if args.scaling:
         worlds = (1, 4, 16) if args.quick else (1, 4, 16, 64, 256, 1024, 4096)
         r = perf.scaling(worlds=worlds, workers=(1, 2), nthread=args.threads,
-                         worker_episodes=8 if args.quick else 64,
+                         worker_episodes=8 if args.quick else 400,
                          p=params_lib.load(args.params))
         rows = [[str(x["worlds"]), f"{x['control_steps_per_s']:,.0f}",
                  f"{x['episodes_per_s']:.1f}", f"{x['batch_full_steps_per_s']:,.0f}"]
