@@ -155,19 +155,37 @@ def airframe(airframe_id: int, sampling: AirframeSampling | None = None) -> Airf
                     float(s.random_walk_m_sqrt_s), float(s.height_time_constant_s))
 
 
+def _velocity_error_parts(R, v, G, d, c, s, sqrt=math.sqrt):
+    """v_b - v, component by component, in one fixed order of operations: the same code runs
+    on scalars (one world) and on arrays with a leading world axis (``R[..., i, j]``,
+    ``v[..., i]``), so both give the same bits (no matrix products, whose summation order
+    numpy and BLAS choose by shape). G and d are the airframe's (3, 3) and (3,)."""
+    u0 = R[0][0] * v[0] + R[1][0] * v[1] + R[2][0] * v[2]  # u = R^T v, body frame
+    u1 = R[0][1] * v[0] + R[1][1] * v[1] + R[2][1] * v[2]
+    u2 = R[0][2] * v[0] + R[1][2] * v[1] + R[2][2] * v[2]
+    speed = sqrt(u0 * u0 + u1 * u1 + u2 * u2)  # math.sqrt or np.sqrt: both correctly rounded
+    b0 = G[0][0] * u0 + G[0][1] * u1 + G[0][2] * u2 - speed * d[0]
+    b1 = G[1][0] * u0 + G[1][1] * u1 + G[1][2] * u2 - speed * d[1]
+    b2 = G[2][0] * u0 + G[2][1] * u1 + G[2][2] * u2 - speed * d[2]
+    w0 = R[0][0] * b0 + R[0][1] * b1 + R[0][2] * b2  # w = R b, world frame
+    w1 = R[1][0] * b0 + R[1][1] * b1 + R[1][2] * b2
+    w2 = R[2][0] * b0 + R[2][1] * b1 + R[2][2] * b2
+    return c * w0 - s * w1 - v[0], s * w0 + c * w1 - v[1], w2 - v[2]
+
+
 def believed_velocity_error(R, v_m_s, gain_body, drift_per_m_body, yaw_error_rad) -> np.ndarray:
-    """v_b - v (world frame, m/s) of the sensor model, for one state (pure function).
+    """v_b - v (world frame, m/s) of the sensor model, for one state (pure function):
+    v_b = Rz(yaw error) R (G R^T v - |v| d).
 
     ``R`` (3, 3) true body-to-world rotation; ``v_m_s`` (3,) true world velocity; the rest as in
     :class:`Airframe`; ``yaw_error_rad`` the current believed-minus-true yaw.
     """
-    R = np.asarray(R, dtype=float)
-    v = np.asarray(v_m_s, dtype=float)
-    u = R.T @ v
-    speed = math.sqrt(u[0] * u[0] + u[1] * u[1] + u[2] * u[2])
-    w = R @ (np.asarray(gain_body) @ u - speed * np.asarray(drift_per_m_body))
+    R = np.asarray(R, dtype=float).tolist()
+    v = np.asarray(v_m_s, dtype=float).tolist()
     c, s = math.cos(yaw_error_rad), math.sin(yaw_error_rad)
-    return np.array([c * w[0] - s * w[1] - v[0], s * w[0] + c * w[1] - v[1], w[2] - v[2]])
+    return np.array(_velocity_error_parts(R, v, np.asarray(gain_body, dtype=float).tolist(),
+                                          np.asarray(drift_per_m_body, dtype=float).tolist(),
+                                          c, s))
 
 
 class DriftingEstimator:
@@ -228,7 +246,7 @@ class DriftingEstimator:
         self.quaternion = np.array([c * q[0] - s * q[3], c * q[1] - s * q[2],
                                     c * q[2] + s * q[1], c * q[3] + s * q[0]])
         e = truth.euler_rad
-        yaw = (e[2] + psi + math.pi) % (2 * math.pi) - math.pi
+        yaw = (float(e[2]) + psi + math.pi) % (2 * math.pi) - math.pi  # Python's float %
         self.euler_rad = np.array([e[0], e[1], yaw])
         R = truth.rotation  # the yaw drift rate, world z, in the body frame
         rate = self.airframe.yaw_drift_rad_s
@@ -237,3 +255,85 @@ class DriftingEstimator:
     def describe(self) -> dict:
         return {"estimator": self.name, "airframe": self.airframe.airframe_id,
                 "airframe_parameters": self.airframe.describe()}
+
+    def vectorized(self, n: int) -> VectorDriftingEstimator:
+        """This airframe's estimator for n worlds (:mod:`suite.vector`), bit for bit."""
+        return VectorDriftingEstimator(self.airframe, n)
+
+
+class VectorDriftingEstimator:
+    """:class:`DriftingEstimator` for n worlds of one airframe: arrays with a leading world axis,
+    the same arithmetic in the same order (:func:`_velocity_error_parts`; the trigonometry and
+    the yaw wrap per world with ``math``, as the one-world estimator does; one noise generator
+    per world). ``tests/test_vector.py`` compares whole episodes with the one-world path."""
+
+    def __init__(self, frame: Airframe, n: int):
+        self.airframe = frame
+        self._one = DriftingEstimator(frame)
+        self.describe = self._one.describe
+        self._G = [list(r) for r in frame.velocity_gain_body]
+        self._d = list(frame.drift_per_m_body)
+        self.error = np.zeros((n, 3))
+        self.yaw_error = np.zeros(n)
+        self.time_s = np.zeros(n)
+        self.noise = [np.random.default_rng(0) for _ in range(n)]
+        self.pos, self.vel = np.zeros((n, 3)), np.zeros((n, 3))
+        self.quat = np.tile([1.0, 0.0, 0.0, 0.0], (n, 1))
+        self.eul, self.angvel = np.zeros((n, 3)), np.zeros((n, 3))
+
+    def reset(self, i: int, truth_i, random) -> None:
+        one = self._one
+        one.reset(truth_i, random)
+        self.error[i] = one.error_m
+        self.yaw_error[i] = one.yaw_error_rad
+        self.time_s[i] = one.time_s
+        self.noise[i] = one._noise  # noqa: SLF001 - the generator the reset drew
+        self.pos[i], self.vel[i], self.quat[i] = (one.position_m, one.velocity_m_s,
+                                                  one.quaternion)
+        self.eul[i], self.angvel[i] = one.euler_rad, one.angular_velocity_rad_s
+
+    def update(self, rows: np.ndarray, truth, dt_s: float) -> None:
+        fr = self.airframe
+        self.time_s[rows] += dt_s
+        psi = self.yaw_error[rows] + fr.yaw_drift_rad_s * dt_s
+        self.yaw_error[rows] = psi
+        c = np.array([math.cos(x) for x in psi.tolist()])
+        s = np.array([math.sin(x) for x in psi.tolist()])
+        R = truth.rotation
+        Rij = [[R[:, i, j] for j in range(3)] for i in range(3)]
+        v = truth.velocity_m_s
+        vi = [v[:, 0], v[:, 1], v[:, 2]]
+        rate = np.stack(_velocity_error_parts(Rij, vi, self._G, self._d, c, s, np.sqrt), axis=1)
+        err = self.error[rows] + rate * dt_s
+        if fr.random_walk_m_sqrt_s > 0.0:
+            k = fr.random_walk_m_sqrt_s * math.sqrt(dt_s)
+            err += k * np.stack([self.noise[i].standard_normal(3) for i in rows])
+        err[:, 2] -= err[:, 2] * min(1.0, dt_s / fr.height_time_constant_s)
+        self.error[rows] = err
+        self.pos[rows] = truth.position_m + err
+        self.vel[rows] = v + rate
+        q, e = truth.quaternion, truth.euler_rad
+        zero = psi == 0.0
+        if zero.any():
+            z = rows[zero]
+            self.quat[z], self.eul[z] = q[zero], e[zero]
+            self.angvel[z] = truth.angular_velocity_rad_s[zero]
+        nz = ~zero
+        if nz.any():
+            r = rows[nz]
+            ch = np.array([math.cos(x / 2) for x in psi[nz].tolist()])
+            sh = np.array([math.sin(x / 2) for x in psi[nz].tolist()])
+            qn = q[nz]
+            self.quat[r] = np.stack([ch * qn[:, 0] - sh * qn[:, 3], ch * qn[:, 1] - sh * qn[:, 2],
+                                     ch * qn[:, 2] + sh * qn[:, 1], ch * qn[:, 3] + sh * qn[:, 0]],
+                                    axis=1)
+            en = e[nz]
+            yaw = [(a + b + math.pi) % (2 * math.pi) - math.pi
+                   for a, b in zip(en[:, 2].tolist(), psi[nz].tolist(), strict=True)]
+            self.eul[r] = np.stack([en[:, 0], en[:, 1], np.array(yaw)], axis=1)
+            self.angvel[r] = (truth.angular_velocity_rad_s[nz]
+                              + fr.yaw_drift_rad_s * R[nz][:, 2, :])
+
+    def belief(self, rows: np.ndarray) -> tuple[np.ndarray, ...]:
+        return (self.pos[rows], self.vel[rows], self.quat[rows], self.eul[rows],
+                self.angvel[rows])

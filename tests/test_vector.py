@@ -115,3 +115,53 @@ def test_batched_corrected_agents_equal_single_episodes(base):
                           task_kwargs={"airframe": 104}).run(make_agent(base + "+corr", ctx),
                                                              seeds)
     assert batch == single
+
+
+def test_drift_tasks_use_the_vectorized_estimator_and_match_single_episodes():
+    """Fails if a drifting airframe's belief in the batched path is not the one-world
+    estimator's bit for bit over whole episodes (velocity error, random walk, yaw drift and
+    its wrap), or if the batched path falls back to one estimator object per world."""
+    from suite.drift import VectorDriftingEstimator
+
+    vec = VectorLanding("land_strong_drift", nworlds=3, nthread=2, task_kwargs={"airframe": 7})
+    assert isinstance(vec.estimators, VectorDriftingEstimator)
+    agent = make_agent("dslpid")
+    seeds = list(range(500, 508))
+    env = suite.load("crazyflie", "land_strong_drift", task_kwargs={"airframe": 7})
+    assert vec.run(agent, seeds) == [run_episode(env, agent, s) for s in seeds]
+
+
+def test_vectorized_drift_estimator_equals_one_world_bit_for_bit():
+    """Fails if any belief component of the n-world drifting estimator differs in any bit from
+    the one-world estimator's, over 200 updates of random tumbling states (all yaw errors,
+    random walk on)."""
+    from suite import drift
+    from suite.vector import Truth
+
+    frame = drift.airframe(5)
+    n, rng = 4, np.random.default_rng(1)
+    vec = drift.VectorDriftingEstimator(frame, n)
+    ones = [drift.DriftingEstimator(frame) for _ in range(n)]
+    com = np.zeros(3)
+
+    def truth():
+        q = rng.normal(size=(n, 7))
+        q[:, 3:7] /= np.linalg.norm(q[:, 3:7], axis=1, keepdims=True)
+        return Truth(q, rng.normal(size=(n, 6)), com)
+
+    t = truth()
+    for i in range(n):
+        vec.reset(i, t.row(i), np.random.RandomState(i))
+        ones[i].reset(t.row(i), np.random.RandomState(i))
+    rows = np.arange(n)
+    for _ in range(200):
+        t = truth()
+        vec.update(rows, t, 0.01)
+        for i in range(n):
+            ones[i].update(t.row(i), 0.01)
+        got = vec.belief(rows)
+        for i in range(n):
+            want = (ones[i].position_m, ones[i].velocity_m_s, ones[i].quaternion,
+                    ones[i].euler_rad, ones[i].angular_velocity_rad_s)
+            for g, w in zip(got, want, strict=True):
+                assert np.array_equal(g[i], w)
