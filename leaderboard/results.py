@@ -37,16 +37,22 @@ class ResultsError(ValueError):
 
 
 # ---- provenance ----
+_OUTPUTS = ("results", "README.md", "index.html", "replays")
+
+
 def commit() -> dict[str, Any]:
     """The project's git commit and whether the working tree had changes (``unknown`` outside
-    a git checkout)."""
+    a git checkout). The leaderboard's own outputs (results, its README.md and index.html,
+    replays) do not count: a refresh rewrites them, and they do not change how a number is
+    computed."""
     root = Path(__file__).resolve().parent.parent
     try:
         head = subprocess.run(["git", "rev-parse", "HEAD"], cwd=root, capture_output=True,
                               text=True, timeout=10)
         if head.returncode != 0:
             return {"sha": "unknown", "dirty": None}
-        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"],
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no", "--",
+                                ".", *(f":!leaderboard/{p}" for p in _OUTPUTS)],
                                cwd=root, capture_output=True, text=True, timeout=10)
         return {"sha": head.stdout.strip(), "dirty": bool(dirty.stdout.strip())}
     except (OSError, subprocess.SubprocessError):
