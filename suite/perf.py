@@ -160,12 +160,15 @@ def run(params_name: str = params_lib.NOMINAL, steps: int = 100_000, repeats: in
     p = params_lib.load(params_name)
     out = {"params": p.summary(), "physics_rate_hz": 500.0}
     out.update(physics_rates(p, steps=steps, repeats=repeats))
-    # batched runs of 5x the single-world substeps (about 1 s each at 1024 worlds): shorter
-    # runs on two threads of a shared machine measured the scheduler as much as the physics
-    out.update(batch_rates(p, nworlds=batch_worlds, nthread=batch_threads,
-                           steps=max(10, 5 * steps // batch_worlds), repeats=repeats))
     out.update(env_rate(episodes=env_episodes, repeats=max(1, repeats // 2)))
     out.update(hover_check(p))
+    # the batched runs last: right after seconds of both cores at full load, one-thread code
+    # ran up to 35 % slower here for a few seconds (the DSLPID landing loop: 11.9k -> 7.0k
+    # control steps/s, back after about 6 s), which would charge the env figure for it.
+    # Runs of 5x the single-world substeps (about 1 s each at 1024 worlds): shorter runs on two
+    # threads of a shared machine measured the scheduler as much as the physics.
+    out.update(batch_rates(p, nworlds=batch_worlds, nthread=batch_threads,
+                           steps=max(10, 5 * steps // batch_worlds), repeats=repeats))
     return out
 
 
