@@ -107,8 +107,11 @@ def _write(board: Board, doc: dict, replace: bool, check: dict) -> Accepted:
 
 def submit_policy(folder: str | Path, board: Board, name: str, agent: str = "sac",
                   description: str | None = None, replace: bool = False, quick: bool = False,
-                  workers: int = 1, on_chunk=None) -> Accepted:
-    """Evaluate a safetensors + manifest policy on the whole protocol here (``verified``)."""
+                  workers: int = 1, on_chunk=None, backend: str = "vector",
+                  address: str | None = None, worlds: int = 64, threads: int = 0) -> Accepted:
+    """Evaluate a safetensors + manifest policy on the whole protocol here (``verified``);
+    ``backend`` and the rest as :func:`suite.parallel.run_chunks` (the records do not depend
+    on them)."""
     import baselines
 
     proto = board.protocol
@@ -134,7 +137,8 @@ def submit_policy(folder: str | Path, board: Board, name: str, agent: str = "sac
         baselines.make_agent(agent, agent_context(proto, spec, first.task, first.airframe))
     except (ValueError, OSError) as e:  # CheckpointError is a ValueError
         raise SubmissionRejected(f"{folder}: {e}") from None
-    records = run_episodes(proto, spec, episodes, workers=workers, on_chunk=on_chunk)
+    records = run_episodes(proto, spec, episodes, workers=workers, on_chunk=on_chunk,
+                           backend=backend, address=address, worlds=worlds, threads=threads)
     digest = hashlib.sha256((folder / policy.MANIFEST).read_bytes()).hexdigest()
     info = {"name": name, "source": "policy", "base_agent": agent,
             "description": description or str(manifest.get("description") or

@@ -316,8 +316,9 @@ def tiny_policy(tmp_path_factory):
 
 def test_policy_folder_is_evaluated_here_and_verified(tiny_policy, tmp_path):
     """Fails if a safetensors + manifest policy is not evaluated on every protocol episode here
-    and entered as verified with its checkpoint's hashes, or if its records differ from the
-    built-in sac agent's with that checkpoint on the same episodes."""
+    and entered as verified with its checkpoint's hashes, or if its records (evaluated on
+    batched worlds, the default backend) differ from the built-in sac agent's with that
+    checkpoint on the same episodes, one environment at a time."""
     from leaderboard.runner import AgentSpec, run_episodes
 
     root = tmp_path / "lb"

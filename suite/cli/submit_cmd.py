@@ -36,7 +36,17 @@ def add_arguments(p) -> None:
     p.add_argument("--verify-seed", type=nonneg_int, default=None,
                    help="seed of the re-run sample (default: unpredictable)")
     p.add_argument("--workers", type=positive_int, default=1,
-                   help="local worker processes for --policy (default 1)")
+                   help="worker processes for --policy (default 1)")
+    p.add_argument("--backend", choices=["local", "ray", "vector"], default="vector",
+                   help="how --policy is evaluated: batched worlds (default), one environment "
+                        "per local process, or a Ray cluster; results are identical. The "
+                        "re-run of a results file's sample always uses one environment")
+    p.add_argument("--address", default=None,
+                   help="Ray cluster address (default: start a local Ray instance)")
+    p.add_argument("--worlds", type=positive_int, default=64,
+                   help="with --backend vector: worlds stepped together (default 64)")
+    p.add_argument("--threads", type=positive_int, default=None,
+                   help="with --backend vector: MuJoCo threads (default: one per CPU)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
@@ -70,7 +80,9 @@ def run(args) -> int:
                            enabled=not args.quiet)
             acc = submit_policy(args.policy, board, args.name, agent=args.agent,
                                 description=args.description, replace=args.replace,
-                                workers=args.workers,
+                                workers=args.workers, backend=args.backend,
+                                address=args.address, worlds=args.worlds,
+                                threads=args.threads or 0,
                                 on_chunk=lambda c, recs: bar.update(len(recs), note=c.task))
         bar.close()
     except SubmissionRejected as e:
