@@ -60,6 +60,7 @@ class CorrectedAgent:
         self.name = name or f"{getattr(base, 'name', 'agent')}{SUFFIX}"
         self.live = IncrementalCorrection(model.rate)
         self._first = None  # position of the reset's observation, until the first act
+        self._worlds: dict[int, list] = {}  # batched: world -> [corrector, first position]
 
     def _corrected(self, observation) -> dict:
         out = dict(observation)
@@ -95,11 +96,10 @@ class CorrectedAgent:
         same scalar maths as alone), the base acts once for all worlds."""
         return bool(getattr(self.base, "batched", False))
 
-    def _world_state(self, world: int):
-        worlds = self.__dict__.setdefault("_worlds", {})
-        if world not in worlds:
-            worlds[world] = [IncrementalCorrection(self.model.rate), None]
-        return worlds[world]
+    def _world_state(self, world: int) -> list:
+        if world not in self._worlds:
+            self._worlds[world] = [IncrementalCorrection(self.model.rate), None]
+        return self._worlds[world]
 
     def _reset_world(self, observation, world: int) -> None:
         state = self._world_state(world)
@@ -121,8 +121,9 @@ class CorrectedAgent:
         eul = np.asarray(observation["euler"])
         err, rate = np.empty(pos.shape), np.empty(vel.shape)
         for k, i in enumerate(worlds):
-            live, first = self._world_state(int(i))
-            self._worlds[int(i)][1] = None
+            state = self._world_state(int(i))
+            live, first = state
+            state[1] = None
             if first is None or not np.array_equal(first, pos[k]):
                 live.update(np.asarray(vel[k], dtype=float), euler_matrix(eul[k]),
                             self.control_dt_s)

@@ -20,7 +20,7 @@ PARTIAL_OUT = "bench-results"
 
 
 def add_arguments(p) -> None:
-    from suite.cli.common import positive_int
+    from suite.cli.common import add_backend_arguments
 
     p.add_argument("--agents", default=None,
                    help="comma-separated agents (default: the protocol's built-in agents)")
@@ -37,20 +37,7 @@ def add_arguments(p) -> None:
     p.add_argument("--pages", action="store_true",
                    help="evaluate nothing: only regenerate README.md and index.html from the "
                         "results files")
-    p.add_argument("--workers", type=positive_int, default=1,
-                   help="local worker processes (default 1: this process; with the vector "
-                        "backend they share out the (agent, task, airframe) groups)")
-    p.add_argument("--backend", choices=["local", "ray", "vector"], default="vector",
-                   help="batched worlds (--worlds; the default, the fastest here), one "
-                        "environment per local process (--workers), or a Ray cluster "
-                        "(--address); results are identical")
-    p.add_argument("--address", default=None,
-                   help="Ray cluster address (default: start a local Ray instance)")
-    p.add_argument("--worlds", type=positive_int, default=64,
-                   help="with --backend vector: worlds stepped together (default 64)")
-    p.add_argument("--threads", type=positive_int, default=None,
-                   help="with --backend vector: MuJoCo threads (default: one per CPU, or one "
-                        "per worker with --workers)")
+    add_backend_arguments(p, "vector")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
 
 

@@ -72,3 +72,26 @@ def table(rows: list[list[str]], header: list[str]) -> str:
 
 def fmt_m(x, scale=1000.0, unit="mm", digits=1) -> str:
     return "-" if x is None else f"{x * scale:.{digits}f} {unit}"
+
+
+def add_backend_arguments(p, default_backend: str, what: str = "") -> None:
+    """--workers, --backend, --address, --worlds, --threads: how episodes are spread
+    (:func:`suite.parallel.run_chunks`; the records never depend on them)."""
+    from suite.parallel import BACKENDS, VECTOR_WORLDS
+
+    p.add_argument("--workers", type=positive_int, default=1,
+                   help=f"worker processes{what} (default 1: this process; with the vector "
+                        "backend they share out the (agent, task, airframe) groups)")
+    p.add_argument("--backend", choices=list(BACKENDS), default=default_backend,
+                   help="vector: batched worlds (--worlds, the fastest here); local: one "
+                        "environment per process (--workers, the reference path); ray: a Ray "
+                        f"cluster (--address; pip install 'crazyland[cluster]'). Default "
+                        f"{default_backend}; results are identical")
+    p.add_argument("--address", default=None,
+                   help="Ray cluster address (default: start a local Ray instance)")
+    p.add_argument("--worlds", type=positive_int, default=VECTOR_WORLDS,
+                   help=f"with --backend vector: worlds stepped together (default "
+                        f"{VECTOR_WORLDS})")
+    p.add_argument("--threads", type=positive_int, default=None,
+                   help="with --backend vector: MuJoCo threads (default: one per CPU, or one "
+                        "per worker with --workers)")

@@ -7,7 +7,7 @@ HELP = "evaluate an agent on a task over seeded episodes (summary table, optiona
 
 
 def add_arguments(p) -> None:
-    from suite.cli.common import nonneg_int, positive_int
+    from suite.cli.common import add_backend_arguments, nonneg_int, positive_int
 
     p.add_argument("--agent", required=True, help="agent name (crazyland list)")
     p.add_argument("--task", required=True, help="task name (crazyland list)")
@@ -23,18 +23,7 @@ def add_arguments(p) -> None:
     p.add_argument("--checkpoint", default=None, help="policy checkpoint folder (learned agents)")
     p.add_argument("--correction", default=None,
                    help="error-model JSON for the +corr agents")
-    p.add_argument("--workers", type=positive_int, default=1,
-                   help="worker processes (default 1: this process); results are identical")
-    p.add_argument("--backend", choices=["local", "ray", "vector"], default="local",
-                   help="local processes (--workers), a Ray cluster (pip install "
-                        "'crazyland[cluster]'), or batched worlds in this process (--worlds)")
-    p.add_argument("--worlds", type=positive_int, default=64,
-                   help="with --backend vector: worlds stepped together (default 64)")
-    p.add_argument("--threads", type=positive_int, default=None,
-                   help="with --backend vector: MuJoCo threads (default: one per CPU, or one "
-                        "per worker with --workers)")
-    p.add_argument("--address", default=None,
-                   help="Ray cluster address (default: start a local Ray instance)")
+    add_backend_arguments(p, "local")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
 
 

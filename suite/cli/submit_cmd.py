@@ -17,7 +17,7 @@ HELP = "submit a results file or a policy folder to the leaderboard (validated, 
 
 
 def add_arguments(p) -> None:
-    from suite.cli.common import nonneg_int, positive_int
+    from suite.cli.common import add_backend_arguments, nonneg_int
 
     p.add_argument("file", nargs="?", help="a results JSON (crazyland-results-v1)")
     p.add_argument("--policy", metavar="DIR",
@@ -35,18 +35,8 @@ def add_arguments(p) -> None:
                    help="episodes re-run per task (default: the protocol's)")
     p.add_argument("--verify-seed", type=nonneg_int, default=None,
                    help="seed of the re-run sample (default: unpredictable)")
-    p.add_argument("--workers", type=positive_int, default=1,
-                   help="worker processes for --policy (default 1)")
-    p.add_argument("--backend", choices=["local", "ray", "vector"], default="vector",
-                   help="how --policy is evaluated: batched worlds (default), one environment "
-                        "per local process, or a Ray cluster; results are identical. The "
-                        "re-run of a results file's sample always uses one environment")
-    p.add_argument("--address", default=None,
-                   help="Ray cluster address (default: start a local Ray instance)")
-    p.add_argument("--worlds", type=positive_int, default=64,
-                   help="with --backend vector: worlds stepped together (default 64)")
-    p.add_argument("--threads", type=positive_int, default=None,
-                   help="with --backend vector: MuJoCo threads (default: one per CPU)")
+    add_backend_arguments(p, "vector", " for --policy (the re-run of a results file's "
+                                         "sample always uses one environment)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
