@@ -335,15 +335,27 @@ class VectorLanding:
         self.metrics[i] = m
 
     # ---- running a seed list ----
-    def run(self, agent, seeds: Sequence[int], on_record=None) -> list[dict]:
-        """Run one episode per seed; records in seed-list order (as run_episode makes them)."""
+    def run(self, agent, seeds: Sequence[int], on_record=None, agent_for_seed=None,
+            traces: list | None = None) -> list[dict]:
+        """Run one episode per seed; records in seed-list order (as run_episode makes them).
+
+        ``agent_for_seed(seed)``: instead of copies of ``agent``, a fresh (per-world) agent for
+        each episode. ``traces``: a list to fill, in seed-list order, with each episode's
+        observations (the reset's and one after every step, as dicts of (k,) arrays) and true
+        centre-of-mass positions at the same instants: what a flight log records."""
         seeds = [int(s) for s in seeds]
-        batched = bool(getattr(agent, "batched", False))
-        agents = None if batched else [copy.deepcopy(agent) for _ in range(self.n)]
+        batched = agent_for_seed is None and bool(getattr(agent, "batched", False))
+        agents = None if batched else [None if agent_for_seed else copy.deepcopy(agent)
+                                       for _ in range(self.n)]
         records: dict[int, dict] = {}
+        traced: dict[int, tuple[list, list]] = {}
+        live_trace: list = [None] * self.n
         queue = list(enumerate(seeds))
         slot_job = [-1] * self.n
         active = np.zeros(self.n, dtype=bool)
+
+        def true_positions(rows: np.ndarray) -> np.ndarray:
+            return Truth(self.batch.qpos[rows], self.batch.qvel[rows], self._com).position_m
 
         def launch(i: int) -> None:
             if not queue:
@@ -356,9 +368,13 @@ class VectorLanding:
             active[i] = True
             obs = self.observation(np.array([i]))
             one = {k: v[0] for k, v in obs.items()}
+            if traces is not None:
+                live_trace[i] = ([one], [true_positions(np.array([i]))[0]])
             if batched:
                 agent.reset(one, world=i)
             else:
+                if agent_for_seed is not None:
+                    agents[i] = agent_for_seed(seed)
                 agents[i].reset(one)
 
         for i in range(self.n):
@@ -377,13 +393,22 @@ class VectorLanding:
                 except ValueError:  # a malformed action: the step reports it as diverged
                     actions = np.full((len(rows), 1), np.nan)
             self.step(rows, actions)
+            if traces is not None:
+                after, pos = self.observation(rows), true_positions(rows)
+                for k, i in enumerate(rows):
+                    live_trace[i][0].append({key: v[k] for key, v in after.items()})
+                    live_trace[i][1].append(pos[k])
             for i in rows:
                 if self.metrics[i] is not None:
                     rec = self.metrics[i].as_dict()
                     rec["seed"] = int(self.seed[i])
                     records[slot_job[i]] = rec
+                    if traces is not None:
+                        traced[slot_job[i]] = live_trace[i]
                     if on_record is not None:
                         on_record(rec)
                     launch(i)
+        if traces is not None:
+            traces.extend(traced[j] for j in range(len(seeds)))
         return [records[j] for j in range(len(seeds))]
 

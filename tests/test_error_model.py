@@ -268,3 +268,27 @@ def test_unreadable_model_files_are_clear_errors(tmp_path):
         load(bad)
     with pytest.raises(ErrorModelError, match="JSON object"):
         from_json([1, 2], "x.json")
+
+
+def test_batched_calibration_flights_equal_flights_flown_one_at_a_time():
+    """Fails if the calibration flights flown together on batched worlds differ in any logged
+    sample (times, believed velocity, attitude and path, true path and landing point) from the
+    same seeds flown one after the other through the dm_control task, or come in another
+    order."""
+    import numpy as np
+
+    import suite
+    from baselines.error_model import protocol as proto
+
+    env = suite.load("crazyflie", proto.CALIBRATION_TASK,
+                     {"airframe": 3, "time_limit_s": proto.CALIBRATION_TIME_LIMIT_S})
+    batched, discarded = proto.calibration_flights(3, 5)
+    assert discarded == 0 and len(batched) == 5
+    for k, b in enumerate(batched):
+        seed = proto.CALIBRATION_SEED_BASE + k
+        one, rec = proto.record_flight(env, proto.CalibrationPilot(seed), seed,
+                                       f"airframe3-cal{seed}")
+        assert rec["outcome"] == "landed" and b.flight_id == one.flight_id
+        for attr in ("time_s", "velocity_m_s", "rotation", "internal_position_m",
+                     "true_end_m", "true_position_m"):
+            assert np.array_equal(getattr(b, attr), getattr(one, attr)), attr

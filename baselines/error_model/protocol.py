@@ -62,6 +62,18 @@ class CalibrationPilot:
         return 0.5 * (goal - p)
 
 
+def _flight(flight_id: str, dt_s: float, obs: list, truth: list, outcome: str,
+            seed: int) -> Flight:
+    """A :class:`Flight` from an episode's observations and true positions (one per sample;
+    the last true position is the measured landing point)."""
+    return Flight.from_euler(
+        flight_id, dt_s * np.arange(len(obs)),
+        np.array([o["velocity"] for o in obs]), np.array([o["euler"] for o in obs]),
+        np.array([o["position"] for o in obs]),
+        true_end_m=np.array(truth[-1], dtype=float),
+        true_position_m=np.array(truth), meta={"seed": int(seed), "outcome": outcome})
+
+
 def record_flight(env, agent, seed: int, flight_id: str) -> tuple[Flight, dict]:
     """Fly one episode and return the drone's log as a :class:`Flight` (true landing point
     included; the true path too, for analysis only) and the episode record."""
@@ -80,26 +92,31 @@ def record_flight(env, agent, seed: int, flight_id: str) -> tuple[Flight, dict]:
     m = env.task.metrics
     rec = m.as_dict()
     rec["seed"] = int(seed)
-    flight = Flight.from_euler(
-        flight_id, dt * np.arange(len(obs)),
-        np.array([o["velocity"] for o in obs]), np.array([o["euler"] for o in obs]),
-        np.array([o["position"] for o in obs]),
-        true_end_m=np.asarray(m.final_position_m, dtype=float),
-        true_position_m=np.array(truth), meta={"seed": int(seed), "outcome": m.outcome})
-    return flight, rec
+    return _flight(flight_id, dt, obs, truth, m.outcome, seed), rec
+
+
+#: worlds the calibration flights are flown on together (suite.vector; the flights are the
+#: same as one at a time, bit for bit: tests/test_error_model.py)
+CALIBRATION_WORLDS = 32
 
 
 def calibration_flights(airframe, flights: int = DEFAULT_FLIGHTS,
                         seed_base: int = CALIBRATION_SEED_BASE, progress=None,
                         max_attempts: int | None = None) -> tuple[list[Flight], int]:
     """Fly ``flights`` landed calibration flights with ``airframe`` (an id or an
-    :class:`suite.drift.Airframe`); returns them and how many attempts were discarded."""
-    import suite
+    :class:`suite.drift.Airframe`); returns them and how many attempts were discarded.
+
+    Seeds are flown in order, as many at a time as are still missing (on batched worlds), and
+    the first ``flights`` that land are kept: the same flights as flying one seed after the
+    other and stopping at the ``flights``-th landing."""
+    from suite.vector import VectorLanding
 
     if isinstance(flights, bool) or not isinstance(flights, (int, np.integer)) or flights < 1:
         raise ErrorModelError(f"the number of calibration flights must be >= 1, got {flights!r}")
-    env = suite.load("crazyflie", CALIBRATION_TASK,
-                     {"airframe": airframe, "time_limit_s": CALIBRATION_TIME_LIMIT_S})
+    kwargs = {"airframe": airframe, "time_limit_s": CALIBRATION_TIME_LIMIT_S}
+    vec = VectorLanding(CALIBRATION_TASK, nworlds=min(int(flights), CALIBRATION_WORLDS),
+                        nthread=1, task_kwargs=kwargs)
+    dt = vec.cfg.control_dt_s
     name = airframe if isinstance(airframe, (int, np.integer)) else "custom"
     out: list[Flight] = []
     discarded = 0
@@ -109,16 +126,18 @@ def calibration_flights(airframe, flights: int = DEFAULT_FLIGHTS,
         if k >= limit:
             raise ErrorModelError(f"only {len(out)} of {k} calibration flights of airframe "
                                   f"{name} landed; cannot calibrate")
-        seed = seed_base + k
-        flight, rec = record_flight(env, CalibrationPilot(seed), seed,
-                                    f"airframe{name}-cal{seed}")
-        k += 1
-        if rec["outcome"] != "landed":
-            discarded += 1
-            continue
-        out.append(flight)
-        if progress is not None:
-            progress(rec)
+        seeds = [seed_base + k + j for j in range(min(flights - len(out), limit - k))]
+        traces: list = []
+        recs = vec.run(None, seeds, agent_for_seed=CalibrationPilot, traces=traces)
+        for seed, rec, (obs, truth) in zip(seeds, recs, traces, strict=True):
+            k += 1
+            if rec["outcome"] != "landed":
+                discarded += 1
+                continue
+            out.append(_flight(f"airframe{name}-cal{seed}", dt, obs, truth, rec["outcome"],
+                               seed))
+            if progress is not None:
+                progress(rec)
     return out, discarded
 
 
