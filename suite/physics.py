@@ -14,7 +14,6 @@ episode outcome ``diverged``; the next reset clears it.
 
 from __future__ import annotations
 
-import math
 from typing import NamedTuple
 
 import mujoco
@@ -29,7 +28,9 @@ from suite.params import ParameterSet
 from suite.rotations import quat_to_mat
 
 _STATE_SPEC = mujoco.mjtState.mjSTATE_INTEGRATION
-_CONTACT_OFF = int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
+_DIVERGENCE_REASONS = {
+    1: "MuJoCo found the state unstable (bad position, velocity or acceleration)",
+    2: "the state became non-finite"}
 _BAD_WARNINGS = (int(mujoco.mjtWarning.mjWARN_BADQPOS), int(mujoco.mjtWarning.mjWARN_BADQVEL),
                  int(mujoco.mjtWarning.mjWARN_BADQACC))
 
@@ -62,6 +63,10 @@ class Physics(dm_mujoco.Physics):
         self.legacy_step = False
         self._body = m.name2id(model_lib.BODY, "body")
         self._m, self._d = m.ptr, self.data.ptr  # raw mujoco objects for the hot paths
+        # their addresses, for the C guards of step() (suite._quadrotor: bad_warnings,
+        # state_check, contacts_for; contact skipping is exact: collision detection goes off
+        # only for substeps in which no drone geom can reach the floor)
+        self._m_addr, self._d_addr = int(self._m._address), int(self._d._address)
         ids = [int(m.name2id(n, "actuator")) for n in model_lib.ROTORS]
         adr = [int(m.actuator_actadr[i]) for i in ids]
         if ids != list(range(ids[0], ids[0] + 4)):
@@ -113,11 +118,11 @@ class Physics(dm_mujoco.Physics):
         if self.diverged:
             return
         m, d = self._m, self._d
-        w = d.warning
-        p_, v_, a_ = _BAD_WARNINGS
-        bad_before = w[p_].number + w[v_].number + w[a_].number
+        ma, da = self._m_addr, self._d_addr
+        bad_before = _quadrotor.bad_warnings(da)
         if self.skip_contacts_in_air:
-            self._set_contacts_for(nstep)
+            _quadrotor.contacts_for(ma, da, nstep, self._floor_z, self._collision_radius,
+                                    self._max_accel)
         hook = self.inner_loop
         if hook is None:
             self._advance(nstep)
@@ -126,30 +131,11 @@ class Physics(dm_mujoco.Physics):
             for i in range(0, nstep, period):
                 hook(self, i == 0)
                 self._advance(min(period, nstep - i))
-        reason = ""
-        if w[p_].number + w[v_].number + w[a_].number != bad_before:
-            reason = "MuJoCo found the state unstable (bad position, velocity or acceleration)"
-        elif not math.isfinite(float(d.qpos @ d.qpos + d.qvel @ d.qvel + d.act @ d.act)):
-            reason = "the state became non-finite"
-        if reason:
-            self.mark_diverged(reason)
+        bad = _quadrotor.state_check(ma, da, bad_before)
+        if bad:
+            self.mark_diverged(_DIVERGENCE_REASONS[bad])
         else:
             mujoco.mj_getState(m, d, self._saved, _STATE_SPEC)
-
-    def _set_contacts_for(self, nstep: int) -> None:
-        """Switch MuJoCo's collision detection off for the next n substeps when no drone geom
-        can reach the floor in that time (exact: there would be no contact to find), on
-        otherwise. Bound: CoM height - collision radius - |v| T - a_max T^2 / 2 > margin."""
-        m, d = self._m, self._d
-        T = nstep * m.opt.timestep
-        v = d.qvel
-        speed = math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
-        clearance = (d.qpos[2] - self._floor_z - self._collision_radius - speed * T
-                     - 0.5 * self._max_accel * T * T)
-        if clearance > 0.01 and speed < 50.0:
-            m.opt.disableflags |= _CONTACT_OFF
-        else:
-            m.opt.disableflags &= ~_CONTACT_OFF
 
     def _advance(self, nstep: int) -> None:
         mujoco.mj_step(self._m, self._d, nstep)

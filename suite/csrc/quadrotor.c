@@ -37,6 +37,7 @@
 
 #define _USE_MATH_DEFINES
 #include <math.h>
+#include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -656,6 +657,64 @@ static PyObject* py_kinematics(PyObject* self, PyObject* args) {
   Py_RETURN_NONE;
 }
 
+// ---- per-step guards of suite.physics.Physics.step (one world) -------------------
+// The single-environment step's bookkeeping around mj_step, in C: it ran as a dozen Python
+// attribute reads per control step. The model and data come as the addresses of the
+// mjModel / mjData that `MjModel._address` / `MjData._address` give (suite.physics only).
+
+static int bad_warning_count(const mjData* d) {
+  return d->warning[mjWARN_BADQPOS].number + d->warning[mjWARN_BADQVEL].number +
+         d->warning[mjWARN_BADQACC].number;
+}
+
+static PyObject* py_bad_warnings(PyObject* self, PyObject* args) {
+  (void)self;
+  unsigned long long da;
+  if (!PyArg_ParseTuple(args, "K", &da)) return NULL;
+  return PyLong_FromLong(bad_warning_count((const mjData*)(uintptr_t)da));
+}
+
+// 0: fine; 1: MuJoCo flagged a bad position, velocity or acceleration since `before`;
+// 2: qpos, qvel or act is not finite.
+static PyObject* py_state_check(PyObject* self, PyObject* args) {
+  (void)self;
+  unsigned long long ma, da;
+  int before;
+  if (!PyArg_ParseTuple(args, "KKi", &ma, &da, &before)) return NULL;
+  const mjModel* m = (const mjModel*)(uintptr_t)ma;
+  const mjData* d = (const mjData*)(uintptr_t)da;
+  if (bad_warning_count(d) != before) return PyLong_FromLong(1);
+  double sum = 0.0;
+  for (int i = 0; i < m->nq; i++) sum += d->qpos[i] * d->qpos[i];
+  for (int i = 0; i < m->nv; i++) sum += d->qvel[i] * d->qvel[i];
+  for (int i = 0; i < m->na; i++) sum += d->act[i] * d->act[i];
+  return PyLong_FromLong(isfinite(sum) ? 0 : 2);
+}
+
+// Collision detection off for the next nstep substeps when no drone geom can reach the floor
+// in that time (exact: there would be no contact to find), on otherwise:
+// CoM height - floor - collision radius - |v| T - a_max T^2 / 2 > 1 cm (and |v| < 50 m/s).
+static PyObject* py_contacts_for(PyObject* self, PyObject* args) {
+  (void)self;
+  unsigned long long ma, da;
+  int nstep;
+  double floor_z, radius, amax;
+  if (!PyArg_ParseTuple(args, "KKiddd", &ma, &da, &nstep, &floor_z, &radius, &amax))
+    return NULL;
+  mjModel* m = (mjModel*)(uintptr_t)ma;
+  const mjData* d = (const mjData*)(uintptr_t)da;
+  const double T = nstep * m->opt.timestep;
+  const double* v = d->qvel;
+  const double speed = sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+  const double clearance = d->qpos[2] - floor_z - radius - speed * T - 0.5 * amax * T * T;
+  if (clearance > 0.01 && speed < 50.0) {
+    m->opt.disableflags |= mjDSBL_CONTACT;
+  } else {
+    m->opt.disableflags &= ~mjDSBL_CONTACT;
+  }
+  Py_RETURN_NONE;
+}
+
 static PyMethodDef module_methods[] = {
     {"dslpid_step", py_dslpid_step, METH_VARARGS,
      "dslpid_step(n, constants, pos, quat, vel, target, yaw, integral_pos, integral_att, "
@@ -664,6 +723,14 @@ static PyMethodDef module_methods[] = {
     {"kinematics", py_kinematics, METH_VARARGS,
      "kinematics(n, qpos, qvel, com_body, pos, vel, rot, euler, tilt): rigid-body snapshot of "
      "n free bodies (float64 arrays; outputs written in place)."},
+    {"bad_warnings", py_bad_warnings, METH_VARARGS,
+     "bad_warnings(data_address): MuJoCo's bad qpos + qvel + qacc warning count."},
+    {"state_check", py_state_check, METH_VARARGS,
+     "state_check(model_address, data_address, before): 0 fine, 1 a new bad-state warning, "
+     "2 a non-finite qpos, qvel or act."},
+    {"contacts_for", py_contacts_for, METH_VARARGS,
+     "contacts_for(model_address, data_address, nstep, floor_z, radius, max_accel): collision "
+     "detection off for the next nstep substeps when the drone cannot reach the floor."},
     {NULL, NULL, 0, NULL},
 };
 
