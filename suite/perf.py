@@ -73,9 +73,17 @@ def physics_rates(p: params_lib.ParameterSet, steps: int = 100_000, repeats: int
     bare = _free_flight_setup(p, "bare")
     full = _free_flight_setup(p, "full")
     rb, rf = [], []
+    chunk = max(1000, steps // 10)  # bare and full alternate every tenth of a run (see batch)
     for _ in range(repeats):
-        rb.append(_free_flight_loop(*bare, steps))
-        rf.append(_free_flight_loop(*full, steps))
+        tb = tf = 0.0
+        done = 0
+        while done < steps:
+            k = min(chunk, steps - done)
+            tb += k / _free_flight_loop(*bare, k)
+            tf += k / _free_flight_loop(*full, k)
+            done += k
+        rb.append(steps / tb)
+        rf.append(steps / tf)
     ref = make_physics(p, variant="reference")
     with ref.reset_context():
         ref.data.qpos[2] = 1.0
@@ -187,14 +195,26 @@ def batch_rates(p: params_lib.ParameterSet, nworlds: int = 1024, nthread: int = 
         row = np.empty(mujoco.mj_stateSize(m, STATE_SPEC))
         mujoco.mj_getState(m, d, row, STATE_SPEC)
         batches[variant] = (BatchPhysics(p, nworlds, nthread=nthread, variant=variant), row)
+    # bare and full alternate every tenth of a run, so that both see the same moments of a
+    # shared machine (two threads on two shared cores: the aggregate rate of either varied by
+    # 1.4x between consecutive whole runs)
+    chunk = max(1, steps // 10)
     for _ in range(repeats):
-        for variant, (b, row) in batches.items():
+        spent = dict.fromkeys(batches, 0.0)
+        for b, row in batches.values():
             b.state[:] = row
             b.step(1)  # warm the thread pool
             b.state[:] = row
-            t0 = time.perf_counter()
-            b.step(steps)
-            runs[variant].append(nworlds * steps / (time.perf_counter() - t0))
+        done = 0
+        while done < steps:
+            k = min(chunk, steps - done)
+            for variant, (b, _) in batches.items():
+                t0 = time.perf_counter()
+                b.step(k)
+                spent[variant] += time.perf_counter() - t0
+            done += k
+        for variant in batches:
+            runs[variant].append(nworlds * steps / spent[variant])
     bare, full = float(np.median(runs["bare"])), float(np.median(runs["full"]))
     out.update({"batch_worlds": nworlds, "batch_threads": batches["full"][0].nthread,
                 "batch_steps_per_run": steps, "batch_bare_steps_per_s": bare,
