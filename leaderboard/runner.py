@@ -89,7 +89,7 @@ def chunk_airframe(chunk) -> int | None:
 def run_episodes(protocol: Protocol, spec: AgentSpec, episodes: Iterable[Episode],
                  workers: int = 1,
                  on_chunk: Callable[[Any, list[dict]], None] | None = None,
-                 backend: str = "local", address: str | None = None, worlds: int = 64,
+                 backend: str = "local", address: str | None = None, worlds: int | None = None,
                  threads: int = 0) -> list[dict[str, Any]]:
     """Evaluate ``spec`` on ``episodes``; returns results-v1 records in the episodes' order.
 

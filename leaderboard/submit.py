@@ -108,7 +108,8 @@ def _write(board: Board, doc: dict, replace: bool, check: dict) -> Accepted:
 def submit_policy(folder: str | Path, board: Board, name: str, agent: str = "sac",
                   description: str | None = None, replace: bool = False, quick: bool = False,
                   workers: int = 1, on_chunk=None, backend: str = "vector",
-                  address: str | None = None, worlds: int = 64, threads: int = 0) -> Accepted:
+                  address: str | None = None, worlds: int | None = None,
+                  threads: int = 0) -> Accepted:
     """Evaluate a safetensors + manifest policy on the whole protocol here (``verified``);
     ``backend`` and the rest as :func:`suite.parallel.run_chunks` (the records do not depend
     on them)."""

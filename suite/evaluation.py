@@ -99,7 +99,7 @@ def evaluate(agent, agent_name: str, task_name: str, episodes: int, seed: int = 
 def evaluate_named(agent_name: str, task_name: str, episodes: int, seed: int = 0,
                    context=None, task_kwargs: dict | None = None, progress: bool = True,
                    agent_info: dict | None = None, workers: int = 1, backend: str = "local",
-                   address: str | None = None, worlds: int = 64,
+                   address: str | None = None, worlds: int | None = None,
                    threads: int = 0) -> dict[str, Any]:
     """Evaluate a registered agent, its episodes spread over ``workers`` processes or a Ray
     cluster (:mod:`suite.parallel`); the result is the same for any workers and backend."""

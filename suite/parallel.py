@@ -10,9 +10,10 @@ Backends:
 ``local``  ``workers`` processes on this machine (``spawn`` start method: nothing of the
            parent's MuJoCo or torch state is inherited); ``workers=1`` runs in this process.
 ``ray``    Ray tasks, one per chunk, on the cluster at ``address`` (``ray.init(address)``;
-           without an address a local Ray instance is started). Ray is an optional extra
-           (``pip install 'crazyland[cluster]'``); an actor-free design keeps the workers
-           stateless, so any node can run any chunk.
+           without an address a local Ray instance is started); with ``worlds`` > 1 one task
+           per part of a batched group instead (each node then steps its worlds together).
+           Ray is an optional extra (``pip install 'crazyland[cluster]'``); an actor-free
+           design keeps the workers stateless, so any node can run any chunk.
 ``vector`` the chunks of each (agent, task, task arguments) pooled into one
            :class:`suite.vector.VectorLanding` run of up to ``worlds`` worlds stepped together
            on MuJoCo's thread pool (``threads``); with ``workers`` > 1 the groups are spread
@@ -71,12 +72,15 @@ def split(agent: str, task: str, seeds: Sequence[int], parts: int, context=None,
 def run_chunks(chunks: Sequence[EpisodeChunk], workers: int = 1, backend: str = "local",
                address: str | None = None,
                on_done: Callable[[EpisodeChunk, list[dict]], None] | None = None,
-               worlds: int = VECTOR_WORLDS, threads: int = VECTOR_THREADS,
+               worlds: int | None = None, threads: int = VECTOR_THREADS,
                ) -> list[list[dict]]:
     """Run chunks and return their records in chunk order.
 
-    ``on_done(chunk, records)`` is called as each chunk finishes (for progress bars);
-    ``worlds`` and ``threads`` are the vector backend's.
+    ``on_done(chunk, records)`` is called as each chunk finishes (for progress bars).
+    ``worlds``: the vector backend's batch (default :data:`VECTOR_WORLDS`); with the ray
+    backend and ``worlds`` > 1, each Ray task flies one :func:`vector_groups` group on that
+    many batched worlds (one MuJoCo thread unless ``threads`` says otherwise) instead of a
+    chunk on one environment. ``threads``: MuJoCo threads of the batched backends.
     """
     if backend not in BACKENDS:
         raise ValueError(f"unknown backend {backend!r}; valid: {', '.join(BACKENDS)}")
@@ -89,10 +93,12 @@ def run_chunks(chunks: Sequence[EpisodeChunk], workers: int = 1, backend: str = 
         if on_done is not None:
             on_done(chunks[i], recs)
 
+    if worlds is not None and worlds < 1:
+        raise ValueError(f"worlds must be at least 1, got {worlds}")
     if backend == "ray":
-        _run_ray(chunks, address, done)
+        _run_ray(chunks, address, done, worlds or 1, threads)
     elif backend == "vector":
-        _run_vector(chunks, worlds, threads, done, workers)
+        _run_vector(chunks, worlds or VECTOR_WORLDS, threads, done, workers)
     elif workers == 1:
         for i, c in enumerate(chunks):
             done(i, run_chunk(c))
@@ -158,6 +164,24 @@ def _run_vector(chunks, worlds: int, threads: int, done, workers: int = 1) -> No
                 done(i, recs)
 
 
+def _task_parts(chunks, worlds: int) -> list[list[int]]:
+    """The batched groups cut into parts of consecutive chunks of at least ``worlds`` seeds
+    (the last part of a group may be smaller): one Ray task each, so a big job still spreads
+    over the cluster while each task fills its worlds."""
+    parts = []
+    for members in vector_groups(chunks):
+        part, seeds = [], 0
+        for i in members:
+            part.append(i)
+            seeds += len(chunks[i].seeds)
+            if seeds >= worlds:
+                parts.append(part)
+                part, seeds = [], 0
+        if part:
+            parts.append(part)
+    return parts
+
+
 def _worker_init() -> None:
     """One thread per worker process: the parallelism is across processes."""
     os.environ.setdefault("OMP_NUM_THREADS", "1")
@@ -165,7 +189,7 @@ def _worker_init() -> None:
     os.environ.setdefault("MKL_NUM_THREADS", "1")
 
 
-def _run_ray(chunks, address, done) -> None:
+def _run_ray(chunks, address, done, worlds: int = 1, threads: int = 0) -> None:
     try:
         import ray
     except ImportError:
@@ -179,13 +203,23 @@ def _run_ray(chunks, address, done) -> None:
                  **kwargs)
         started = True
     try:
-        remote = ray.remote(num_cpus=1)(run_chunk)
-        refs = {remote.remote(c): i for i, c in enumerate(chunks)}
+        if worlds > 1:  # one batched group per task
+            remote = ray.remote(num_cpus=max(1, threads))(run_group)
+            refs = {remote.remote([chunks[i] for i in members], worlds, threads or 1): members
+                    for members in _task_parts(chunks, worlds)}
+        else:  # one chunk per task, on one environment
+            remote = ray.remote(num_cpus=1)(run_chunk)
+            refs = {remote.remote(c): [i] for i, c in enumerate(chunks)}
         pending = list(refs)
         while pending:
             ready, pending = ray.wait(pending, num_returns=1)
             for r in ready:
-                done(refs[r], ray.get(r))
+                recs = ray.get(r)
+                if worlds > 1:
+                    for i, part in zip(refs[r], recs, strict=True):
+                        done(i, part)
+                else:
+                    done(refs[r][0], recs)
     finally:
         if started:
             ray.shutdown()

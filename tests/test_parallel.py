@@ -63,3 +63,23 @@ def test_ray_backend_gives_the_same_result():
     finally:
         ray.shutdown()
     assert remote == local
+
+
+def test_ray_backend_with_batched_worlds_gives_the_same_result():
+    """Fails if Ray tasks that each fly a batched group (--backend ray --worlds 3) give other
+    records than one environment at a time, or lose or reorder a chunk (two tasks, one with a
+    drifting airframe, cut into several parts)."""
+    import ray
+
+    chunks = [c for i, t in enumerate(("land_light", "land_moderate_drift"))
+              for c in parallel.split("dslpid", t, list(range(20 + i, 27 + i)), 3,
+                                      task_kwargs={"airframe": 2} if "drift" in t else None)]
+    assert len(parallel._task_parts(chunks, 3)) > 2  # noqa: SLF001 - the split under test
+    local = parallel.run_chunks(chunks)
+    ray.init(num_cpus=2, include_dashboard=False, logging_level="WARNING", log_to_driver=False)
+    try:
+        remote = parallel.run_chunks(chunks, backend="ray", worlds=3)
+    finally:
+        ray.shutdown()
+    assert remote == local
+

@@ -89,9 +89,10 @@ def add_backend_arguments(p, default_backend: str, what: str = "") -> None:
                         f"{default_backend}; results are identical")
     p.add_argument("--address", default=None,
                    help="Ray cluster address (default: start a local Ray instance)")
-    p.add_argument("--worlds", type=positive_int, default=VECTOR_WORLDS,
-                   help=f"with --backend vector: worlds stepped together (default "
-                        f"{VECTOR_WORLDS})")
+    p.add_argument("--worlds", type=positive_int, default=None,
+                   help=f"worlds stepped together: with --backend vector (default "
+                        f"{VECTOR_WORLDS}); with --backend ray, each Ray task then flies a "
+                        "batched group instead of one environment (default 1)")
     p.add_argument("--threads", type=positive_int, default=None,
                    help="with --backend vector: MuJoCo threads (default: one per CPU, or one "
                         "per worker with --workers)")
