@@ -95,6 +95,9 @@ def run_chunks(chunks: Sequence[EpisodeChunk], workers: int = 1, backend: str = 
 
     if worlds is not None and worlds < 1:
         raise ValueError(f"worlds must be at least 1, got {worlds}")
+    if worlds is not None and backend == "local":
+        raise ValueError("worlds (batched worlds) applies to the vector and ray backends, not "
+                         "to local (one environment per process)")
     if backend == "ray":
         _run_ray(chunks, address, done, worlds or 1, threads)
     elif backend == "vector":

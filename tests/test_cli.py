@@ -54,6 +54,12 @@ def test_eval_json_is_complete_and_byte_identical(tmp_path, capsys):
      "must be at least 1"),
     (["eval", "--agent", "dslpid", "--task", "land_calm", "--params", "nope"],
      "unknown parameter set 'nope'"),
+    (["eval", "--agent", "dslpid", "--task", "land_calm", "--backend", "local", "--worlds", "3"],
+     "--worlds applies to --backend vector or ray"),
+    (["bench", "--quick", "--address", "head:6379", "--out", "unused-bench-dir"],
+     "--address applies to --backend ray"),
+    (["eval", "--agent", "dslpid", "--task", "land_calm", "--backend", "mpi"],
+     "invalid choice: 'mpi'"),
 ])
 def test_bad_input_one_line_exit_2(args, needle):
     """Fails if bad input gives a traceback, a zero exit, or a message that does not say what

@@ -70,8 +70,10 @@ def run(args) -> int:
     from leaderboard.board import DEFAULT_ROOT, Board, LockTimeoutError
     from leaderboard.render import ranked
     from leaderboard.runner import AgentSpec, agent_context, make_environment, run_episodes
-    from suite.cli.common import CLIError, fmt_m, table
+    from suite.cli.common import CLIError, backend_options, fmt_m, table
     from suite.progress import Progress
+
+    spread = backend_options(args)
 
     t_start = time.perf_counter()
     if args.address and args.backend != "ray":
@@ -139,9 +141,7 @@ def run(args) -> int:
             mean = f"{1000 * sum(errs) / len(errs):.0f} mm" if errs else "-"
             bar.update(len(recs), note=f"{name} {chunk.task}: mean {mean}")
 
-        records = run_episodes(proto, spec, episodes, workers=args.workers, on_chunk=on_chunk,
-                               backend=args.backend, address=args.address,
-                               worlds=args.worlds, threads=args.threads or 0)
+        records = run_episodes(proto, spec, episodes, on_chunk=on_chunk, **spread)
         info = {"name": name, "description": baselines.describe(name), "source": "builtin"}
         doc = results.build(proto, info, records, tasks, quick=args.quick)
         doc["leaderboard"] = {"status": "verified", "how": "crazyland bench (run here)"}

@@ -96,3 +96,16 @@ def add_backend_arguments(p, default_backend: str, what: str = "") -> None:
     p.add_argument("--threads", type=positive_int, default=None,
                    help="with --backend vector: MuJoCo threads (default: one per CPU, or one "
                         "per worker with --workers)")
+
+
+def backend_options(args) -> dict:
+    """The run_chunks keyword arguments of :func:`add_backend_arguments`'s flags, checked
+    together (a bad combination is a CLIError naming the flags)."""
+    if args.worlds is not None and args.backend == "local":
+        raise CLIError("--worlds applies to --backend vector or ray, not local (one "
+                       "environment per process)")
+    if args.address is not None and args.backend != "ray":
+        raise CLIError("--address applies to --backend ray")
+    return {"workers": args.workers, "backend": args.backend, "address": args.address,
+            "worlds": args.worlds, "threads": args.threads or 0}
+

@@ -56,9 +56,11 @@ def summary_table(result: dict) -> str:
 def run(args) -> int:
     import baselines
     import suite
-    from suite.cli.common import CLIError
+    from suite.cli.common import CLIError, backend_options
     from suite.evaluation import evaluate_named
     from suite.io import write_json
+
+    spread = backend_options(args)
 
     if ("crazyflie", args.task) not in suite.ALL_TASKS:
         raise suite.UnknownTaskError(
@@ -82,8 +84,7 @@ def run(args) -> int:
     result = evaluate_named(args.agent, args.task, args.episodes, args.seed, context=ctx,
                             task_kwargs=kwargs, progress=not args.quiet,
                             agent_info={"description": baselines.describe(args.agent)},
-                            workers=args.workers, backend=args.backend, address=args.address,
-                            worlds=args.worlds, threads=args.threads or 0)
+                            **spread)
     print(summary_table(result))
     if args.json:
         write_json(args.json, result)

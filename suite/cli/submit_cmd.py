@@ -44,8 +44,10 @@ def run(args) -> int:
     from leaderboard import protocol as protocol_lib
     from leaderboard.board import DEFAULT_ROOT, Board, LockTimeoutError
     from leaderboard.submit import SubmissionRejected, submit_policy, submit_results
-    from suite.cli.common import CLIError
+    from suite.cli.common import CLIError, backend_options
     from suite.progress import Progress
+
+    spread = backend_options(args)
 
     if (args.file is None) == (args.policy is None):
         raise CLIError("give either a results FILE or --policy DIR (not both)")
@@ -70,9 +72,7 @@ def run(args) -> int:
                            enabled=not args.quiet)
             acc = submit_policy(args.policy, board, args.name, agent=args.agent,
                                 description=args.description, replace=args.replace,
-                                workers=args.workers, backend=args.backend,
-                                address=args.address, worlds=args.worlds,
-                                threads=args.threads or 0,
+                                **spread,
                                 on_chunk=lambda c, recs: bar.update(len(recs), note=c.task))
         bar.close()
     except SubmissionRejected as e:
