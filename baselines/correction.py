@@ -42,12 +42,42 @@ def euler_matrix(euler_rad) -> np.ndarray:
                      [-sp, cp * sr, cp * cr]])
 
 
+class _Corrector:
+    """One episode's live correction: the O(1) integrator and the reset's position (until the
+    first step, which the episode loop hands the reset's own observation again)."""
+
+    def __init__(self, model: ErrorModel):
+        self.live = IncrementalCorrection(model.rate)
+        self.first = None
+
+    def start(self, observation, who: str) -> None:
+        v = np.asarray(observation["velocity"], dtype=float)
+        if v.shape != (3,):
+            raise ValueError(f"{who} takes one world's observation at a reset, got velocity "
+                             f"{v.shape}")
+        self.live.reset(v, euler_matrix(observation["euler"]))
+        self.first = np.array(observation["position"], dtype=float)
+
+    def advance(self, position, velocity, euler, dt_s: float) -> None:
+        first, self.first = self.first, None
+        if first is None or not np.array_equal(first, position):  # not the reset's sample
+            self.live.update(np.asarray(velocity, dtype=float), euler_matrix(euler), dt_s)
+
+
+def _corrected(observation, error_m, rate_m_s) -> dict:
+    """The observation with the corrected belief: position + e, velocity + de/dt."""
+    out = dict(observation)
+    out["position"] = np.asarray(observation["position"]) + error_m
+    out["velocity"] = np.asarray(observation["velocity"]) + rate_m_s
+    return out
+
+
 class CorrectedAgent:
     """Wraps ``base`` so that it acts on the error model's corrected belief (module docstring).
 
     Single observations (dicts of (k,) arrays), as the landing tasks give; and batched like
     its base (``reset(obs, world=i)``, ``act(obs, worlds=rows)``, :mod:`suite.vector`) when
-    the base is batched.
+    the base is batched: one :class:`_Corrector` per world (key ``None``: the single path).
     """
 
     def __init__(self, base, model: ErrorModel, control_dt_s: float = DEFAULT_CONTROL_DT_S,
@@ -58,80 +88,51 @@ class CorrectedAgent:
         self.model = model
         self.control_dt_s = float(control_dt_s)
         self.name = name or f"{getattr(base, 'name', 'agent')}{SUFFIX}"
-        self.live = IncrementalCorrection(model.rate)
-        self._first = None  # position of the reset's observation, until the first act
-        self._worlds: dict[int, list] = {}  # batched: world -> [corrector, first position]
+        self._correctors: dict[int | None, _Corrector] = {None: _Corrector(model)}
 
-    def _corrected(self, observation) -> dict:
-        out = dict(observation)
-        out["position"] = np.asarray(observation["position"]) + self.live.error_m
-        out["velocity"] = np.asarray(observation["velocity"]) + self.live.rate_m_s
-        return out
+    @property
+    def live(self) -> IncrementalCorrection:
+        """The single path's live correction (``error_m``: predicted true minus believed)."""
+        return self._correctors[None].live
 
-    def reset(self, observation, world: int | None = None) -> None:
-        if world is not None:
-            return self._reset_world(observation, world)
-        v = np.asarray(observation["velocity"], dtype=float)
-        if v.shape != (3,):
-            raise ValueError(f"{self.name} takes single observations, got velocity {v.shape}")
-        self.live.reset(v, euler_matrix(observation["euler"]))
-        self._first = np.array(observation["position"], dtype=float)
-        self.base.reset(self._corrected(observation))
-
-    def act(self, observation, worlds=None):
-        """One control step. The episode loop hands the first ``act`` the reset's own
-        observation (suite.evaluation.run_episode): that sample is not integrated twice."""
-        if worlds is not None:
-            return self._act_worlds(observation, worlds)
-        first, self._first = self._first, None
-        if first is None or not np.array_equal(first, observation["position"]):
-            self.live.update(np.asarray(observation["velocity"], dtype=float),
-                             euler_matrix(observation["euler"]), self.control_dt_s)
-        return self.base.act(self._corrected(observation))
-
-    # ---- batched (suite.vector): one corrector per world, one call of a batched base ----
     @property
     def batched(self) -> bool:
         """Batched exactly when the wrapped agent is: the corrections run world by world (the
         same scalar maths as alone), the base acts once for all worlds."""
         return bool(getattr(self.base, "batched", False))
 
-    def _world_state(self, world: int) -> list:
-        if world not in self._worlds:
-            self._worlds[world] = [IncrementalCorrection(self.model.rate), None]
-        return self._worlds[world]
+    def _corrector(self, world: int | None) -> _Corrector:
+        if world not in self._correctors:
+            self._correctors[world] = _Corrector(self.model)
+        return self._correctors[world]
 
-    def _reset_world(self, observation, world: int) -> None:
-        state = self._world_state(world)
-        v = np.asarray(observation["velocity"], dtype=float)
-        if v.shape != (3,):
-            raise ValueError(f"{self.name}: reset takes one world's observation, got velocity "
-                             f"{v.shape}")
-        state[0].reset(v, euler_matrix(observation["euler"]))
-        state[1] = np.array(observation["position"], dtype=float)
-        one = dict(observation)
-        one["position"] = np.asarray(observation["position"]) + state[0].error_m
-        one["velocity"] = np.asarray(observation["velocity"]) + state[0].rate_m_s
-        self.base.reset(one, world=world)
+    def reset(self, observation, world: int | None = None) -> None:
+        c = self._corrector(world)
+        c.start(observation, self.name)
+        one = _corrected(observation, c.live.error_m, c.live.rate_m_s)
+        if world is None:
+            self.base.reset(one)
+        else:
+            self.base.reset(one, world=world)
 
-    def _act_worlds(self, observation, worlds):
+    def act(self, observation, worlds=None):
+        """One control step. The episode loop hands the first ``act`` the reset's own
+        observation (suite.evaluation.run_episode): that sample is not integrated twice."""
+        if worlds is None:
+            c = self._correctors[None]
+            c.advance(observation["position"], observation["velocity"], observation["euler"],
+                      self.control_dt_s)
+            return self.base.act(_corrected(observation, c.live.error_m, c.live.rate_m_s))
         worlds = np.asarray(worlds)
         pos = np.asarray(observation["position"])
         vel = np.asarray(observation["velocity"])
         eul = np.asarray(observation["euler"])
         err, rate = np.empty(pos.shape), np.empty(vel.shape)
         for k, i in enumerate(worlds):
-            state = self._world_state(int(i))
-            live, first = state
-            state[1] = None
-            if first is None or not np.array_equal(first, pos[k]):
-                live.update(np.asarray(vel[k], dtype=float), euler_matrix(eul[k]),
-                            self.control_dt_s)
-            err[k], rate[k] = live.error_m, live.rate_m_s
-        out = dict(observation)
-        out["position"] = pos + err
-        out["velocity"] = vel + rate
-        return self.base.act(out, worlds=worlds)
+            c = self._corrector(int(i))
+            c.advance(pos[k], vel[k], eul[k], self.control_dt_s)
+            err[k], rate[k] = c.live.error_m, c.live.rate_m_s
+        return self.base.act(_corrected(observation, err, rate), worlds=worlds)
 
     def describe(self) -> dict:
         return {"error_model": self.model.describe()}

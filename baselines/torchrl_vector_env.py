@@ -29,7 +29,7 @@ from torchrl.data import Bounded, Composite, Unbounded
 from torchrl.envs import EnvBase, TransformedEnv
 
 from baselines.sac.features import OBSERVATION_SHAPES, FeatureNorm
-from baselines.torchrl_env import INFO_KEYS, make_transform
+from baselines.torchrl_env import INFO_KEYS, default_norm, make_transform
 from suite import vector as vec_lib
 
 _SEED_HIGH = 2**31 - 1
@@ -63,9 +63,8 @@ class VectorLandingEnv(EnvBase):
 
     @property
     def norm(self) -> FeatureNorm:
-        """The feature normalisation of the task's airframe (as ``default_norm``)."""
-        return FeatureNorm.for_landing(self.vec.template.physics.params.hover_rotor_speed_rad_s,
-                                       self.vec.cfg.max_steps)
+        """The feature normalisation of the task's airframe (the one-world env's)."""
+        return default_norm(self.vec.template)
 
     def _set_seed(self, seed: int | None) -> None:
         self._rng = np.random.default_rng(seed)
@@ -79,11 +78,10 @@ class VectorLandingEnv(EnvBase):
         v = self.vec
         n = len(self.rows)
         err, landed = np.full(n, np.nan), np.zeros(n)
-        for i in range(n):
+        for i in np.nonzero(v.outcome != vec_lib._NONE)[0]:  # noqa: SLF001 - finished worlds
             m = v.metrics[i]
-            if m is not None:
-                err[i] = m.radial_error_m
-                landed[i] = float(m.outcome == "landed")
+            err[i] = m.radial_error_m
+            landed[i] = float(m.outcome == "landed")
         return {"episode_seed": torch.from_numpy(self.episode_seeds.copy()),
                 "radial_error_m": torch.from_numpy(err.astype(np.float32)),
                 "landed": torch.from_numpy(landed.astype(np.float32)),

@@ -199,8 +199,10 @@ class DriftingEstimator:
 
     def __init__(self, frame: Airframe):
         self.airframe = frame
-        self._gain = np.asarray(frame.velocity_gain_body, dtype=float)
-        self._drift = np.asarray(frame.drift_per_m_body, dtype=float)
+        # the airframe's gain and drift as nested lists: the scalar path of
+        # _velocity_error_parts, every inner-loop period
+        self._G = [[float(x) for x in row] for row in frame.velocity_gain_body]
+        self._d = [float(x) for x in frame.drift_per_m_body]
         self.position_m = np.zeros(3)
         self.velocity_m_s = np.zeros(3)
         self.quaternion = np.array([1.0, 0.0, 0.0, 0.0])
@@ -223,8 +225,10 @@ class DriftingEstimator:
         fr = self.airframe
         self.time_s += dt_s
         self.yaw_error_rad += fr.yaw_drift_rad_s * dt_s
-        rate = believed_velocity_error(truth.rotation, truth.velocity_m_s, self._gain,
-                                       self._drift, self.yaw_error_rad)
+        psi = self.yaw_error_rad
+        rate = np.array(_velocity_error_parts(truth.rotation.tolist(),
+                                              truth.velocity_m_s.tolist(), self._G, self._d,
+                                              math.cos(psi), math.sin(psi)))
         self.error_m = self.error_m + rate * dt_s
         if fr.random_walk_m_sqrt_s > 0.0:
             self.error_m += (fr.random_walk_m_sqrt_s * math.sqrt(dt_s)
@@ -271,8 +275,7 @@ class VectorDriftingEstimator:
         self.airframe = frame
         self._one = DriftingEstimator(frame)
         self.describe = self._one.describe
-        self._G = [list(r) for r in frame.velocity_gain_body]
-        self._d = list(frame.drift_per_m_body)
+        self._G, self._d = self._one._G, self._one._d  # noqa: SLF001 - the same airframe
         self.error = np.zeros((n, 3))
         self.yaw_error = np.zeros(n)
         self.time_s = np.zeros(n)

@@ -128,6 +128,11 @@ def vector_groups(chunks) -> list[list[int]]:
     return sorted(groups.values(), key=lambda m: -sum(len(chunks[i].seeds) for i in m))
 
 
+def _run_one_env(chunks: Sequence[EpisodeChunk]) -> list[list[dict]]:
+    """:func:`run_chunk` over chunks, records per chunk (the shape of :func:`run_group`)."""
+    return [run_chunk(c) for c in chunks]
+
+
 def run_group(chunks: Sequence[EpisodeChunk], worlds: int, threads: int) -> list[list[dict]]:
     """The chunks of one :func:`vector_groups` group on one VectorLanding of up to ``worlds``
     worlds (``threads`` MuJoCo threads, 0: one per CPU); records per chunk."""
@@ -206,23 +211,19 @@ def _run_ray(chunks, address, done, worlds: int = 1, threads: int = 0) -> None:
                  **kwargs)
         started = True
     try:
-        if worlds > 1:  # one batched group per task
+        if worlds > 1:  # a part of a batched group per task
             remote = ray.remote(num_cpus=max(1, threads))(run_group)
             refs = {remote.remote([chunks[i] for i in members], worlds, threads or 1): members
                     for members in _task_parts(chunks, worlds)}
         else:  # one chunk per task, on one environment
-            remote = ray.remote(num_cpus=1)(run_chunk)
-            refs = {remote.remote(c): [i] for i, c in enumerate(chunks)}
+            remote = ray.remote(num_cpus=1)(_run_one_env)
+            refs = {remote.remote([c]): [i] for i, c in enumerate(chunks)}
         pending = list(refs)
         while pending:
             ready, pending = ray.wait(pending, num_returns=1)
             for r in ready:
-                recs = ray.get(r)
-                if worlds > 1:
-                    for i, part in zip(refs[r], recs, strict=True):
-                        done(i, part)
-                else:
-                    done(refs[r][0], recs)
+                for i, recs in zip(refs[r], ray.get(r), strict=True):
+                    done(i, recs)
     finally:
         if started:
             ray.shutdown()
