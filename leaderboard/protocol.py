@@ -134,9 +134,6 @@ class Protocol:
     def all_episodes(self, tasks=None, quick: bool = False) -> list[Episode]:
         return [e for t in (tasks or self.task_names) for e in self.episodes(t, quick)]
 
-    def episode_key(self, task: str, seed: int, airframe: int | None) -> tuple:
-        return (task, int(seed), None if airframe is None else int(airframe))
-
     def replay_episode(self, tasks=None) -> Episode:
         """The episode every agent's replay shows: the protocol's, or the first selected task's."""
         tasks = list(tasks or self.task_names)

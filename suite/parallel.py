@@ -229,14 +229,6 @@ def _run_ray(chunks, address, done, worlds: int = 1, threads: int = 0) -> None:
             ray.shutdown()
 
 
-def default_workers() -> int:
-    """The number of CPUs this process may use."""
-    try:
-        return max(1, len(os.sched_getaffinity(0)))
-    except AttributeError:  # pragma: no cover - not Linux
-        return max(1, os.cpu_count() or 1)
-
-
 def chunk_count(n_seeds: int, workers: int) -> int:
     """How many chunks to cut a job into: one per worker (agents may have a set-up cost, such
     as a calibration, that is paid once per chunk)."""

@@ -40,14 +40,3 @@ def motor_lag_step(omega_rad_s, omega_cmd_rad_s, tau_s: float, dt_s: float) -> n
     tau = float(tau_s)
     w = np.asarray(omega_rad_s, dtype=float)
     return w + (np.asarray(omega_cmd_rad_s, dtype=float) - w) * (1.0 - np.exp(-dt_s / tau))
-
-
-def body_wrench(rotor_positions_body_m, thrusts_n, yaw_torques_nm) -> tuple[np.ndarray, np.ndarray]:
-    """Total force and torque (body frame, about the body origin) of the rotors."""
-    pos = np.asarray(rotor_positions_body_m, dtype=float)
-    t = np.asarray(thrusts_n, dtype=float)
-    forces = np.zeros((len(t), 3))
-    forces[:, 2] = t
-    torque = np.cross(pos, forces).sum(axis=0)
-    torque[2] += np.sum(yaw_torques_nm)
-    return forces.sum(axis=0), torque

@@ -94,11 +94,6 @@ class Design:
             self._cache[key] = out
         return out
 
-    def drop_tau(self, tau: float) -> None:
-        """Forget the cached features of one motor time constant (memory)."""
-        for k in [k for k in self._cache if len(k) >= 3 and k[-1] == tau and k[0] != "fixed"]:
-            del self._cache[k]
-
     def stack(self, spec: ModelSpec, flights, cache: bool = True):
         """X (M, 6, P), r0 = y - F0 (M, 6), flight index per row (M,)."""
         xs, rs, idx = [], [], []
