@@ -1,82 +1,29 @@
-"""Agents for the landing tasks, by name.
+"""Agents for the landing tasks, by name, and the built-in ones registered in one place.
 
-An agent has ``reset(observation)`` and ``act(observation) -> action``; observations are the
-task's dicts (single (k,) arrays, or batches (n, k)), actions the position difference (m).
-
-Agents are registered with :func:`register` (name, factory, description); a factory takes an
-:class:`AgentContext` (what the command line or a benchmark run knows: the task, the airframe,
-a checkpoint, an error-model file, a seed) and returns a fresh agent. Modules that define
-agents register them when imported; this package imports them below.
+``dslpid`` (:mod:`baselines.dslpid`) and ``sac`` (:mod:`baselines.sac`), and the ``+corr`` twin
+of each (:mod:`baselines.correction`): the twins are registered explicitly here. The registry
+itself is :mod:`baselines.registry`.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from dataclasses import dataclass, field
-from typing import Any
+from baselines import correction, dslpid, sac
+from baselines.dslpid import StraightToTarget
+from baselines.registry import (
+    AGENTS,
+    AgentContext,
+    AgentSpec,
+    UnknownAgentError,
+    agent_info,
+    describe,
+    make_agent,
+    register,
+)
 
+__all__ = ["AGENTS", "AgentContext", "AgentSpec", "StraightToTarget", "UnknownAgentError",
+           "agent_info", "describe", "make_agent", "register"]
 
-@dataclass(frozen=True)
-class AgentContext:
-    task: str | None = None
-    airframe: int | None = None
-    checkpoint: str | None = None
-    correction: str | None = None
-    seed: int = 0
-    options: dict[str, Any] = field(default_factory=dict)
-
-
-@dataclass(frozen=True)
-class AgentSpec:
-    name: str
-    factory: Callable[[AgentContext], object]
-    description: str
-    #: what a result file records about the agent in a context, beyond its name (optional)
-    info: Callable[[AgentContext], dict] | None = None
-
-
-AGENTS: dict[str, AgentSpec] = {}
-
-
-def register(name: str, factory: Callable[[AgentContext], object], description: str,
-             correctable: bool = True,
-             info: Callable[[AgentContext], dict] | None = None) -> None:
-    """Register an agent; unless ``correctable`` is false, also its live-corrected twin
-    ``<name>+corr`` (:mod:`baselines.correction`)."""
-    if name in AGENTS:
-        raise ValueError(f"agent {name!r} is registered twice")
-    AGENTS[name] = AgentSpec(name, factory, description, info)
-    if correctable:
-        from baselines import correction
-
-        correction.register_corrected(name)
-
-
-class UnknownAgentError(ValueError):
-    """An unknown agent name; the message lists the valid ones."""
-
-
-def make_agent(name: str, context: AgentContext | None = None):
-    if name not in AGENTS:
-        raise UnknownAgentError(f"unknown agent {name!r}; valid: {', '.join(AGENTS)}")
-    return AGENTS[name].factory(context or AgentContext())
-
-
-def agent_info(name: str, context: AgentContext | None = None) -> dict:
-    """What a result records about agent ``name`` in ``context`` (e.g. a +corr agent's error
-    model); empty for most agents."""
-    if name not in AGENTS:
-        raise UnknownAgentError(f"unknown agent {name!r}; valid: {', '.join(AGENTS)}")
-    spec = AGENTS[name]
-    return dict(spec.info(context or AgentContext())) if spec.info is not None else {}
-
-
-def describe(name: str) -> str:
-    return AGENTS[name].description
-
-
-# ---- built-in agents (each module registers its own) ----
-from baselines import dslpid as _dslpid  # noqa: E402,F401
-from baselines import sac as _sac  # noqa: E402,F401
-
-StraightToTarget = _dslpid.StraightToTarget
+register("dslpid", dslpid.make, dslpid.StraightToTarget.description)
+correction.register_corrected("dslpid")
+register("sac", sac.make, sac.DESCRIPTION)
+correction.register_corrected("sac")

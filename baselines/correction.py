@@ -16,7 +16,8 @@ alpha = 0.05; ``AgentContext.options`` keys ``flights``, ``basis`` (spherical | 
 ``N`` and ``alpha`` change it). On a drift-free task the drone's estimate is perfect and the
 calibration finds (almost) nothing to correct. Calibrations are cached per process.
 
-Every agent registered with :func:`baselines.register` gets its ``+corr`` twin automatically.
+``+corr`` twins are registered with :func:`register_corrected` (the built-in ones in
+:mod:`baselines`).
 """
 
 from __future__ import annotations
@@ -25,8 +26,16 @@ import math
 
 import numpy as np
 
-from baselines.error_model import Basis, ErrorModel, ErrorModelError, IncrementalCorrection
+from baselines.error_model import (
+    Basis,
+    ErrorModel,
+    ErrorModelError,
+    IncrementalCorrection,
+    protocol,
+)
 from baselines.error_model import load as load_model
+from baselines.registry import AGENTS, make_agent, register
+from suite import crazyflie, drift
 
 SUFFIX = "+corr"
 DEFAULT_CONTROL_DT_S = 0.02  # the landing tasks' 50 Hz
@@ -76,7 +85,7 @@ class CorrectedAgent:
     """Wraps ``base`` so that it acts on the error model's corrected belief (module docstring).
 
     Single observations (dicts of (k,) arrays), as the landing tasks give; and batched like
-    its base (``reset(obs, world=i)``, ``act(obs, worlds=rows)``, :mod:`suite.vector`) when
+    its base (``reset(obs, world=i)``, ``act(obs, worlds=rows)``, :mod:`suite.batched.vector`) when
     the base is batched: one :class:`_Corrector` per world (key ``None``: the single path).
     """
 
@@ -117,7 +126,7 @@ class CorrectedAgent:
 
     def act(self, observation, worlds=None):
         """One control step. The episode loop hands the first ``act`` the reset's own
-        observation (suite.evaluation.run_episode): that sample is not integrated twice."""
+        observation (suite.episode.run_episode): that sample is not integrated twice."""
         if worlds is None:
             c = self._correctors[None]
             c.advance(observation["position"], observation["velocity"], observation["euler"],
@@ -144,8 +153,6 @@ _CACHE: dict[tuple, ErrorModel] = {}
 
 def _task_airframe(context):
     """(is the task drifting, its airframe id) for an AgentContext."""
-    from suite import crazyflie, drift
-
     task = context.task
     if task is None:
         return None, context.airframe
@@ -167,9 +174,6 @@ def _option(options: dict, key: str, default, kind):
 
 def model_for(context) -> ErrorModel:
     """The error model a ``+corr`` agent uses in this context (module docstring)."""
-    from baselines.error_model import protocol
-    from suite import drift
-
     drifting, airframe = _task_airframe(context)
     if context.correction:
         model = load_model(context.correction)
@@ -203,9 +207,7 @@ def model_for(context) -> ErrorModel:
 
 # ---------------------------------------------------------------- registration
 def register_corrected(base_name: str) -> None:
-    """Register ``<base_name>+corr`` (called by :func:`baselines.register` for every agent)."""
-    from baselines import AGENTS, make_agent, register
-
+    """Registers ``<base_name>+corr``: agent ``<base_name>`` on the corrected belief."""
     name = base_name + SUFFIX
     if name in AGENTS:
         return
@@ -217,5 +219,5 @@ def register_corrected(base_name: str) -> None:
     register(name, factory,
              f"{base_name} on the belief corrected live by the spherical error model "
              f"(Saryazdi et al. Eq. 2-4; --correction MODEL.json, else calibrated first with "
-             f"M = 30 flights, N = 500)", correctable=False,
+             f"M = 30 flights, N = 500)",
              info=lambda context: {"error_model": model_for(context).describe()})

@@ -36,14 +36,6 @@ class StraightToTarget:
                                 - np.asarray(observation["position"]))
 
 
-def _make(context) -> StraightToTarget:  # noqa: ARG001 - needs nothing from the context
+def make(context) -> StraightToTarget:  # noqa: ARG001 - needs nothing from the context
+    """The ``dslpid`` agent (the context changes nothing)."""
     return StraightToTarget()
-
-
-def _register() -> None:
-    from baselines import register
-
-    register("dslpid", _make, StraightToTarget.description)
-
-
-_register()

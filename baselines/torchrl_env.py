@@ -134,10 +134,10 @@ def feature_norm(env) -> FeatureNorm:
 
 def seed_episode(env, seed: int) -> None:
     """Make the next reset start the episode of ``seed``, exactly as ``crazyland eval`` does
-    (``suite.evaluation.seed_environment``: a fresh ``RandomState(seed)`` for the task).
+    (``suite.episode.seed_environment``: a fresh ``RandomState(seed)`` for the task).
     torchrl's ``env.set_seed(seed)`` also seeds the task's generator but then resets once, so
     the episode after it is the second of that stream."""
-    from suite.evaluation import seed_environment
+    from suite.episode import seed_environment
 
     seed_environment(env.base_env._env, seed)  # noqa: SLF001 - the wrapped dm_control env
 

@@ -4,8 +4,9 @@
     td = env.rollout(500, policy)          # td.batch_size == (8, T)
 
 :class:`VectorLandingEnv` is a torchrl :class:`~torchrl.envs.EnvBase` with ``batch_size``
-``(n,)`` over :class:`suite.vector.VectorLanding`: one ``step`` flies one control step of all
-n worlds (``mujoco.batch`` with the C plugin, the vectorized firmware), one ``reset`` with a
+``(n,)`` over :class:`suite.batched.vector.VectorLanding`: one ``step`` flies one control
+step of all n worlds (``mujoco.batch`` with the C plugin, the vectorized firmware), one
+``reset`` with a
 ``"_reset"`` mask restarts only the finished worlds. It has the keys, shapes (with the leading
 world axis), dtypes and per-episode info entries of the one-world wrapper
 (:mod:`baselines.torchrl_env`), and takes the same transform (:func:`make_transform`), so the
@@ -30,7 +31,7 @@ from torchrl.envs import EnvBase, TransformedEnv
 
 from baselines.sac.features import OBSERVATION_SHAPES, FeatureNorm
 from baselines.torchrl_env import INFO_KEYS, default_norm, make_transform
-from suite import vector as vec_lib
+from suite.batched import vector as vec_lib
 
 _SEED_HIGH = 2**31 - 1
 

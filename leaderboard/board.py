@@ -19,8 +19,9 @@ import sys
 from contextlib import contextmanager
 from pathlib import Path
 
-from leaderboard import render, results
+from leaderboard import results
 from leaderboard.protocol import Protocol
+from leaderboard.render import pages as render
 
 DEFAULT_ROOT = Path(__file__).resolve().parent
 LOCK_TIMEOUT_S = 600.0

@@ -67,7 +67,7 @@ def machine() -> dict[str, Any]:
 
 
 def software() -> dict[str, str]:
-    from suite.evaluation import software_versions
+    from suite.versions import software_versions
 
     out = software_versions()
     try:
@@ -105,7 +105,8 @@ def aggregate(protocol: Protocol, episodes: list[dict], tasks) -> dict[str, Any]
 
 def build(protocol: Protocol, agent: dict[str, Any], episodes: list[dict], tasks,
           quick: bool = False) -> dict[str, Any]:
-    """A results document for ``episodes`` (records as :func:`leaderboard.runner.record`)."""
+    """A results document for ``episodes`` (records as
+    :func:`leaderboard.runner.episodes.record`)."""
     tasks = list(tasks)
     specs = [protocol.task(t) for t in tasks]
     complete = (not quick) and set(tasks) == set(protocol.task_names)

@@ -29,7 +29,7 @@ from typing import Any
 from leaderboard import policy, results, validate, verify
 from leaderboard.board import Board, EntryExistsError
 from leaderboard.results import ResultsError
-from leaderboard.runner import AgentSpec, agent_context, run_episodes
+from leaderboard.runner.episodes import AgentSpec, agent_context, run_episodes
 
 
 class SubmissionRejected(ValueError):
@@ -111,8 +111,8 @@ def submit_policy(folder: str | Path, board: Board, name: str, agent: str = "sac
                   address: str | None = None, worlds: int | None = None,
                   threads: int = 0) -> Accepted:
     """Evaluate a safetensors + manifest policy on the whole protocol here (``verified``);
-    ``backend`` and the rest as :func:`suite.parallel.run_chunks` (the records do not depend
-    on them)."""
+    ``backend`` and the rest as :func:`leaderboard.runner.backends.run_chunks` (the records do
+    not depend on them)."""
     import baselines
 
     proto = board.protocol

@@ -1,7 +1,7 @@
 """Re-running a sample of a results file's episodes: the simulator is deterministic.
 
 An episode's record depends only on (agent, task, seed, airframe) (see
-:mod:`leaderboard.runner`), so re-running it here must give the same outcome and the same
+:mod:`leaderboard.runner.episodes`), so re-running it here must give the same outcome and the same
 numbers; anything else means the file was not produced by that agent on this protocol. The
 sample is ``verification.sample_per_task`` episodes of every task, drawn by a generator that the
 submitter cannot predict (the operating system's entropy) unless a seed is given (tests).
@@ -14,7 +14,7 @@ from typing import Any
 
 from leaderboard.protocol import Episode, Protocol
 from leaderboard.results import ResultsError
-from leaderboard.runner import EPISODE_FIELDS, AgentSpec, run_episodes
+from leaderboard.runner.episodes import EPISODE_FIELDS, AgentSpec, run_episodes
 
 NUMERIC = ("radial_error_m", "landing_time_s", "touchdown_speed_m_s", "max_tilt_rad",
            "energy_j", "episode_return")

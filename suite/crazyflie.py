@@ -28,12 +28,16 @@ from __future__ import annotations
 
 import dataclasses
 
+from dm_control import mujoco as dm_mujoco
 from dm_control.rl import control
 from dm_control.utils import containers
 
+from suite import model as model_lib
 from suite import params as params_lib
 from suite.landing import Landing, LandingConfig
-from suite.physics import make_physics
+from suite.params import ParameterSet
+from suite.physics import Physics
+from suite.reference import ReferencePhysics
 
 SUITE = containers.TaggedTasks()
 
@@ -49,6 +53,17 @@ TASKS: dict[str, tuple[float, int]] = {
 #: drifting-airframe task name -> its drift-free twin (same wind; see :mod:`suite.drift`)
 DRIFT_TASKS: dict[str, str] = {f"{t}_drift": t for t in tuple(TASKS)}
 TASKS.update({d: TASKS[t] for d, t in DRIFT_TASKS.items()})
+
+
+
+def make_physics(params: ParameterSet, timestep_s: float = 0.002, variant: str = "full"):
+    """A Physics of the landing scene for a parameter set and model variant."""
+    cls = ReferencePhysics if variant == "reference" else Physics
+    m = model_lib.build_model(params, timestep_s=timestep_s, variant=variant)
+    physics = cls.from_model(dm_mujoco.wrapper.MjModel(m))
+    physics.params = params
+    physics.variant = variant
+    return physics
 
 
 def task_version(task_name: str) -> str:

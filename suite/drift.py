@@ -261,7 +261,7 @@ class DriftingEstimator:
                 "airframe_parameters": self.airframe.describe()}
 
     def vectorized(self, n: int) -> VectorDriftingEstimator:
-        """This airframe's estimator for n worlds (:mod:`suite.vector`), bit for bit."""
+        """This airframe's estimator for n worlds (:mod:`suite.batched.vector`), bit for bit."""
         return VectorDriftingEstimator(self.airframe, n)
 
 

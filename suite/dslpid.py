@@ -39,8 +39,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from suite import _quadrotor
+from suite.dynamics.rotations import mat_to_euler, quat_to_mat, wrap_angle
 from suite.params import RPM_TO_RAD_S, ParameterSet
-from suite.rotations import mat_to_euler, quat_to_mat, wrap_angle
 
 
 @dataclass(frozen=True)

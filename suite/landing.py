@@ -4,7 +4,7 @@ Episode
   The drone starts at rest and level, 1-2 m above the floor, up to 1 m (uniform over the disc)
   off the target horizontally, with a uniform random yaw; the target T is the pad's centre on
   the floor, (0, 0, 0). The task's wind intensity ``w_max`` (1/s) sets the vortices, drawn anew
-  every episode (:mod:`suite.wind`). Physics at 500 Hz; the agent acts at 50 Hz (10
+  every episode (:mod:`suite.dynamics.wind`). Physics at 500 Hz; the agent acts at 50 Hz (10
   substeps); the inner loop (the firmware: estimator and DSLPID) runs at 100 Hz, because the
   DSLPID attitude loop at 50 Hz falls into a limit cycle (0.47 rad/s RMS body-rate chatter in
   hover, measured), while at 100 Hz and above it settles.
@@ -53,11 +53,12 @@ from dataclasses import dataclass, replace
 import numpy as np
 from dm_control.suite import base
 
-from suite import rewards, wind
+from suite import rewards
 from suite.dslpid import DSLPIDControl
+from suite.dynamics import wind
+from suite.dynamics.rotations import euler_to_quat
 from suite.estimation import PerfectEstimator
 from suite.metrics import EpisodeMetrics
-from suite.rotations import euler_to_quat
 
 TARGET_M = np.zeros(3)
 

@@ -23,9 +23,9 @@ from dm_control import mujoco as dm_mujoco
 from suite import _quadrotor
 from suite import model as model_lib
 from suite import plugin as qs
-from suite import wind as wind_lib
+from suite.dynamics import wind as wind_lib
+from suite.dynamics.rotations import quat_to_mat
 from suite.params import ParameterSet
-from suite.rotations import quat_to_mat
 
 _STATE_SPEC = mujoco.mjtState.mjSTATE_INTEGRATION
 _DIVERGENCE_REASONS = {
@@ -293,16 +293,3 @@ class Physics(dm_mujoco.Physics):
     @property
     def effects(self) -> tuple[str, ...]:
         return tuple(sorted(self.params.effects)) if self.params else ()
-
-
-def make_physics(params: ParameterSet, timestep_s: float = 0.002, variant: str = "full"):
-    """A Physics of the landing scene for a parameter set and model variant."""
-    if variant == "reference":
-        from suite.reference import ReferencePhysics as cls
-    else:
-        cls = Physics
-    m = model_lib.build_model(params, timestep_s=timestep_s, variant=variant)
-    physics = cls.from_model(dm_mujoco.wrapper.MjModel(m))
-    physics.params = params
-    physics.variant = variant
-    return physics

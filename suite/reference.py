@@ -2,8 +2,9 @@
 
 It applies, every physics substep, exactly the forces the C plugin applies (rotor thrust and
 yaw torque, Eq. 5 drag on the air-relative velocity, Eq. 6-7 wind, ground effect), but from
-the pure functions of :mod:`suite.rotors`, :mod:`suite.drag`, :mod:`suite.wind` and
-:mod:`suite.ground_effect`, as one world-frame wrench on the centre of mass
+the pure functions of :mod:`suite.dynamics.rotors`, :mod:`suite.dynamics.drag`,
+:mod:`suite.dynamics.wind` and :mod:`suite.dynamics.ground_effect`, as one world-frame wrench
+on the centre of mass
 (``xfrc_applied``), between ``mj_step1`` and ``mj_step2``. The model is the ``reference``
 variant, whose plugin applies nothing. It is slow (Python per substep) and exists to check the
 fast path: tests fly whole episodes on both and compare.
@@ -14,11 +15,11 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from suite import drag as drag_lib
-from suite import ground_effect as ge_lib
-from suite import rotors as rotors_lib
+from suite.dynamics import drag as drag_lib
+from suite.dynamics import ground_effect as ge_lib
+from suite.dynamics import rotors as rotors_lib
+from suite.dynamics.rotations import mat_to_euler
 from suite.physics import Physics
-from suite.rotations import mat_to_euler
 
 
 class ReferencePhysics(Physics):

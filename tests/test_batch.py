@@ -6,8 +6,8 @@ import mujoco
 import numpy as np
 
 import suite
-from suite.batch import BatchPhysics, state_row
-from suite.evaluation import seed_environment
+from suite.batched.batch import BatchPhysics, state_row
+from suite.episode import seed_environment
 
 
 def test_batch_worlds_equal_single_simulations(nominal):

@@ -8,11 +8,11 @@ import sys
 
 import pytest
 
-from suite.cli import main
+from leaderboard.cli import main
 
 
 def run_cli(*args):
-    return subprocess.run([sys.executable, "-m", "suite.cli", *args], capture_output=True,
+    return subprocess.run([sys.executable, "-m", "leaderboard.cli", *args], capture_output=True,
                           text=True, timeout=300)
 
 

@@ -9,14 +9,14 @@ import pytest
 
 import baselines
 import suite
-from baselines import AgentContext, make_agent
+from baselines import AgentContext, correction, make_agent
 from baselines.correction import CorrectedAgent, euler_matrix, model_for
 from baselines.error_model import Basis, ErrorModel, ErrorModelError, calibrate, protocol, save
 from baselines.error_model.basis import Flight
+from leaderboard.cli import main
 from suite import drift
-from suite.cli import main
-from suite.evaluation import run_episode
-from suite.rotations import euler_to_quat, quat_to_mat
+from suite.dynamics.rotations import euler_to_quat, quat_to_mat
+from suite.episode import run_episode
 
 KNOWN_DRIFT = (0.06, -0.04, 0.0)  # m per m flown, body frame
 
@@ -83,7 +83,7 @@ def test_wrapper_hands_the_agent_the_corrected_belief_and_matches_reintegration(
 
 
 def test_euler_matrix_matches_the_project_rotations():
-    """Fails if the wrapper's fast rotation differs from suite.rotations (R = Rz Ry Rx)."""
+    """Fails if the wrapper's fast rotation differs from suite.dynamics.rotations (R = Rz Ry Rx)."""
     rng = np.random.default_rng(2)
     for _ in range(5):
         e = rng.uniform(-1.2, 1.2, 3)
@@ -104,6 +104,7 @@ def test_every_registered_agent_gets_a_corrected_twin():
             return np.zeros(3)
 
     baselines.register("probe-agent", lambda ctx: Probe(), "test agent")
+    correction.register_corrected("probe-agent")
     try:
         assert "probe-agent+corr" in baselines.AGENTS
         ctx = AgentContext(task="land_calm", options={"flights": 2, "N": 10})

@@ -7,7 +7,7 @@ import pytest
 
 import suite
 from baselines import make_agent
-from suite.evaluation import run_episode, seed_environment
+from suite.episode import run_episode, seed_environment
 
 
 @pytest.mark.parametrize("bad", [np.array([np.nan, 0, 0]), np.array([0, np.inf, 0]),

@@ -8,9 +8,9 @@ import mujoco
 import numpy as np
 import pytest
 
-from suite import drag, wind
-from suite.physics import make_physics
-from suite.rotations import euler_to_quat, quat_to_mat
+from suite.crazyflie import make_physics
+from suite.dynamics import drag, wind
+from suite.dynamics.rotations import euler_to_quat, quat_to_mat
 
 KXY, KZ = 9.1785e-7, 10.311e-7
 

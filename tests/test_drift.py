@@ -11,8 +11,8 @@ import pytest
 import suite
 from baselines import make_agent
 from suite import drift
-from suite.evaluation import run_episode, seed_environment
-from suite.rotations import quat_to_euler, quat_to_mat
+from suite.dynamics.rotations import quat_to_euler, quat_to_mat
+from suite.episode import run_episode, seed_environment
 
 
 def test_airframe_draw_is_deterministic_and_has_the_documented_sizes():

@@ -7,8 +7,8 @@ import pytest
 
 import suite
 from baselines import StraightToTarget
-from suite import perf
-from suite.evaluation import run_episode
+from leaderboard import perf
+from suite.episode import run_episode
 
 
 def test_hover_holds_one_metre(nominal):
@@ -22,8 +22,8 @@ def test_hover_holds_one_metre(nominal):
 def test_inner_loop_does_not_chatter(nominal):
     """Fails if the inner loop falls into a body-rate limit cycle in hover (as DSLPID does at
     50 Hz): body rates must settle below 0.01 rad/s."""
+    from suite.crazyflie import make_physics
     from suite.dslpid import DSLPIDControl
-    from suite.physics import make_physics
 
     physics = make_physics(nominal)
     ctrl = DSLPIDControl(nominal, 0.01)

@@ -25,7 +25,7 @@ from baselines.error_model import (
     save,
 )
 from baselines.error_model.model_file import from_json
-from suite.rotations import euler_to_quat, quat_to_mat
+from suite.dynamics.rotations import euler_to_quat, quat_to_mat
 
 
 # ---------------------------------------------------------------- synthetic flights

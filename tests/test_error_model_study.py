@@ -8,8 +8,9 @@ import numpy as np
 import pytest
 from test_error_model import synthetic_flight, with_end
 
-from baselines.error_model import Basis, LinearRate, residuals, study
-from suite.cli import main
+from baselines.error_model import Basis, LinearRate, residuals
+from leaderboard.cli import main
+from leaderboard.studies import intrinsic as study
 
 
 def test_reduction_and_mean_intervals():

@@ -8,8 +8,8 @@ import pytest
 import suite
 from baselines import make_agent
 from suite.dslpid import DSLPIDControl
-from suite.evaluation import seed_environment
-from suite.rotations import euler_to_quat
+from suite.dynamics.rotations import euler_to_quat
+from suite.episode import seed_environment
 
 
 def _trajectory(variant: str, task: str, seed: int, reference_controller: bool):

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from suite import ground_effect as ge
-from suite.physics import make_physics
+from suite.crazyflie import make_physics
+from suite.dynamics import ground_effect as ge
 
 COEFF, RP = 11.36859, 2.31348e-2
 

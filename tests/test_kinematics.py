@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from suite import _quadrotor
-from suite.rotations import euler_to_quat, mat_to_euler, quat_to_mat, tilt_angle
+from suite.dynamics.rotations import euler_to_quat, mat_to_euler, quat_to_mat, tilt_angle
 
 
 def test_c_kinematics_matches_numpy(rng):

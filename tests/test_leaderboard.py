@@ -10,11 +10,12 @@ import numpy as np
 import pytest
 
 from leaderboard import protocol as protocol_lib
-from leaderboard import render, results, stats, validate
+from leaderboard import results, stats, validate
 from leaderboard.board import Board
+from leaderboard.cli import main
+from leaderboard.render import pages as render
 from leaderboard.results import ResultsError
-from leaderboard.runner import AgentSpec, run_episodes
-from suite.cli import main
+from leaderboard.runner.episodes import AgentSpec, run_episodes
 
 SMALL = Path(__file__).parent / "data" / "protocol-small.json"
 

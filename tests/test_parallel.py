@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import pytest
 
-from suite import parallel
-from suite.evaluation import evaluate_named
+from leaderboard.runner import backends as parallel
+from leaderboard.runner.evaluate import evaluate_named
 
 
 def test_split_covers_the_seeds_in_order():

@@ -7,9 +7,9 @@ from rerun.chunk import RrdReader
 
 import baselines
 import suite
-from suite.cli import main
-from suite.evaluation import run_episode
-from suite.replay import record_episode, wind_grid
+from leaderboard.cli import main
+from leaderboard.replay import record_episode, wind_grid
+from suite.episode import run_episode
 
 
 def rows_per_entity(path) -> dict[str, int]:

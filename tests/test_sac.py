@@ -16,7 +16,7 @@ pytest.importorskip("torchrl")
 from baselines.sac import checkpoint as ckpt  # noqa: E402
 from baselines.sac.features import OBSERVATION_SHAPES  # noqa: E402
 from baselines.sac.policy import NumpyPolicy, SACAgent  # noqa: E402
-from suite.cli import main  # noqa: E402
+from leaderboard.cli import main  # noqa: E402
 
 TINY = """
 [env]
@@ -56,8 +56,26 @@ def tiny_run(tmp_path_factory):
     root = tmp_path_factory.mktemp("sac")
     (root / "tiny.toml").write_text(TINY)
     run = root / "run"
-    assert main(["train", "sac", "--config", str(root / "tiny.toml"), "--frames", "300",
-                 "--seed", "3", "--threads", "1", "-o", str(run), "--quiet"]) == 0
+    assert (
+        main(
+            [
+                "train",
+                "sac",
+                "--config",
+                str(root / "tiny.toml"),
+                "--frames",
+                "300",
+                "--seed",
+                "3",
+                "--threads",
+                "1",
+                "-o",
+                str(run),
+                "--quiet",
+            ]
+        )
+        == 0
+    )
     return root, run
 
 
@@ -76,8 +94,15 @@ def test_tiny_training_writes_a_complete_run(tiny_run):
     observation keys, action bounds, normalisation, network, command, seed, commit and file
     hashes, or if a checkpoint's policy does not load."""
     _, run = tiny_run
-    for name in ("config.json", "metrics.csv", "eval.csv", "summary.json", "checkpoints/LATEST",
-                 "best/manifest.json", "final/policy.safetensors"):
+    for name in (
+        "config.json",
+        "metrics.csv",
+        "eval.csv",
+        "summary.json",
+        "checkpoints/LATEST",
+        "best/manifest.json",
+        "final/policy.safetensors",
+    ):
         assert (run / name).is_file(), name
     summary = json.loads((run / "summary.json").read_text())
     assert summary["frames"] >= 300 and summary["updates"] > 0
@@ -101,9 +126,27 @@ def test_eval_with_a_checkpoint_is_deterministic(tiny_run, tmp_path):
     _, run = tiny_run
     out = [tmp_path / "a.json", tmp_path / "b.json"]
     for o in out:
-        assert main(["eval", "--agent", "sac", "--checkpoint", str(run / "final"), "--task",
-                     "land_moderate", "--episodes", "2", "--seed", "5", "--quiet", "--json",
-                     str(o)]) == 0
+        assert (
+            main(
+                [
+                    "eval",
+                    "--agent",
+                    "sac",
+                    "--checkpoint",
+                    str(run / "final"),
+                    "--task",
+                    "land_moderate",
+                    "--episodes",
+                    "2",
+                    "--seed",
+                    "5",
+                    "--quiet",
+                    "--json",
+                    str(o),
+                ]
+            )
+            == 0
+        )
     assert out[0].read_bytes() == out[1].read_bytes()
     assert json.loads(out[0].read_text())["episodes"] == 2
 
@@ -122,11 +165,13 @@ def test_numpy_and_torch_inference_agree(tiny_run):
     torch_policy = sac_policy(run / "final")
     obs = random_observations(64)
     steps = np.arange(64) * 7
-    td = TensorDict({k: torch.as_tensor(v, dtype=torch.float32) for k, v in obs.items()},
-                    batch_size=[64])
+    td = TensorDict(
+        {k: torch.as_tensor(v, dtype=torch.float32) for k, v in obs.items()}, batch_size=[64]
+    )
     td["step_count"] = torch.as_tensor(steps).reshape(64, 1)
-    td["observation"] = features({k: td[k] for k in [*obs, "step_count"]}, numpy_policy.norm,
-                                 xp=torch)
+    td["observation"] = features(
+        {k: td[k] for k in [*obs, "step_count"]}, numpy_policy.norm, xp=torch
+    )
     with torch.no_grad():
         a_torch = torch_policy(td)["action"].numpy()
     a_numpy = numpy_policy.act(obs, steps)
@@ -165,15 +210,38 @@ def test_resume_continues_from_the_last_checkpoint(tiny_run, tmp_path, capsys):
     copy = tmp_path / "run"
     shutil.copytree(run, copy)
     before = json.loads((copy / "summary.json").read_text())
-    args = ["train", "sac", "--config", str(root / "tiny.toml"), "--seed", "3", "--threads",
-            "1", "-o", str(copy), "--quiet"]
+    args = [
+        "train",
+        "sac",
+        "--config",
+        str(root / "tiny.toml"),
+        "--seed",
+        "3",
+        "--threads",
+        "1",
+        "-o",
+        str(copy),
+        "--quiet",
+    ]
     assert main([*args, "--frames", "450"]) == 0
     after = json.loads((copy / "summary.json").read_text())
     assert after["frames"] >= 450 and after["updates"] > before["updates"]
     eps = [int(r.split(",")[0]) for r in (copy / "metrics.csv").read_text().splitlines()[1:]]
     assert eps == list(range(1, len(eps) + 1)) and len(eps) == after["episodes"]
-    code, err = run_cli(capsys, "train", "sac", "--config", str(root / "tiny.toml"), "--seed",
-                        "4", "--frames", "500", "-o", str(copy), "--quiet")
+    code, err = run_cli(
+        capsys,
+        "train",
+        "sac",
+        "--config",
+        str(root / "tiny.toml"),
+        "--seed",
+        "4",
+        "--frames",
+        "500",
+        "-o",
+        str(copy),
+        "--quiet",
+    )
     assert code == 2 and "another config or seed" in err
 
 
@@ -201,19 +269,24 @@ def _broken_copy(run, tmp_path, how):
         blob = pickle.dumps({"layer0.weight": [1.0]})
         path.write_bytes(blob)
         man = json.loads((dst / ckpt.MANIFEST).read_text())
-        man["files"][ckpt.POLICY_FILE] = {"sha256": hashlib.sha256(blob).hexdigest(),
-                                          "bytes": len(blob)}
+        man["files"][ckpt.POLICY_FILE] = {
+            "sha256": hashlib.sha256(blob).hexdigest(),
+            "bytes": len(blob),
+        }
         (dst / ckpt.MANIFEST).write_text(json.dumps(man))
     return dst
 
 
-@pytest.mark.parametrize("how,needle", [
-    ("truncated", "truncated"),
-    ("tampered", "sha256 differs"),
-    ("manifest", "not valid JSON"),
-    ("mismatched", "mismatched"),
-    ("pickle", "not a readable safetensors file"),
-])
+@pytest.mark.parametrize(
+    "how,needle",
+    [
+        ("truncated", "truncated"),
+        ("tampered", "sha256 differs"),
+        ("manifest", "not valid JSON"),
+        ("mismatched", "mismatched"),
+        ("pickle", "not a readable safetensors file"),
+    ],
+)
 def test_broken_checkpoints_fail_cleanly(tiny_run, tmp_path, capsys, how, needle):
     """Fails if a truncated, tampered, half-written, mismatched or pickled checkpoint loads, or
     if `crazyland eval` reports it with anything but a one-line error naming the file and exit
@@ -222,8 +295,19 @@ def test_broken_checkpoints_fail_cleanly(tiny_run, tmp_path, capsys, how, needle
     bad = _broken_copy(run, tmp_path, how)
     with pytest.raises(ckpt.CheckpointError, match=needle):
         NumpyPolicy.load(bad)
-    code, err = run_cli(capsys, "eval", "--agent", "sac", "--checkpoint", str(bad), "--task",
-                        "land_calm", "--episodes", "1", "--quiet")
+    code, err = run_cli(
+        capsys,
+        "eval",
+        "--agent",
+        "sac",
+        "--checkpoint",
+        str(bad),
+        "--task",
+        "land_calm",
+        "--episodes",
+        "1",
+        "--quiet",
+    )
     assert code == 2, err
     assert err.count("\n") == 1 and needle in err and str(bad) in err
 
@@ -246,14 +330,30 @@ def test_config_errors_name_the_key_and_file(tmp_path, capsys):
     one line with exit code 2 (also through a real process: no traceback)."""
     bad = tmp_path / "bad.toml"
     bad.write_text("[optim]\nbatch_sise = 3\n")
-    r = subprocess.run([sys.executable, "-m", "suite.cli", "train", "sac", "--config", str(bad),
-                        "--frames", "10", "-o", str(tmp_path / "r")], capture_output=True,
-                       text=True, timeout=300)
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "leaderboard.cli",
+            "train",
+            "sac",
+            "--config",
+            str(bad),
+            "--frames",
+            "10",
+            "-o",
+            str(tmp_path / "r"),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert r.returncode == 2 and "optim.batch_sise" in r.stderr and str(bad) in r.stderr
     assert "Traceback" not in r.stderr
-    bad.write_text("[optim]\nlr = \"fast\"\n")
-    code, err = run_cli(capsys, "train", "sac", "--config", str(bad), "--frames", "10", "-o",
-                        str(tmp_path / "r"))
+    bad.write_text('[optim]\nlr = "fast"\n')
+    code, err = run_cli(
+        capsys, "train", "sac", "--config", str(bad), "--frames", "10", "-o", str(tmp_path / "r")
+    )
     assert code == 2 and "optim.lr" in err
 
 
@@ -268,9 +368,30 @@ def test_parallel_environments_train_reproducibly(tmp_path, kind):
     metrics = []
     for k in (1, 2):
         run = tmp_path / f"run{k}"
-        assert main(["train", "sac", "--config", str(tmp_path / "tiny.toml"), "--frames", "1200",
-                     "--seed", "5", "--threads", "1", "--envs", "2", "--env-kind", kind,
-                     "-o", str(run), "--quiet"]) == 0
+        assert (
+            main(
+                [
+                    "train",
+                    "sac",
+                    "--config",
+                    str(tmp_path / "tiny.toml"),
+                    "--frames",
+                    "1200",
+                    "--seed",
+                    "5",
+                    "--threads",
+                    "1",
+                    "--envs",
+                    "2",
+                    "--env-kind",
+                    kind,
+                    "-o",
+                    str(run),
+                    "--quiet",
+                ]
+            )
+            == 0
+        )
         summary = json.loads((run / "summary.json").read_text())
         assert summary["envs"] == 2 and summary["env_kind"] == kind
         assert summary["frames"] >= 1200

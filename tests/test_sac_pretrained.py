@@ -38,7 +38,7 @@ def test_shipped_policy_evaluates_deterministically_without_torch(tmp_path):
     code = (
         "import sys, json\n"
         "import baselines\n"
-        "from suite.evaluation import evaluate\n"
+        "from leaderboard.runner.evaluate import evaluate\n"
         "r = evaluate(baselines.make_agent('sac'), 'sac', 'land_strong', 2, seed=3,"
         " progress=False)\n"
         "assert 'torch' not in sys.modules, 'torch was imported'\n"

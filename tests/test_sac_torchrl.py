@@ -13,7 +13,7 @@ import baselines  # noqa: E402
 from baselines.sac.features import features  # noqa: E402
 from baselines.torchrl_env import feature_norm, make_torchrl_env, seed_episode  # noqa: E402
 from baselines.torchrl_policies import AgentPolicy, dslpid_policy, make_torchrl_policy  # noqa: E402
-from suite.evaluation import run_episode  # noqa: E402
+from suite.episode import run_episode  # noqa: E402
 
 
 def _rollout(env, policy):
@@ -94,7 +94,7 @@ def test_batched_torchrl_env_episodes_are_eval_episodes():
     import suite
     from baselines import make_agent
     from baselines.torchrl_vector_env import make_vector_torchrl_env
-    from suite.evaluation import run_episode
+    from suite.episode import run_episode
 
     env = make_vector_torchrl_env("land_strong", 4, seed=3)
     check_env_specs(env)

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 import suite
-from suite import wind
-from suite.evaluation import seed_environment
+from suite.dynamics import wind
+from suite.episode import seed_environment
 from suite.landing import LandingConfig
 
 

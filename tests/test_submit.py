@@ -16,7 +16,7 @@ import pytest
 from leaderboard import policy, results
 from leaderboard import protocol as protocol_lib
 from leaderboard.board import Board
-from suite.cli import main
+from leaderboard.cli import main
 
 SMALL = Path(__file__).parent / "data" / "protocol-small.json"
 
@@ -25,15 +25,19 @@ SMALL = Path(__file__).parent / "data" / "protocol-small.json"
 def bench_file(tmp_path_factory):
     """dslpid's results on the small test protocol, written by crazyland bench."""
     out = tmp_path_factory.mktemp("bench")
-    assert main(["bench", "--protocol", str(SMALL), "--out", str(out), "--quiet",
-                 "--no-replay"]) == 0
+    assert (
+        main(["bench", "--protocol", str(SMALL), "--out", str(out), "--quiet", "--no-replay"]) == 0
+    )
     return out / "results" / "dslpid.json"
 
 
 def snapshot(folder: Path) -> dict[str, str]:
     """Every file under ``folder`` (but the lock) with the sha256 of its bytes."""
-    return {str(p.relative_to(folder)): hashlib.sha256(p.read_bytes()).hexdigest()
-            for p in sorted(folder.rglob("*")) if p.is_file() and p.name != ".lock"}
+    return {
+        str(p.relative_to(folder)): hashlib.sha256(p.read_bytes()).hexdigest()
+        for p in sorted(folder.rglob("*"))
+        if p.is_file() and p.name != ".lock"
+    }
 
 
 def submit(*args) -> int:
@@ -86,35 +90,64 @@ def _tampered(doc: dict) -> dict:
 
 BAD = {
     "malformed JSON": (lambda d: None, "$: ", b'{"format": "crazyland-results-v1",'),
-    "wrong schema": (lambda d: d["episodes"][2].update(outcome="flew"), "$.episodes[2].outcome",
-                     None),
-    "wrong protocol version": (lambda d: d["protocol"].update(name="crazyland-v1", version=1),
-                               "$.protocol.name", None),
-    "missing task": (lambda d: (d.update(tasks=d["tasks"][:1]),
-                                d.update(episodes=[e for e in d["episodes"]
-                                                   if e["task"] == "land_calm"]),
-                                d.pop("summaries"), d.pop("aggregate")), "$.tasks", None),
-    "missing episode": (lambda d: (d["episodes"].pop(5), d.pop("summaries"), d.pop("aggregate")),
-                        "$.episodes", None),
+    "wrong schema": (
+        lambda d: d["episodes"][2].update(outcome="flew"),
+        "$.episodes[2].outcome",
+        None,
+    ),
+    "wrong protocol version": (
+        lambda d: d["protocol"].update(name="crazyland-v1", version=1),
+        "$.protocol.name",
+        None,
+    ),
+    "missing task": (
+        lambda d: (
+            d.update(tasks=d["tasks"][:1]),
+            d.update(episodes=[e for e in d["episodes"] if e["task"] == "land_calm"]),
+            d.pop("summaries"),
+            d.pop("aggregate"),
+        ),
+        "$.tasks",
+        None,
+    ),
+    "missing episode": (
+        lambda d: (d["episodes"].pop(5), d.pop("summaries"), d.pop("aggregate")),
+        "$.episodes",
+        None,
+    ),
     "wrong seed": (lambda d: d["episodes"][0].update(seed=7), "$.episodes[0]", None),
-    "number out of range": (lambda d: d["episodes"][1].update(landing_time_s=99.0),
-                            "$.episodes[1].landing_time_s", None),
-    "inconsistent error": (lambda d: d["episodes"][1].update(radial_error_m=0.001),
-                           "$.episodes[1].radial_error_m", None),
-    "summary not from the episodes": (lambda d: d["summaries"]["land_calm"].update(
-        radial_error_mean_m=0.001), "$.summaries.land_calm.radial_error_mean_m", None),
+    "number out of range": (
+        lambda d: d["episodes"][1].update(landing_time_s=99.0),
+        "$.episodes[1].landing_time_s",
+        None,
+    ),
+    "inconsistent error": (
+        lambda d: d["episodes"][1].update(radial_error_m=0.001),
+        "$.episodes[1].radial_error_m",
+        None,
+    ),
+    "summary not from the episodes": (
+        lambda d: d["summaries"]["land_calm"].update(radial_error_mean_m=0.001),
+        "$.summaries.land_calm.radial_error_mean_m",
+        None,
+    ),
     "quick run": (lambda d: d.update(quick=True), "$.quick", None),
-    "built-in name, external source": (lambda d: d["agent"].update(source="external"),
-                                       "$.agent.name", None),
-    "unregistered built-in": (lambda d: d["agent"].update(name="autopilot"), "$.agent.source",
-                              None),
+    "built-in name, external source": (
+        lambda d: d["agent"].update(source="external"),
+        "$.agent.name",
+        None,
+    ),
+    "unregistered built-in": (
+        lambda d: d["agent"].update(name="autopilot"),
+        "$.agent.source",
+        None,
+    ),
     "tampered numbers that do not reproduce": (_tampered, "does not reproduce", None),
 }
 
 
 @pytest.mark.parametrize("case", list(BAD))
-def test_bad_submission_is_rejected_and_changes_nothing(case, board, bench_file, tmp_path,
-                                                        capsys):
+def test_bad_submission_is_rejected_and_changes_nothing(case, board, bench_file, tmp_path, capsys):
     """Fails if a bad submission is accepted, if the message does not name the JSON path (or the
     re-run mismatch), if the exit code is not 2, or if any leaderboard file changed."""
     edit, needle, raw = BAD[case]
@@ -129,8 +162,9 @@ def test_bad_submission_is_rejected_and_changes_nothing(case, board, bench_file,
     before = snapshot(board)
     capsys.readouterr()
     # every episode re-run, so that the tampered task is surely in the sample
-    assert submit(str(path), "--leaderboard", str(board), "--replace",
-                  "--sample-per-task", "4") == 2
+    assert (
+        submit(str(path), "--leaderboard", str(board), "--replace", "--sample-per-task", "4") == 2
+    )
     err = capsys.readouterr().err
     assert "rejected" in err and needle in err, err
     assert snapshot(board) == before
@@ -158,8 +192,11 @@ def test_tampered_file_is_rejected_by_the_rerun(bench_file, tmp_path):
     path = tmp_path / "t.json"
     results.write(path, doc)
     board = Board(tmp_path / "lb", proto)
-    with pytest.raises(SubmissionRejected, match=r"\$\.episodes\[\d\]\.radial_error_m: does not "
-                                                 r"reproduce"):
+    with pytest.raises(
+        SubmissionRejected,
+        match=r"\$\.episodes\[\d\]\.radial_error_m: does not "
+        r"reproduce",
+    ):
         submit_results(path, board, per_task=4)
     assert not board.root.exists() or not any(board.results_dir.glob("*.json"))
 
@@ -181,10 +218,26 @@ def test_concurrent_submits_both_land_intact(board, bench_file, tmp_path):
         p = tmp_path / f"{name}.json"
         results.write(p, as_external(results.load(bench_file), name))
         files.append(p)
-    procs = [subprocess.Popen([sys.executable, "-m", "suite.cli", "submit", str(p), "--protocol",
-                               str(SMALL), "--leaderboard", str(board), "--quiet"],
-                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-             for p in files]
+    procs = [
+        subprocess.Popen(
+            [
+                sys.executable,
+                "-m",
+                "leaderboard.cli",
+                "submit",
+                str(p),
+                "--protocol",
+                str(SMALL),
+                "--leaderboard",
+                str(board),
+                "--quiet",
+            ],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
+        for p in files
+    ]
     outs = [p.communicate(timeout=300) for p in procs]
     assert [p.returncode for p in procs] == [0, 0, 0], outs
     names = {p.stem for p in (board / "results").glob("*.json")}
@@ -208,10 +261,23 @@ def test_a_held_lock_makes_a_submit_wait(board, bench_file, tmp_path):
     p = tmp_path / "delta.json"
     results.write(p, as_external(results.load(bench_file), "delta"))
     with FileLock(str(board / ".lock")):
-        proc = subprocess.Popen([sys.executable, "-m", "suite.cli", "submit", str(p),
-                                 "--protocol", str(SMALL), "--leaderboard", str(board),
-                                 "--quiet"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                                text=True)
+        proc = subprocess.Popen(
+            [
+                sys.executable,
+                "-m",
+                "leaderboard.cli",
+                "submit",
+                str(p),
+                "--protocol",
+                str(SMALL),
+                "--leaderboard",
+                str(board),
+                "--quiet",
+            ],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
         sel = selectors.DefaultSelector()
         sel.register(proc.stderr, selectors.EVENT_READ)
         assert sel.select(timeout=300), "the submission never said it waits for the lock"
@@ -240,10 +306,19 @@ def _policy_folder(root: Path, tensors: bytes | None = None, manifest: dict | No
     root.mkdir(parents=True, exist_ok=True)
     data = tensors if tensors is not None else save({"w": np.zeros((2, 3), np.float32)})
     (root / "policy.safetensors").write_bytes(data)
-    m = manifest if manifest is not None else {
-        "format": "crazyland-sac-policy-v1",
-        "files": {"policy.safetensors": {"sha256": hashlib.sha256(data).hexdigest(),
-                                         "bytes": len(data)}}}
+    m = (
+        manifest
+        if manifest is not None
+        else {
+            "format": "crazyland-sac-policy-v1",
+            "files": {
+                "policy.safetensors": {
+                    "sha256": hashlib.sha256(data).hexdigest(),
+                    "bytes": len(data),
+                }
+            },
+        }
+    )
     (root / "manifest.json").write_text(json.dumps(m))
     return root
 
@@ -254,8 +329,10 @@ def test_well_formed_policy_folder_passes_the_precheck(tmp_path):
     assert m["format"] == "crazyland-sac-policy-v1"
 
 
-@pytest.mark.parametrize("case", ["pickle", "torch zip", "bad manifest", "path escape",
-                                  "unlisted pickle", "header overflow"])
+@pytest.mark.parametrize(
+    "case",
+    ["pickle", "torch zip", "bad manifest", "path escape", "unlisted pickle", "header overflow"],
+)
 def test_bad_policy_folder_is_refused_unread(case, tmp_path, board, capsys):
     """Fails if a pickle disguised as a checkpoint (or a torch.save archive, a broken or escaping
     manifest, a forged header) is accepted, if anything gets unpickled (the marker file), if the
@@ -288,8 +365,19 @@ def test_bad_policy_folder_is_refused_unread(case, tmp_path, board, capsys):
         _policy_folder(folder, tensors=(10**9).to_bytes(8, "little") + b"{}")
         needle = "header length"
     before = snapshot(board)
-    assert submit("--policy", str(folder), "--name", "rogue", "--agent", "dslpid",
-                  "--leaderboard", str(board)) == 2
+    assert (
+        submit(
+            "--policy",
+            str(folder),
+            "--name",
+            "rogue",
+            "--agent",
+            "dslpid",
+            "--leaderboard",
+            str(board),
+        )
+        == 2
+    )
     err = capsys.readouterr().err
     assert needle in err, err
     assert not marker.exists()
@@ -300,8 +388,19 @@ def test_policy_needs_a_name_and_a_free_one(tmp_path, board, capsys):
     """Fails if --policy runs without --name, or under a built-in agent's name."""
     folder = _policy_folder(tmp_path / "pol")
     assert submit("--policy", str(folder), "--leaderboard", str(board)) == 2
-    assert submit("--policy", str(folder), "--name", "dslpid", "--agent", "dslpid",
-                  "--leaderboard", str(board)) == 2
+    assert (
+        submit(
+            "--policy",
+            str(folder),
+            "--name",
+            "dslpid",
+            "--agent",
+            "dslpid",
+            "--leaderboard",
+            str(board),
+        )
+        == 2
+    )
     assert "built-in agent's name" in capsys.readouterr().err
 
 
@@ -309,8 +408,24 @@ def test_policy_needs_a_name_and_a_free_one(tmp_path, board, capsys):
 def tiny_policy(tmp_path_factory):
     """A SAC policy from a few hundred frames of training (its quality does not matter here)."""
     run = tmp_path_factory.mktemp("sac")
-    assert main(["train", "sac", "--frames", "300", "--seed", "1", "--threads", "1", "-o",
-                 str(run), "--quiet"]) == 0
+    assert (
+        main(
+            [
+                "train",
+                "sac",
+                "--frames",
+                "300",
+                "--seed",
+                "1",
+                "--threads",
+                "1",
+                "-o",
+                str(run),
+                "--quiet",
+            ]
+        )
+        == 0
+    )
     return run / "final"
 
 
@@ -319,25 +434,29 @@ def test_policy_folder_is_evaluated_here_and_verified(tiny_policy, tmp_path):
     and entered as verified with its checkpoint's hashes, or if its records (evaluated on
     batched worlds, the default backend) differ from the built-in sac agent's with that
     checkpoint on the same episodes, one environment at a time."""
-    from leaderboard.runner import AgentSpec, run_episodes
+    from leaderboard.runner.episodes import AgentSpec, run_episodes
 
     root = tmp_path / "lb"
-    assert submit("--policy", str(tiny_policy), "--name", "my-sac", "--leaderboard",
-                  str(root)) == 0
+    assert submit("--policy", str(tiny_policy), "--name", "my-sac", "--leaderboard", str(root)) == 0
     doc = results.load(root / "results" / "my-sac.json")
     assert doc["leaderboard"]["status"] == "verified" and doc["agent"]["source"] == "policy"
     assert doc["agent"]["base_agent"] == "sac"
     manifest = json.loads((tiny_policy / "manifest.json").read_text())
-    assert doc["agent"]["checkpoint"]["sha256:policy.safetensors"] == \
-        manifest["files"]["policy.safetensors"]["sha256"]
+    assert (
+        doc["agent"]["checkpoint"]["sha256:policy.safetensors"]
+        == manifest["files"]["policy.safetensors"]["sha256"]
+    )
     proto = protocol_lib.load(SMALL)
-    builtin = run_episodes(proto, AgentSpec("sac", checkpoint=str(tiny_policy)),
-                           proto.all_episodes())
+    builtin = run_episodes(
+        proto, AgentSpec("sac", checkpoint=str(tiny_policy)), proto.all_episodes()
+    )
     assert doc["episodes"] == builtin
     assert "`my-sac` | verified |" in (root / "README.md").read_text()
     # a policy entry cannot be re-run from its results file alone: resubmitted, self-reported
     again = tmp_path / "again.json"
     results.write(again, doc)
     assert submit(str(again), "--leaderboard", str(tmp_path / "lb2")) == 0
-    assert results.load(tmp_path / "lb2" / "results" / "my-sac.json")["leaderboard"][
-        "status"] == "self-reported"
+    assert (
+        results.load(tmp_path / "lb2" / "results" / "my-sac.json")["leaderboard"]["status"]
+        == "self-reported"
+    )

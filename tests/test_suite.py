@@ -9,7 +9,7 @@ from dm_env import specs
 import suite
 from baselines import make_agent
 from suite import crazyflie
-from suite.evaluation import run_episode, seed_environment
+from suite.episode import run_episode, seed_environment
 from suite.rewards import landing_reward
 
 TASKS = [t for _, t in suite.ALL_TASKS]

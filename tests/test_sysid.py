@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 import suite
+from baselines.dslpid import StraightToTarget
 from suite import params as params_lib
 from suite.flightlog import simulated
 from suite.sysid import SysidConfig, SysidError, identify, paramset
@@ -35,7 +36,8 @@ def variant(tmp: Path, name: str, pattern: str, replacement: str) -> str:
 
 
 def fly_many(params: str | None, n: int = FLIGHTS):
-    return [simulated.fly("dslpid", "land_calm", seed, params=params) for seed in range(n)]
+    return [simulated.fly(StraightToTarget(), "land_calm", seed, params=params)
+            for seed in range(n)]
 
 
 @pytest.fixture(scope="module")

@@ -9,9 +9,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from leaderboard.cli import main
 from suite import flightlog
 from suite import params as params_lib
-from suite.cli import main
 from suite.flightlog import thrust_stand
 from suite.sysid import SysidConfig, identify, paramset
 from suite.sysid.motor_map import fit_thrust_stand

@@ -7,8 +7,8 @@ import pytest
 
 import suite
 from baselines import make_agent
-from suite.evaluation import run_episode
-from suite.vector import VectorLanding
+from suite.batched.vector import VectorLanding
+from suite.episode import run_episode
 
 
 @pytest.mark.parametrize("task,nworlds", [("land_extreme", 5), ("land_calm", 3)])
@@ -136,7 +136,7 @@ def test_vectorized_drift_estimator_equals_one_world_bit_for_bit():
     the one-world estimator's, over 200 updates of random tumbling states (all yaw errors,
     random walk on)."""
     from suite import drift
-    from suite.vector import Truth
+    from suite.batched.vector import Truth
 
     frame = drift.airframe(5)
     n, rng = 4, np.random.default_rng(1)

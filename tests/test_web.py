@@ -21,7 +21,7 @@ from pathlib import Path
 import pytest
 
 from leaderboard import results
-from suite.cli import main
+from leaderboard.cli import main
 
 SMALL = Path(__file__).parent / "data" / "protocol-small.json"
 BROWSERS = ("chromium", "chromium-browser", "google-chrome")

@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from suite import wind
-from suite.physics import make_physics
+from suite.crazyflie import make_physics
+from suite.dynamics import wind
 
 
 def test_peak_of_one_vortex_is_at_r():

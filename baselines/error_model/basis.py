@@ -42,7 +42,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from baselines.error_model.lattice import fibonacci_sphere
-from suite.rotations import euler_to_quat, quat_to_mat
+from suite.dynamics.rotations import euler_to_quat, quat_to_mat
 
 N_ELEMENTARY = 13
 SPEED_ROTATION = slice(0, 3)

@@ -77,7 +77,7 @@ def _flight(flight_id: str, dt_s: float, obs: list, truth: list, outcome: str,
 def record_flight(env, agent, seed: int, flight_id: str) -> tuple[Flight, dict]:
     """Fly one episode and return the drone's log as a :class:`Flight` (true landing point
     included; the true path too, for analysis only) and the episode record."""
-    from suite.evaluation import seed_environment
+    from suite.episode import seed_environment
 
     seed_environment(env, seed)
     ts = env.reset()
@@ -95,7 +95,7 @@ def record_flight(env, agent, seed: int, flight_id: str) -> tuple[Flight, dict]:
     return _flight(flight_id, dt, obs, truth, m.outcome, seed), rec
 
 
-#: worlds the calibration flights are flown on together (suite.vector; the flights are the
+#: worlds the calibration flights are flown on together (suite.batched.vector; the flights are the
 #: same as one at a time, bit for bit: tests/test_error_model.py)
 CALIBRATION_WORLDS = 32
 
@@ -109,7 +109,7 @@ def calibration_flights(airframe, flights: int = DEFAULT_FLIGHTS,
     Seeds are flown in order, as many at a time as are still missing (on batched worlds), and
     the first ``flights`` that land are kept: the same flights as flying one seed after the
     other and stopping at the ``flights``-th landing."""
-    from suite.vector import VectorLanding
+    from suite.batched.vector import VectorLanding
 
     if isinstance(flights, bool) or not isinstance(flights, (int, np.integer)) or flights < 1:
         raise ErrorModelError(f"the number of calibration flights must be >= 1, got {flights!r}")

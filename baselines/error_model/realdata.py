@@ -80,7 +80,7 @@ def from_log(log) -> RealFlight:
     truth = log.position_m[idx]
     q = log.stack("eqw", "eqx", "eqy", "eqz")[idx]
     q = q / np.linalg.norm(q, axis=1, keepdims=True)
-    from suite.rotations import quat_to_mat
+    from suite.dynamics.rotations import quat_to_mat
 
     floor = float(log.meta.get("floor_marker_height_m", 0.0) or 0.0)
     vicon_v = log.velocity_m_s

@@ -23,12 +23,3 @@ def make(context) -> object:
     from baselines.sac.policy import NumpyPolicy, SACAgent
 
     return SACAgent(NumpyPolicy.load(context.checkpoint or PRETRAINED))
-
-
-def _register() -> None:
-    from baselines import register
-
-    register("sac", make, DESCRIPTION)
-
-
-_register()

@@ -154,7 +154,7 @@ class SACAgent:
     """The crazyland agent around a :class:`NumpyPolicy` (deterministic). Its only state is the
     count of control steps since ``reset`` (the features' time input).
 
-    Batched (:mod:`suite.vector`): ``reset(obs, world=i)`` starts world i's episode and
+    Batched (:mod:`suite.batched.vector`): ``reset(obs, world=i)`` starts world i's episode and
     ``act(obs, worlds=rows)`` acts for the stacked observations of those worlds in one forward
     pass, each with its own step count; row k equals what world ``rows[k]`` alone would get."""
 

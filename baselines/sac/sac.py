@@ -68,7 +68,7 @@ def _software() -> dict:
     import tensordict
     import torchrl
 
-    from suite.evaluation import software_versions
+    from suite.versions import software_versions
 
     return {**software_versions(), "torch": torch.__version__, "torchrl": torchrl.__version__,
             "tensordict": tensordict.__version__}
@@ -197,7 +197,7 @@ class PeriodicEval:
 
     def __call__(self, policy: NumpyPolicy) -> dict[str, dict]:
         from baselines.sac.policy import SACAgent
-        from suite.evaluation import episode_seeds, run_episode
+        from suite.episode import episode_seeds, run_episode
 
         agent = SACAgent(policy)
         out = {}

@@ -1,7 +1,7 @@
 """Simulated flights in the flight-log schema (what ``crazyland fly`` writes).
 
-:func:`fly` runs one seeded episode of a landing task with an agent and records, at every tick
-of the drone's inner loop (100 Hz, the firmware's rate):
+:func:`fly` runs one seeded episode of a landing task with an agent object and records, at
+every tick of the drone's inner loop (100 Hz, the firmware's rate):
 
 - the truth: centre-of-mass position ``px..pz`` and velocity ``vx..vz`` (world), attitude
   ``qw..qz`` (body to world), body rates ``wx..wz``;
@@ -23,6 +23,9 @@ from typing import Any
 
 import numpy as np
 
+import suite
+from suite import crazyflie
+from suite.episode import run_episode
 from suite.flightlog.log import FlightLog, make
 from suite.params import RPM_TO_RAD_S
 
@@ -56,34 +59,40 @@ _NAMES = ("t px py pz qw qx qy qz vx vy vz wx wy wz rpm1 rpm2 rpm3 rpm4 rpm_actu
 _EXTRAS = {"rpm_actual1", "rpm_actual2", "rpm_actual3", "rpm_actual4", "floor_contact"}
 
 
-def fly(agent_name: str, task: str, seed: int, *, params: str | None = None,
-        task_kwargs: dict[str, Any] | None = None, agent_context=None) -> FlightLog:
-    """Fly one seeded episode and return its log (see the module docstring)."""
-    import baselines
-    import suite
-    from suite import crazyflie
-    from suite.evaluation import seed_environment
+def fly(agent, task: str, seed: int, *, agent_name: str | None = None,
+        params: str | None = None, task_kwargs: dict[str, Any] | None = None) -> FlightLog:
+    """Flies one seeded episode with ``agent`` and returns its log (see the module docstring).
 
+    Args:
+        agent: the agent object that flies (``reset``/``act``).
+        task: the landing task's name.
+        seed: the episode's task seed (:func:`suite.episode.run_episode`).
+        agent_name: what the log's metadata calls the agent (default: its ``name``).
+        params: the parameter set the simulator flies (name or path; default the task's).
+        task_kwargs: further task arguments.
+    """
     kwargs = dict(task_kwargs or {})
     if params is not None:
         kwargs["params"] = params
     env = suite.load("crazyflie", task, task_kwargs=kwargs)
-    context = agent_context or baselines.AgentContext(task=task, seed=seed)
-    agent = baselines.make_agent(agent_name, context)
-    seed_environment(env, seed)
-    ts = env.reset()
+    agent_name = agent_name or getattr(agent, "name", type(agent).__name__)
+    recorders: list[_Recorder] = []
+
+    def observe(env, timestep, action) -> None:  # noqa: ARG001 - the inner loop records
+        if action is None:  # after the reset: record every inner-loop tick from here on
+            recorder = _Recorder(env.task, env.physics.inner_loop)
+            env.physics.inner_loop = recorder
+            recorders.append(recorder)
+
+    metrics = run_episode(env, agent, seed, observer=observe)
     physics = env.physics
-    recorder = _Recorder(env.task, physics.inner_loop)
-    physics.inner_loop = recorder
-    agent.reset(ts.observation)
-    while not ts.last():
-        ts = env.step(agent.act(ts.observation))
+    recorder = recorders[0]
+    physics.inner_loop = recorder.hook
     recorder.record(physics)  # the state at the end (its input is not flown)
     data = np.array(recorder.rows)
     cols = {n: data[:, i] for i, n in enumerate(_NAMES) if n not in _EXTRAS}
     extras = {n: data[:, i] for i, n in enumerate(_NAMES) if n in _EXTRAS}
     p = physics.params
-    metrics = env.task.metrics.as_dict()
     meta = {
         "flight_id": f"{agent_name}-{task}-seed{seed}",
         "origin": "simulated",

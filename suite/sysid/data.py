@@ -22,8 +22,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from suite.dynamics.rotations import quat_to_mat
 from suite.flightlog import FlightLog
-from suite.rotations import quat_to_mat
 from suite.sysid.motor_map import MotorMap
 from suite.sysid.terms import State, Vehicle, make_state
 

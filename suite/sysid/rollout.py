@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from suite.rotations import quat_to_mat
+from suite.dynamics.rotations import quat_to_mat
 from suite.sysid.data import FlightData
 from suite.sysid.fit import ModelSpec
 from suite.sysid.terms import Vehicle, fixed_part, make_state

@@ -90,7 +90,7 @@ class Candidate:
 
 
 def _rest_com_height(p: params_lib.ParameterSet) -> float:
-    from suite.physics import make_physics
+    from suite.crazyflie import make_physics
 
     return float(make_physics(p).rest_height())
 

@@ -28,7 +28,7 @@ def catalogue() -> dict:
 
 
 def run(args) -> int:
-    from suite.cli.common import table
+    from leaderboard.cli.common import table
 
     cat = catalogue()
     if args.json:

@@ -1,6 +1,6 @@
 """The ``crazyland`` command line.
 
-Each subcommand is a module ``suite/cli/<name>_cmd.py`` with ``NAME``, ``HELP``,
+Each subcommand is a module ``leaderboard/cli/<name>_cmd.py`` with ``NAME``, ``HELP``,
 ``add_arguments(parser)`` and ``run(args) -> int``; every such module is a subcommand (found by
 file name), listed in the order of :data:`ORDER` and then alphabetically.
 
@@ -35,7 +35,7 @@ def build_parser() -> tuple[argparse.ArgumentParser, dict]:
     sub.required = True
     modules = {}
     for name in command_modules():
-        mod = importlib.import_module(f"suite.cli.{name}")
+        mod = importlib.import_module(f"leaderboard.cli.{name}")
         p = sub.add_parser(mod.NAME, help=mod.HELP, description=mod.HELP)
         mod.add_arguments(p)
         modules[mod.NAME] = mod
@@ -43,7 +43,7 @@ def build_parser() -> tuple[argparse.ArgumentParser, dict]:
 
 
 def main(argv=None) -> int:
-    from suite.cli.common import USER_ERRORS, error
+    from leaderboard.cli.common import USER_ERRORS, error
 
     parser, modules = build_parser()
     args = parser.parse_args(argv)

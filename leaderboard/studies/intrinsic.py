@@ -126,7 +126,7 @@ def _final_belief(env, agent) -> np.ndarray:
 def land(env, agent, seed: int) -> dict:
     """One evaluation landing: the episode record plus the horizontal error of the agent's
     final belief (true minus believed, corrected where the agent corrects)."""
-    from suite.evaluation import run_episode
+    from suite.episode import run_episode
 
     rec = run_episode(env, agent, seed)
     d = env.physics.position() - _final_belief(env, agent)

@@ -8,7 +8,7 @@ HELP = ("fly an agent on a task and write the flight log (Parquet or CSV, the sa
 
 
 def add_arguments(p) -> None:
-    from suite.cli.common import nonneg_int, positive_int
+    from leaderboard.cli.common import nonneg_int, positive_int
 
     p.add_argument("--agent", required=True, help="agent name (crazyland list)")
     p.add_argument("--task", required=True, help="task name (crazyland list)")
@@ -29,8 +29,8 @@ def run(args) -> int:
 
     import baselines
     import suite
+    from leaderboard.cli.common import CLIError
     from suite import flightlog
-    from suite.cli.common import CLIError
     from suite.flightlog import simulated
 
     if ("crazyflie", args.task) not in suite.ALL_TASKS:
@@ -53,7 +53,8 @@ def run(args) -> int:
                    for s in range(args.seed, args.seed + args.episodes)]
     for seed, path in targets:
         ctx = baselines.AgentContext(task=args.task, seed=seed)
-        log = simulated.fly(args.agent, args.task, seed, params=args.params, agent_context=ctx)
+        agent = baselines.make_agent(args.agent, ctx)
+        log = simulated.fly(agent, args.task, seed, agent_name=args.agent, params=args.params)
         flightlog.write(log, path)
         print(f"wrote {path} ({len(log)} samples, {log.t[-1]:.2f} s, "
               f"{log.meta['outcome']})")

@@ -8,7 +8,7 @@ HELP = ("measure in one run: bare MuJoCo steps/s, full-physics steps/s and their
 
 
 def add_arguments(p) -> None:
-    from suite.cli.common import positive_int
+    from leaderboard.cli.common import positive_int
 
     p.add_argument("--json", metavar="OUT", help="write the measurements as JSON")
     p.add_argument("--params", default="cf2x_pybullet", help="parameter set (default nominal)")
@@ -28,9 +28,9 @@ def add_arguments(p) -> None:
 
 
 def run(args) -> int:
+    from leaderboard import perf
+    from leaderboard.cli.common import table
     from suite import params as params_lib
-    from suite import perf
-    from suite.cli.common import table
     from suite.io import atomic_write_text, write_json
 
     if args.scaling:

@@ -32,7 +32,7 @@ def _positive_float(text: str) -> float:
 
 def add_arguments(p) -> None:
     from baselines.error_model import protocol
-    from suite.cli.common import nonneg_int, positive_int
+    from leaderboard.cli.common import nonneg_int, positive_int
 
     p.add_argument("--airframe", type=nonneg_int, required=True, help="airframe id (seed)")
     p.add_argument("--flights", type=positive_int, default=protocol.DEFAULT_FLIGHTS,
@@ -53,7 +53,7 @@ def run(args) -> int:
     import numpy as np
 
     from baselines.error_model import Basis, protocol, required_flights, save
-    from suite.cli.common import CLIError
+    from leaderboard.cli.common import CLIError
     from suite.progress import Progress
 
     n = 3 if args.model == "body3" else args.basis

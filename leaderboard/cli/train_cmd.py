@@ -9,7 +9,7 @@ ALGORITHMS = ("sac",)
 
 
 def add_arguments(p) -> None:
-    from suite.cli.common import nonneg_int, positive_int
+    from leaderboard.cli.common import nonneg_int, positive_int
 
     p.add_argument("algorithm", choices=ALGORITHMS, help="what to train")
     p.add_argument("--config", default=None,
@@ -36,7 +36,7 @@ def run(args) -> int:
     import shlex
     import warnings
 
-    from suite.cli.common import CLIError
+    from leaderboard.cli.common import CLIError
 
     try:
         import torch  # noqa: F401

@@ -21,8 +21,9 @@ from __future__ import annotations
 import math
 from html import escape
 
-from leaderboard import stats, svg
+from leaderboard import stats
 from leaderboard.protocol import Protocol
+from leaderboard.render import svg
 
 REFERENCE_AGENT = "dslpid"
 

@@ -20,7 +20,7 @@ PARTIAL_OUT = "bench-results"
 
 
 def add_arguments(p) -> None:
-    from suite.cli.common import add_backend_arguments
+    from leaderboard.cli.common import add_backend_arguments
 
     p.add_argument("--agents", default=None,
                    help="comma-separated agents (default: the protocol's built-in agents)")
@@ -46,7 +46,7 @@ def _split(text: str | None) -> list[str] | None:
         return None
     items = [t.strip() for t in text.split(",") if t.strip()]
     if not items:
-        from suite.cli.common import CLIError
+        from leaderboard.cli.common import CLIError
 
         raise CLIError("an empty list was given")
     return items
@@ -66,11 +66,12 @@ def run(args) -> int:
 
     import baselines
     from leaderboard import protocol as protocol_lib
-    from leaderboard import results, runner
+    from leaderboard import results
     from leaderboard.board import DEFAULT_ROOT, Board, LockTimeoutError
-    from leaderboard.render import ranked
-    from leaderboard.runner import AgentSpec, agent_context, make_environment, run_episodes
-    from suite.cli.common import CLIError, backend_options, fmt_m, table
+    from leaderboard.cli.common import CLIError, backend_options, fmt_m, table
+    from leaderboard.render.pages import ranked
+    from leaderboard.runner import episodes as runner
+    from leaderboard.runner.episodes import AgentSpec, agent_context, make_environment, run_episodes
     from suite.progress import Progress
 
     spread = backend_options(args)
@@ -146,7 +147,7 @@ def run(args) -> int:
         doc = results.build(proto, info, records, tasks, quick=args.quick)
         doc["leaderboard"] = {"status": "verified", "how": "crazyland bench (run here)"}
         if replay:
-            from suite.replay import record_episode
+            from leaderboard.replay import record_episode
 
             ep = proto.replay_episode(tasks)
             env = make_environment(ep.task, ep.airframe)

@@ -2,7 +2,7 @@
 
     crazyland intrinsic --json OUT.json [--out DIR] [--real-data DIR] [--quick]
 
-Runs :mod:`baselines.error_model.study` (see its docstring for every section): the reduction
+Runs :mod:`leaderboard.studies.intrinsic` (see its docstring for every section): the reduction
 of dslpid+corr against dslpid on the five drift tasks over 10 airframes x 20 landings with
 bootstrap intervals, the rich basis of part 4, the curves against M (1-60) and N (1-1000), the
 rank, the residual analysis, both modules on land_extreme_drift, the onboard cost, and the real
@@ -22,7 +22,7 @@ HELP = ("measure the intrinsic module: error-model reduction, curves in M and N,
 
 
 def add_arguments(p) -> None:
-    from suite.cli.common import positive_int
+    from leaderboard.cli.common import positive_int
 
     p.add_argument("--json", required=True, metavar="OUT", help="results JSON")
     p.add_argument("--out", default=None, metavar="DIR",
@@ -200,8 +200,8 @@ def write_outputs(result: dict, landings: list[dict], out_dir) -> list[str]:
 def run(args) -> int:
     from pathlib import Path
 
-    from baselines.error_model import study
-    from suite.cli.common import CLIError
+    from leaderboard.cli.common import CLIError
+    from leaderboard.studies import intrinsic as study
     from suite.io import write_json
     from suite.progress import Progress
 

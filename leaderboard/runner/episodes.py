@@ -1,13 +1,14 @@
 """Evaluating agents on protocol episodes, as independent chunks of work.
 
-The work is cut into :class:`suite.parallel.EpisodeChunk` s: consecutive seeds (at most
+The work is cut into :class:`leaderboard.runner.backends.EpisodeChunk` s: consecutive seeds (at most
 :data:`CHUNK_SEEDS`) of one agent on one task and airframe, each run by
-:func:`suite.parallel.run_chunk` (its own environment and agent; every episode starts from
-``RandomState(seed)``, :func:`suite.evaluation.run_episode`). A record therefore depends only
+:func:`leaderboard.runner.backends.run_chunk` (its own environment and agent; every episode
+starts from ``RandomState(seed)``, :func:`suite.episode.run_episode`). A record therefore
+depends only
 on (agent, task, seed, airframe), never on the chunking or the number of workers: a single
 episode re-run in a fresh process reproduces its record exactly (``crazyland submit`` relies on
 this; ``tests/test_leaderboard.py`` checks it). ``workers > 1`` spreads the chunks over local
-processes (:func:`suite.parallel.run_chunks`).
+processes (:func:`leaderboard.runner.backends.run_chunks`).
 """
 
 from __future__ import annotations
@@ -60,14 +61,14 @@ def make_environment(task: str, airframe: int | None):
 
 
 def record(task: str, airframe: int | None, rec: dict[str, Any]) -> dict[str, Any]:
-    """A results-v1 episode record from :func:`suite.evaluation.run_episode`'s record."""
+    """A results-v1 episode record from :func:`suite.episode.run_episode`'s record."""
     full = {"task": task, "airframe": None if airframe is None else int(airframe), **rec}
     return {k: full[k] for k in EPISODE_FIELDS}
 
 
 def chunks(protocol: Protocol, spec: AgentSpec, episodes: Iterable[Episode]) -> list:
     """Consecutive episodes of one task and airframe, at most CHUNK_SEEDS seeds each."""
-    from suite.parallel import EpisodeChunk
+    from leaderboard.runner.backends import EpisodeChunk
 
     groups: list[tuple[str, int | None, list[int]]] = []
     for e in episodes:
@@ -94,9 +95,10 @@ def run_episodes(protocol: Protocol, spec: AgentSpec, episodes: Iterable[Episode
     """Evaluate ``spec`` on ``episodes``; returns results-v1 records in the episodes' order.
 
     ``on_chunk(chunk, records)`` is called as each chunk finishes (progress bars); the backend
-    arguments are :func:`suite.parallel.run_chunks`'s (the records do not depend on them).
+    arguments are :func:`leaderboard.runner.backends.run_chunks`'s (the records do not depend
+    on them).
     """
-    from suite.parallel import run_chunks
+    from leaderboard.runner.backends import run_chunks
 
     work = chunks(protocol, spec, episodes)
 

@@ -17,7 +17,7 @@ HELP = "submit a results file or a policy folder to the leaderboard (validated, 
 
 
 def add_arguments(p) -> None:
-    from suite.cli.common import add_backend_arguments, nonneg_int
+    from leaderboard.cli.common import add_backend_arguments, nonneg_int
 
     p.add_argument("file", nargs="?", help="a results JSON (crazyland-results-v1)")
     p.add_argument("--policy", metavar="DIR",
@@ -43,8 +43,8 @@ def add_arguments(p) -> None:
 def run(args) -> int:
     from leaderboard import protocol as protocol_lib
     from leaderboard.board import DEFAULT_ROOT, Board, LockTimeoutError
+    from leaderboard.cli.common import CLIError, backend_options
     from leaderboard.submit import SubmissionRejected, submit_policy, submit_results
-    from suite.cli.common import CLIError, backend_options
     from suite.progress import Progress
 
     spread = backend_options(args)

@@ -21,7 +21,7 @@ def _positive_float(text: str) -> float:
 
 
 def add_arguments(p) -> None:
-    from suite.cli.common import int_at_least, nonneg_int
+    from leaderboard.cli.common import int_at_least, nonneg_int
 
     p.add_argument("logs", nargs="+", metavar="LOGS",
                    help="flight logs (.parquet/.csv, canonical or NanoBench) or folders of them")
@@ -56,9 +56,9 @@ def run(args) -> int:
     import time
     from pathlib import Path
 
+    from leaderboard.cli.common import CLIError, table
     from suite import flightlog
     from suite import params as params_lib
-    from suite.cli.common import CLIError, table
     from suite.flightlog import thrust_stand
     from suite.io import write_json
     from suite.sysid import SysidConfig, SysidError, identify, paramset, report

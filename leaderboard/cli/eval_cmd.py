@@ -7,7 +7,7 @@ HELP = "evaluate an agent on a task over seeded episodes (summary table, optiona
 
 
 def add_arguments(p) -> None:
-    from suite.cli.common import add_backend_arguments, nonneg_int, positive_int
+    from leaderboard.cli.common import add_backend_arguments, nonneg_int, positive_int
 
     p.add_argument("--agent", required=True, help="agent name (crazyland list)")
     p.add_argument("--task", required=True, help="task name (crazyland list)")
@@ -28,7 +28,7 @@ def add_arguments(p) -> None:
 
 
 def summary_table(result: dict) -> str:
-    from suite.cli.common import fmt_m, table
+    from leaderboard.cli.common import fmt_m, table
 
     s = result["summary"]
     rows = [
@@ -56,8 +56,8 @@ def summary_table(result: dict) -> str:
 def run(args) -> int:
     import baselines
     import suite
-    from suite.cli.common import CLIError, backend_options
-    from suite.evaluation import evaluate_named
+    from leaderboard.cli.common import CLIError, backend_options
+    from leaderboard.runner.evaluate import evaluate_named
     from suite.io import write_json
 
     spread = backend_options(args)

@@ -1,6 +1,6 @@
 """Visual replays of one episode as a rerun recording (.rrd, rerun-sdk 0.41).
 
-:func:`record_episode` runs the episode through :func:`suite.evaluation.run_episode` (so the
+:func:`record_episode` runs the episode through :func:`suite.episode.run_episode` (so the
 replay is exactly the evaluated episode, same record) with a :class:`Recorder` as its observer,
 and writes a .rrd that opens laid out (the blueprint is saved in the file).
 
@@ -88,7 +88,7 @@ def blueprint():
 
 
 class Recorder:
-    """An observer for :func:`suite.evaluation.run_episode` that logs every step to ``rec``."""
+    """An observer for :func:`suite.episode.run_episode` that logs every step to ``rec``."""
 
     def __init__(self, rec, agent, wind_every: int = 5, wind_scale_s: float = 0.15,
                  strip_every: int = 2):
@@ -225,11 +225,11 @@ def record_episode(env, agent, seed: int, path: str | os.PathLike, title: str,
     """Run one episode with ``agent`` in ``env`` and write its replay to ``path`` (.rrd).
 
     Written to a temporary file beside ``path`` and renamed when complete. Returns the
-    episode's record (as :func:`suite.evaluation.run_episode`).
+    episode's record (as :func:`suite.episode.run_episode`).
     """
     import rerun as rr
 
-    from suite.evaluation import run_episode
+    from suite.episode import run_episode
 
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)

@@ -76,8 +76,8 @@ def fmt_m(x, scale=1000.0, unit="mm", digits=1) -> str:
 
 def add_backend_arguments(p, default_backend: str, what: str = "") -> None:
     """--workers, --backend, --address, --worlds, --threads: how episodes are spread
-    (:func:`suite.parallel.run_chunks`; the records never depend on them)."""
-    from suite.parallel import BACKENDS, VECTOR_WORLDS
+    (:func:`leaderboard.runner.backends.run_chunks`; the records never depend on them)."""
+    from leaderboard.runner.backends import BACKENDS, VECTOR_WORLDS
 
     p.add_argument("--workers", type=positive_int, default=1,
                    help=f"worker processes{what} (default 1: this process; with the vector "

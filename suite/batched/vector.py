@@ -1,8 +1,9 @@
 """Many landing episodes at once: the landing task vectorized over the worlds of a batch.
 
 :class:`VectorLanding` runs the episodes of a seed list ``nworlds`` at a time on
-:class:`suite.batch.BatchPhysics` (MuJoCo's thread pool, the C plugin in every substep), with
-the firmware (belief update, motor cut-off, the C DSLPID) and the task's bookkeeping (reward,
+:class:`suite.batched.batch.BatchPhysics` (MuJoCo's thread pool, the C plugin in every
+substep), with the firmware (belief update, motor cut-off, the C DSLPID) and the task's
+bookkeeping (reward,
 termination, metrics) computed for all worlds with one numpy or C call each. When a world's
 episode ends, the next seed starts in it, so the batch stays full.
 
@@ -31,12 +32,12 @@ import numpy as np
 import suite
 from suite import _quadrotor, rewards
 from suite import plugin as qs
-from suite.batch import BatchPhysics
+from suite.batched.batch import BatchPhysics
 from suite.dslpid import DSLPIDControl
+from suite.dynamics.rotations import euler_to_quat
 from suite.landing import TARGET_M, sample_start
 from suite.metrics import EpisodeMetrics
 from suite.physics import _BAD_WARNINGS
-from suite.rotations import euler_to_quat
 
 _NONE, _LANDED, _CRASHED, _TIMEOUT, _DIVERGED = range(5)
 _OUTCOME = {_LANDED: "landed", _CRASHED: "crashed", _TIMEOUT: "timeout", _DIVERGED: "diverged"}

@@ -15,8 +15,9 @@ Backends:
            Ray is an optional extra (``pip install 'crazyland[cluster]'``); an actor-free
            design keeps the workers stateless, so any node can run any chunk.
 ``vector`` the chunks of each (agent, task, task arguments) pooled into one
-           :class:`suite.vector.VectorLanding` run of up to ``worlds`` worlds stepped together
-           on MuJoCo's thread pool (``threads``); with ``workers`` > 1 the groups are spread
+           :class:`suite.batched.vector.VectorLanding` run of up to ``worlds`` worlds stepped
+           together on MuJoCo's thread pool (``threads``); with ``workers`` > 1 the groups are
+           spread
            over that many local processes (one MuJoCo thread each unless ``threads`` says
            otherwise). The records equal the other backends'.
 """
@@ -51,7 +52,7 @@ def run_chunk(chunk: EpisodeChunk) -> list[dict]:
     """Run a chunk's episodes in this process (what every worker executes)."""
     import baselines
     import suite
-    from suite.evaluation import run_episode
+    from suite.episode import run_episode
 
     env = suite.load("crazyflie", chunk.task, task_kwargs=dict(chunk.task_kwargs))
     agent = baselines.make_agent(chunk.agent, chunk.context)
@@ -120,7 +121,7 @@ def run_chunks(chunks: Sequence[EpisodeChunk], workers: int = 1, backend: str = 
 
 def vector_groups(chunks) -> list[list[int]]:
     """Chunk indices pooled by (agent, task, task arguments, context): the chunks one
-    :class:`suite.vector.VectorLanding` run can take together, largest group first."""
+    :class:`suite.batched.vector.VectorLanding` run can take together, largest group first."""
     groups: dict[tuple, list[int]] = {}
     for i, c in enumerate(chunks):
         key = (c.agent, c.task, repr(sorted(c.task_kwargs.items())), repr(c.context))
@@ -137,7 +138,7 @@ def run_group(chunks: Sequence[EpisodeChunk], worlds: int, threads: int) -> list
     """The chunks of one :func:`vector_groups` group on one VectorLanding of up to ``worlds``
     worlds (``threads`` MuJoCo threads, 0: one per CPU); records per chunk."""
     import baselines
-    from suite.vector import VectorLanding
+    from suite.batched.vector import VectorLanding
 
     first = chunks[0]
     seeds = [s for c in chunks for s in c.seeds]

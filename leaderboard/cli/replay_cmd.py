@@ -15,7 +15,7 @@ HELP = "record one episode as a rerun replay (.rrd): pose, trajectories, wind, t
 
 
 def add_arguments(p) -> None:
-    from suite.cli.common import nonneg_int
+    from leaderboard.cli.common import nonneg_int
 
     p.add_argument("--agent", required=True, help="agent name (crazyland list)")
     p.add_argument("--task", required=True, help="task name (crazyland list)")
@@ -40,8 +40,8 @@ def run(args) -> int:
     import baselines
     import suite
     from leaderboard import protocol as protocol_lib
-    from leaderboard.runner import AgentSpec, agent_context, make_environment
-    from suite.cli.common import CLIError
+    from leaderboard.cli.common import CLIError
+    from leaderboard.runner.episodes import AgentSpec, agent_context, make_environment
 
     tasks = [t for _, t in suite.ALL_TASKS]
     if args.task not in tasks:
@@ -58,7 +58,7 @@ def run(args) -> int:
         import rerun  # noqa: F401
     except ImportError:
         raise CLIError("rerun-sdk is not installed: pip install -e '.[viz]'") from None
-    from suite.replay import record_episode
+    from leaderboard.replay import record_episode
 
     proto = protocol_lib.load()
     spec = AgentSpec(args.agent, checkpoint=args.checkpoint, correction=args.correction)

@@ -32,10 +32,10 @@ import numpy as np
 
 import suite
 from suite import params as params_lib
-from suite import wind as wind_lib
 from suite.dslpid import DSLPIDControl
-from suite.evaluation import run_episode
-from suite.physics import make_physics
+from suite.dynamics import wind as wind_lib
+from suite.episode import run_episode
+from suite.crazyflie import make_physics
 
 
 def _free_flight_loop(m, d, reset, steps: int) -> float:
@@ -184,7 +184,7 @@ def batch_rates(p: params_lib.ParameterSet, nworlds: int = 1024, nthread: int = 
                 steps: int = 200, repeats: int = 5) -> dict:
     """Aggregate substeps/s of ``nworlds`` worlds in free flight on mujoco.batch, bare model
     against full physics, on the same initial state (hover, 1 m up, extreme vortices)."""
-    from suite.batch import STATE_SPEC, BatchPhysics
+    from suite.batched.batch import STATE_SPEC, BatchPhysics
 
     out = {}
     runs = {"bare": [], "full": []}
@@ -228,15 +228,15 @@ def scaling(task: str = "land_extreme", worlds=(1, 4, 16, 64, 256, 1024, 4096),
             p: params_lib.ParameterSet | None = None) -> dict:
     """Throughput against the number of batched worlds and of worker processes.
 
-    * ``worlds``: ``dslpid`` landings on :class:`suite.vector.VectorLanding` with N worlds
+    * ``worlds``: ``dslpid`` landings on :class:`suite.batched.vector.VectorLanding` with N worlds
       (one episode per world), aggregate control steps/s and episodes/s, plus the raw batched
       full-physics rate (free flight) on the same N.
     * ``workers``: the single-environment path over N local worker processes
-      (:mod:`suite.parallel`), ``worker_episodes`` episodes.
+      (:mod:`leaderboard.runner.backends`), ``worker_episodes`` episodes.
     """
     from baselines import make_agent
-    from suite.evaluation import evaluate_named
-    from suite.vector import VectorLanding
+    from leaderboard.runner.evaluate import evaluate_named
+    from suite.batched.vector import VectorLanding
 
     p = p or params_lib.load(params_lib.NOMINAL)
     agent = make_agent("dslpid")
@@ -267,7 +267,7 @@ def scaling(task: str = "land_extreme", worlds=(1, 4, 16, 64, 256, 1024, 4096),
 
 def scaling_svg(result: dict) -> str:
     """A plot of :func:`scaling`'s control steps/s against log2(worlds) and workers."""
-    from leaderboard import svg
+    from leaderboard.render import svg
 
     rows = result["by_worlds"]
     xs = [math.log2(r["worlds"]) for r in rows]

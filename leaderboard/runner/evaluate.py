@@ -1,68 +1,22 @@
 """Evaluating an agent on a task: fixed seeds, per-episode records, a deterministic summary.
 
-Episode i of ``evaluate(..., seed=s)`` runs with task seed ``s + i``: the task's random
-generator is replaced by ``RandomState(s + i)`` before the reset (as torchrl's seeding does),
-so an episode's result depends only on its seed, never on the episodes before it. The result
-holds no times or host names: the same arguments give the same JSON, byte for byte.
+Episode i of ``evaluate(..., seed=s)`` runs with task seed ``s + i``
+(:func:`suite.episode.run_episode`). The result holds no times or host names: the same
+arguments give the same JSON, byte for byte.
 """
 
 from __future__ import annotations
 
 from typing import Any
 
-import mujoco
-import numpy as np
-
 import suite
 from suite import crazyflie
+from suite.episode import episode_seeds, run_episode
 from suite.metrics import summarize
 from suite.progress import Progress
+from suite.versions import software_versions
 
 FORMAT = "crazyland-eval-v1"
-
-
-def episode_seeds(seed: int, episodes: int) -> list[int]:
-    return [int(seed) + i for i in range(int(episodes))]
-
-
-def seed_environment(env, seed: int) -> None:
-    """Give the task a fresh generator for one episode."""
-    env.task._random = np.random.RandomState(int(seed))  # noqa: SLF001 - dm_control's field
-
-
-def run_episode(env, agent, seed: int, observer=None) -> dict[str, Any]:
-    """Run one episode to its end; returns the per-episode record.
-
-    ``observer(env, timestep, action)``, when given, is called after the reset (action None)
-    and after every step, with the action that made it (replays record through it); it must
-    not change the environment or the agent.
-    """
-    seed_environment(env, seed)
-    ts = env.reset()
-    agent.reset(ts.observation)
-    if observer is not None:
-        observer(env, ts, None)
-    while not ts.last():
-        action = agent.act(ts.observation)
-        ts = env.step(action)
-        if observer is not None:
-            observer(env, ts, action)
-    rec = env.task.metrics.as_dict()
-    rec["seed"] = int(seed)
-    return rec
-
-
-def software_versions() -> dict[str, str]:
-    from importlib import metadata
-
-    def version(dist: str) -> str:
-        try:
-            return metadata.version(dist)
-        except metadata.PackageNotFoundError:  # pragma: no cover - a bare checkout
-            return "unknown"
-
-    return {"crazyland": version("crazyland"), "mujoco": mujoco.__version__,
-            "dm_control": version("dm-control"), "numpy": np.__version__}
 
 
 def task_info(task_name: str, env) -> dict[str, Any]:
@@ -102,8 +56,9 @@ def evaluate_named(agent_name: str, task_name: str, episodes: int, seed: int = 0
                    address: str | None = None, worlds: int | None = None,
                    threads: int = 0) -> dict[str, Any]:
     """Evaluate a registered agent, its episodes spread over ``workers`` processes or a Ray
-    cluster (:mod:`suite.parallel`); the result is the same for any workers and backend."""
-    from suite import parallel
+    cluster (:mod:`leaderboard.runner.backends`); the result is the same for any workers and
+    backend."""
+    from leaderboard.runner import backends as parallel
 
     if episodes < 1:
         raise ValueError(f"episodes must be at least 1, got {episodes}")
@@ -111,7 +66,7 @@ def evaluate_named(agent_name: str, task_name: str, episodes: int, seed: int = 0
 
     # what the agent is built from in this context (e.g. a +corr agent's error model)
     agent_info = {**(agent_info or {}), **baselines.agent_info(agent_name, context)}
-    seeds = episode_seeds(seed, episodes)
+    seeds = list(episode_seeds(seed, episodes))
     chunks = parallel.split(agent_name, task_name, seeds,
                             parallel.chunk_count(episodes, workers if backend == "local"
                                                  else max(workers, 2)),

@@ -1,0 +1,7 @@
+"""``python -m leaderboard.cli`` is ``crazyland``."""
+
+import sys
+
+from leaderboard.cli import main
+
+sys.exit(main())

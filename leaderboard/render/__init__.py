@@ -1,0 +1,2 @@
+"""The leaderboard's generated pages: ``pages`` (README.md and index.html) and ``svg`` (the
+inline SVG plots)."""
