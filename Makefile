@@ -32,6 +32,9 @@ test-slow: $(STAMP)
 
 lint: $(STAMP)
 	$(BIN)/ruff check .
+	$(BIN)/ruff format --check .
+	$(BIN)/lint-imports --no-cache
+	$(BIN)/python .ci/archmetrics.py --check
 
 perf: $(STAMP)
 	$(BIN)/crazyland perf --json bench-results/perf.json

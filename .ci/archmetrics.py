@@ -1,7 +1,8 @@
 """Prints the house's architecture figures: import circles, upward imports, project imports
 inside functions, the longest functions and the lines of code of the three packages.
 
-Run from the repository root: ``python .ci/archmetrics.py [--json OUT]``. An import statement
+Run from the repository root: ``python .ci/archmetrics.py [--json OUT] [--check]``; with
+``--check`` it exits 1 when there is an import circle or an upward import. An import statement
 inside a function counts once per imported project module.
 """
 
@@ -150,6 +151,9 @@ def main(argv: list[str]) -> int:
     if "--json" in argv:
         Path(argv[argv.index("--json") + 1]).write_text(text + "\n")
     print(text)
+    if "--check" in argv and (result["import_circles"] or result["upward_imports"]):
+        print("architecture check failed: import circles or upward imports", file=sys.stderr)
+        return 1
     return 0
 
 

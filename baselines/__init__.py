@@ -20,8 +20,17 @@ from baselines.registry import (
     register,
 )
 
-__all__ = ["AGENTS", "AgentContext", "AgentSpec", "StraightToTarget", "UnknownAgentError",
-           "agent_info", "describe", "make_agent", "register"]
+__all__ = [
+    "AGENTS",
+    "AgentContext",
+    "AgentSpec",
+    "StraightToTarget",
+    "UnknownAgentError",
+    "agent_info",
+    "describe",
+    "make_agent",
+    "register",
+]
 
 register("dslpid", dslpid.make, dslpid.StraightToTarget.description)
 correction.register_corrected("dslpid")

@@ -44,11 +44,21 @@ DEFAULT_CONTROL_DT_S = 0.02  # the landing tasks' 50 Hz
 def euler_matrix(euler_rad) -> np.ndarray:
     """Body-to-world rotation of roll, pitch, yaw (R = Rz Ry Rx), scalar maths (fast)."""
     r, p, y = float(euler_rad[0]), float(euler_rad[1]), float(euler_rad[2])
-    cr, sr, cp, sp, cy, sy = math.cos(r), math.sin(r), math.cos(p), math.sin(p), \
-        math.cos(y), math.sin(y)
-    return np.array([[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
-                     [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
-                     [-sp, cp * sr, cp * cr]])
+    cr, sr, cp, sp, cy, sy = (
+        math.cos(r),
+        math.sin(r),
+        math.cos(p),
+        math.sin(p),
+        math.cos(y),
+        math.sin(y),
+    )
+    return np.array(
+        [
+            [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+            [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+            [-sp, cp * sr, cp * cr],
+        ]
+    )
 
 
 class _Corrector:
@@ -62,8 +72,9 @@ class _Corrector:
     def start(self, observation, who: str) -> None:
         v = np.asarray(observation["velocity"], dtype=float)
         if v.shape != (3,):
-            raise ValueError(f"{who} takes one world's observation at a reset, got velocity "
-                             f"{v.shape}")
+            raise ValueError(
+                f"{who} takes one world's observation at a reset, got velocity {v.shape}"
+            )
         self.live.reset(v, euler_matrix(observation["euler"]))
         self.first = np.array(observation["position"], dtype=float)
 
@@ -89,8 +100,13 @@ class CorrectedAgent:
     the base is batched: one :class:`_Corrector` per world (key ``None``: the single path).
     """
 
-    def __init__(self, base, model: ErrorModel, control_dt_s: float = DEFAULT_CONTROL_DT_S,
-                 name: str | None = None):
+    def __init__(
+        self,
+        base,
+        model: ErrorModel,
+        control_dt_s: float = DEFAULT_CONTROL_DT_S,
+        name: str | None = None,
+    ):
         if not (math.isfinite(control_dt_s) and control_dt_s > 0):
             raise ValueError(f"control_dt_s must be > 0, got {control_dt_s}")
         self.base = base
@@ -129,8 +145,12 @@ class CorrectedAgent:
         observation (suite.episode.run_episode): that sample is not integrated twice."""
         if worlds is None:
             c = self._correctors[None]
-            c.advance(observation["position"], observation["velocity"], observation["euler"],
-                      self.control_dt_s)
+            c.advance(
+                observation["position"],
+                observation["velocity"],
+                observation["euler"],
+                self.control_dt_s,
+            )
             return self.base.act(_corrected(observation, c.live.error_m, c.live.rate_m_s))
         worlds = np.asarray(worlds)
         pos = np.asarray(observation["position"])
@@ -178,22 +198,29 @@ def model_for(context) -> ErrorModel:
     if context.correction:
         model = load_model(context.correction)
         if model.airframe is not None and airframe is not None and model.airframe != airframe:
-            raise ErrorModelError(f"{context.correction}: the error model was calibrated for "
-                                  f"airframe {model.airframe}, but the task flies airframe "
-                                  f"{airframe}")
+            raise ErrorModelError(
+                f"{context.correction}: the error model was calibrated for "
+                f"airframe {model.airframe}, but the task flies airframe "
+                f"{airframe}"
+            )
         if model.airframe is not None and drifting is False:
-            raise ErrorModelError(f"{context.correction}: the error model was calibrated for "
-                                  f"airframe {model.airframe}, but task {context.task!r} has a "
-                                  "perfect estimate (no drifting airframe)")
+            raise ErrorModelError(
+                f"{context.correction}: the error model was calibrated for "
+                f"airframe {model.airframe}, but task {context.task!r} has a "
+                "perfect estimate (no drifting airframe)"
+            )
         return model
     if context.task is None:
-        raise ErrorModelError("a +corr agent needs an error model (--correction MODEL.json) or "
-                              "a task and airframe to calibrate for")
+        raise ErrorModelError(
+            "a +corr agent needs an error model (--correction MODEL.json) or "
+            "a task and airframe to calibrate for"
+        )
     opts = dict(context.options or {})
     unknown = sorted(set(opts) - {"flights", "basis", "N", "alpha"})
     if unknown:
-        raise ErrorModelError(f"unknown correction option(s) {', '.join(unknown)}; valid: "
-                              "flights, basis, N, alpha")
+        raise ErrorModelError(
+            f"unknown correction option(s) {', '.join(unknown)}; valid: flights, basis, N, alpha"
+        )
     kind = str(opts.get("basis", "spherical"))
     n = 3 if kind == "body3" else _option(opts, "N", protocol.DEFAULT_N, int)
     basis = Basis(kind, n, _option(opts, "alpha", protocol.DEFAULT_ALPHA, float))
@@ -216,8 +243,11 @@ def register_corrected(base_name: str) -> None:
         model = model_for(context)
         return CorrectedAgent(make_agent(base_name, context), model, name=name)
 
-    register(name, factory,
-             f"{base_name} on the belief corrected live by the spherical error model "
-             f"(Saryazdi et al. Eq. 2-4; --correction MODEL.json, else calibrated first with "
-             f"M = 30 flights, N = 500)",
-             info=lambda context: {"error_model": model_for(context).describe()})
+    register(
+        name,
+        factory,
+        f"{base_name} on the belief corrected live by the spherical error model "
+        f"(Saryazdi et al. Eq. 2-4; --correction MODEL.json, else calibrated first with "
+        f"M = 30 flights, N = 500)",
+        info=lambda context: {"error_model": model_for(context).describe()},
+    )

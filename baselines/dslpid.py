@@ -20,8 +20,10 @@ class StraightToTarget:
 
     name = "dslpid"
     batched = True  # row i of a batch is exactly the single-world action (elementwise maths)
-    description = ("Straight to the target through the DSLPID inner loop, halving the remaining "
-                   "believed distance at every control step (the paper's deterministic baseline)")
+    description = (
+        "Straight to the target through the DSLPID inner loop, halving the remaining "
+        "believed distance at every control step (the paper's deterministic baseline)"
+    )
 
     def __init__(self, fraction: float = 0.5):
         if not 0.0 < fraction <= 1.0:
@@ -32,8 +34,9 @@ class StraightToTarget:
         return None  # stateless
 
     def act(self, observation, worlds=None) -> np.ndarray:  # noqa: ARG002 - stateless
-        return self.fraction * (np.asarray(observation["target"])
-                                - np.asarray(observation["position"]))
+        return self.fraction * (
+            np.asarray(observation["target"]) - np.asarray(observation["position"])
+        )
 
 
 def make(context) -> StraightToTarget:  # noqa: ARG001 - needs nothing from the context

@@ -43,8 +43,12 @@ class AgentSpec:
 AGENTS: dict[str, AgentSpec] = {}
 
 
-def register(name: str, factory: Callable[[AgentContext], object], description: str,
-             info: Callable[[AgentContext], dict] | None = None) -> None:
+def register(
+    name: str,
+    factory: Callable[[AgentContext], object],
+    description: str,
+    info: Callable[[AgentContext], dict] | None = None,
+) -> None:
     """Registers an agent under ``name``; a name is registered once."""
     if name in AGENTS:
         raise ValueError(f"agent {name!r} is registered twice")

@@ -17,7 +17,7 @@ The transform (:func:`make_transform`), in order:
   into the task;
 - ``StepCounter``: ``step_count``, the control steps taken in the episode (what an agent can
   count itself; the features' time input);
-- :class:`LandingFeatures`: the normalised feature vector of :mod:`baselines.sac.features`
+- :class:`LandingFeatures`: the normalised feature vector of :mod:`baselines.features`
   under ``"observation"`` (the raw keys stay, so every policy can read what it needs);
 - ``InitTracker``: ``is_init`` marks the first step of each episode (stateful policies reset);
 - ``RewardScaling``: reward * ``reward_scale`` (recorded in checkpoints; 1 leaves it as the task
@@ -47,7 +47,7 @@ from torchrl.envs import (
 from torchrl.envs.libs.dm_control import DMControlWrapper
 
 import suite
-from baselines.sac.features import (
+from baselines.features import (
     N_FEATURES,
     OBSERVATION_SHAPES,
     STEP_KEY,
@@ -85,7 +85,7 @@ class LandingDMControlWrapper(DMControlWrapper):
 
 
 class LandingFeatures(Transform):
-    """Writes the normalised feature vector (:func:`baselines.sac.features.features`)."""
+    """Writes the normalised feature vector (:func:`baselines.features.features`)."""
 
     def __init__(self, norm: FeatureNorm, out_key: str = "observation"):
         super().__init__(in_keys=[*OBSERVATION_SHAPES, STEP_KEY], out_keys=[out_key])
@@ -102,15 +102,17 @@ class LandingFeatures(Transform):
     def transform_observation_spec(self, observation_spec: Composite) -> Composite:
         ref = observation_spec[self.in_keys[0]]
         observation_spec[self.out_keys[0]] = Unbounded(
-            (*ref.shape[:-1], N_FEATURES), dtype=torch.float32, device=ref.device)
+            (*ref.shape[:-1], N_FEATURES), dtype=torch.float32, device=ref.device
+        )
         return observation_spec
 
 
 def default_norm(dm_env) -> FeatureNorm:
     """The feature normalisation for a task (rotor speeds about its airframe's hover speed,
     time over its time limit)."""
-    return FeatureNorm.for_landing(dm_env.physics.params.hover_rotor_speed_rad_s,
-                                   dm_env.task.config.max_steps)
+    return FeatureNorm.for_landing(
+        dm_env.physics.params.hover_rotor_speed_rad_s, dm_env.task.config.max_steps
+    )
 
 
 def make_transform(norm: FeatureNorm, reward_scale: float = 1.0) -> Compose:
@@ -142,9 +144,13 @@ def seed_episode(env, seed: int) -> None:
     seed_environment(env.base_env._env, seed)  # noqa: SLF001 - the wrapped dm_control env
 
 
-def make_torchrl_env(task: str, task_kwargs: dict | None = None, seed: int | None = None,
-                     norm: FeatureNorm | None = None, reward_scale: float = 1.0,
-                     ) -> TransformedEnv:
+def make_torchrl_env(
+    task: str,
+    task_kwargs: dict | None = None,
+    seed: int | None = None,
+    norm: FeatureNorm | None = None,
+    reward_scale: float = 1.0,
+) -> TransformedEnv:
     """A landing task as a transformed torchrl env (norm: the task airframe's by default)."""
     dm_env = suite.load("crazyflie", task, task_kwargs=dict(task_kwargs or {}))
     if norm is None:

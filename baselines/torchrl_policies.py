@@ -20,7 +20,7 @@ import torch
 from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModule, TensorDictModuleBase, TensorDictSequential
 
-from baselines.sac.features import OBSERVATION_SHAPES
+from baselines.features import OBSERVATION_SHAPES
 
 OBS_KEYS = tuple(OBSERVATION_SHAPES)
 
@@ -36,8 +36,9 @@ class AgentPolicy(TensorDictModuleBase):
         self.out_keys = ["action"]
 
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
-        obs = {k: tensordict.get(k).detach().cpu().numpy().astype(np.float64)
-               for k in self.obs_keys}
+        obs = {
+            k: tensordict.get(k).detach().cpu().numpy().astype(np.float64) for k in self.obs_keys
+        }
         init = tensordict.get("is_init", None)
         if init is not None and bool(init.any()):
             self.agent.reset(obs)

@@ -29,7 +29,7 @@ from tensordict import TensorDict, TensorDictBase
 from torchrl.data import Bounded, Composite, Unbounded
 from torchrl.envs import EnvBase, TransformedEnv
 
-from baselines.sac.features import OBSERVATION_SHAPES, FeatureNorm
+from baselines.features import OBSERVATION_SHAPES, FeatureNorm
 from baselines.torchrl_env import INFO_KEYS, default_norm, make_transform
 from suite.batched import vector as vec_lib
 
@@ -39,14 +39,21 @@ _SEED_HIGH = 2**31 - 1
 class VectorLandingEnv(EnvBase):
     """n landing worlds as one torchrl env (module docstring)."""
 
-    def __init__(self, task: str, num_worlds: int, task_kwargs: dict | None = None,
-                 nthread: int = 1, seed: int | None = None):
+    def __init__(
+        self,
+        task: str,
+        num_worlds: int,
+        task_kwargs: dict | None = None,
+        nthread: int = 1,
+        seed: int | None = None,
+    ):
         n = int(num_worlds)
         if n < 1:
             raise ValueError(f"num_worlds must be at least 1, got {num_worlds}")
         super().__init__(batch_size=torch.Size([n]), device="cpu")
-        self.vec = vec_lib.VectorLanding(task, nworlds=n, nthread=nthread,
-                                         task_kwargs=dict(task_kwargs or {}))
+        self.vec = vec_lib.VectorLanding(
+            task, nworlds=n, nthread=nthread, task_kwargs=dict(task_kwargs or {})
+        )
         self.task_name = task
         self.rows = np.arange(n)
         self._rng = np.random.default_rng(seed)
@@ -59,8 +66,12 @@ class VectorLandingEnv(EnvBase):
         self.action_spec = Bounded(-bound, bound, shape=(n, 3), dtype=torch.float64)
         self.reward_spec = Unbounded((n, 1), dtype=torch.float64)
         self.full_done_spec = Composite(
-            {k: Bounded(0, 1, shape=(n, 1), dtype=torch.bool)
-             for k in ("done", "terminated", "truncated")}, shape=(n,))
+            {
+                k: Bounded(0, 1, shape=(n, 1), dtype=torch.bool)
+                for k in ("done", "terminated", "truncated")
+            },
+            shape=(n,),
+        )
 
     @property
     def norm(self) -> FeatureNorm:
@@ -72,8 +83,9 @@ class VectorLandingEnv(EnvBase):
 
     def _observation(self) -> dict[str, torch.Tensor]:
         obs = self.vec.observation(self.rows)
-        return {k: torch.from_numpy(np.ascontiguousarray(v, dtype=np.float64))
-                for k, v in obs.items()}
+        return {
+            k: torch.from_numpy(np.ascontiguousarray(v, dtype=np.float64)) for k, v in obs.items()
+        }
 
     def _info(self) -> dict[str, torch.Tensor]:
         v = self.vec
@@ -83,10 +95,12 @@ class VectorLandingEnv(EnvBase):
             m = v.metrics[i]
             err[i] = m.radial_error_m
             landed[i] = float(m.outcome == "landed")
-        return {"episode_seed": torch.from_numpy(self.episode_seeds.copy()),
-                "radial_error_m": torch.from_numpy(err.astype(np.float32)),
-                "landed": torch.from_numpy(landed.astype(np.float32)),
-                "episode_w_max_per_s": torch.from_numpy(v.w_max_per_s.astype(np.float32))}
+        return {
+            "episode_seed": torch.from_numpy(self.episode_seeds.copy()),
+            "radial_error_m": torch.from_numpy(err.astype(np.float32)),
+            "landed": torch.from_numpy(landed.astype(np.float32)),
+            "episode_w_max_per_s": torch.from_numpy(v.w_max_per_s.astype(np.float32)),
+        }
 
     def _reset(self, tensordict: TensorDictBase | None = None, **kwargs) -> TensorDictBase:
         mask = None if tensordict is None else tensordict.get("_reset", None)
@@ -119,10 +133,15 @@ class VectorLandingEnv(EnvBase):
         return TensorDict(out, batch_size=self.batch_size)
 
 
-def make_vector_torchrl_env(task: str, num_worlds: int, task_kwargs: dict | None = None,
-                            seed: int | None = None, norm: FeatureNorm | None = None,
-                            reward_scale: float = 1.0, nthread: int = 1) -> TransformedEnv:
+def make_vector_torchrl_env(
+    task: str,
+    num_worlds: int,
+    task_kwargs: dict | None = None,
+    seed: int | None = None,
+    norm: FeatureNorm | None = None,
+    reward_scale: float = 1.0,
+    nthread: int = 1,
+) -> TransformedEnv:
     """n worlds of a landing task as one transformed torchrl env (the one-world transform)."""
-    base = VectorLandingEnv(task, num_worlds, task_kwargs=task_kwargs, nthread=nthread,
-                            seed=seed)
+    base = VectorLandingEnv(task, num_worlds, task_kwargs=task_kwargs, nthread=nthread, seed=seed)
     return TransformedEnv(base, make_transform(norm or base.norm, reward_scale))

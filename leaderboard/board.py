@@ -62,13 +62,18 @@ class Board:
         try:
             lock.acquire(timeout=0)
         except Timeout:
-            print(f"crazyland: waiting for the leaderboard lock {path} (another writer holds it)",
-                  file=sys.stderr, flush=True)
+            print(
+                f"crazyland: waiting for the leaderboard lock {path} (another writer holds it)",
+                file=sys.stderr,
+                flush=True,
+            )
             try:
                 lock.acquire(timeout=LOCK_TIMEOUT_S)
             except Timeout:
-                raise LockTimeoutError(f"{path}: another writer has held the leaderboard lock "
-                                       f"for more than {LOCK_TIMEOUT_S:.0f} s") from None
+                raise LockTimeoutError(
+                    f"{path}: another writer has held the leaderboard lock "
+                    f"for more than {LOCK_TIMEOUT_S:.0f} s"
+                ) from None
         try:
             yield
         finally:
@@ -85,11 +90,15 @@ class Board:
             except (results.ResultsError, KeyError, TypeError) as e:
                 excluded.append((p.name, f"unreadable ({e})"))
                 continue
-            if name != self.protocol.name or doc["protocol"].get("sha256") != \
-                    self.protocol.sha256:
-                excluded.append((p.name, f"made under protocol {name} "
-                                         f"({str(doc['protocol'].get('sha256'))[:12]}), not "
-                                         f"{self.protocol.name} ({self.protocol.sha256[:12]})"))
+            if name != self.protocol.name or doc["protocol"].get("sha256") != self.protocol.sha256:
+                excluded.append(
+                    (
+                        p.name,
+                        f"made under protocol {name} "
+                        f"({str(doc['protocol'].get('sha256'))[:12]}), not "
+                        f"{self.protocol.name} ({self.protocol.sha256[:12]})",
+                    )
+                )
                 continue
             shown.append(doc)
         return shown, excluded
@@ -106,8 +115,10 @@ class Board:
         if new is not None:
             shown = [d for d in shown if d["agent"]["name"] != new["agent"]["name"]] + [new]
             excluded = [(f, w) for f, w in excluded if f != f"{new['agent']['name']}.json"]
-        return (render.readme(self.protocol, shown, excluded),
-                render.html(self.protocol, shown, excluded, self.replays()))
+        return (
+            render.readme(self.protocol, shown, excluded),
+            render.html(self.protocol, shown, excluded, self.replays()),
+        )
 
     def rebuild(self, new: dict | None = None) -> None:
         from suite.io import atomic_write_text
@@ -122,7 +133,9 @@ class Board:
         """Write an entry and regenerate the pages (the caller holds :meth:`lock`)."""
         path = self.path_for(doc["agent"]["name"])
         if path.exists() and not replace:
-            raise EntryExistsError(f"the leaderboard already has an entry {doc['agent']['name']!r}"
-                                   f" ({path}); --replace replaces it")
+            raise EntryExistsError(
+                f"the leaderboard already has an entry {doc['agent']['name']!r}"
+                f" ({path}); --replace replaces it"
+            )
         self.rebuild(new=doc)
         return path

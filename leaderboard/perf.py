@@ -32,10 +32,10 @@ import numpy as np
 
 import suite
 from suite import params as params_lib
+from suite.crazyflie import make_physics
 from suite.dslpid import DSLPIDControl
 from suite.dynamics import wind as wind_lib
 from suite.episode import run_episode
-from suite.crazyflie import make_physics
 
 
 def _free_flight_loop(m, d, reset, steps: int) -> float:
@@ -68,8 +68,9 @@ def _free_flight_setup(p: params_lib.ParameterSet, variant: str, seed: int = 0):
     return physics.model.ptr, physics.data.ptr, reset
 
 
-def physics_rates(p: params_lib.ParameterSet, steps: int = 100_000, repeats: int = 5,
-                  reference_steps: int = 2000) -> dict:
+def physics_rates(
+    p: params_lib.ParameterSet, steps: int = 100_000, repeats: int = 5, reference_steps: int = 2000
+) -> dict:
     bare = _free_flight_setup(p, "bare")
     full = _free_flight_setup(p, "full")
     rb, rf = [], []
@@ -95,9 +96,16 @@ def physics_rates(p: params_lib.ParameterSet, steps: int = 100_000, repeats: int
     ref.step(reference_steps)
     r_ref = reference_steps / (time.perf_counter() - t0)
     b, f = float(np.median(rb)), float(np.median(rf))
-    return {"bare_steps_per_s": b, "full_steps_per_s": f, "full_to_bare": f / b,
-            "reference_steps_per_s": r_ref, "full_to_reference": f / r_ref,
-            "bare_runs": rb, "full_runs": rf, "steps_per_run": steps}
+    return {
+        "bare_steps_per_s": b,
+        "full_steps_per_s": f,
+        "full_to_bare": f / b,
+        "reference_steps_per_s": r_ref,
+        "full_to_reference": f / r_ref,
+        "bare_runs": rb,
+        "full_runs": rf,
+        "steps_per_run": steps,
+    }
 
 
 def env_rate(task: str = "land_calm", episodes: int = 10, repeats: int = 3) -> dict:
@@ -117,14 +125,25 @@ def env_rate(task: str = "land_calm", episodes: int = 10, repeats: int = 3) -> d
         rates.append(steps / (time.perf_counter() - t0))
     rate = float(np.median(rates))
     ctrl_hz = env.task.config.control_rate_hz
-    return {"env_steps_per_s": rate, "realtime_factor": rate / ctrl_hz, "env_task": task,
-            "env_episodes_per_run": episodes, "env_runs": rates,
-            "env_landed_fraction": outcomes.count("landed") / len(outcomes)}
+    return {
+        "env_steps_per_s": rate,
+        "realtime_factor": rate / ctrl_hz,
+        "env_task": task,
+        "env_episodes_per_run": episodes,
+        "env_runs": rates,
+        "env_landed_fraction": outcomes.count("landed") / len(outcomes),
+    }
 
 
-def hover_check(p: params_lib.ParameterSet, height_m: float = 1.0, duration_s: float = 8.0,
-                settle_s: float = 3.0, control_hz: float = 100.0,
-                start_offset_m=(0.1, -0.1, -0.1), start_yaw_rad: float = 0.3) -> dict:
+def hover_check(
+    p: params_lib.ParameterSet,
+    height_m: float = 1.0,
+    duration_s: float = 8.0,
+    settle_s: float = 3.0,
+    control_hz: float = 100.0,
+    start_offset_m=(0.1, -0.1, -0.1),
+    start_yaw_rad: float = 0.3,
+) -> dict:
     """DSLPID flying to and holding a set-point 1 m up in calm air, through the full physics.
 
     Starts at rest ``start_offset_m`` away from the set-point; the RMS and max position errors
@@ -138,16 +157,19 @@ def hover_check(p: params_lib.ParameterSet, height_m: float = 1.0, duration_s: f
     target = np.array([0.0, 0.0, height_m])
     with physics.reset_context():
         physics.data.qpos[0:3] = target + np.asarray(start_offset_m)
-        physics.data.qpos[3:7] = [math.cos(start_yaw_rad / 2), 0.0, 0.0,
-                                  math.sin(start_yaw_rad / 2)]
+        physics.data.qpos[3:7] = [
+            math.cos(start_yaw_rad / 2),
+            0.0,
+            0.0,
+            math.sin(start_yaw_rad / 2),
+        ]
         physics.data.act[:4] = hover
         physics.set_rotor_commands(hover)
     errs, thrusts = [], []
     steps = int(round(duration_s * control_hz))
     for k in range(steps):
         kin = physics.kinematics()
-        cmd = ctrl.compute(kin.position_m, kin.quaternion, kin.velocity_m_s, target,
-                           start_yaw_rad)
+        cmd = ctrl.compute(kin.position_m, kin.quaternion, kin.velocity_m_s, target, start_yaw_rad)
         physics.set_rotor_commands(cmd[0])
         physics.step(n_sub)
         t = (k + 1) / control_hz
@@ -155,16 +177,26 @@ def hover_check(p: params_lib.ParameterSet, height_m: float = 1.0, duration_s: f
             errs.append(np.linalg.norm(physics.position() - target))
         if t >= duration_s - 1.0:
             thrusts.append(float(np.sum(physics.data.actuator_force[:4])))
-    return {"hover_height_m": height_m, "hover_start_offset_m": list(start_offset_m),
-            "hover_rms_error_m": float(math.sqrt(np.mean(np.square(errs)))),
-            "hover_max_error_m": float(np.max(errs)),
-            "hover_thrust_to_weight": float(np.mean(thrusts) / p.weight_n),
-            "hover_rotor_speed_rad_s": hover, "hover_settle_s": settle_s,
-            "hover_duration_s": duration_s}
+    return {
+        "hover_height_m": height_m,
+        "hover_start_offset_m": list(start_offset_m),
+        "hover_rms_error_m": float(math.sqrt(np.mean(np.square(errs)))),
+        "hover_max_error_m": float(np.max(errs)),
+        "hover_thrust_to_weight": float(np.mean(thrusts) / p.weight_n),
+        "hover_rotor_speed_rad_s": hover,
+        "hover_settle_s": settle_s,
+        "hover_duration_s": duration_s,
+    }
 
 
-def run(params_name: str = params_lib.NOMINAL, steps: int = 100_000, repeats: int = 5,
-        env_episodes: int = 10, batch_worlds: int = 1024, batch_threads: int = 2) -> dict:
+def run(
+    params_name: str = params_lib.NOMINAL,
+    steps: int = 100_000,
+    repeats: int = 5,
+    env_episodes: int = 10,
+    batch_worlds: int = 1024,
+    batch_threads: int = 2,
+) -> dict:
     p = params_lib.load(params_name)
     out = {"params": p.summary(), "physics_rate_hz": 500.0}
     out.update(physics_rates(p, steps=steps, repeats=repeats))
@@ -175,13 +207,25 @@ def run(params_name: str = params_lib.NOMINAL, steps: int = 100_000, repeats: in
     # control steps/s, back after about 6 s), which would charge the env figure for it.
     # Runs of 5x the single-world substeps (about 1 s each at 1024 worlds): shorter runs on two
     # threads of a shared machine measured the scheduler as much as the physics.
-    out.update(batch_rates(p, nworlds=batch_worlds, nthread=batch_threads,
-                           steps=max(10, 5 * steps // batch_worlds), repeats=repeats))
+    out.update(
+        batch_rates(
+            p,
+            nworlds=batch_worlds,
+            nthread=batch_threads,
+            steps=max(10, 5 * steps // batch_worlds),
+            repeats=repeats,
+        )
+    )
     return out
 
 
-def batch_rates(p: params_lib.ParameterSet, nworlds: int = 1024, nthread: int = 2,
-                steps: int = 200, repeats: int = 5) -> dict:
+def batch_rates(
+    p: params_lib.ParameterSet,
+    nworlds: int = 1024,
+    nthread: int = 2,
+    steps: int = 200,
+    repeats: int = 5,
+) -> dict:
     """Aggregate substeps/s of ``nworlds`` worlds in free flight on mujoco.batch, bare model
     against full physics, on the same initial state (hover, 1 m up, extreme vortices)."""
     from suite.batched.batch import STATE_SPEC, BatchPhysics
@@ -216,16 +260,29 @@ def batch_rates(p: params_lib.ParameterSet, nworlds: int = 1024, nthread: int = 
         for variant in batches:
             runs[variant].append(nworlds * steps / spent[variant])
     bare, full = float(np.median(runs["bare"])), float(np.median(runs["full"]))
-    out.update({"batch_worlds": nworlds, "batch_threads": batches["full"][0].nthread,
-                "batch_steps_per_run": steps, "batch_bare_steps_per_s": bare,
-                "batch_full_steps_per_s": full, "batch_full_to_bare": full / bare,
-                "batch_bare_runs": runs["bare"], "batch_full_runs": runs["full"]})
+    out.update(
+        {
+            "batch_worlds": nworlds,
+            "batch_threads": batches["full"][0].nthread,
+            "batch_steps_per_run": steps,
+            "batch_bare_steps_per_s": bare,
+            "batch_full_steps_per_s": full,
+            "batch_full_to_bare": full / bare,
+            "batch_bare_runs": runs["bare"],
+            "batch_full_runs": runs["full"],
+        }
+    )
     return out
 
 
-def scaling(task: str = "land_extreme", worlds=(1, 4, 16, 64, 256, 1024, 4096),
-            workers=(1, 2), nthread: int = 2, worker_episodes: int = 400,
-            p: params_lib.ParameterSet | None = None) -> dict:
+def scaling(
+    task: str = "land_extreme",
+    worlds=(1, 4, 16, 64, 256, 1024, 4096),
+    workers=(1, 2),
+    nthread: int = 2,
+    worker_episodes: int = 400,
+    p: params_lib.ParameterSet | None = None,
+) -> dict:
     """Throughput against the number of batched worlds and of worker processes.
 
     * ``worlds``: ``dslpid`` landings on :class:`suite.batched.vector.VectorLanding` with N worlds
@@ -248,20 +305,35 @@ def scaling(task: str = "land_extreme", worlds=(1, 4, 16, 64, 256, 1024, 4096),
         wall = time.perf_counter() - t0
         steps = sum(r["steps"] for r in recs)
         phys = batch_rates(p, nworlds=n, nthread=nthread, steps=max(20, 20000 // n), repeats=1)
-        rows.append({"worlds": n, "threads": vec.batch.nthread, "episodes": n,
-                     "control_steps": steps, "wall_s": wall,
-                     "control_steps_per_s": steps / wall, "episodes_per_s": n / wall,
-                     "batch_full_steps_per_s": phys["batch_full_steps_per_s"],
-                     "batch_bare_steps_per_s": phys["batch_bare_steps_per_s"]})
+        rows.append(
+            {
+                "worlds": n,
+                "threads": vec.batch.nthread,
+                "episodes": n,
+                "control_steps": steps,
+                "wall_s": wall,
+                "control_steps_per_s": steps / wall,
+                "episodes_per_s": n / wall,
+                "batch_full_steps_per_s": phys["batch_full_steps_per_s"],
+                "batch_bare_steps_per_s": phys["batch_bare_steps_per_s"],
+            }
+        )
     wrows = []
     for w in workers:
         t0 = time.perf_counter()
         r = evaluate_named("dslpid", task, worker_episodes, seed=0, progress=False, workers=w)
         wall = time.perf_counter() - t0
         steps = sum(x["steps"] for x in r["records"])
-        wrows.append({"workers": w, "episodes": worker_episodes, "control_steps": steps,
-                      "wall_s": wall, "control_steps_per_s": steps / wall,
-                      "episodes_per_s": worker_episodes / wall})
+        wrows.append(
+            {
+                "workers": w,
+                "episodes": worker_episodes,
+                "control_steps": steps,
+                "wall_s": wall,
+                "control_steps_per_s": steps / wall,
+                "episodes_per_s": worker_episodes / wall,
+            }
+        )
     return {"task": task, "agent": "dslpid", "by_worlds": rows, "by_workers": wrows}
 
 
@@ -274,18 +346,26 @@ def scaling_svg(result: dict) -> str:
     ys = [r["control_steps_per_s"] for r in rows]
     wy = [r["control_steps_per_s"] for r in result["by_workers"]]
     ymax = max(ys + wy) * 1.1
-    ax = svg.Axes(520, 300, (min(xs) - 0.3, max(xs) + 0.3), (0, ymax),
-                  title=f"{result['agent']} on {result['task']}: aggregate control steps/s",
-                  xlabel="log2(batched worlds)", ylabel="control steps / s")
+    ax = svg.Axes(
+        520,
+        300,
+        (min(xs) - 0.3, max(xs) + 0.3),
+        (0, ymax),
+        title=f"{result['agent']} on {result['task']}: aggregate control steps/s",
+        xlabel="log2(batched worlds)",
+        ylabel="control steps / s",
+    )
     ax.frame(xticks=[round(x) for x in xs], yticks=svg.nice_ticks(0, ymax))
     ax.polyline(xs, ys, stroke=svg.color(0))
     for x, y in zip(xs, ys, strict=True):
         ax.circle(ax.x(x), ax.y(y), 3, svg.color(0))
     for r in result["by_workers"]:
         y = r["control_steps_per_s"]
-        ax.polyline([min(xs) - 0.3, max(xs) + 0.3], [y, y], stroke=svg.color(r["workers"]),
-                    dash="4 3")
+        ax.polyline(
+            [min(xs) - 0.3, max(xs) + 0.3], [y, y], stroke=svg.color(r["workers"]), dash="4 3"
+        )
     items = [("vectorized batch (mujoco.batch)", svg.color(0))] + [
         (f"single env, {r['workers']} worker process(es)", svg.color(r["workers"]))
-        for r in result["by_workers"]]
+        for r in result["by_workers"]
+    ]
     return ax.svg("scaling") + svg.legend(items, 520)

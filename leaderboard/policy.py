@@ -23,8 +23,21 @@ MANIFEST = "manifest.json"
 MAX_FILE_BYTES = 256 * 1024 * 1024
 MAX_HEADER_BYTES = 16 * 1024 * 1024
 #: safetensors dtypes and their sizes in bytes
-DTYPES = {"F64": 8, "F32": 4, "F16": 2, "BF16": 2, "I64": 8, "I32": 4, "I16": 2, "I8": 1,
-          "U64": 8, "U32": 4, "U16": 2, "U8": 1, "BOOL": 1}
+DTYPES = {
+    "F64": 8,
+    "F32": 4,
+    "F16": 2,
+    "BF16": 2,
+    "I64": 8,
+    "I32": 4,
+    "I16": 2,
+    "I8": 1,
+    "U64": 8,
+    "U32": 4,
+    "U16": 2,
+    "U8": 1,
+    "BOOL": 1,
+}
 PICKLE_PREFIXES = (b"\x80\x02", b"\x80\x03", b"\x80\x04", b"\x80\x05")
 ZIP_PREFIX = b"PK\x03\x04"
 #: other files a policy folder may hold: text that nothing reads (a README, the training log)
@@ -42,19 +55,25 @@ def check_safetensors(path: Path) -> dict[str, Any]:
         raise PolicyError(f"{path}: {size} bytes, more than the {MAX_FILE_BYTES} allowed")
     data = path.read_bytes()
     if data[:2] in PICKLE_PREFIXES:
-        raise PolicyError(f"{path}: a Python pickle, not a safetensors file: refused (nothing in "
-                          "a submission is ever unpickled)")
+        raise PolicyError(
+            f"{path}: a Python pickle, not a safetensors file: refused (nothing in "
+            "a submission is ever unpickled)"
+        )
     if data[:4] == ZIP_PREFIX:
-        raise PolicyError(f"{path}: a zip archive (torch.save format, which holds a pickle), not "
-                          "a safetensors file: refused")
+        raise PolicyError(
+            f"{path}: a zip archive (torch.save format, which holds a pickle), not "
+            "a safetensors file: refused"
+        )
     if len(data) < 8:
         raise PolicyError(f"{path}: {len(data)} bytes, too short for a safetensors header")
     n = int.from_bytes(data[:8], "little")
     if n < 2 or n > min(MAX_HEADER_BYTES, len(data) - 8):
-        raise PolicyError(f"{path}: not a safetensors file (its header length {n} does not fit "
-                          f"the file's {len(data)} bytes)")
+        raise PolicyError(
+            f"{path}: not a safetensors file (its header length {n} does not fit "
+            f"the file's {len(data)} bytes)"
+        )
     try:
-        header = json.loads(data[8:8 + n].decode("utf-8"))
+        header = json.loads(data[8 : 8 + n].decode("utf-8"))
     except (UnicodeDecodeError, json.JSONDecodeError):
         raise PolicyError(f"{path}: not a safetensors file (its header is not JSON)") from None
     if not isinstance(header, dict):
@@ -71,12 +90,18 @@ def check_safetensors(path: Path) -> dict[str, Any]:
         shape, offs = t["shape"], t["data_offsets"]
         if not (isinstance(shape, list) and all(isinstance(s, int) and s >= 0 for s in shape)):
             raise PolicyError(f"{path}: tensor {name!r}: malformed shape {shape!r}")
-        if not (isinstance(offs, list) and len(offs) == 2 and
-                all(isinstance(o, int) for o in offs) and 0 <= offs[0] <= offs[1] <= body):
+        if not (
+            isinstance(offs, list)
+            and len(offs) == 2
+            and all(isinstance(o, int) for o in offs)
+            and 0 <= offs[0] <= offs[1] <= body
+        ):
             raise PolicyError(f"{path}: tensor {name!r}: data offsets {offs!r} outside the file")
         if offs[1] - offs[0] != math.prod(shape) * DTYPES[t["dtype"]]:
-            raise PolicyError(f"{path}: tensor {name!r}: {offs[1] - offs[0]} bytes for shape "
-                              f"{shape} of {t['dtype']}")
+            raise PolicyError(
+                f"{path}: tensor {name!r}: {offs[1] - offs[0]} bytes for shape "
+                f"{shape} of {t['dtype']}"
+            )
         spans.append(tuple(offs))
     spans.sort()
     for (_, a1), (b0, _) in zip(spans, spans[1:], strict=False):
@@ -92,8 +117,9 @@ def check_folder(folder: str | Path) -> dict[str, Any]:
         raise PolicyError(f"{folder}: no such policy folder")
     mpath = folder / MANIFEST
     if not mpath.is_file():
-        raise PolicyError(f"{folder}: no {MANIFEST} (a policy is safetensors files and a JSON "
-                          "manifest)")
+        raise PolicyError(
+            f"{folder}: no {MANIFEST} (a policy is safetensors files and a JSON manifest)"
+        )
     try:
         manifest = loads(mpath.read_bytes(), str(mpath))
     except ResultsError as e:
@@ -120,6 +146,8 @@ def check_folder(folder: str | Path) -> dict[str, Any]:
         if p.suffix == ".safetensors":
             check_safetensors(p)
         elif p.suffix not in NOTES:
-            raise PolicyError(f"{p}: neither the manifest, a .safetensors file nor notes "
-                              f"({', '.join(NOTES)}): refused")
+            raise PolicyError(
+                f"{p}: neither the manifest, a .safetensors file nor notes "
+                f"({', '.join(NOTES)}): refused"
+            )
     return manifest

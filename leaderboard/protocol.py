@@ -59,8 +59,10 @@ class Protocol:
     # ---- what the file says ----
     @property
     def tasks(self) -> tuple[TaskSpec, ...]:
-        return tuple(TaskSpec(t["task"], t["version"], float(t["w_max_per_s"]), bool(t["drift"]))
-                     for t in self.raw["tasks"])
+        return tuple(
+            TaskSpec(t["task"], t["version"], float(t["w_max_per_s"]), bool(t["drift"]))
+            for t in self.raw["tasks"]
+        )
 
     @property
     def task_names(self) -> tuple[str, ...]:
@@ -70,8 +72,9 @@ class Protocol:
         for t in self.tasks:
             if t.task == name:
                 return t
-        raise ProtocolError(f"protocol {self.name} has no task {name!r}; its tasks: "
-                            f"{', '.join(self.task_names)}")
+        raise ProtocolError(
+            f"protocol {self.name} has no task {name!r}; its tasks: {', '.join(self.task_names)}"
+        )
 
     @property
     def agents(self) -> tuple[str, ...]:
@@ -160,12 +163,14 @@ class Protocol:
         if missing:
             raise ProtocolError(
                 f"protocol {self.name} names task(s) that are not registered: "
-                f"{', '.join(missing)} (registered: {', '.join(sorted(registered))})")
+                f"{', '.join(missing)} (registered: {', '.join(sorted(registered))})"
+            )
         for t in selected:
             if crazyflie.task_version(t) != self.task(t).version:
                 raise ProtocolError(
                     f"protocol {self.name} pins {self.task(t).version} but the registered task is "
-                    f"{crazyflie.task_version(t)}: a changed task needs a new protocol version")
+                    f"{crazyflie.task_version(t)}: a changed task needs a new protocol version"
+                )
 
     def check_agents(self, agents=None) -> None:
         """Raise :class:`ProtocolError` naming every built-in agent of the protocol that is not
@@ -177,13 +182,26 @@ class Protocol:
         if missing:
             raise ProtocolError(
                 f"protocol {self.name} names built-in agent(s) that are not registered: "
-                f"{', '.join(missing)} (registered: {', '.join(baselines.AGENTS)})")
+                f"{', '.join(missing)} (registered: {', '.join(baselines.AGENTS)})"
+            )
 
 
 _REQUIRED = {
-    "name": str, "version": int, "domain": str, "results_format": str, "agents": list,
-    "seeds": dict, "drift": dict, "calibration": dict, "tasks": list, "score": dict,
-    "bootstrap": dict, "limits": dict, "verification": dict, "replay": dict, "quick": dict,
+    "name": str,
+    "version": int,
+    "domain": str,
+    "results_format": str,
+    "agents": list,
+    "seeds": dict,
+    "drift": dict,
+    "calibration": dict,
+    "tasks": list,
+    "score": dict,
+    "bootstrap": dict,
+    "limits": dict,
+    "verification": dict,
+    "replay": dict,
+    "quick": dict,
 }
 
 
@@ -210,10 +228,15 @@ def _check(raw: Any, where: str) -> None:
     frames = raw["drift"].get("airframes")
     if not isinstance(n, int) or n < 1:
         raise ProtocolError(f"{where}: seeds.count must be a whole number >= 1")
-    if not isinstance(per, int) or per < 1 or not isinstance(frames, list) or \
-            len(frames) * per != n:
-        raise ProtocolError(f"{where}: drift.airframes x drift.episodes_per_airframe must equal "
-                            "seeds.count")
+    if (
+        not isinstance(per, int)
+        or per < 1
+        or not isinstance(frames, list)
+        or len(frames) * per != n
+    ):
+        raise ProtocolError(
+            f"{where}: drift.airframes x drift.episodes_per_airframe must equal seeds.count"
+        )
     if len(set(frames)) != len(frames):
         raise ProtocolError(f"{where}: an airframe is listed twice in drift.airframes")
 
@@ -233,13 +256,16 @@ def load(name_or_path: str | Path = CURRENT) -> Protocol:
     """Read and check a protocol file (a name under leaderboard/protocol/, or a path)."""
     path = resolve(name_or_path)
     if not path.is_file():
-        raise ProtocolError(f"unknown protocol {str(name_or_path)!r}: no file {path}; shipped: "
-                            f"{', '.join(available())}")
+        raise ProtocolError(
+            f"unknown protocol {str(name_or_path)!r}: no file {path}; shipped: "
+            f"{', '.join(available())}"
+        )
     data = path.read_bytes()
     try:
         raw = json.loads(data)
     except json.JSONDecodeError as e:
         raise ProtocolError(f"{path}: not valid JSON ({e})") from None
     _check(raw, str(path))
-    return Protocol(raw["name"], int(raw["version"]), raw, hashlib.sha256(data).hexdigest(),
-                    str(path))
+    return Protocol(
+        raw["name"], int(raw["version"]), raw, hashlib.sha256(data).hexdigest(), str(path)
+    )

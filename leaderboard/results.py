@@ -47,13 +47,26 @@ def commit() -> dict[str, Any]:
     computed."""
     root = Path(__file__).resolve().parent.parent
     try:
-        head = subprocess.run(["git", "rev-parse", "HEAD"], cwd=root, capture_output=True,
-                              text=True, timeout=10)
+        head = subprocess.run(
+            ["git", "rev-parse", "HEAD"], cwd=root, capture_output=True, text=True, timeout=10
+        )
         if head.returncode != 0:
             return {"sha": "unknown", "dirty": None}
-        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no", "--",
-                                ".", *(f":!leaderboard/{p}" for p in _OUTPUTS)],
-                               cwd=root, capture_output=True, text=True, timeout=10)
+        dirty = subprocess.run(
+            [
+                "git",
+                "status",
+                "--porcelain",
+                "--untracked-files=no",
+                "--",
+                ".",
+                *(f":!leaderboard/{p}" for p in _OUTPUTS),
+            ],
+            cwd=root,
+            capture_output=True,
+            text=True,
+            timeout=10,
+        )
         return {"sha": head.stdout.strip(), "dirty": bool(dirty.stdout.strip())}
     except (OSError, subprocess.SubprocessError):
         return {"sha": "unknown", "dirty": None}
@@ -61,9 +74,13 @@ def commit() -> dict[str, Any]:
 
 def machine() -> dict[str, Any]:
     """The machine kind (no host names)."""
-    return {"system": platform.system(), "machine": platform.machine(),
-            "processor": platform.processor() or "unknown", "cpus": os.cpu_count() or 0,
-            "python": platform.python_version()}
+    return {
+        "system": platform.system(),
+        "machine": platform.machine(),
+        "processor": platform.processor() or "unknown",
+        "cpus": os.cpu_count() or 0,
+        "python": platform.python_version(),
+    }
 
 
 def software() -> dict[str, str]:
@@ -91,20 +108,25 @@ def aggregate(protocol: Protocol, episodes: list[dict], tasks) -> dict[str, Any]
     """Across the tasks: IQM of the radial error with its interval, the pooled success rate."""
     b = protocol.bootstrap
     by_task = stats.scores_by_task(episodes, tasks, protocol.max_radial_error_m)
-    point, (lo, hi) = stats.iqm_with_ci(by_task, int(b["aggregate_resamples"]), int(b["seed"]),
-                                        float(b["level"]))
+    point, (lo, hi) = stats.iqm_with_ci(
+        by_task, int(b["aggregate_resamples"]), int(b["seed"]), float(b["level"])
+    )
     n = len(episodes)
     landed = sum(e["outcome"] == "landed" for e in episodes)
     pooled = [v for t in sorted(by_task) for v in by_task[t]]
-    return {"episodes": n, "tasks": len(list(tasks)),
-            "iqm_radial_error_m": round(point, 9),
-            "iqm_radial_error_ci95_m": [round(lo, 9), round(hi, 9)],
-            "mean_radial_error_m": round(sum(pooled) / len(pooled), 9),
-            "success_rate": round(landed / n, 9)}
+    return {
+        "episodes": n,
+        "tasks": len(list(tasks)),
+        "iqm_radial_error_m": round(point, 9),
+        "iqm_radial_error_ci95_m": [round(lo, 9), round(hi, 9)],
+        "mean_radial_error_m": round(sum(pooled) / len(pooled), 9),
+        "success_rate": round(landed / n, 9),
+    }
 
 
-def build(protocol: Protocol, agent: dict[str, Any], episodes: list[dict], tasks,
-          quick: bool = False) -> dict[str, Any]:
+def build(
+    protocol: Protocol, agent: dict[str, Any], episodes: list[dict], tasks, quick: bool = False
+) -> dict[str, Any]:
     """A results document for ``episodes`` (records as
     :func:`leaderboard.runner.episodes.record`)."""
     tasks = list(tasks)
@@ -116,8 +138,10 @@ def build(protocol: Protocol, agent: dict[str, Any], episodes: list[dict], tasks
         "agent": agent,
         "complete": complete,
         "quick": bool(quick),
-        "tasks": [{"task": s.task, "version": s.version, "w_max_per_s": s.w_max_per_s,
-                   "drift": s.drift} for s in specs],
+        "tasks": [
+            {"task": s.task, "version": s.version, "w_max_per_s": s.w_max_per_s, "drift": s.drift}
+            for s in specs
+        ],
         "summaries": summaries(protocol, episodes, tasks),
         "aggregate": aggregate(protocol, episodes, tasks),
         "software": software(),
@@ -159,18 +183,21 @@ def _no_duplicates(pairs):
 def loads(data: bytes, source: str = "<results>") -> Any:
     """Parse JSON strictly: UTF-8, no NaN or Infinity, no duplicate keys. Nothing is executed."""
     if len(data) > MAX_BYTES:
-        raise ResultsError("$", f"{source} is {len(data)} bytes, more than the {MAX_BYTES} a "
-                                "results file may have")
+        raise ResultsError(
+            "$", f"{source} is {len(data)} bytes, more than the {MAX_BYTES} a results file may have"
+        )
     try:
         text = data.decode("utf-8")
     except UnicodeDecodeError as e:
-        raise ResultsError("$", f"{source} is not UTF-8 text ({e.reason} at byte {e.start})") \
-            from None
+        raise ResultsError(
+            "$", f"{source} is not UTF-8 text ({e.reason} at byte {e.start})"
+        ) from None
     try:
         return json.loads(text, parse_constant=_no_constants, object_pairs_hook=_no_duplicates)
     except json.JSONDecodeError as e:
-        raise ResultsError("$", f"{source} is not valid JSON: {e.msg} at line {e.lineno} column "
-                                f"{e.colno}") from None
+        raise ResultsError(
+            "$", f"{source} is not valid JSON: {e.msg} at line {e.lineno} column {e.colno}"
+        ) from None
     except ValueError as e:
         raise ResultsError("$", f"{source}: {e}") from None
 
@@ -180,8 +207,7 @@ def load(path) -> Any:
     if not p.is_file():
         raise ResultsError("$", f"no results file {p}")
     if p.stat().st_size > MAX_BYTES:
-        raise ResultsError("$", f"{p} is larger than the {MAX_BYTES} bytes a results file may "
-                                "have")
+        raise ResultsError("$", f"{p} is larger than the {MAX_BYTES} bytes a results file may have")
     return loads(p.read_bytes(), str(p))
 
 

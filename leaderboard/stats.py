@@ -29,8 +29,9 @@ def scores_by_task(records: list[dict], tasks, worst_m: float) -> dict[str, np.n
     out = {}
     for t in tasks:
         x = [r["radial_error_m"] for r in records if r["task"] == t]
-        out[t] = np.array([worst_m if (v is None or not math.isfinite(v)) else v for v in x],
-                          dtype=float)
+        out[t] = np.array(
+            [worst_m if (v is None or not math.isfinite(v)) else v for v in x], dtype=float
+        )
     return out
 
 
@@ -41,7 +42,7 @@ def iqm(x) -> float:
     if n == 0:
         raise ValueError("iqm of no scores")
     cut = int(0.25 * n)
-    return float(a[cut:n - cut].mean())
+    return float(a[cut : n - cut].mean())
 
 
 def _iqm_rows(m: np.ndarray) -> np.ndarray:
@@ -49,7 +50,7 @@ def _iqm_rows(m: np.ndarray) -> np.ndarray:
     a = np.sort(m, axis=1)
     n = a.shape[1]
     cut = int(0.25 * n)
-    return a[:, cut:n - cut].mean(axis=1)
+    return a[:, cut : n - cut].mean(axis=1)
 
 
 def _resample(rng, by_task: dict[str, np.ndarray], resamples: int) -> np.ndarray:
@@ -61,8 +62,9 @@ def _resample(rng, by_task: dict[str, np.ndarray], resamples: int) -> np.ndarray
     return np.concatenate(cols, axis=1)
 
 
-def iqm_with_ci(by_task: dict[str, np.ndarray], resamples: int = 2000, seed: int = 0,
-                level: float = 0.95) -> tuple[float, tuple[float, float]]:
+def iqm_with_ci(
+    by_task: dict[str, np.ndarray], resamples: int = 2000, seed: int = 0, level: float = 0.95
+) -> tuple[float, tuple[float, float]]:
     """IQM of the pooled scores and its stratified-bootstrap interval."""
     pooled = np.concatenate([by_task[t] for t in sorted(by_task)])
     point = iqm(pooled)
@@ -80,9 +82,13 @@ def _less_prob(x: np.ndarray, y: np.ndarray) -> np.ndarray:
     return less + 0.5 * ties
 
 
-def probability_of_improvement(x_by_task: dict[str, np.ndarray], y_by_task: dict[str, np.ndarray],
-                               resamples: int = 2000, seed: int = 0, level: float = 0.95
-                               ) -> tuple[float, tuple[float, float]]:
+def probability_of_improvement(
+    x_by_task: dict[str, np.ndarray],
+    y_by_task: dict[str, np.ndarray],
+    resamples: int = 2000,
+    seed: int = 0,
+    level: float = 0.95,
+) -> tuple[float, tuple[float, float]]:
     """P(X < Y) averaged over the tasks both have, with its stratified-bootstrap interval."""
     tasks = sorted(set(x_by_task) & set(y_by_task))
     if not tasks:
@@ -94,8 +100,11 @@ def probability_of_improvement(x_by_task: dict[str, np.ndarray], y_by_task: dict
         x, y = x_by_task[t], y_by_task[t]
         bx = x[rng.integers(0, len(x), size=(resamples, len(x)))]
         by = y[rng.integers(0, len(y), size=(resamples, len(y)))]
-        per_task.append(np.concatenate([_less_prob(bx[i:i + 250], by[i:i + 250])
-                                        for i in range(0, resamples, 250)]))
+        per_task.append(
+            np.concatenate(
+                [_less_prob(bx[i : i + 250], by[i : i + 250]) for i in range(0, resamples, 250)]
+            )
+        )
     boot = np.mean(per_task, axis=0)
     lo, hi = np.quantile(boot, [(1 - level) / 2, (1 + level) / 2])
     return point, (float(lo), float(hi))

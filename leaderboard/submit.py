@@ -52,13 +52,19 @@ def _reserved(board: Board) -> set[str]:
 
 def _check_name_free(board: Board, name: str, replace: bool) -> None:
     if board.path_for(name).exists() and not replace:
-        raise SubmissionRejected(f"$.agent.name: the leaderboard already has an entry {name!r}; "
-                                 "--replace replaces it")
+        raise SubmissionRejected(
+            f"$.agent.name: the leaderboard already has an entry {name!r}; --replace replaces it"
+        )
 
 
-def submit_results(path: str | Path, board: Board, replace: bool = False,
-                   per_task: int | None = None, seed: int | None = None,
-                   on_chunk=None) -> Accepted:
+def submit_results(
+    path: str | Path,
+    board: Board,
+    replace: bool = False,
+    per_task: int | None = None,
+    seed: int | None = None,
+    on_chunk=None,
+) -> Accepted:
     import baselines
 
     proto = board.protocol
@@ -70,11 +76,14 @@ def submit_results(path: str | Path, board: Board, replace: bool = False,
     name = doc["agent"]["name"]
     source = doc["agent"]["source"]
     if source == "builtin" and name not in baselines.AGENTS:
-        raise SubmissionRejected(f"{path}: $.agent.source: 'builtin', but no agent {name!r} is "
-                                 f"registered here (registered: {', '.join(baselines.AGENTS)})")
+        raise SubmissionRejected(
+            f"{path}: $.agent.source: 'builtin', but no agent {name!r} is "
+            f"registered here (registered: {', '.join(baselines.AGENTS)})"
+        )
     if source != "builtin" and name in _reserved(board):
-        raise SubmissionRejected(f"{path}: $.agent.name: {name!r} is a built-in agent's name; "
-                                 "name your agent otherwise")
+        raise SubmissionRejected(
+            f"{path}: $.agent.name: {name!r} is a built-in agent's name; name your agent otherwise"
+        )
     _check_name_free(board, name, replace)
     if source == "builtin":
         indices = verify.sample(doc, proto, per_task, seed)
@@ -86,8 +95,7 @@ def submit_results(path: str | Path, board: Board, replace: bool = False,
         how = f"crazyland submit: {check['episodes_rerun']} episodes re-run here, reproduced"
     else:
         status = "self-reported"
-        check = {"episodes_rerun": 0,
-                 "why": f"agent source {source!r}: it cannot be re-run here"}
+        check = {"episodes_rerun": 0, "why": f"agent source {source!r}: it cannot be re-run here"}
         how = "crazyland submit: schema and protocol checked; not re-run (self-reported)"
     tasks = [t["task"] for t in doc["tasks"]]
     doc["summaries"] = results.summaries(proto, doc["episodes"], tasks)
@@ -105,11 +113,21 @@ def _write(board: Board, doc: dict, replace: bool, check: dict) -> Accepted:
     return Accepted(doc["agent"]["name"], doc["leaderboard"]["status"], path, check)
 
 
-def submit_policy(folder: str | Path, board: Board, name: str, agent: str = "sac",
-                  description: str | None = None, replace: bool = False, quick: bool = False,
-                  workers: int = 1, on_chunk=None, backend: str = "vector",
-                  address: str | None = None, worlds: int | None = None,
-                  threads: int = 0) -> Accepted:
+def submit_policy(
+    folder: str | Path,
+    board: Board,
+    name: str,
+    agent: str = "sac",
+    description: str | None = None,
+    replace: bool = False,
+    quick: bool = False,
+    workers: int = 1,
+    on_chunk=None,
+    backend: str = "vector",
+    address: str | None = None,
+    worlds: int | None = None,
+    threads: int = 0,
+) -> Accepted:
     """Evaluate a safetensors + manifest policy on the whole protocol here (``verified``);
     ``backend`` and the rest as :func:`leaderboard.runner.backends.run_chunks` (the records do
     not depend on them)."""
@@ -118,14 +136,18 @@ def submit_policy(folder: str | Path, board: Board, name: str, agent: str = "sac
     proto = board.protocol
     folder = Path(folder)
     if not re.fullmatch(r"[A-Za-z0-9][A-Za-z0-9_.+-]{0,63}", name):
-        raise SubmissionRejected(f"--name: {name!r} is not a valid agent name (letters, digits, "
-                                 "_ . + -, at most 64)")
+        raise SubmissionRejected(
+            f"--name: {name!r} is not a valid agent name (letters, digits, _ . + -, at most 64)"
+        )
     if name in _reserved(board):
-        raise SubmissionRejected(f"--name: {name!r} is a built-in agent's name; name the policy "
-                                 "otherwise")
+        raise SubmissionRejected(
+            f"--name: {name!r} is a built-in agent's name; name the policy otherwise"
+        )
     if agent not in baselines.AGENTS:
-        raise SubmissionRejected(f"--agent: no agent {agent!r} is registered here to load the "
-                                 f"policy (registered: {', '.join(baselines.AGENTS)})")
+        raise SubmissionRejected(
+            f"--agent: no agent {agent!r} is registered here to load the "
+            f"policy (registered: {', '.join(baselines.AGENTS)})"
+        )
     _check_name_free(board, name, replace)
     try:
         manifest = policy.check_folder(folder)
@@ -138,18 +160,40 @@ def submit_policy(folder: str | Path, board: Board, name: str, agent: str = "sac
         baselines.make_agent(agent, agent_context(proto, spec, first.task, first.airframe))
     except (ValueError, OSError) as e:  # CheckpointError is a ValueError
         raise SubmissionRejected(f"{folder}: {e}") from None
-    records = run_episodes(proto, spec, episodes, workers=workers, on_chunk=on_chunk,
-                           backend=backend, address=address, worlds=worlds, threads=threads)
+    records = run_episodes(
+        proto,
+        spec,
+        episodes,
+        workers=workers,
+        on_chunk=on_chunk,
+        backend=backend,
+        address=address,
+        worlds=worlds,
+        threads=threads,
+    )
     digest = hashlib.sha256((folder / policy.MANIFEST).read_bytes()).hexdigest()
-    info = {"name": name, "source": "policy", "base_agent": agent,
-            "description": description or str(manifest.get("description") or
-                                              f"a policy loaded by {agent} from {folder.name}"),
-            "checkpoint": {"folder": folder.name, "format": manifest["format"],
-                           "sha256:manifest.json": digest,
-                           **{f"sha256:{k}": v.get("sha256") for k, v in manifest["files"].items()
-                              if isinstance(v, dict)}}}
+    info = {
+        "name": name,
+        "source": "policy",
+        "base_agent": agent,
+        "description": description
+        or str(manifest.get("description") or f"a policy loaded by {agent} from {folder.name}"),
+        "checkpoint": {
+            "folder": folder.name,
+            "format": manifest["format"],
+            "sha256:manifest.json": digest,
+            **{
+                f"sha256:{k}": v.get("sha256")
+                for k, v in manifest["files"].items()
+                if isinstance(v, dict)
+            },
+        },
+    }
     doc = results.build(proto, info, records, proto.task_names, quick=quick)
     check = {"episodes_rerun": len(records), "why": "evaluated here on every protocol episode"}
-    doc["leaderboard"] = {"status": "verified",
-                          "how": "crazyland submit --policy: evaluated here", "verification": check}
+    doc["leaderboard"] = {
+        "status": "verified",
+        "how": "crazyland submit --policy: evaluated here",
+        "verification": check,
+    }
     return _write(board, doc, replace, check)

@@ -49,16 +49,22 @@ def check_schema(doc: Any) -> None:
 def check_protocol(doc: dict, protocol: Protocol, require_complete: bool = True) -> None:
     p = doc["protocol"]
     if p["name"] != protocol.name:
-        raise ResultsError("$.protocol.name",
-                           f"results of protocol {p['name']} cannot enter the {protocol.name} "
-                           "leaderboard: results of two protocols are never mixed")
+        raise ResultsError(
+            "$.protocol.name",
+            f"results of protocol {p['name']} cannot enter the {protocol.name} "
+            "leaderboard: results of two protocols are never mixed",
+        )
     if p["version"] != protocol.version:
-        raise ResultsError("$.protocol.version", f"{p['version']} is not {protocol.name}'s "
-                                                 f"version {protocol.version}")
+        raise ResultsError(
+            "$.protocol.version",
+            f"{p['version']} is not {protocol.name}'s version {protocol.version}",
+        )
     if p["sha256"] != protocol.sha256:
-        raise ResultsError("$.protocol.sha256",
-                           f"the results were made with a different {protocol.name} file "
-                           f"(sha256 {p['sha256'][:12]}..., this one is {protocol.sha256[:12]}...)")
+        raise ResultsError(
+            "$.protocol.sha256",
+            f"the results were made with a different {protocol.name} file "
+            f"(sha256 {p['sha256'][:12]}..., this one is {protocol.sha256[:12]}...)",
+        )
     if require_complete:
         if doc["quick"]:
             raise ResultsError("$.quick", "a --quick run is not a leaderboard result")
@@ -69,11 +75,14 @@ def check_protocol(doc: dict, protocol: Protocol, require_complete: bool = True)
     for i, t in enumerate(doc["tasks"]):
         spec = want.get(t["task"])
         if spec is None:
-            raise ResultsError(f"$.tasks[{i}].task", f"{t['task']!r} is not a task of "
-                                                     f"{protocol.name}")
+            raise ResultsError(
+                f"$.tasks[{i}].task", f"{t['task']!r} is not a task of {protocol.name}"
+            )
         if t["version"] != spec.version:
-            raise ResultsError(f"$.tasks[{i}].version",
-                               f"{t['version']!r}, but {protocol.name} pins {spec.version}")
+            raise ResultsError(
+                f"$.tasks[{i}].version",
+                f"{t['version']!r}, but {protocol.name} pins {spec.version}",
+            )
         if t["task"] in seen:
             raise ResultsError(f"$.tasks[{i}].task", f"{t['task']!r} is listed twice")
         seen.add(t["task"])
@@ -81,8 +90,10 @@ def check_protocol(doc: dict, protocol: Protocol, require_complete: bool = True)
     if require_complete:
         missing = [t for t in protocol.task_names if t not in seen]
         if missing:
-            raise ResultsError("$.tasks", f"missing task(s) {', '.join(missing)}: every task of "
-                                          f"{protocol.name} is needed")
+            raise ResultsError(
+                "$.tasks",
+                f"missing task(s) {', '.join(missing)}: every task of {protocol.name} is needed",
+            )
     expected = {}
     for e in protocol.all_episodes(tasks, quick=doc["quick"]):
         expected[(e.task, e.seed, e.airframe)] = e
@@ -91,11 +102,14 @@ def check_protocol(doc: dict, protocol: Protocol, require_complete: bool = True)
         key = (ep["task"], ep["seed"], ep["airframe"])
         if key not in expected:
             if ep["task"] not in seen:
-                raise ResultsError(f"$.episodes[{i}].task",
-                                   f"{ep['task']!r} is not among the document's tasks")
-            raise ResultsError(f"$.episodes[{i}]",
-                               f"seed {ep['seed']} with airframe {ep['airframe']} is not an "
-                               f"episode of {ep['task']} in {protocol.name}")
+                raise ResultsError(
+                    f"$.episodes[{i}].task", f"{ep['task']!r} is not among the document's tasks"
+                )
+            raise ResultsError(
+                f"$.episodes[{i}]",
+                f"seed {ep['seed']} with airframe {ep['airframe']} is not an "
+                f"episode of {ep['task']} in {protocol.name}",
+            )
         if key in found:
             raise ResultsError(f"$.episodes[{i}]", f"episode {key} appears twice")
         found.add(key)
@@ -103,8 +117,9 @@ def check_protocol(doc: dict, protocol: Protocol, require_complete: bool = True)
         if key not in found:
             task, seed, airframe = key
             frame = "" if airframe is None else f", airframe {airframe}"
-            raise ResultsError("$.episodes", f"task {task} lacks the episode with seed {seed}"
-                                             f"{frame}")
+            raise ResultsError(
+                "$.episodes", f"task {task} lacks the episode with seed {seed}{frame}"
+            )
 
 
 def check_numbers(doc: dict, protocol: Protocol) -> None:
@@ -122,17 +137,22 @@ def check_numbers(doc: dict, protocol: Protocol) -> None:
                         continue  # no touchdown
                     if ep["outcome"] == "diverged" and key != "touchdown_speed_m_s":
                         continue  # a blown-up state has no finite numbers
-                    raise ResultsError(f"$.episodes[{i}].{name}",
-                                       f"must be a number in a {ep['outcome']} episode")
+                    raise ResultsError(
+                        f"$.episodes[{i}].{name}", f"must be a number in a {ep['outcome']} episode"
+                    )
                 if not (lo <= v <= hi):
-                    raise ResultsError(f"$.episodes[{i}].{name}",
-                                       f"{v} is outside the protocol's range [{lo}, {hi}]")
+                    raise ResultsError(
+                        f"$.episodes[{i}].{name}",
+                        f"{v} is outside the protocol's range [{lo}, {hi}]",
+                    )
         fp, err = ep["final_position_m"], ep["radial_error_m"]
         if err is not None and fp[0] is not None and fp[1] is not None:
             if abs(math.hypot(fp[0], fp[1]) - err) > 1e-6:
-                raise ResultsError(f"$.episodes[{i}].radial_error_m",
-                                   f"{err} is not the distance of final_position_m from the pad "
-                                   f"({math.hypot(fp[0], fp[1]):.9f})")
+                raise ResultsError(
+                    f"$.episodes[{i}].radial_error_m",
+                    f"{err} is not the distance of final_position_m from the pad "
+                    f"({math.hypot(fp[0], fp[1]):.9f})",
+                )
 
 
 def _first_difference(a: Any, b: Any, path: str, tol: float = 1e-9) -> str | None:
@@ -166,8 +186,11 @@ def check_summaries(doc: dict, protocol: Protocol) -> None:
         want = results.summaries(protocol, doc["episodes"], tasks)
         d = _first_difference(doc["summaries"], want, "$.summaries")
         if d:
-            raise ResultsError(d, "does not follow from the episodes (summaries are recomputed "
-                                  "from the per-episode records)")
+            raise ResultsError(
+                d,
+                "does not follow from the episodes (summaries are recomputed "
+                "from the per-episode records)",
+            )
     if "aggregate" in doc:
         want = results.aggregate(protocol, doc["episodes"], tasks)
         d = _first_difference(doc["aggregate"], want, "$.aggregate")

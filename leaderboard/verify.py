@@ -16,12 +16,19 @@ from leaderboard.protocol import Episode, Protocol
 from leaderboard.results import ResultsError
 from leaderboard.runner.episodes import EPISODE_FIELDS, AgentSpec, run_episodes
 
-NUMERIC = ("radial_error_m", "landing_time_s", "touchdown_speed_m_s", "max_tilt_rad",
-           "energy_j", "episode_return")
+NUMERIC = (
+    "radial_error_m",
+    "landing_time_s",
+    "touchdown_speed_m_s",
+    "max_tilt_rad",
+    "energy_j",
+    "episode_return",
+)
 
 
-def sample(doc: dict, protocol: Protocol, per_task: int | None = None,
-           seed: int | None = None) -> list[int]:
+def sample(
+    doc: dict, protocol: Protocol, per_task: int | None = None, seed: int | None = None
+) -> list[int]:
     """Indices into ``doc['episodes']``: ``per_task`` of every task, sorted."""
     per_task = int(protocol.verification["sample_per_task"] if per_task is None else per_task)
     rng = random.Random(seed) if seed is not None else random.SystemRandom()
@@ -51,15 +58,22 @@ def mismatch(submitted: dict, rerun: dict, tol: float) -> str | None:
     return None
 
 
-def rerun(doc: dict, protocol: Protocol, spec: AgentSpec, indices: list[int],
-          on_chunk=None) -> dict[str, Any]:
+def rerun(
+    doc: dict, protocol: Protocol, spec: AgentSpec, indices: list[int], on_chunk=None
+) -> dict[str, Any]:
     """Re-run ``doc['episodes'][i]`` for every i; raises ResultsError on the first mismatch."""
     tol = float(protocol.verification["tolerance"])
-    eps = [Episode(doc["episodes"][i]["task"], doc["episodes"][i]["seed"],
-                   doc["episodes"][i]["airframe"], i) for i in indices]
+    eps = [
+        Episode(
+            doc["episodes"][i]["task"],
+            doc["episodes"][i]["seed"],
+            doc["episodes"][i]["airframe"],
+            i,
+        )
+        for i in indices
+    ]
     # grouped by (task, airframe) so that each group is one chunk; then mapped back
-    order = sorted(range(len(eps)), key=lambda j: (eps[j].task, eps[j].airframe or -1,
-                                                   eps[j].seed))
+    order = sorted(range(len(eps)), key=lambda j: (eps[j].task, eps[j].airframe or -1, eps[j].seed))
     records = run_episodes(protocol, spec, [eps[j] for j in order], on_chunk=on_chunk)
     for j, rec in zip(order, records, strict=True):
         i = indices[j]
@@ -69,7 +83,9 @@ def rerun(doc: dict, protocol: Protocol, spec: AgentSpec, indices: list[int],
             where = f"{rec['task']} seed {rec['seed']}"
             if rec["airframe"] is not None:
                 where += f" airframe {rec['airframe']}"
-            raise ResultsError(f"$.episodes[{i}].{field}",
-                               f"does not reproduce: the re-run of {where} gives "
-                               f"{rec[key]!r}, the file says {doc['episodes'][i][key]!r}")
+            raise ResultsError(
+                f"$.episodes[{i}].{field}",
+                f"does not reproduce: the re-run of {where} gives "
+                f"{rec[key]!r}, the file says {doc['episodes'][i][key]!r}",
+            )
     return {"episodes_rerun": len(indices), "indices": indices, "tolerance": tol}

@@ -60,7 +60,8 @@ def load(domain_name: str, task_name: str, task_kwargs=None, environment_kwargs=
     if task_name not in domain.SUITE:
         raise UnknownTaskError(
             f"unknown task {task_name!r} in domain {domain_name!r}; valid: "
-            f"{', '.join(domain.SUITE)}")
+            f"{', '.join(domain.SUITE)}"
+        )
     kwargs = dict(task_kwargs or {})
     if environment_kwargs is not None:
         kwargs["environment_kwargs"] = environment_kwargs

@@ -55,7 +55,6 @@ DRIFT_TASKS: dict[str, str] = {f"{t}_drift": t for t in tuple(TASKS)}
 TASKS.update({d: TASKS[t] for d, t in DRIFT_TASKS.items()})
 
 
-
 def make_physics(params: ParameterSet, timestep_s: float = 0.002, variant: str = "full"):
     """A Physics of the landing scene for a parameter set and model variant."""
     cls = ReferencePhysics if variant == "reference" else Physics
@@ -70,8 +69,13 @@ def task_version(task_name: str) -> str:
     return f"{task_name}-v{TASKS[task_name][1]}"
 
 
-def make_environment(config: LandingConfig, random=None, estimator=None, variant: str = "full",
-                     environment_kwargs=None) -> control.Environment:
+def make_environment(
+    config: LandingConfig,
+    random=None,
+    estimator=None,
+    variant: str = "full",
+    environment_kwargs=None,
+) -> control.Environment:
     """A dm_control Environment for a landing configuration."""
     p = params_lib.load(config.params)
     physics = make_physics(p, timestep_s=config.physics_dt_s, variant=variant)
@@ -86,8 +90,16 @@ class TaskArgumentError(ValueError):
     """A task keyword argument that the task does not take; the message lists the valid ones."""
 
 
-def _make(task_name: str, random=None, environment_kwargs=None, params: str | None = None,
-          variant: str = "full", estimator=None, _own_args: str = "estimator", **overrides):
+def _make(
+    task_name: str,
+    random=None,
+    environment_kwargs=None,
+    params: str | None = None,
+    variant: str = "full",
+    estimator=None,
+    _own_args: str = "estimator",
+    **overrides,
+):
     w_max, _ = TASKS[task_name]
     valid = {f.name for f in dataclasses.fields(LandingConfig)}
     unknown = sorted(set(overrides) - valid)
@@ -95,14 +107,20 @@ def _make(task_name: str, random=None, environment_kwargs=None, params: str | No
         raise TaskArgumentError(
             f"task {task_name!r} takes no argument {', '.join(map(repr, unknown))}; valid: "
             f"random, params, variant, {_own_args}, environment_kwargs, "
-            f"{', '.join(sorted(valid))}")
+            f"{', '.join(sorted(valid))}"
+        )
     cfg = LandingConfig(w_max_per_s=w_max)
     if params is not None:
         overrides["params"] = params
     if overrides:
         cfg = cfg.with_overrides(**overrides)
-    return make_environment(cfg, random=random, estimator=estimator, variant=variant,
-                            environment_kwargs=environment_kwargs)
+    return make_environment(
+        cfg,
+        random=random,
+        estimator=estimator,
+        variant=variant,
+        environment_kwargs=environment_kwargs,
+    )
 
 
 @SUITE.add("benchmarking")
@@ -139,8 +157,10 @@ def _make_drift(task_name: str, random=None, environment_kwargs=None, airframe=N
     from suite import drift
 
     if "estimator" in kwargs:
-        raise TaskArgumentError(f"task {task_name!r} builds its own estimator from 'airframe'; "
-                                "pass an airframe, not an estimator")
+        raise TaskArgumentError(
+            f"task {task_name!r} builds its own estimator from 'airframe'; "
+            "pass an airframe, not an estimator"
+        )
     if airframe is None:
         airframe = drift.DEFAULT_AIRFRAME
     if isinstance(airframe, drift.Airframe):
@@ -150,8 +170,14 @@ def _make_drift(task_name: str, random=None, environment_kwargs=None, airframe=N
             frame = drift.airframe(airframe)
         except ValueError as e:
             raise TaskArgumentError(f"task {task_name!r}: {e}") from None
-    return _make(task_name, random, environment_kwargs,
-                 estimator=drift.DriftingEstimator(frame), _own_args="airframe", **kwargs)
+    return _make(
+        task_name,
+        random,
+        environment_kwargs,
+        estimator=drift.DriftingEstimator(frame),
+        _own_args="airframe",
+        **kwargs,
+    )
 
 
 @SUITE.add("benchmarking")

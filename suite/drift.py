@@ -105,8 +105,9 @@ class Airframe:
         d = np.asarray(self.drift_per_m_body, dtype=float)
         a = np.asarray(self.velocity_gain_body, dtype=float)
         if d.shape != (3,) or not np.all(np.isfinite(d)):
-            raise ValueError("drift_per_m_body must be 3 finite numbers, got "
-                             f"{self.drift_per_m_body}")
+            raise ValueError(
+                f"drift_per_m_body must be 3 finite numbers, got {self.drift_per_m_body}"
+            )
         if a.shape != (3, 3) or not np.all(np.isfinite(a)):
             raise ValueError("velocity_gain_body must be a finite 3 x 3 matrix")
         if not math.isfinite(self.yaw_drift_rad_s):
@@ -122,13 +123,20 @@ class Airframe:
         return cls(None, (0.0, 0.0, 0.0), ((1.0, 0, 0), (0, 1.0, 0), (0, 0, 1.0)), 0.0, 0.0)
 
     @classmethod
-    def only_drift(cls, drift_per_m_body, airframe_id=None,
-                   height_time_constant_s: float = math.inf) -> Airframe:
+    def only_drift(
+        cls, drift_per_m_body, airframe_id=None, height_time_constant_s: float = math.inf
+    ) -> Airframe:
         """Only the representable body-frame drift (a known airframe, for tests and studies);
         by default without the ranger, so that the whole error is of Eq. 2's form."""
         d = tuple(float(x) for x in drift_per_m_body)
-        return cls(airframe_id, d, ((1.0, 0, 0), (0, 1.0, 0), (0, 0, 1.0)), 0.0, 0.0,
-                   height_time_constant_s)
+        return cls(
+            airframe_id,
+            d,
+            ((1.0, 0, 0), (0, 1.0, 0), (0, 0, 1.0)),
+            0.0,
+            0.0,
+            height_time_constant_s,
+        )
 
     def describe(self) -> dict:
         out = asdict(self)
@@ -139,20 +147,29 @@ class Airframe:
 
 def airframe(airframe_id: int, sampling: AirframeSampling | None = None) -> Airframe:
     """The airframe with this id: a deterministic draw from ``AirframeSampling``."""
-    if isinstance(airframe_id, bool) or not isinstance(airframe_id, (int, np.integer)) \
-            or airframe_id < 0:
+    if (
+        isinstance(airframe_id, bool)
+        or not isinstance(airframe_id, (int, np.integer))
+        or airframe_id < 0
+    ):
         raise ValueError(f"airframe must be a whole number >= 0, got {airframe_id!r}")
     s = sampling or AirframeSampling()
     rng = np.random.default_rng([AIRFRAME_STREAM, int(airframe_id)])
-    d = rng.normal(0.0, [s.drift_sigma_xy_m_per_m, s.drift_sigma_xy_m_per_m,
-                         s.drift_sigma_z_m_per_m])
+    d = rng.normal(
+        0.0, [s.drift_sigma_xy_m_per_m, s.drift_sigma_xy_m_per_m, s.drift_sigma_z_m_per_m]
+    )
     gain = np.eye(3) + np.diag(rng.normal(0.0, s.scale_sigma, 3))
     off = rng.normal(0.0, s.misalignment_sigma_rad, 6)
     gain[0, 1], gain[0, 2], gain[1, 0], gain[1, 2], gain[2, 0], gain[2, 1] = off
     yaw = float(rng.normal(0.0, s.yaw_drift_sigma_rad_s))
-    return Airframe(int(airframe_id), tuple(float(x) for x in d),
-                    tuple(tuple(float(x) for x in row) for row in gain), yaw,
-                    float(s.random_walk_m_sqrt_s), float(s.height_time_constant_s))
+    return Airframe(
+        int(airframe_id),
+        tuple(float(x) for x in d),
+        tuple(tuple(float(x) for x in row) for row in gain),
+        yaw,
+        float(s.random_walk_m_sqrt_s),
+        float(s.height_time_constant_s),
+    )
 
 
 def _velocity_error_parts(R, v, G, d, c, s, sqrt=math.sqrt):
@@ -183,9 +200,16 @@ def believed_velocity_error(R, v_m_s, gain_body, drift_per_m_body, yaw_error_rad
     R = np.asarray(R, dtype=float).tolist()
     v = np.asarray(v_m_s, dtype=float).tolist()
     c, s = math.cos(yaw_error_rad), math.sin(yaw_error_rad)
-    return np.array(_velocity_error_parts(R, v, np.asarray(gain_body, dtype=float).tolist(),
-                                          np.asarray(drift_per_m_body, dtype=float).tolist(),
-                                          c, s))
+    return np.array(
+        _velocity_error_parts(
+            R,
+            v,
+            np.asarray(gain_body, dtype=float).tolist(),
+            np.asarray(drift_per_m_body, dtype=float).tolist(),
+            c,
+            s,
+        )
+    )
 
 
 class DriftingEstimator:
@@ -226,13 +250,21 @@ class DriftingEstimator:
         self.time_s += dt_s
         self.yaw_error_rad += fr.yaw_drift_rad_s * dt_s
         psi = self.yaw_error_rad
-        rate = np.array(_velocity_error_parts(truth.rotation.tolist(),
-                                              truth.velocity_m_s.tolist(), self._G, self._d,
-                                              math.cos(psi), math.sin(psi)))
+        rate = np.array(
+            _velocity_error_parts(
+                truth.rotation.tolist(),
+                truth.velocity_m_s.tolist(),
+                self._G,
+                self._d,
+                math.cos(psi),
+                math.sin(psi),
+            )
+        )
         self.error_m = self.error_m + rate * dt_s
         if fr.random_walk_m_sqrt_s > 0.0:
-            self.error_m += (fr.random_walk_m_sqrt_s * math.sqrt(dt_s)
-                             * self._noise.standard_normal(3))
+            self.error_m += (
+                fr.random_walk_m_sqrt_s * math.sqrt(dt_s) * self._noise.standard_normal(3)
+            )
         self.error_m[2] -= self.error_m[2] * min(1.0, dt_s / fr.height_time_constant_s)
         self._read(truth, rate)
 
@@ -247,8 +279,9 @@ class DriftingEstimator:
             self.angular_velocity_rad_s = truth.angular_velocity_rad_s
             return
         c, s = math.cos(psi / 2), math.sin(psi / 2)  # Rz(psi) (x) q, (w, x, y, z)
-        self.quaternion = np.array([c * q[0] - s * q[3], c * q[1] - s * q[2],
-                                    c * q[2] + s * q[1], c * q[3] + s * q[0]])
+        self.quaternion = np.array(
+            [c * q[0] - s * q[3], c * q[1] - s * q[2], c * q[2] + s * q[1], c * q[3] + s * q[0]]
+        )
         e = truth.euler_rad
         yaw = (float(e[2]) + psi + math.pi) % (2 * math.pi) - math.pi  # Python's float %
         self.euler_rad = np.array([e[0], e[1], yaw])
@@ -257,8 +290,11 @@ class DriftingEstimator:
         self.angular_velocity_rad_s = truth.angular_velocity_rad_s + rate * R[2, :]
 
     def describe(self) -> dict:
-        return {"estimator": self.name, "airframe": self.airframe.airframe_id,
-                "airframe_parameters": self.airframe.describe()}
+        return {
+            "estimator": self.name,
+            "airframe": self.airframe.airframe_id,
+            "airframe_parameters": self.airframe.describe(),
+        }
 
     def vectorized(self, n: int) -> VectorDriftingEstimator:
         """This airframe's estimator for n worlds (:mod:`suite.batched.vector`), bit for bit."""
@@ -291,8 +327,7 @@ class VectorDriftingEstimator:
         self.yaw_error[i] = one.yaw_error_rad
         self.time_s[i] = one.time_s
         self.noise[i] = one._noise  # noqa: SLF001 - the generator the reset drew
-        self.pos[i], self.vel[i], self.quat[i] = (one.position_m, one.velocity_m_s,
-                                                  one.quaternion)
+        self.pos[i], self.vel[i], self.quat[i] = (one.position_m, one.velocity_m_s, one.quaternion)
         self.eul[i], self.angvel[i] = one.euler_rad, one.angular_velocity_rad_s
 
     def update(self, rows: np.ndarray, truth, dt_s: float) -> None:
@@ -327,16 +362,22 @@ class VectorDriftingEstimator:
             ch = np.array([math.cos(x / 2) for x in psi[nz].tolist()])
             sh = np.array([math.sin(x / 2) for x in psi[nz].tolist()])
             qn = q[nz]
-            self.quat[r] = np.stack([ch * qn[:, 0] - sh * qn[:, 3], ch * qn[:, 1] - sh * qn[:, 2],
-                                     ch * qn[:, 2] + sh * qn[:, 1], ch * qn[:, 3] + sh * qn[:, 0]],
-                                    axis=1)
+            self.quat[r] = np.stack(
+                [
+                    ch * qn[:, 0] - sh * qn[:, 3],
+                    ch * qn[:, 1] - sh * qn[:, 2],
+                    ch * qn[:, 2] + sh * qn[:, 1],
+                    ch * qn[:, 3] + sh * qn[:, 0],
+                ],
+                axis=1,
+            )
             en = e[nz]
-            yaw = [(a + b + math.pi) % (2 * math.pi) - math.pi
-                   for a, b in zip(en[:, 2].tolist(), psi[nz].tolist(), strict=True)]
+            yaw = [
+                (a + b + math.pi) % (2 * math.pi) - math.pi
+                for a, b in zip(en[:, 2].tolist(), psi[nz].tolist(), strict=True)
+            ]
             self.eul[r] = np.stack([en[:, 0], en[:, 1], np.array(yaw)], axis=1)
-            self.angvel[r] = (truth.angular_velocity_rad_s[nz]
-                              + fr.yaw_drift_rad_s * R[nz][:, 2, :])
+            self.angvel[r] = truth.angular_velocity_rad_s[nz] + fr.yaw_drift_rad_s * R[nz][:, 2, :]
 
     def belief(self, rows: np.ndarray) -> tuple[np.ndarray, ...]:
-        return (self.pos[rows], self.vel[rows], self.quat[rows], self.eul[rows],
-                self.angvel[rows])
+        return (self.pos[rows], self.vel[rows], self.quat[rows], self.eul[rows], self.angvel[rows])

@@ -79,8 +79,13 @@ class DSLPIDControl:
       gains: the gains (gym-pybullet-drones' by default).
     """
 
-    def __init__(self, params: ParameterSet, control_dt_s: float, batch: int = 1,
-                 gains: DSLPIDGains | None = None):
+    def __init__(
+        self,
+        params: ParameterSet,
+        control_dt_s: float,
+        batch: int = 1,
+        gains: DSLPIDGains | None = None,
+    ):
         self.gains = gains or DSLPIDGains()
         self.dt = float(control_dt_s)
         self.batch = int(batch)
@@ -104,12 +109,21 @@ class DSLPIDControl:
     def _packed_constants(self) -> np.ndarray:
         """Constants in the order the C implementation reads them (DC_* in quadrotor.c)."""
         g = self.gains
-        c = np.concatenate([
-            g.p_force, g.i_force, g.d_force, g.p_torque, g.i_torque, g.d_torque,
-            g.pos_integral_limit_m_s, g.att_integral_limit,
-            [g.torque_limit_pwm, g.pwm2rpm_scale, g.pwm2rpm_const, g.pwm_min, g.pwm_max],
-            np.asarray(g.mixer).reshape(-1), [self.weight_n, self.kf_rpm, self.dt],
-        ]).astype(np.float64)
+        c = np.concatenate(
+            [
+                g.p_force,
+                g.i_force,
+                g.d_force,
+                g.p_torque,
+                g.i_torque,
+                g.d_torque,
+                g.pos_integral_limit_m_s,
+                g.att_integral_limit,
+                [g.torque_limit_pwm, g.pwm2rpm_scale, g.pwm2rpm_const, g.pwm_min, g.pwm_max],
+                np.asarray(g.mixer).reshape(-1),
+                [self.weight_n, self.kf_rpm, self.dt],
+            ]
+        ).astype(np.float64)
         if c.size != _quadrotor.DSLPID_CONSTANTS:
             raise RuntimeError("DSLPID constant layout differs from the compiled C code")
         return c
@@ -136,17 +150,24 @@ class DSLPIDControl:
         n = self.batch
         self._yaw[:] = target_yaw_rad
         _quadrotor.dslpid_step(
-            n, self._constants,
+            n,
+            self._constants,
             np.ascontiguousarray(pos_m, dtype=np.float64),
             np.ascontiguousarray(quat_wxyz, dtype=np.float64),
             np.ascontiguousarray(vel_m_s, dtype=np.float64),
             np.ascontiguousarray(target_pos_m, dtype=np.float64),
-            self._yaw, self.integral_pos, self.integral_att, self.last_rpy, self._has_last,
-            self._out)
+            self._yaw,
+            self.integral_pos,
+            self.integral_att,
+            self.last_rpy,
+            self._has_last,
+            self._out,
+        )
         return self._out
 
-    def compute_rows(self, rows, pos_m, quat_wxyz, vel_m_s, target_pos_m,
-                     target_yaw_rad) -> np.ndarray:
+    def compute_rows(
+        self, rows, pos_m, quat_wxyz, vel_m_s, target_pos_m, target_yaw_rad
+    ) -> np.ndarray:
         """:meth:`compute` for the controllers ``rows`` only (their states advance, the others'
         do not); inputs are (len(rows), ...) arrays. Returns (len(rows), 4) rad/s."""
         rows = np.asarray(rows)
@@ -155,17 +176,26 @@ class DSLPIDControl:
         last, has = self.last_rpy[rows], self._has_last[rows]
         out = np.empty((n, 4))
         _quadrotor.dslpid_step(
-            n, self._constants, np.ascontiguousarray(pos_m, dtype=np.float64),
+            n,
+            self._constants,
+            np.ascontiguousarray(pos_m, dtype=np.float64),
             np.ascontiguousarray(quat_wxyz, dtype=np.float64),
             np.ascontiguousarray(vel_m_s, dtype=np.float64),
             np.ascontiguousarray(target_pos_m, dtype=np.float64),
-            np.ascontiguousarray(target_yaw_rad, dtype=np.float64), ip, ia, last, has, out)
+            np.ascontiguousarray(target_yaw_rad, dtype=np.float64),
+            ip,
+            ia,
+            last,
+            has,
+            out,
+        )
         self.integral_pos[rows], self.integral_att[rows] = ip, ia
         self.last_rpy[rows], self._has_last[rows] = last, has
         return out
 
-    def compute_reference(self, pos_m, quat_wxyz, vel_m_s, target_pos_m, target_yaw_rad=None,
-                          target_vel_m_s=None) -> np.ndarray:
+    def compute_reference(
+        self, pos_m, quat_wxyz, vel_m_s, target_pos_m, target_yaw_rad=None, target_vel_m_s=None
+    ) -> np.ndarray:
         """Rotor-speed commands (batch, 4) in rad/s from the (believed) state, world frame.
 
         All inputs are (batch, ...) arrays: positions (m), unit quaternions (w, x, y, z) body to
@@ -214,8 +244,11 @@ class DSLPIDControl:
         e_w = -d_rpy / dt
         ia = np.clip(self.integral_att - e_R * dt, -self._ilim_a, self._ilim_a)
         self.integral_att[:] = ia
-        torque = np.clip(-self._kp_t * e_R + self._kd_t * e_w + self._ki_t * ia,
-                         -g.torque_limit_pwm, g.torque_limit_pwm)
+        torque = np.clip(
+            -self._kp_t * e_R + self._kd_t * e_w + self._ki_t * ia,
+            -g.torque_limit_pwm,
+            g.torque_limit_pwm,
+        )
         pwm = np.clip(thrust_pwm[:, None] + torque @ self._mixer.T, g.pwm_min, g.pwm_max)
         rpm = g.pwm2rpm_scale * pwm + g.pwm2rpm_const
         return rpm * RPM_TO_RAD_S

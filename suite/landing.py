@@ -120,8 +120,10 @@ class LandingConfig:
         if self.w_max_range_per_s is not None:
             lo, hi = self.w_max_range_per_s
             if not 0.0 <= lo <= hi:
-                raise ValueError("w_max_range_per_s must be (lo, hi) with 0 <= lo <= hi (1/s), "
-                                 f"got {self.w_max_range_per_s}")
+                raise ValueError(
+                    "w_max_range_per_s must be (lo, hi) with 0 <= lo <= hi (1/s), "
+                    f"got {self.w_max_range_per_s}"
+                )
 
     @property
     def max_steps(self) -> int:
@@ -153,8 +155,9 @@ def sample_start(rng, cfg: LandingConfig) -> EpisodeStart:
     if cfg.w_max_range_per_s is not None:
         w_max = float(rng.uniform(*cfg.w_max_range_per_s))
     vortices = wind.sample(rng, w_max, cfg.vortices)
-    return EpisodeStart(np.array([rho * math.cos(phi), rho * math.sin(phi), z0]), float(yaw),
-                        w_max, vortices)
+    return EpisodeStart(
+        np.array([rho * math.cos(phi), rho * math.sin(phi), z0]), float(yaw), w_max, vortices
+    )
 
 
 class Landing(base.Task):
@@ -229,8 +232,9 @@ class Landing(base.Task):
         if self._motors_cut:
             physics.set_rotor_commands(0.0)
             return
-        cmd = self._controller.compute(est.position_m, est.quaternion, est.velocity_m_s,
-                                       self._setpoint, self._target_yaw)
+        cmd = self._controller.compute(
+            est.position_m, est.quaternion, est.velocity_m_s, self._setpoint, self._target_yaw
+        )
         physics.set_rotor_commands(cmd[0])
 
     def after_step(self, physics) -> None:
@@ -259,8 +263,11 @@ class Landing(base.Task):
                 self._finish(physics, "landed", "")
         elif tilt > cfg.tilt_max_rad:
             self._finish(physics, "crashed", f"tilt {tilt:.2f} rad in flight")
-        elif (abs(pos[0]) > cfg.domain_half_width_m or abs(pos[1]) > cfg.domain_half_width_m
-              or pos[2] > cfg.domain_height_m):
+        elif (
+            abs(pos[0]) > cfg.domain_half_width_m
+            or abs(pos[1]) > cfg.domain_half_width_m
+            or pos[2] > cfg.domain_height_m
+        ):
             self._finish(physics, "crashed", "left the flight domain")
         elif self._step >= cfg.max_steps:
             self._finish(physics, "timeout", "")
@@ -292,9 +299,15 @@ class Landing(base.Task):
 
     def get_reward(self, physics) -> float:
         truth = self._truth
-        r = rewards.landing_reward(truth.position_m, TARGET_M, truth.euler_rad[0],
-                                   truth.euler_rad[1], physics.rotor_speeds(),
-                                   self.config.reward_c_m, self._p_max)
+        r = rewards.landing_reward(
+            truth.position_m,
+            TARGET_M,
+            truth.euler_rad[0],
+            truth.euler_rad[1],
+            physics.rotor_speeds(),
+            self.config.reward_c_m,
+            self._p_max,
+        )
         if self._outcome is not None and self._outcome != "timeout":
             r = rewards.terminal_reward(r, self.config.max_steps - self._step)
         self.metrics.episode_return += r

@@ -59,8 +59,14 @@ def _clean(x: float, digits: int = 9):
     return round(float(x), digits)
 
 
-def bootstrap_ci(values, stat=np.mean, n_boot: int = 2000, seed: int = 0,
-                 level: float = 0.95, vectorized: bool = False) -> tuple[float, float]:
+def bootstrap_ci(
+    values,
+    stat=np.mean,
+    n_boot: int = 2000,
+    seed: int = 0,
+    level: float = 0.95,
+    vectorized: bool = False,
+) -> tuple[float, float]:
     """Percentile-bootstrap interval of ``stat`` over ``values`` (seeded, deterministic).
 
     ``vectorized``: ``stat(matrix, axis=1)`` computes all resamples in one call (same numbers,
@@ -86,11 +92,15 @@ def _stats(prefix: str, values, seed: int) -> dict:
             out[f"{prefix}_{k}_ci95_m"] = None
         return out
     arr = np.asarray(x)
-    for k, fn in (("mean", np.mean), ("median", np.median),
-                  ("p90", lambda a, axis=None: np.quantile(a, 0.9, axis=axis))):
+    for k, fn in (
+        ("mean", np.mean),
+        ("median", np.median),
+        ("p90", lambda a, axis=None: np.quantile(a, 0.9, axis=axis)),
+    ):
         out[f"{prefix}_{k}_m"] = _clean(float(fn(arr)))
-        out[f"{prefix}_{k}_ci95_m"] = [_clean(v) for v in bootstrap_ci(arr, fn, seed=seed,
-                                                                       vectorized=True)]
+        out[f"{prefix}_{k}_ci95_m"] = [
+            _clean(v) for v in bootstrap_ci(arr, fn, seed=seed, vectorized=True)
+        ]
     return out
 
 
@@ -106,8 +116,9 @@ def summarize(records: list[dict], seed: int = 0) -> dict:
     out.update(_stats("radial_error_landed", [r["radial_error_m"] for r in landed], seed))
     success = np.array([o == "landed" for o in outcomes], dtype=float)
     out["success_rate"] = _clean(float(success.mean()))
-    out["success_rate_ci95"] = [_clean(v) for v in bootstrap_ci(success, np.mean, seed=seed,
-                                                                 vectorized=True)]
+    out["success_rate_ci95"] = [
+        _clean(v) for v in bootstrap_ci(success, np.mean, seed=seed, vectorized=True)
+    ]
     out["outcomes"] = {o: outcomes.count(o) for o in OUTCOMES}
     times = [r["landing_time_s"] for r in landed]
     out["landing_time_mean_s"] = _clean(float(np.mean(times))) if times else None

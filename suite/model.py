@@ -142,7 +142,8 @@ def build_model(
         return spec.compile()
     except ValueError as e:  # MuJoCo reports compile errors as ValueError
         raise params_lib.ParameterError(
-            f"{p.source}: MuJoCo could not compile the model: {e}") from None
+            f"{p.source}: MuJoCo could not compile the model: {e}"
+        ) from None
 
 
 def resolved_xml(p: params_lib.ParameterSet, timestep_s: float = 0.002, variant: str = "full"):

@@ -107,8 +107,12 @@ _NONNEG = _number(0.0)
 
 # section -> field -> (check, required)
 _SCHEMA: dict[str, dict[str, tuple[Callable[[Any], Any], bool]]] = {
-    "meta": {"name": (_string, True), "description": (_string, True), "version": (_integer, True),
-             "fitted_from": (_string, False)},
+    "meta": {
+        "name": (_string, True),
+        "description": (_string, True),
+        "version": (_integer, True),
+        "fitted_from": (_string, False),
+    },
     "effects": {name: (_boolean, name in REQUIRED_EFFECTS) for name in KNOWN_EFFECTS},
     "environment": {"gravity_m_s2": (_POS, True), "floor_height_m": (_ANY, True)},
     "body": {
@@ -139,9 +143,12 @@ _SCHEMA: dict[str, dict[str, tuple[Callable[[Any], Any], bool]]] = {
     # thrust (suite.sysid.motor_map): rpm = rpm_const + rpm_per_pwm * pwm, thrust multiplied by
     # 1 + thrust_per_volt * (vbat - vbat_ref_v). Optional; read by `crazyland sysid` to
     # interpret PWM logs. The simulator commands rotor speeds and does not use it.
-    "motor_map": {"rpm_const": (_ANY, True), "rpm_per_pwm": (_POS, True),
-                  "thrust_per_volt": (_number(-2.0, 2.0), False),
-                  "vbat_ref_v": (_number(1.0, 10.0), False)},
+    "motor_map": {
+        "rpm_const": (_ANY, True),
+        "rpm_per_pwm": (_POS, True),
+        "thrust_per_volt": (_number(-2.0, 2.0), False),
+        "vbat_ref_v": (_number(1.0, 10.0), False),
+    },
 }
 _OPTIONAL_SECTIONS = {"mujoco_fluid", "fitted", "motor_map"}
 
@@ -220,8 +227,13 @@ class ParameterSet:
 
     def summary(self) -> dict[str, Any]:
         """What a run records about the model it used."""
-        return {"name": self.name, "version": self.version, "source": self.source,
-                "sha256": self.sha256, "effects": sorted(self.effects)}
+        return {
+            "name": self.name,
+            "version": self.version,
+            "source": self.source,
+            "sha256": self.sha256,
+            "effects": sorted(self.effects),
+        }
 
 
 def available() -> list[str]:
@@ -266,8 +278,9 @@ def from_dict(raw: dict[str, Any], source: str = "<dict>", sha256: str = "") -> 
     values: dict[str, dict[str, Any]] = {}
     for section in raw:
         if section not in _SCHEMA and section not in _OPTIONAL_SECTIONS:
-            raise ParameterError(f"{source}: unknown section [{section}]; "
-                                 f"known: {', '.join(sorted(_SCHEMA))}")
+            raise ParameterError(
+                f"{source}: unknown section [{section}]; known: {', '.join(sorted(_SCHEMA))}"
+            )
     for section, fields in _SCHEMA.items():
         table = raw.get(section)
         if table is None:
@@ -278,8 +291,9 @@ def from_dict(raw: dict[str, Any], source: str = "<dict>", sha256: str = "") -> 
             raise ParameterError(f"{source}: [{section}] must be a table")
         for key in table:
             if key not in fields:
-                raise ParameterError(f"{source}: unknown field '{section}.{key}'; "
-                                     f"known: {', '.join(fields)}")
+                raise ParameterError(
+                    f"{source}: unknown field '{section}.{key}'; known: {', '.join(fields)}"
+                )
         out: dict[str, Any] = {}
         for key, (check, required) in fields.items():
             if key not in table:
@@ -301,19 +315,24 @@ def from_dict(raw: dict[str, Any], source: str = "<dict>", sha256: str = "") -> 
             raise ParameterError(f"{source}: field 'effects.{req}' must be true")
     fluid = values.get("mujoco_fluid", {})
     if "mujoco_fluid" in effects and not fluid:
-        raise ParameterError(f"{source}: effect 'mujoco_fluid' is on but section "
-                             "[mujoco_fluid] is missing")
+        raise ParameterError(
+            f"{source}: effect 'mujoco_fluid' is on but section [mujoco_fluid] is missing"
+        )
     if fluid and "mujoco_fluid" not in effects:
-        raise ParameterError(f"{source}: section [mujoco_fluid] is given but "
-                             "'effects.mujoco_fluid' is not true")
+        raise ParameterError(
+            f"{source}: section [mujoco_fluid] is given but 'effects.mujoco_fluid' is not true"
+        )
     if values["meta"]["name"] != Path(source).stem and source.endswith(".toml"):
         # the name is how runs cite the set; a copy renamed on disk must say what it is
-        raise ParameterError(f"{source}: field 'meta.name' is {values['meta']['name']!r} but "
-                             f"the file is named {Path(source).stem!r}")
+        raise ParameterError(
+            f"{source}: field 'meta.name' is {values['meta']['name']!r} but "
+            f"the file is named {Path(source).stem!r}"
+        )
 
     if any(values["wind"]["steady_m_s"]) and "wind" not in effects:
-        raise ParameterError(f"{source}: field 'wind.steady_m_s' is non-zero but "
-                             "'effects.wind' is not true")
+        raise ParameterError(
+            f"{source}: field 'wind.steady_m_s' is non-zero but 'effects.wind' is not true"
+        )
     ge = values["ground_effect"]
     rotor = values["rotor"]
     h_clip = ge.get("h_clip_m")

@@ -30,9 +30,13 @@ from suite.params import ParameterSet
 _STATE_SPEC = mujoco.mjtState.mjSTATE_INTEGRATION
 _DIVERGENCE_REASONS = {
     1: "MuJoCo found the state unstable (bad position, velocity or acceleration)",
-    2: "the state became non-finite"}
-_BAD_WARNINGS = (int(mujoco.mjtWarning.mjWARN_BADQPOS), int(mujoco.mjtWarning.mjWARN_BADQVEL),
-                 int(mujoco.mjtWarning.mjWARN_BADQACC))
+    2: "the state became non-finite",
+}
+_BAD_WARNINGS = (
+    int(mujoco.mjtWarning.mjWARN_BADQPOS),
+    int(mujoco.mjtWarning.mjWARN_BADQVEL),
+    int(mujoco.mjtWarning.mjWARN_BADQACC),
+)
 
 
 class Kinematics(NamedTuple):
@@ -83,19 +87,24 @@ class Physics(dm_mujoco.Physics):
         floor = m.name2id("floor", "geom")
         self._floor_geom = floor
         self._floor_z = float(m.geom_pos[floor, 2])
-        self._drone_geoms = frozenset(int(g) for g in range(m.ngeom)
-                                      if m.geom_bodyid[g] == self._body)
+        self._drone_geoms = frozenset(
+            int(g) for g in range(m.ngeom) if m.geom_bodyid[g] == self._body
+        )
         feet = [m.name2id(n, "geom") for n in model_lib.FEET]
         self._foot_pos_body = np.array([m.geom_pos[g] for g in feet])  # (4, 3), body frame
         self._foot_radius = np.array([m.geom_size[g, 0] for g in feet])
         self._com_body = np.ascontiguousarray(m.body_ipos[self._body], dtype=np.float64)
         # contact skipping: radius of a sphere about the CoM that holds every collision geom
         mm = m.ptr
-        coll = [g for g in range(mm.ngeom) if mm.geom_bodyid[g] == self._body
-                and (mm.geom_contype[g] or mm.geom_conaffinity[g])]
+        coll = [
+            g
+            for g in range(mm.ngeom)
+            if mm.geom_bodyid[g] == self._body and (mm.geom_contype[g] or mm.geom_conaffinity[g])
+        ]
         self._collision_radius = max(
             float(np.linalg.norm(mm.geom_pos[g] - mm.body_ipos[self._body]) + mm.geom_rbound[g])
-            for g in coll)
+            for g in coll
+        )
         p = self.params
         twr = p.thrust_to_weight if p is not None else 3.0
         self._max_accel = float(np.linalg.norm(mm.opt.gravity)) * (1.0 + twr)
@@ -121,8 +130,9 @@ class Physics(dm_mujoco.Physics):
         ma, da = self._m_addr, self._d_addr
         bad_before = _quadrotor.bad_warnings(da)
         if self.skip_contacts_in_air:
-            _quadrotor.contacts_for(ma, da, nstep, self._floor_z, self._collision_radius,
-                                    self._max_accel)
+            _quadrotor.contacts_for(
+                ma, da, nstep, self._floor_z, self._collision_radius, self._max_accel
+            )
         hook = self.inner_loop
         if hook is None:
             self._advance(nstep)
@@ -168,12 +178,17 @@ class Physics(dm_mujoco.Physics):
         """A snapshot of the true rigid-body state (fresh arrays, computed from qpos/qvel by
         the same C code as batched worlds use, :func:`suite._quadrotor.kinematics`)."""
         d = self._d
-        pos, vel, rot, eul, tilt = (np.empty(3), np.empty(3), np.empty((3, 3)), np.empty(3),
-                                    np.empty(1))
-        _quadrotor.kinematics(1, d.qpos[0:7], d.qvel[0:6], self._com_body, pos, vel, rot, eul,
-                              tilt)
-        return Kinematics(pos, vel, d.qpos[3:7].copy(), rot, eul, d.qvel[3:6].copy(),
-                          float(tilt[0]))
+        pos, vel, rot, eul, tilt = (
+            np.empty(3),
+            np.empty(3),
+            np.empty((3, 3)),
+            np.empty(3),
+            np.empty(1),
+        )
+        _quadrotor.kinematics(1, d.qpos[0:7], d.qvel[0:6], self._com_body, pos, vel, rot, eul, tilt)
+        return Kinematics(
+            pos, vel, d.qpos[3:7].copy(), rot, eul, d.qvel[3:6].copy(), float(tilt[0])
+        )
 
     def position(self) -> np.ndarray:
         """Centre-of-mass position, world frame, m."""
@@ -246,15 +261,15 @@ class Physics(dm_mujoco.Physics):
     def _state(self) -> np.ndarray:
         if not self._has_plugin:
             raise RuntimeError("this model variant has no crazyland.quadrotor plugin")
-        return self._d.plugin_state[self._qs:]
+        return self._d.plugin_state[self._qs :]
 
     def drag_force(self) -> np.ndarray:
         """Drag force applied in the last substep, world frame, N."""
-        return self._state()[qs.QS_DRAG:qs.QS_DRAG + 3].copy()
+        return self._state()[qs.QS_DRAG : qs.QS_DRAG + 3].copy()
 
     def ground_effect_force(self) -> np.ndarray:
         """Total ground-effect force applied in the last substep, world frame, N."""
-        return self._state()[qs.QS_GROUND:qs.QS_GROUND + 3].copy()
+        return self._state()[qs.QS_GROUND : qs.QS_GROUND + 3].copy()
 
     def energy(self) -> float:
         """Rotor shaft energy since the episode start, J (integral of sum_i km_i omega_i^3)."""
@@ -263,23 +278,25 @@ class Physics(dm_mujoco.Physics):
     def set_wind(self, vortices: wind_lib.Vortices, steady_m_s=None) -> None:
         """Write an episode's vortices (and optionally the steady wind) into the physics."""
         if vortices.count and not self.params.has("wind"):
-            raise ValueError(f"parameter set {self.params.name!r} does not declare the "
-                             "'wind' effect")
+            raise ValueError(
+                f"parameter set {self.params.name!r} does not declare the 'wind' effect"
+            )
         qs.write_wind(self._state(), vortices, qs.max_vortices(self.model.ptr), steady_m_s)
 
     def vortices(self) -> wind_lib.Vortices:
         """The episode's vortices, read back from the physics state."""
         s = self._state()
         k = int(s[qs.QS_NVORTEX])
-        rows = s[qs.QS_VORTEX: qs.QS_VORTEX + qs.QS_VORTEX_SIZE * k].reshape(k, qs.QS_VORTEX_SIZE)
+        rows = s[qs.QS_VORTEX : qs.QS_VORTEX + qs.QS_VORTEX_SIZE * k].reshape(k, qs.QS_VORTEX_SIZE)
         amp = rows[:, 7]
         w_max = float(np.abs(amp).max()) if k else 0.0
         signs = np.where(amp < 0, -1.0, 1.0)
-        return wind_lib.Vortices(rows[:, 0:3].copy(), rows[:, 3:6].copy(), rows[:, 6].copy(),
-                                 signs, w_max)
+        return wind_lib.Vortices(
+            rows[:, 0:3].copy(), rows[:, 3:6].copy(), rows[:, 6].copy(), signs, w_max
+        )
 
     def steady_wind(self) -> np.ndarray:
-        return self._state()[qs.QS_STEADY:qs.QS_STEADY + 3].copy()
+        return self._state()[qs.QS_STEADY : qs.QS_STEADY + 3].copy()
 
     def wind_velocity(self, points=None) -> np.ndarray:
         """Wind (m/s, world) at the drone's centre of mass, or at (n, 3) world points, now."""

@@ -47,10 +47,10 @@ def write_wind(state, vortices, capacity: int, steady_m_s=None) -> None:
     state[QS_NVORTEX] = vortices.count
     for k in range(vortices.count):
         start = QS_VORTEX + QS_VORTEX_SIZE * k
-        row = state[start:start + QS_VORTEX_SIZE]
+        row = state[start : start + QS_VORTEX_SIZE]
         row[0:3] = vortices.centers0_m[k]
         row[3:6] = vortices.drift_m_s[k]
         row[6] = vortices.radii_m[k]
         row[7] = vortices.signs[k] * vortices.w_max
     if steady_m_s is not None:
-        state[QS_STEADY:QS_STEADY + 3] = steady_m_s
+        state[QS_STEADY : QS_STEADY + 3] = steady_m_s

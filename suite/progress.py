@@ -33,8 +33,10 @@ class Progress:
         elapsed = time.perf_counter() - self.start
         rate = self.done / elapsed if elapsed > 0 else 0.0
         eta = (self.total - self.done) / rate if rate > 0 else 0.0
-        line = (f"{self.label} [{'#' * fill}{'.' * (width - fill)}] {self.done}/{self.total} "
-                f"{elapsed:5.1f}s eta {eta:5.1f}s {self.note}")
+        line = (
+            f"{self.label} [{'#' * fill}{'.' * (width - fill)}] {self.done}/{self.total} "
+            f"{elapsed:5.1f}s eta {eta:5.1f}s {self.note}"
+        )
         if self._tty:
             self.stream.write("\r" + line[:160].ljust(100))
             if self.done >= self.total:

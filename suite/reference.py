@@ -28,11 +28,15 @@ class ReferencePhysics(Physics):
     def _bind(self) -> None:
         super()._bind()
         m = self.model.ptr
-        self._site = np.array([m.actuator_trnid[m.actuator(n).id, 0]
-                               for n in ("cf2_rotor_0", "cf2_rotor_1", "cf2_rotor_2",
-                                         "cf2_rotor_3")])
-        self._act_ids = np.array([m.actuator(n).id for n in ("cf2_rotor_0", "cf2_rotor_1",
-                                                             "cf2_rotor_2", "cf2_rotor_3")])
+        self._site = np.array(
+            [
+                m.actuator_trnid[m.actuator(n).id, 0]
+                for n in ("cf2_rotor_0", "cf2_rotor_1", "cf2_rotor_2", "cf2_rotor_3")
+            ]
+        )
+        self._act_ids = np.array(
+            [m.actuator(n).id for n in ("cf2_rotor_0", "cf2_rotor_1", "cf2_rotor_2", "cf2_rotor_3")]
+        )
         self._ref_drag = np.zeros(3)
         self._ref_ground = np.zeros(3)
         self._ref_energy = 0.0
@@ -51,8 +55,9 @@ class ReferencePhysics(Physics):
         cmd = np.clip(d.ctrl[ids], lo, hi)
         tau = m.actuator_dynprm[ids, 0]
         omega = d.act[m.actuator_actadr[ids]]
-        early = np.array([rotors_lib.motor_lag_step(omega[k], cmd[k], tau[k], m.opt.timestep)
-                          for k in range(4)])
+        early = np.array(
+            [rotors_lib.motor_lag_step(omega[k], cmd[k], tau[k], m.opt.timestep) for k in range(4)]
+        )
         return np.where(m.actuator_actearly[ids].astype(bool), early, omega)
 
     def _advance(self, nstep: int) -> None:
@@ -68,8 +73,11 @@ class ReferencePhysics(Physics):
             omega = self._rotor_speeds_applied()
             # rotors: thrust along body z at each rotor, reaction torque about body z
             thrust = rotors_lib.thrust_n(omega, kf) if p.has("rotor_thrust") else np.zeros(4)
-            yaw_q = (rotors_lib.yaw_torque_nm(omega, km, p.yaw_torque_sign)
-                     if p.has("rotor_torque") else np.zeros(4))
+            yaw_q = (
+                rotors_lib.yaw_torque_nm(omega, km, p.yaw_torque_sign)
+                if p.has("rotor_torque")
+                else np.zeros(4)
+            )
             sites = d.site_xpos[self._site]
             z_body = R[:, 2]
             force = np.zeros(3)
@@ -81,17 +89,30 @@ class ReferencePhysics(Physics):
             # centre-of-mass velocity (free joint: origin velocity + w x arm)
             w_world = R @ d.qvel[3:6]
             v_com = d.qvel[0:3] + np.cross(w_world, com - d.xpos[b])
-            wind = (self.vortices().velocity(com, d.time) + self.steady_wind()
-                    if p.has("wind") else np.zeros(3))
-            drag = (drag_lib.rotor_drag_world(v_com, wind, R, omega, p.drag_k_xy, p.drag_k_z)
-                    if p.has("drag") else np.zeros(3))
+            wind = (
+                self.vortices().velocity(com, d.time) + self.steady_wind()
+                if p.has("wind")
+                else np.zeros(3)
+            )
+            drag = (
+                drag_lib.rotor_drag_world(v_com, wind, R, omega, p.drag_k_xy, p.drag_k_z)
+                if p.has("drag")
+                else np.zeros(3)
+            )
             force += drag
             ground = np.zeros(3)
             if p.has("ground_effect"):
                 roll, pitch, _ = mat_to_euler(R)
                 extra = ge_lib.ground_effect_thrust(
-                    rotors_lib.thrust_n(omega, kf), sites[:, 2] - p.floor_height_m, p.ge_coeff,
-                    p.prop_radius_m, p.ge_h_clip_m, roll, pitch, p.ge_max_tilt_rad)
+                    rotors_lib.thrust_n(omega, kf),
+                    sites[:, 2] - p.floor_height_m,
+                    p.ge_coeff,
+                    p.prop_radius_m,
+                    p.ge_h_clip_m,
+                    roll,
+                    pitch,
+                    p.ge_max_tilt_rad,
+                )
                 for k in range(4):
                     f = extra[k] * z_body
                     ground += f

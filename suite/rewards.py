@@ -25,8 +25,15 @@ import numpy as np
 DEFAULT_C_M = 0.2
 
 
-def landing_reward(position_m, target_m, roll_rad: float, pitch_rad: float, rotor_speeds_rad_s,
-                   c_m: float = DEFAULT_C_M, p_max_rad_s: float = 1.0) -> float:
+def landing_reward(
+    position_m,
+    target_m,
+    roll_rad: float,
+    pitch_rad: float,
+    rotor_speeds_rad_s,
+    c_m: float = DEFAULT_C_M,
+    p_max_rad_s: float = 1.0,
+) -> float:
     """Eq. 8 for one state.
 
     Args:
@@ -51,8 +58,15 @@ def landing_reward(position_m, target_m, roll_rad: float, pitch_rad: float, roto
     return r1 + r2
 
 
-def landing_reward_batch(position_m, target_m, roll_rad, pitch_rad, rotor_speeds_rad_s,
-                         c_m: float = DEFAULT_C_M, p_max_rad_s: float = 1.0) -> np.ndarray:
+def landing_reward_batch(
+    position_m,
+    target_m,
+    roll_rad,
+    pitch_rad,
+    rotor_speeds_rad_s,
+    c_m: float = DEFAULT_C_M,
+    p_max_rad_s: float = 1.0,
+) -> np.ndarray:
     """Eq. 8 for n states at once ((n, 3) positions, (n,) angles, (n, 4) rotor speeds); the
     same operations in the same order as :func:`landing_reward`, so row i equals it exactly."""
     if c_m <= 0 or p_max_rad_s <= 0:
@@ -63,8 +77,7 @@ def landing_reward_batch(position_m, target_m, roll_rad, pitch_rad, rotor_speeds
     d2 = dx * dx + dy * dy + dz * dz
     r1 = -d2 / (c_m * c_m) - 1.0
     tilt = np.maximum(np.abs(np.asarray(pitch_rad)), np.abs(np.asarray(roll_rad)))
-    r2 = 1.0 - 0.5 * (tilt / math.pi
-                      + np.max(np.asarray(rotor_speeds_rad_s), axis=1) / p_max_rad_s)
+    r2 = 1.0 - 0.5 * (tilt / math.pi + np.max(np.asarray(rotor_speeds_rad_s), axis=1) / p_max_rad_s)
     return np.where(d2 >= c_m * c_m, r1, r1 + r2)
 
 

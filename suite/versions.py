@@ -17,5 +17,9 @@ def software_versions() -> dict[str, str]:
         except metadata.PackageNotFoundError:  # pragma: no cover - a bare checkout
             return "unknown"
 
-    return {"crazyland": version("crazyland"), "mujoco": mujoco.__version__,
-            "dm_control": version("dm-control"), "numpy": np.__version__}
+    return {
+        "crazyland": version("crazyland"),
+        "mujoco": mujoco.__version__,
+        "dm_control": version("dm-control"),
+        "numpy": np.__version__,
+    }

@@ -39,8 +39,9 @@ def test_calibration_recovers_a_known_drift(known_model):
 def test_live_correction_lowers_the_landing_error_of_a_known_drift(known_model):
     """Fails if dslpid+corr does not land at least twice as close as dslpid on an airframe
     whose drift the model can represent."""
-    env = suite.load("crazyflie", "land_calm_drift",
-                     {"airframe": drift.Airframe.only_drift(KNOWN_DRIFT)})
+    env = suite.load(
+        "crazyflie", "land_calm_drift", {"airframe": drift.Airframe.only_drift(KNOWN_DRIFT)}
+    )
     plain = make_agent("dslpid")
     corr = CorrectedAgent(make_agent("dslpid"), known_model)
     e_plain = [run_episode(env, plain, s)["radial_error_m"] for s in range(4)]
@@ -63,8 +64,9 @@ def test_wrapper_hands_the_agent_the_corrected_belief_and_matches_reintegration(
             seen.append(obs)
             return 0.5 * (obs["target"] - obs["position"])
 
-    env = suite.load("crazyflie", "land_calm_drift",
-                     {"airframe": drift.Airframe.only_drift(KNOWN_DRIFT)})
+    env = suite.load(
+        "crazyflie", "land_calm_drift", {"airframe": drift.Airframe.only_drift(KNOWN_DRIFT)}
+    )
     raw = []
     agent = CorrectedAgent(Spy(), known_model)
     ts = env.reset()
@@ -73,8 +75,13 @@ def test_wrapper_hands_the_agent_the_corrected_belief_and_matches_reintegration(
         raw.append(ts.observation)
         ts = env.step(agent.act(ts.observation))
     assert len(seen) == len(raw) + 1
-    flight = Flight.from_euler("f", 0.02 * np.arange(len(raw)), [o["velocity"] for o in raw],
-                               [o["euler"] for o in raw], [o["position"] for o in raw])
+    flight = Flight.from_euler(
+        "f",
+        0.02 * np.arange(len(raw)),
+        [o["velocity"] for o in raw],
+        [o["euler"] for o in raw],
+        [o["position"] for o in raw],
+    )
     path = known_model.rate.predict_path(flight)
     np.testing.assert_allclose(agent.live.error_m, path[-1], atol=1e-12)
     np.testing.assert_allclose(seen[-1]["position"], raw[-1]["position"] + path[-1], atol=1e-12)
@@ -129,8 +136,23 @@ def test_corr_agent_needs_a_model_or_a_task():
 @pytest.fixture(scope="module")
 def model_file(tmp_path_factory):
     path = tmp_path_factory.mktemp("models") / "af5.json"
-    assert main(["calibrate", "--airframe", "5", "--flights", "3", "--basis", "20", "-o",
-                 str(path), "--quiet"]) == 0
+    assert (
+        main(
+            [
+                "calibrate",
+                "--airframe",
+                "5",
+                "--flights",
+                "3",
+                "--basis",
+                "20",
+                "-o",
+                str(path),
+                "--quiet",
+            ]
+        )
+        == 0
+    )
     return path
 
 
@@ -148,9 +170,27 @@ def test_eval_records_the_airframe_and_the_error_model(model_file, tmp_path):
     """Fails if crazyland eval of a +corr agent does not record the airframe and the error
     model (its file and digest) in the JSON."""
     out = tmp_path / "e.json"
-    assert main(["eval", "--agent", "dslpid+corr", "--task", "land_calm_drift", "--airframe",
-                 "5", "--correction", str(model_file), "--episodes", "2", "--quiet", "--json",
-                 str(out)]) == 0
+    assert (
+        main(
+            [
+                "eval",
+                "--agent",
+                "dslpid+corr",
+                "--task",
+                "land_calm_drift",
+                "--airframe",
+                "5",
+                "--correction",
+                str(model_file),
+                "--episodes",
+                "2",
+                "--quiet",
+                "--json",
+                str(out),
+            ]
+        )
+        == 0
+    )
     r = json.loads(out.read_text())
     assert r["estimator"]["airframe"] == 5 and r["task_kwargs"]["airframe"] == 5
     em = r["agent"]["error_model"]
@@ -161,25 +201,75 @@ def test_eval_records_the_airframe_and_the_error_model(model_file, tmp_path):
 def test_mismatched_or_malformed_model_is_a_one_line_error(model_file, tmp_path, capsys):
     """Fails if an error model of another airframe, or a malformed one, is used by eval
     instead of ending with exit 2 and a message naming the problem."""
-    assert main(["eval", "--agent", "dslpid+corr", "--task", "land_calm_drift", "--airframe",
-                 "6", "--correction", str(model_file), "--episodes", "1", "--quiet"]) == 2
+    assert (
+        main(
+            [
+                "eval",
+                "--agent",
+                "dslpid+corr",
+                "--task",
+                "land_calm_drift",
+                "--airframe",
+                "6",
+                "--correction",
+                str(model_file),
+                "--episodes",
+                "1",
+                "--quiet",
+            ]
+        )
+        == 2
+    )
     assert "calibrated for airframe 5, but the task flies airframe 6" in capsys.readouterr().err
     bad = tmp_path / "bad.json"
     doc = json.loads(model_file.read_text())
     doc["N"] = 7
     bad.write_text(json.dumps(doc))
-    assert main(["eval", "--agent", "dslpid+corr", "--task", "land_calm_drift", "--airframe",
-                 "5", "--correction", str(bad), "--episodes", "1", "--quiet"]) == 2
+    assert (
+        main(
+            [
+                "eval",
+                "--agent",
+                "dslpid+corr",
+                "--task",
+                "land_calm_drift",
+                "--airframe",
+                "5",
+                "--correction",
+                str(bad),
+                "--episodes",
+                "1",
+                "--quiet",
+            ]
+        )
+        == 2
+    )
     assert "'N' is 7 but 'coefficients' has 20" in capsys.readouterr().err
-    assert main(["eval", "--agent", "dslpid+corr", "--task", "land_calm", "--correction",
-                 str(model_file), "--episodes", "1", "--quiet"]) == 2
+    assert (
+        main(
+            [
+                "eval",
+                "--agent",
+                "dslpid+corr",
+                "--task",
+                "land_calm",
+                "--correction",
+                str(model_file),
+                "--episodes",
+                "1",
+                "--quiet",
+            ]
+        )
+        == 2
+    )
     assert "has a perfect estimate" in capsys.readouterr().err
 
 
 def test_saved_and_in_process_models_correct_alike(model_file, tmp_path):
     """Fails if a model saved and loaded flies differently from the same model in memory."""
-    m = baselines.correction.model_for(AgentContext(task="land_calm_drift", airframe=5,
-                                                    correction=str(model_file)))
+    m = baselines.correction.model_for(
+        AgentContext(task="land_calm_drift", airframe=5, correction=str(model_file))
+    )
     path = save(m, tmp_path / "again.json")
     env = suite.load("crazyflie", "land_calm_drift", {"airframe": 5})
     a = run_episode(env, CorrectedAgent(make_agent("dslpid"), m), 3)

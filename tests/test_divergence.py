@@ -10,8 +10,9 @@ from baselines import make_agent
 from suite.episode import run_episode, seed_environment
 
 
-@pytest.mark.parametrize("bad", [np.array([np.nan, 0, 0]), np.array([0, np.inf, 0]),
-                                 np.array([1.0, 2.0]), "left"])
+@pytest.mark.parametrize(
+    "bad", [np.array([np.nan, 0, 0]), np.array([0, np.inf, 0]), np.array([1.0, 2.0]), "left"]
+)
 def test_bad_action_ends_as_diverged(bad):
     """Fails if a non-finite or malformed action raises out of step() or is flown."""
     env = suite.load("crazyflie", "land_calm")

@@ -43,8 +43,9 @@ def test_drag_acts_on_airspeed_not_ground_speed():
     R = quat_to_mat(euler_to_quat([0.2, -0.1, 1.0]))
     w = [0.7, -0.3, 0.1]
     assert np.allclose(drag.rotor_drag_world(w, w, R, [1500.0] * 4, KXY, KZ), 0.0)
-    hovering_in_wind = drag.rotor_drag_world([0, 0, 0], [1.0, 0, 0], np.eye(3), [1500.0] * 4,
-                                             KXY, KZ)
+    hovering_in_wind = drag.rotor_drag_world(
+        [0, 0, 0], [1.0, 0, 0], np.eye(3), [1500.0] * 4, KXY, KZ
+    )
     assert hovering_in_wind[0] == pytest.approx(6000 * KXY)  # pushed downwind
 
 
@@ -65,8 +66,9 @@ def test_plugin_drag_matches_pure_function(nominal):
     kin = physics.kinematics()
     w = vort.velocity(kin.position_m, physics.time())
     assert np.linalg.norm(w) > 0.05  # the wind is really there
-    expected = drag.rotor_drag_world(kin.velocity_m_s, w, kin.rotation, physics.rotor_speeds(),
-                                     KXY, KZ)
+    expected = drag.rotor_drag_world(
+        kin.velocity_m_s, w, kin.rotation, physics.rotor_speeds(), KXY, KZ
+    )
     np.testing.assert_allclose(physics.drag_force(), expected, rtol=1e-10, atol=1e-15)
     np.testing.assert_allclose(physics.wind_velocity(), w, rtol=1e-12)
 

@@ -29,7 +29,8 @@ def test_airframe_draw_is_deterministic_and_has_the_documented_sizes():
     assert np.std(np.diagonal(a, axis1=1, axis2=2) - 1) == pytest.approx(s.scale_sigma, rel=0.1)
     assert np.std(a[:, 0, 1]) == pytest.approx(s.misalignment_sigma_rad, rel=0.15)
     assert np.std([f.yaw_drift_rad_s for f in frames]) == pytest.approx(
-        s.yaw_drift_sigma_rad_s, rel=0.15)
+        s.yaw_drift_sigma_rad_s, rel=0.15
+    )
 
 
 def test_error_free_airframe_flies_exactly_like_the_perfect_estimator():
@@ -38,8 +39,9 @@ def test_error_free_airframe_flies_exactly_like_the_perfect_estimator():
     agent = make_agent("dslpid")
     ideal = drift.Airframe.ideal()
     for seed in (0, 3):
-        a = run_episode(suite.load("crazyflie", "land_strong_drift", {"airframe": ideal}),
-                        agent, seed)
+        a = run_episode(
+            suite.load("crazyflie", "land_strong_drift", {"airframe": ideal}), agent, seed
+        )
         b = run_episode(suite.load("crazyflie", "land_strong"), agent, seed)
         assert a == b
 
@@ -52,16 +54,24 @@ def test_velocity_error_of_the_sensor_model():
     R = quat_to_mat(q / np.linalg.norm(q))
     v = np.array([0.3, -0.2, -0.5])
     d = np.array([0.02, -0.01, 0.03])
-    np.testing.assert_allclose(drift.believed_velocity_error(R, v, np.eye(3), d, 0.0),
-                               -np.linalg.norm(v) * R @ d, atol=1e-15)
+    np.testing.assert_allclose(
+        drift.believed_velocity_error(R, v, np.eye(3), d, 0.0),
+        -np.linalg.norm(v) * R @ d,
+        atol=1e-15,
+    )
     A = np.eye(3) + 0.01 * rng.normal(size=(3, 3))
-    np.testing.assert_allclose(drift.believed_velocity_error(R, v, A, np.zeros(3), 0.0),
-                               R @ (A - np.eye(3)) @ R.T @ v, atol=1e-15)
+    np.testing.assert_allclose(
+        drift.believed_velocity_error(R, v, A, np.zeros(3), 0.0),
+        R @ (A - np.eye(3)) @ R.T @ v,
+        atol=1e-15,
+    )
     psi = 0.1
-    Rz = np.array([[math.cos(psi), -math.sin(psi), 0], [math.sin(psi), math.cos(psi), 0],
-                   [0, 0, 1]])
-    np.testing.assert_allclose(drift.believed_velocity_error(R, v, np.eye(3), np.zeros(3), psi),
-                               Rz @ v - v, atol=1e-15)
+    Rz = np.array(
+        [[math.cos(psi), -math.sin(psi), 0], [math.sin(psi), math.cos(psi), 0], [0, 0, 1]]
+    )
+    np.testing.assert_allclose(
+        drift.believed_velocity_error(R, v, np.eye(3), np.zeros(3), psi), Rz @ v - v, atol=1e-15
+    )
 
 
 def _fly(task_kwargs, seed=1, steps=None):
@@ -81,8 +91,7 @@ def test_pure_body_drift_accumulates_per_metre_flown():
     |v| R d along the true path (sampled at the 100 Hz inner rate: to 2 mm), i.e. not of the
     form the paper's basis represents."""
     d = (0.04, -0.03, 0.02)
-    env = suite.load("crazyflie", "land_calm_drift",
-                     {"airframe": drift.Airframe.only_drift(d)})
+    env = suite.load("crazyflie", "land_calm_drift", {"airframe": drift.Airframe.only_drift(d)})
     agent = make_agent("dslpid")
     seed_environment(env, 2)
     ts = env.reset()
@@ -105,13 +114,16 @@ def test_believed_attitude_is_the_true_one_turned_by_the_yaw_error():
     kin = env.physics.kinematics()
     psi = est.yaw_error_rad
     assert psi == pytest.approx(0.05 * est.time_s)
-    Rz = np.array([[math.cos(psi), -math.sin(psi), 0], [math.sin(psi), math.cos(psi), 0],
-                   [0, 0, 1]])
+    Rz = np.array(
+        [[math.cos(psi), -math.sin(psi), 0], [math.sin(psi), math.cos(psi), 0], [0, 0, 1]]
+    )
     np.testing.assert_allclose(quat_to_mat(est.quaternion), Rz @ kin.rotation, atol=1e-12)
     np.testing.assert_allclose(quat_to_euler(est.quaternion), est.euler_rad, atol=1e-12)
-    np.testing.assert_allclose(est.angular_velocity_rad_s,
-                               kin.angular_velocity_rad_s + 0.05 * kin.rotation.T @ [0, 0, 1],
-                               atol=1e-12)
+    np.testing.assert_allclose(
+        est.angular_velocity_rad_s,
+        kin.angular_velocity_rad_s + 0.05 * kin.rotation.T @ [0, 0, 1],
+        atol=1e-12,
+    )
 
 
 def test_ranger_keeps_the_height_error_small():
@@ -171,5 +183,7 @@ def test_describe_records_the_airframe():
     desc = env.task.estimator.describe()
     assert desc["estimator"] == "drift" and desc["airframe"] == 7
     assert desc["airframe_parameters"] == drift.airframe(7).describe()
-    assert suite.load("crazyflie", "land_light_drift").task.estimator.describe()["airframe"] \
+    assert (
+        suite.load("crazyflie", "land_light_drift").task.estimator.describe()["airframe"]
         == drift.DEFAULT_AIRFRAME
+    )

@@ -34,8 +34,11 @@ def test_inner_loop_does_not_chatter(nominal):
     rates = []
     for k in range(500):
         kin = physics.kinematics()
-        physics.set_rotor_commands(ctrl.compute(kin.position_m, kin.quaternion,
-                                                kin.velocity_m_s, np.array([0, 0, 1.0]), 0.0)[0])
+        physics.set_rotor_commands(
+            ctrl.compute(
+                kin.position_m, kin.quaternion, kin.velocity_m_s, np.array([0, 0, 1.0]), 0.0
+            )[0]
+        )
         physics.step(5)
         if k > 300:
             rates.append(np.abs(physics.angular_velocity()).max())
@@ -44,8 +47,7 @@ def test_inner_loop_does_not_chatter(nominal):
 
 def test_straight_to_target_halves_the_distance():
     """Fails if the dslpid agent does not command half of the believed remaining distance."""
-    a = StraightToTarget().act({"position": np.array([0.4, -0.2, 1.0]),
-                                "target": np.zeros(3)})
+    a = StraightToTarget().act({"position": np.array([0.4, -0.2, 1.0]), "target": np.zeros(3)})
     np.testing.assert_allclose(a, [-0.2, 0.1, -0.5])
     batch = StraightToTarget().act({"position": np.ones((5, 3)), "target": np.zeros((5, 3))})
     assert batch.shape == (5, 3)

@@ -36,8 +36,14 @@ def synthetic_flight(rng, k: int, samples: int = 150, dt: float = 0.02) -> Fligh
     amp = rng.uniform(0.1, 0.8, (3, 3))
     v = sum(amp[i] * np.sin((i + 1) * 0.9 * t[:, None] + phase[i]) for i in range(3))
     yaw0 = rng.uniform(-np.pi, np.pi)
-    euler = np.stack([0.2 * np.sin(1.3 * t + phase[0, 0]), 0.2 * np.cos(1.1 * t + phase[1, 1]),
-                      yaw0 + 0.3 * np.sin(0.5 * t)], axis=1)
+    euler = np.stack(
+        [
+            0.2 * np.sin(1.3 * t + phase[0, 0]),
+            0.2 * np.cos(1.1 * t + phase[1, 1]),
+            yaw0 + 0.3 * np.sin(0.5 * t),
+        ],
+        axis=1,
+    )
     R = quat_to_mat(euler_to_quat(euler))
     p = np.cumsum(v * dt, axis=0)
     return Flight(f"synthetic-{k}", t, v, R, p)
@@ -47,13 +53,22 @@ def with_end(flight: Flight, rate: LinearRate, noise_m: float = 0.0, rng=None) -
     e = rate.predict_end(flight)
     if noise_m:
         e = e + rng.normal(0, noise_m, 3)
-    return Flight(flight.flight_id, flight.time_s, flight.velocity_m_s, flight.rotation,
-                  flight.internal_position_m, true_end_m=flight.internal_end_m + e)
+    return Flight(
+        flight.flight_id,
+        flight.time_s,
+        flight.velocity_m_s,
+        flight.rotation,
+        flight.internal_position_m,
+        true_end_m=flight.internal_end_m + e,
+    )
 
 
 def known_rate(rich: bool = False, yaw: float = 0.0) -> LinearRate:
-    G = np.array([[0.03, -0.01, 0.02], [0.015, -0.04, 0.0], [0.0, 0.01, 0.02]]) if rich \
+    G = (
+        np.array([[0.03, -0.01, 0.02], [0.015, -0.04, 0.0], [0.0, 0.01, 0.02]])
+        if rich
         else np.zeros((3, 3))
+    )
     return LinearRate(np.array([0.04, -0.025, 0.01]), G, yaw)
 
 
@@ -133,8 +148,7 @@ def test_rank_is_three_for_any_lattice_size():
     assert s.shape == (90,) and np.all(np.diff(s) <= 1e-12)
     assert fit.rank == 3 and s[2] > 1e3 * 1e-9 * s[0] and s[3] < 1e-12 * s[0]
     fit3 = calibrate(flights, Basis("body3", 3, 0.05))
-    np.testing.assert_allclose(fit.rate.drift_per_m_body, fit3.rate.drift_per_m_body,
-                               atol=1e-12)
+    np.testing.assert_allclose(fit.rate.drift_per_m_body, fit3.rate.drift_per_m_body, atol=1e-12)
     assert fit.fit_residual_m == pytest.approx(fit3.fit_residual_m, rel=1e-9)
     assert Basis("spherical", 1000, 0.05).rank_bound == 3
     assert Basis("spherical", 2, 0.05).rank_bound == 2
@@ -165,8 +179,9 @@ def test_incremental_update_equals_full_reintegration():
         live.reset(flight.velocity_m_s[0], flight.rotation[0])
         got = [live.error_m.copy()]
         for k in range(1, flight.samples):
-            live.update(flight.velocity_m_s[k], flight.rotation[k],
-                        flight.time_s[k] - flight.time_s[k - 1])
+            live.update(
+                flight.velocity_m_s[k], flight.rotation[k], flight.time_s[k] - flight.time_s[k - 1]
+            )
             got.append(live.error_m.copy())
         np.testing.assert_allclose(np.array(got), full, atol=1e-13)
         np.testing.assert_allclose(full[-1], rate.predict_end(flight), atol=1e-13)
@@ -190,11 +205,15 @@ def test_bad_flight_logs_are_clear_errors():
     f = synthetic_flight(rng, 0)
     v = f.velocity_m_s.copy()
     v[17, 1] = np.nan
-    with pytest.raises(ErrorModelError, match=r"'synthetic-0': velocity_m_s is not finite.*"
-                                              r"sample 17"):
+    with pytest.raises(
+        ErrorModelError,
+        match=r"'synthetic-0': velocity_m_s is not finite.*"
+        r"sample 17",
+    ):
         Flight(f.flight_id, f.time_s, v, f.rotation, f.internal_position_m)
-    with pytest.raises(ErrorModelError, match="mismatched lengths: time_s has 150 samples but "
-                                              "rotation has 149"):
+    with pytest.raises(
+        ErrorModelError, match="mismatched lengths: time_s has 150 samples but rotation has 149"
+    ):
         Flight(f.flight_id, f.time_s, f.velocity_m_s, f.rotation[:-1], f.internal_position_m)
     t = f.time_s.copy()
     t[5] = t[4]
@@ -212,8 +231,10 @@ def test_bad_flight_logs_are_clear_errors():
 
 # ---------------------------------------------------------------- model files
 def _model(kind="spherical", n=40):
-    fit = calibrate(flights_for(known_rate(rich=kind == "rich"), m=8, noise_m=0.001),
-                    Basis(kind, 3 if kind == "body3" else n, 0.05))
+    fit = calibrate(
+        flights_for(known_rate(rich=kind == "rich"), m=8, noise_m=0.001),
+        Basis(kind, 3 if kind == "body3" else n, 0.05),
+    )
     return ErrorModel.from_fit(fit, airframe=4, provenance={"test": True})
 
 
@@ -224,8 +245,15 @@ def test_model_file_round_trip(tmp_path, kind):
     m = _model(kind)
     path = save(m, tmp_path / "m.json")
     doc = json.loads(path.read_text())
-    for k in ("N", "alpha", "coefficients", "airframe", "calibration_flights",
-              "singular_values", "fit_residual_m"):
+    for k in (
+        "N",
+        "alpha",
+        "coefficients",
+        "airframe",
+        "calibration_flights",
+        "singular_values",
+        "fit_residual_m",
+    ):
         assert k in doc
     assert doc["singular_values"] == sorted(doc["singular_values"], reverse=True)
     back = load(path)
@@ -234,18 +262,21 @@ def test_model_file_round_trip(tmp_path, kind):
     assert back.digest() == m.digest()
 
 
-@pytest.mark.parametrize("edit,needle", [
-    (lambda d: d.pop("alpha"), "missing field(s) alpha"),
-    (lambda d: d.update(extra=1), "unknown field(s) extra"),
-    (lambda d: d.update(N=39), "'N' is 39 but 'coefficients' has 40 entries"),
-    (lambda d: d["coefficients"].__setitem__(3, float("nan")), "coefficients' must be finite"),
-    (lambda d: d.update(singular_values=d["singular_values"][::-1]), "largest first"),
-    (lambda d: d["body_drift_per_m"].__setitem__(0, 0.5), "does not equal"),
-    (lambda d: d.update(format="crazyland-error-model-v0"), "field 'format'"),
-    (lambda d: d.update(basis="cubic"), "field 'basis'"),
-    (lambda d: d.update(airframe=-2), "field 'airframe'"),
-    (lambda d: d.update(calibration_flights=[]), "calibration_flights"),
-])
+@pytest.mark.parametrize(
+    "edit,needle",
+    [
+        (lambda d: d.pop("alpha"), "missing field(s) alpha"),
+        (lambda d: d.update(extra=1), "unknown field(s) extra"),
+        (lambda d: d.update(N=39), "'N' is 39 but 'coefficients' has 40 entries"),
+        (lambda d: d["coefficients"].__setitem__(3, float("nan")), "coefficients' must be finite"),
+        (lambda d: d.update(singular_values=d["singular_values"][::-1]), "largest first"),
+        (lambda d: d["body_drift_per_m"].__setitem__(0, 0.5), "does not equal"),
+        (lambda d: d.update(format="crazyland-error-model-v0"), "field 'format'"),
+        (lambda d: d.update(basis="cubic"), "field 'basis'"),
+        (lambda d: d.update(airframe=-2), "field 'airframe'"),
+        (lambda d: d.update(calibration_flights=[]), "calibration_flights"),
+    ],
+)
 def test_malformed_model_files_are_refused_naming_the_field(tmp_path, edit, needle):
     """Fails if a malformed error-model file loads, or its error does not name the field."""
     doc = _model().to_json()
@@ -280,15 +311,25 @@ def test_batched_calibration_flights_equal_flights_flown_one_at_a_time():
     import suite
     from baselines.error_model import protocol as proto
 
-    env = suite.load("crazyflie", proto.CALIBRATION_TASK,
-                     {"airframe": 3, "time_limit_s": proto.CALIBRATION_TIME_LIMIT_S})
+    env = suite.load(
+        "crazyflie",
+        proto.CALIBRATION_TASK,
+        {"airframe": 3, "time_limit_s": proto.CALIBRATION_TIME_LIMIT_S},
+    )
     batched, discarded = proto.calibration_flights(3, 5)
     assert discarded == 0 and len(batched) == 5
     for k, b in enumerate(batched):
         seed = proto.CALIBRATION_SEED_BASE + k
-        one, rec = proto.record_flight(env, proto.CalibrationPilot(seed), seed,
-                                       f"airframe3-cal{seed}")
+        one, rec = proto.record_flight(
+            env, proto.CalibrationPilot(seed), seed, f"airframe3-cal{seed}"
+        )
         assert rec["outcome"] == "landed" and b.flight_id == one.flight_id
-        for attr in ("time_s", "velocity_m_s", "rotation", "internal_position_m",
-                     "true_end_m", "true_position_m"):
+        for attr in (
+            "time_s",
+            "velocity_m_s",
+            "rotation",
+            "internal_position_m",
+            "true_end_m",
+            "true_position_m",
+        ):
             assert np.array_equal(getattr(b, attr), getattr(one, attr)), attr

@@ -35,8 +35,11 @@ def test_residual_analysis_traces_a_body_gain():
     cross-validated analysis does not single out the body-frame gain family (and not a
     family that is absent)."""
     rng = np.random.default_rng(5)
-    rate = LinearRate(np.array([0.03, -0.02, 0.0]),
-                      np.array([[0.05, 0.02, 0.0], [-0.01, -0.04, 0.03], [0.0, 0.0, 0.0]]), 0.0)
+    rate = LinearRate(
+        np.array([0.03, -0.02, 0.0]),
+        np.array([[0.05, 0.02, 0.0], [-0.01, -0.04, 0.03], [0.0, 0.0, 0.0]]),
+        0.0,
+    )
     flights = [with_end(synthetic_flight(rng, k), rate, 0.001, rng) for k in range(40)]
     out = residuals.analyse(flights, Basis("spherical", 100, 0.05))
     fam = out["families"]
@@ -52,8 +55,10 @@ def test_onboard_cost_is_constant_in_n():
     for k in ("spherical", "rich"):
         assert small["flops_per_step"][k] == big["flops_per_step"][k]
         assert small["state_bytes"][k] == big["state_bytes"][k]
-    assert big["flops_per_step"]["naive_N"]["arithmetic"] > \
-        50 * small["flops_per_step"]["naive_N"]["arithmetic"]
+    assert (
+        big["flops_per_step"]["naive_N"]["arithmetic"]
+        > 50 * small["flops_per_step"]["naive_N"]["arithmetic"]
+    )
     assert all(v > 0 for v in big["us_per_step"].values())
 
 
@@ -61,15 +66,31 @@ def test_intrinsic_command_quick(tmp_path):
     """Fails if crazyland intrinsic does not write its JSON, data files and plots, or if the
     rank it reports for the spherical basis is not 3."""
     out = tmp_path / "intrinsic.json"
-    assert main(["intrinsic", "--quick", "--sections", "rank,onboard,real", "--json", str(out),
-                 "--quiet"]) == 0
+    assert (
+        main(
+            [
+                "intrinsic",
+                "--quick",
+                "--sections",
+                "rank,onboard,real",
+                "--json",
+                str(out),
+                "--quiet",
+            ]
+        )
+        == 0
+    )
     r = json.loads(out.read_text())
     assert r["rank"]["rank"] == 3 and r["rank"]["design_shape"] == [18, 500]
     assert r["rank"]["max_abs_landing_difference_m"] < 1e-9
     assert r["onboard"]["state_bytes"]["spherical"] < 200
     assert r["real"]["flights"] == 5
-    for name in ("intrinsic_singular_values.csv", "intrinsic_singular_values.png",
-                 "intrinsic_real.csv", "intrinsic_landings.csv"):
+    for name in (
+        "intrinsic_singular_values.csv",
+        "intrinsic_singular_values.png",
+        "intrinsic_real.csv",
+        "intrinsic_landings.csv",
+    ):
         assert (tmp_path / name).stat().st_size > 0
 
 
@@ -77,6 +98,10 @@ def test_intrinsic_bad_input_is_a_one_line_error(tmp_path, capsys):
     """Fails if an unknown section or a missing data folder is not exit 2 with a message."""
     assert main(["intrinsic", "--sections", "rank,nope", "--json", str(tmp_path / "x.json")]) == 2
     assert "unknown nope" in capsys.readouterr().err
-    assert main(["intrinsic", "--real-data", str(tmp_path / "none"), "--json",
-                 str(tmp_path / "x.json")]) == 2
+    assert (
+        main(
+            ["intrinsic", "--real-data", str(tmp_path / "none"), "--json", str(tmp_path / "x.json")]
+        )
+        == 2
+    )
     assert "no such folder" in capsys.readouterr().err

@@ -25,8 +25,16 @@ def _trajectory(variant: str, task: str, seed: int, reference_controller: bool):
     xs, energies, drags = [], [], []
     while not ts.last():
         ts = env.step(agent.act(ts.observation))
-        xs.append(np.concatenate([env.physics.position(), env.physics.velocity(),
-                                  env.physics.quaternion(), env.physics.rotor_speeds()]))
+        xs.append(
+            np.concatenate(
+                [
+                    env.physics.position(),
+                    env.physics.velocity(),
+                    env.physics.quaternion(),
+                    env.physics.rotor_speeds(),
+                ]
+            )
+        )
         drags.append(env.physics.drag_force())
         energies.append(env.physics.energy())
     return np.array(xs), np.array(drags), np.array(energies), env.task.metrics
@@ -58,8 +66,9 @@ def test_dslpid_c_equals_numpy_reference(nominal, rng):
         tgt = pos + rng.uniform(-0.6, 0.6, (n, 3))
         q = euler_to_quat(rng.uniform(-0.8, 0.8, (n, 3)) * [1, 1, 4])
         yaw = rng.uniform(-3, 3, n)
-        np.testing.assert_allclose(a.compute(pos, q, vel, tgt, yaw),
-                                   b.compute_reference(pos, q, vel, tgt, yaw), rtol=1e-10)
+        np.testing.assert_allclose(
+            a.compute(pos, q, vel, tgt, yaw), b.compute_reference(pos, q, vel, tgt, yaw), rtol=1e-10
+        )
     np.testing.assert_allclose(a.integral_pos, b.integral_pos, rtol=1e-12)
     np.testing.assert_allclose(a.integral_att, b.integral_att, rtol=1e-10, atol=1e-15)
     np.testing.assert_allclose(a.last_rpy, b.last_rpy, rtol=1e-12)

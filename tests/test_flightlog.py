@@ -22,9 +22,16 @@ CLEAN = NANOBENCH / "B8_star_medium_rep2.parquet"
 def _hover_columns(n=300, dt=0.01, rng=None):
     rng = rng or np.random.default_rng(0)
     t = np.arange(n) * dt
-    cols = {"t": t, "px": 0.01 * rng.standard_normal(n), "py": 0.01 * rng.standard_normal(n),
-            "pz": 1.0 + 0.01 * rng.standard_normal(n), "qw": np.ones(n), "qx": np.zeros(n),
-            "qy": np.zeros(n), "qz": np.zeros(n)}
+    cols = {
+        "t": t,
+        "px": 0.01 * rng.standard_normal(n),
+        "py": 0.01 * rng.standard_normal(n),
+        "pz": 1.0 + 0.01 * rng.standard_normal(n),
+        "qw": np.ones(n),
+        "qx": np.zeros(n),
+        "qy": np.zeros(n),
+        "qz": np.zeros(n),
+    }
     for i in range(1, 5):
         cols[f"rpm{i}"] = 15000 + 50 * rng.standard_normal(n)
     return cols
@@ -132,8 +139,7 @@ def test_metadata_yaml_subset():
     """Fails if the metadata parser drops nested maps or lists."""
     text = "a: 1\nparams:\n  speeds:\n  - 0.25\n  - 0.5\n  x: 2.0\nname: 'B6'\nflag: true\n"
     meta = nanobench.parse_metadata(text)
-    assert meta == {"a": 1, "params": {"speeds": [0.25, 0.5], "x": 2.0}, "name": "B6",
-                    "flag": True}
+    assert meta == {"a": 1, "params": {"speeds": [0.25, 0.5], "x": 2.0}, "name": "B6", "flag": True}
     with pytest.raises(FlightLogError, match="line 1"):
         nanobench.parse_metadata("not yaml at all\n", where="m.yaml")
 
@@ -203,9 +209,15 @@ def test_round_trip_parquet_and_csv(tmp_path):
     """Fails if writing then reading a log changes a column, the metadata or the extras."""
     cols = _hover_columns()
     cols["vx"] = cols["vy"] = cols["vz"] = np.zeros(cols["t"].size)
-    log = flightlog.make(cols, {"flight_id": "hover", "origin": "simulated",
-                                "vehicle": {"mass_kg": 0.027, "params": "cf2x_pybullet"}},
-                         extras={"note": np.arange(cols["t"].size, dtype=float)})
+    log = flightlog.make(
+        cols,
+        {
+            "flight_id": "hover",
+            "origin": "simulated",
+            "vehicle": {"mass_kg": 0.027, "params": "cf2x_pybullet"},
+        },
+        extras={"note": np.arange(cols["t"].size, dtype=float)},
+    )
     for name in ("h.parquet", "h.csv"):
         flightlog.write(log, tmp_path / name)
         back = flightlog.load(tmp_path / name)
@@ -266,15 +278,16 @@ def test_unit_flags(rng):
     degrees go unflagged, or a correct log is flagged."""
     cols = _hover_columns(rng=rng)
     n = cols["t"].size
-    cols["wx"], cols["wy"], cols["wz"] = (0.3 * rng.standard_normal((3, n)))
+    cols["wx"], cols["wy"], cols["wz"] = 0.3 * rng.standard_normal((3, n))
     cols["acc_x"], cols["acc_y"], cols["acc_z"] = np.zeros(n), np.zeros(n), np.full(n, 9.81)
     assert flightlog.make(cols).unit_flags == []
     bad = dict(cols)
     bad["wx"] = np.degrees(cols["wx"]) * 60
     bad["acc_z"] = np.ones(n)
     bad["px"] = cols["px"] * 1000 + 500
-    flags = {u.column for u in flightlog.make(bad, extras={"roll": np.linspace(-30, 30, n)})
-             .unit_flags}
+    flags = {
+        u.column for u in flightlog.make(bad, extras={"roll": np.linspace(-30, 30, n)}).unit_flags
+    }
     assert flags == {"wx", "acc_x,acc_y,acc_z", "px", "roll"}
 
 

@@ -15,7 +15,8 @@ def test_gain_by_hand(nominal):
     """Fails if the gain formula, the clip or its derived height are wrong."""
     clip = nominal.ge_h_clip_m
     assert ge.ground_effect_gain(0.1, COEFF, RP, clip) == pytest.approx(
-        COEFF * (RP / 0.4) ** 2)  # 0.03803
+        COEFF * (RP / 0.4) ** 2
+    )  # 0.03803
     assert ge.ground_effect_gain(0.1, COEFF, RP, clip) == pytest.approx(0.0380293, rel=1e-5)
     assert ge.ground_effect_gain(0.01, COEFF, RP, clip) == pytest.approx(4 / 15)  # clipped
     assert ge.ground_effect_gain(clip, COEFF, RP, clip) == pytest.approx(4 / 15)
@@ -44,8 +45,9 @@ def test_plugin_ground_effect_near_the_floor(nominal):
     heights = d.site_xpos[[physics.model.name2id(f"cf2_rotor_{i}", "site") for i in range(4)], 2]
     assert heights.max() - heights.min() > 0.005
     thrust = np.asarray(nominal.kf_n_s2_per_rad2) * 1500.0**2
-    extra = ge.ground_effect_thrust(thrust, heights, nominal.ge_coeff, nominal.prop_radius_m,
-                                    nominal.ge_h_clip_m, 0.2, 0.0)
+    extra = ge.ground_effect_thrust(
+        thrust, heights, nominal.ge_coeff, nominal.prop_radius_m, nominal.ge_h_clip_m, 0.2, 0.0
+    )
     np.testing.assert_allclose(physics.ground_effect_force(), extra.sum() * R[:, 2], rtol=1e-10)
     assert physics.ground_effect_force()[2] > 0.01 * nominal.weight_n
 
@@ -62,7 +64,8 @@ def test_ground_effect_is_measured_from_the_floor(nominal):
         physics.data.act[:4] = 1500.0
         physics.set_rotor_commands(1500.0)
     thrust = np.asarray(p.kf_n_s2_per_rad2) * 1500.0**2
-    extra = ge.ground_effect_thrust(thrust, np.full(4, 0.06), p.ge_coeff, p.prop_radius_m,
-                                    p.ge_h_clip_m)
+    extra = ge.ground_effect_thrust(
+        thrust, np.full(4, 0.06), p.ge_coeff, p.prop_radius_m, p.ge_h_clip_m
+    )
     assert physics.ground_effect_force()[2] == pytest.approx(extra.sum(), rel=1e-9)
     assert physics.height_above_ground() == pytest.approx(0.56 - 0.5 - 0.02, abs=1e-9)

@@ -16,8 +16,13 @@ def test_c_kinematics_matches_numpy(rng):
     qpos = np.concatenate([rng.normal(size=(n, 3)), euler_to_quat(rpy)], axis=1)
     qvel = rng.normal(size=(n, 6))
     com = np.array([0.002, -0.001, 0.003])
-    pos, vel, rot, eul, tilt = (np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3, 3)),
-                                np.empty((n, 3)), np.empty(n))
+    pos, vel, rot, eul, tilt = (
+        np.empty((n, 3)),
+        np.empty((n, 3)),
+        np.empty((n, 3, 3)),
+        np.empty((n, 3)),
+        np.empty(n),
+    )
     _quadrotor.kinematics(n, qpos, qvel, com, pos, vel, rot, eul, tilt)
     R = quat_to_mat(qpos[:, 3:])
     np.testing.assert_allclose(rot, R, atol=1e-14)

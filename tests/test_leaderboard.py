@@ -43,8 +43,9 @@ def test_current_protocol_is_the_ten_tasks_with_fixed_seeds_and_airframes():
     assert p.name == "crazyland-v1" and p.version == 1
     winds = sorted({t.w_max_per_s for t in p.tasks})
     assert winds == [0.0, 0.5, 1.0, 1.5, 2.0]
-    assert sorted((t.w_max_per_s, t.drift) for t in p.tasks) == \
-        sorted((w, d) for w in winds for d in (False, True))
+    assert sorted((t.w_max_per_s, t.drift) for t in p.tasks) == sorted(
+        (w, d) for w in winds for d in (False, True)
+    )
     assert p.agents == ("dslpid", "dslpid+corr", "sac", "sac+corr")
     assert p.calibration_flights == 30
     eps = {t: p.episodes(t) for t in p.task_names}
@@ -64,7 +65,7 @@ def test_quick_subset_covers_every_task_and_airframes(small):
     q = p.all_episodes(quick=True)
     assert {e.task for e in q} == set(p.task_names)
     drift = [e for e in q if e.task == "land_calm_drift"]
-    assert [e.airframe for e in drift] == list(p.airframes[:p.quick_episodes_per_task])
+    assert [e.airframe for e in drift] == list(p.airframes[: p.quick_episodes_per_task])
     assert [e.seed for e in small.episodes("land_calm", quick=True)] == [100000]
 
 
@@ -72,8 +73,9 @@ def test_unregistered_task_or_agent_fails_loudly(tmp_path):
     """Fails if a protocol naming an unregistered task or built-in agent is accepted, or if the
     error does not name what is missing (the bench must never skip silently)."""
     raw = json.loads(SMALL.read_text())
-    raw["tasks"].append({"task": "land_windy", "version": "land_windy-v1", "w_max_per_s": 3.0,
-                         "drift": False})
+    raw["tasks"].append(
+        {"task": "land_windy", "version": "land_windy-v1", "w_max_per_s": 3.0, "drift": False}
+    )
     raw["agents"] = ["dslpid", "pilot"]
     bad = tmp_path / "bad.json"
     bad.write_text(json.dumps(raw))
@@ -97,11 +99,14 @@ def test_pinned_task_version_must_match(tmp_path):
         protocol_lib.load(bad).check_tasks()
 
 
-@pytest.mark.parametrize("edit,needle", [
-    (lambda r: r.pop("seeds"), "missing field 'seeds'"),
-    (lambda r: r["drift"].update(episodes_per_airframe=3), "must equal seeds.count"),
-    (lambda r: r["tasks"].append(dict(r["tasks"][0])), "listed twice"),
-])
+@pytest.mark.parametrize(
+    "edit,needle",
+    [
+        (lambda r: r.pop("seeds"), "missing field 'seeds'"),
+        (lambda r: r["drift"].update(episodes_per_airframe=3), "must equal seeds.count"),
+        (lambda r: r["tasks"].append(dict(r["tasks"][0])), "listed twice"),
+    ],
+)
 def test_malformed_protocol_names_the_field(tmp_path, edit, needle):
     """Fails if a malformed protocol file is accepted or its error does not name the field."""
     raw = json.loads(SMALL.read_text())
@@ -177,15 +182,18 @@ def test_bench_results_pass_schema_and_protocol(small_board, small):
     assert doc["protocol"] == small.summary()
 
 
-@pytest.mark.parametrize("edit,path", [
-    (lambda d: d["episodes"][3].update(outcome="flew"), "$.episodes[3].outcome"),
-    (lambda d: d["episodes"][1].pop("max_tilt_rad"), "$.episodes[1]"),
-    (lambda d: d["episodes"][0].update(seed=-1), "$.episodes[0].seed"),
-    (lambda d: d["episodes"][2].update(pilot="me"), "$.episodes[2]"),
-    (lambda d: d["agent"].update(name="../../etc"), "$.agent.name"),
-    (lambda d: d.update(format="crazyland-results-v0"), "$.format"),
-    (lambda d: d.pop("machine"), "$"),
-])
+@pytest.mark.parametrize(
+    "edit,path",
+    [
+        (lambda d: d["episodes"][3].update(outcome="flew"), "$.episodes[3].outcome"),
+        (lambda d: d["episodes"][1].pop("max_tilt_rad"), "$.episodes[1]"),
+        (lambda d: d["episodes"][0].update(seed=-1), "$.episodes[0].seed"),
+        (lambda d: d["episodes"][2].update(pilot="me"), "$.episodes[2]"),
+        (lambda d: d["agent"].update(name="../../etc"), "$.agent.name"),
+        (lambda d: d.update(format="crazyland-results-v0"), "$.format"),
+        (lambda d: d.pop("machine"), "$"),
+    ],
+)
 def test_schema_rejects_with_the_json_path(small_board, edit, path):
     """Fails if a document the schema forbids is accepted, or if the error does not name the
     JSON path of the problem."""
@@ -204,8 +212,12 @@ def test_results_text_is_canonical_and_parsing_strict(small_board):
     text = (small_board / "results" / "dslpid.json").read_text()
     doc = results.loads(text.encode())
     assert results.dumps(doc) == text
-    for bad, needle in ((b'{"a": NaN}', "NaN"), (b'{"a": 1, "a": 2}', "twice"),
-                        (b'\xff\xfe', "UTF-8"), (b'{"a": ', "not valid JSON")):
+    for bad, needle in (
+        (b'{"a": NaN}', "NaN"),
+        (b'{"a": 1, "a": 2}', "twice"),
+        (b"\xff\xfe", "UTF-8"),
+        (b'{"a": ', "not valid JSON"),
+    ):
         with pytest.raises(ResultsError, match=needle):
             results.loads(bad)
 
@@ -213,8 +225,9 @@ def test_results_text_is_canonical_and_parsing_strict(small_board):
 def test_bench_is_deterministic(tmp_path, small_board):
     """Fails if two bench runs of the same protocol write different results or pages."""
     out = tmp_path / "again"
-    assert main(["bench", "--protocol", str(SMALL), "--out", str(out), "--quiet",
-                 "--no-replay"]) == 0
+    assert (
+        main(["bench", "--protocol", str(SMALL), "--out", str(out), "--quiet", "--no-replay"]) == 0
+    )
     a = results.load(small_board / "results" / "dslpid.json")
     b = results.load(out / "results" / "dslpid.json")
     a["leaderboard"].pop("replay")
@@ -240,8 +253,10 @@ def test_partial_run_never_enters_the_leaderboard(capsys):
 
     before = sorted((p.name, p.stat().st_mtime_ns) for p in DEFAULT_ROOT.rglob("*") if p.is_file())
     for partial in (["--quick"], ["--tasks", "land_calm"]):
-        assert main(["bench", *partial, "--agents", "dslpid", "--out", str(DEFAULT_ROOT),
-                     "--quiet"]) == 2
+        assert (
+            main(["bench", *partial, "--agents", "dslpid", "--out", str(DEFAULT_ROOT), "--quiet"])
+            == 2
+        )
     after = sorted((p.name, p.stat().st_mtime_ns) for p in DEFAULT_ROOT.rglob("*") if p.is_file())
     assert before == after
     assert "partial run" in capsys.readouterr().err
@@ -286,8 +301,24 @@ def test_workers_give_identical_results(tmp_path, small_board):
     """Fails if spreading the bench over worker processes (one environment each, the local
     backend) changes any record of the default (vector) run."""
     out = tmp_path / "w2"
-    assert main(["bench", "--protocol", str(SMALL), "--out", str(out), "--quiet",
-                 "--no-replay", "--backend", "local", "--workers", "2"]) == 0
+    assert (
+        main(
+            [
+                "bench",
+                "--protocol",
+                str(SMALL),
+                "--out",
+                str(out),
+                "--quiet",
+                "--no-replay",
+                "--backend",
+                "local",
+                "--workers",
+                "2",
+            ]
+        )
+        == 0
+    )
     a = results.load(small_board / "results" / "dslpid.json")
     b = results.load(out / "results" / "dslpid.json")
     assert a["episodes"] == b["episodes"] and a["summaries"] == b["summaries"]
@@ -298,14 +329,46 @@ def test_vector_backend_gives_identical_results(tmp_path, small_board):
     reference path) and on few batched worlds spread over two workers give any record other
     than the default (vector) run's."""
     out = tmp_path / "one"
-    assert main(["bench", "--protocol", str(SMALL), "--out", str(out), "--quiet",
-                 "--no-replay", "--backend", "local"]) == 0
+    assert (
+        main(
+            [
+                "bench",
+                "--protocol",
+                str(SMALL),
+                "--out",
+                str(out),
+                "--quiet",
+                "--no-replay",
+                "--backend",
+                "local",
+            ]
+        )
+        == 0
+    )
     a = results.load(small_board / "results" / "dslpid.json")
     b = results.load(out / "results" / "dslpid.json")
     assert a["episodes"] == b["episodes"] and a["summaries"] == b["summaries"]
     out = tmp_path / "vec"
-    assert main(["bench", "--protocol", str(SMALL), "--out", str(out), "--quiet",
-                 "--no-replay", "--backend", "vector", "--worlds", "4", "--workers", "2"]) == 0
+    assert (
+        main(
+            [
+                "bench",
+                "--protocol",
+                str(SMALL),
+                "--out",
+                str(out),
+                "--quiet",
+                "--no-replay",
+                "--backend",
+                "vector",
+                "--worlds",
+                "4",
+                "--workers",
+                "2",
+            ]
+        )
+        == 0
+    )
     a = results.load(small_board / "results" / "dslpid.json")
     b = results.load(out / "results" / "dslpid.json")
     assert a["episodes"] == b["episodes"] and a["summaries"] == b["summaries"]
@@ -319,11 +382,25 @@ def test_an_agent_that_cannot_be_built_fails_before_the_run(tmp_path, monkeypatc
     def factory(context):
         raise ValueError("no such checkpoint folder")
 
-    monkeypatch.setitem(baselines.AGENTS, "broken",
-                        baselines.AgentSpec("broken", factory, "cannot be built"))
+    monkeypatch.setitem(
+        baselines.AGENTS, "broken", baselines.AgentSpec("broken", factory, "cannot be built")
+    )
     out = tmp_path / "o"
-    assert main(["bench", "--protocol", str(SMALL), "--agents", "dslpid,broken", "--out",
-                 str(out), "--quiet"]) == 2
+    assert (
+        main(
+            [
+                "bench",
+                "--protocol",
+                str(SMALL),
+                "--agents",
+                "dslpid,broken",
+                "--out",
+                str(out),
+                "--quiet",
+            ]
+        )
+        == 2
+    )
     err = capsys.readouterr().err
     assert "agent 'broken' cannot be built: no such checkpoint folder" in err
     assert not out.exists()

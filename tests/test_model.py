@@ -19,10 +19,14 @@ def m(nominal):
 
 def test_every_model_part_is_named(m):
     """Fails if a body, joint, geom, site, actuator or camera has no name (dm_control style)."""
-    for objtype, count in [(mujoco.mjtObj.mjOBJ_BODY, m.nbody), (mujoco.mjtObj.mjOBJ_JOINT, m.njnt),
-                           (mujoco.mjtObj.mjOBJ_GEOM, m.ngeom), (mujoco.mjtObj.mjOBJ_SITE, m.nsite),
-                           (mujoco.mjtObj.mjOBJ_ACTUATOR, m.nu),
-                           (mujoco.mjtObj.mjOBJ_CAMERA, m.ncam)]:
+    for objtype, count in [
+        (mujoco.mjtObj.mjOBJ_BODY, m.nbody),
+        (mujoco.mjtObj.mjOBJ_JOINT, m.njnt),
+        (mujoco.mjtObj.mjOBJ_GEOM, m.ngeom),
+        (mujoco.mjtObj.mjOBJ_SITE, m.nsite),
+        (mujoco.mjtObj.mjOBJ_ACTUATOR, m.nu),
+        (mujoco.mjtObj.mjOBJ_CAMERA, m.ncam),
+    ]:
         start = 1 if objtype == mujoco.mjtObj.mjOBJ_BODY else 0  # the world body
         for i in range(start, count):
             assert mujoco.mj_id2name(m, objtype, i), f"unnamed {objtype.name} {i}"
@@ -39,9 +43,15 @@ def test_mujoco_fluid_model_is_off(m):
 
 def test_constants_come_from_the_parameter_set(nominal):
     """Fails if the builder leaves a placeholder of cf2.xml or ignores a parameter."""
-    p = dataclasses.replace(nominal, mass_kg=0.031, inertia_kg_m2=(2e-5, 2.1e-5, 3e-5),
-                            com_offset_m=(0.001, -0.002, 0.0), motor_tau_s=0.05,
-                            gravity_m_s2=9.81, thrust_scale=(1.0, 0.9, 1.0, 1.0))
+    p = dataclasses.replace(
+        nominal,
+        mass_kg=0.031,
+        inertia_kg_m2=(2e-5, 2.1e-5, 3e-5),
+        com_offset_m=(0.001, -0.002, 0.0),
+        motor_tau_s=0.05,
+        gravity_m_s2=9.81,
+        thrust_scale=(1.0, 0.9, 1.0, 1.0),
+    )
     m = model_lib.build_model(p)
     b = m.body(model_lib.BODY)
     assert b.mass[0] == pytest.approx(0.031)
@@ -61,8 +71,7 @@ def test_constants_come_from_the_parameter_set(nominal):
 
 def test_motor_lag_off_means_instant_motors(nominal):
     """Fails if switching the motor_lag effect off keeps a time constant."""
-    p = dataclasses.replace(nominal, motor_tau_s=0.07,
-                            effects=nominal.effects - {"motor_lag"})
+    p = dataclasses.replace(nominal, motor_tau_s=0.07, effects=nominal.effects - {"motor_lag"})
     m = model_lib.build_model(p)
     assert all(m.actuator(n).dynprm[0] == 0.0 for n in model_lib.ROTORS)
 

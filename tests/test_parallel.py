@@ -35,9 +35,17 @@ def test_vector_backend_gives_the_same_result():
 def test_vector_groups_over_two_workers_give_the_same_result():
     """Fails if spreading the batched groups of several tasks over two worker processes
     changes a record or puts one in the wrong chunk."""
-    chunks = [c for i, t in enumerate(("land_calm", "land_extreme_drift"))
-              for c in parallel.split("dslpid", t, list(range(40 + i, 45 + i)), 2,
-                                      task_kwargs={"airframe": 3} if "drift" in t else None)]
+    chunks = [
+        c
+        for i, t in enumerate(("land_calm", "land_extreme_drift"))
+        for c in parallel.split(
+            "dslpid",
+            t,
+            list(range(40 + i, 45 + i)),
+            2,
+            task_kwargs={"airframe": 3} if "drift" in t else None,
+        )
+    ]
     local = parallel.run_chunks(chunks)
     assert parallel.run_chunks(chunks, backend="vector", worlds=3, workers=2) == local
 
@@ -58,8 +66,9 @@ def test_ray_backend_gives_the_same_result():
     local = evaluate_named("dslpid", "land_light", 4, seed=0, progress=False)
     ray.init(num_cpus=2, include_dashboard=False, logging_level="WARNING", log_to_driver=False)
     try:
-        remote = evaluate_named("dslpid", "land_light", 4, seed=0, progress=False,
-                                workers=2, backend="ray")
+        remote = evaluate_named(
+            "dslpid", "land_light", 4, seed=0, progress=False, workers=2, backend="ray"
+        )
     finally:
         ray.shutdown()
     assert remote == local
@@ -71,9 +80,17 @@ def test_ray_backend_with_batched_worlds_gives_the_same_result():
     drifting airframe, cut into several parts)."""
     import ray
 
-    chunks = [c for i, t in enumerate(("land_light", "land_moderate_drift"))
-              for c in parallel.split("dslpid", t, list(range(20 + i, 27 + i)), 3,
-                                      task_kwargs={"airframe": 2} if "drift" in t else None)]
+    chunks = [
+        c
+        for i, t in enumerate(("land_light", "land_moderate_drift"))
+        for c in parallel.split(
+            "dslpid",
+            t,
+            list(range(20 + i, 27 + i)),
+            3,
+            task_kwargs={"airframe": 2} if "drift" in t else None,
+        )
+    ]
     assert len(parallel._task_parts(chunks, 3)) > 2  # noqa: SLF001 - the split under test
     local = parallel.run_chunks(chunks)
     ray.init(num_cpus=2, include_dashboard=False, logging_level="WARNING", log_to_driver=False)
@@ -82,4 +99,3 @@ def test_ray_backend_with_batched_worlds_gives_the_same_result():
     finally:
         ray.shutdown()
     assert remote == local
-

@@ -26,8 +26,9 @@ def test_nominal_values_match_gym_pybullet_drones(nominal):
     assert nominal.max_rotor_speed_rad_s * 60 / (2 * math.pi) == pytest.approx(21702, abs=1)
     # the ground-effect clip derived as in BaseAviary: ~0.0378 m, where the gain is 4/15
     assert nominal.ge_h_clip_m == pytest.approx(0.0378, abs=1e-4)
-    assert nominal.ge_coeff * (nominal.prop_radius_m / (4 * nominal.ge_h_clip_m)) ** 2 == \
-        pytest.approx(4 / 15)
+    assert nominal.ge_coeff * (
+        nominal.prop_radius_m / (4 * nominal.ge_h_clip_m)
+    ) ** 2 == pytest.approx(4 / 15)
     assert "mujoco_fluid" not in nominal.effects
 
 
@@ -36,8 +37,7 @@ def test_rad_s_coefficients_are_the_rpm_ones_converted(nominal):
     omega = 1500.0
     rpm = omega * 60 / (2 * math.pi)
     assert nominal.kf_n_s2_per_rad2[0] * omega**2 == pytest.approx(nominal.kf_n_per_rpm2 * rpm**2)
-    assert nominal.km_nm_s2_per_rad2[2] * omega**2 == pytest.approx(
-        nominal.km_nm_per_rpm2 * rpm**2)
+    assert nominal.km_nm_s2_per_rad2[2] * omega**2 == pytest.approx(nominal.km_nm_per_rpm2 * rpm**2)
 
 
 def _write(tmp_path: Path, text: str, name: str = "bad.toml") -> Path:
@@ -52,16 +52,22 @@ def _variant(old: str, new: str) -> str:
     return text.replace(old, new, 1)
 
 
-@pytest.mark.parametrize("old,new,field", [
-    ("mass_kg = 0.027", "mass_kg = -0.027", "body.mass_kg"),
-    ("mass_kg = 0.027", 'mass_kg = "heavy"', "body.mass_kg"),
-    ("motor_tau_s = 0.0", "motor_tau_s = 0.0\nmotor_tay_s = 1.0", "rotor.motor_tay_s"),
-    ("thrust_scale = [1.0, 1.0, 1.0, 1.0]", "thrust_scale = [1.0, 1.0]", "rotor.thrust_scale"),
-    ("yaw_torque_sign = [-1, 1, -1, 1]", "yaw_torque_sign = [-1, 1, 0, 1]",
-     "rotor.yaw_torque_sign"),
-    ("rotor_thrust = true", "rotor_thrust = false", "effects.rotor_thrust"),
-    ("steady_m_s = [0.0, 0.0, 0.0]", "steady_m_s = [1.0, 0.0, 0.0]\n", None),
-])
+@pytest.mark.parametrize(
+    "old,new,field",
+    [
+        ("mass_kg = 0.027", "mass_kg = -0.027", "body.mass_kg"),
+        ("mass_kg = 0.027", 'mass_kg = "heavy"', "body.mass_kg"),
+        ("motor_tau_s = 0.0", "motor_tau_s = 0.0\nmotor_tay_s = 1.0", "rotor.motor_tay_s"),
+        ("thrust_scale = [1.0, 1.0, 1.0, 1.0]", "thrust_scale = [1.0, 1.0]", "rotor.thrust_scale"),
+        (
+            "yaw_torque_sign = [-1, 1, -1, 1]",
+            "yaw_torque_sign = [-1, 1, 0, 1]",
+            "rotor.yaw_torque_sign",
+        ),
+        ("rotor_thrust = true", "rotor_thrust = false", "effects.rotor_thrust"),
+        ("steady_m_s = [0.0, 0.0, 0.0]", "steady_m_s = [1.0, 0.0, 0.0]\n", None),
+    ],
+)
 def test_bad_field_is_named_with_the_file(tmp_path, old, new, field):
     """Fails if a malformed field is accepted or the error does not name field and file."""
     text = _variant(old, new)

@@ -23,18 +23,48 @@ def rows_per_entity(path) -> dict[str, int]:
 def replay(tmp_path_factory):
     """A dslpid landing in extreme wind, replayed through the CLI."""
     out = tmp_path_factory.mktemp("replay") / "r.rrd"
-    assert main(["replay", "--agent", "dslpid", "--task", "land_extreme", "--seed", "100000",
-                 "-o", str(out)]) == 0
+    assert (
+        main(
+            [
+                "replay",
+                "--agent",
+                "dslpid",
+                "--task",
+                "land_extreme",
+                "--seed",
+                "100000",
+                "-o",
+                str(out),
+            ]
+        )
+        == 0
+    )
     env = suite.load("crazyflie", "land_extreme")
     rec = run_episode(env, baselines.make_agent("dslpid"), 100000)
     return out, rec
 
 
-EXPECTED = ["/world", "/world/drone", "/world/drone/hull", "/world/drone/arms",
-            "/world/drone/rotors", "/world/pad", "/world/target", "/world/trajectory/true",
-            "/world/trajectory/believed", "/world/wind", "/world/wind_at_drone", "/world/landing",
-            "/world/landing/error", "/plots/height", "/plots/radial_error", "/plots/wind_speed",
-            "/plots/rotor_speeds", "/plots/reward", "/episode"]
+EXPECTED = [
+    "/world",
+    "/world/drone",
+    "/world/drone/hull",
+    "/world/drone/arms",
+    "/world/drone/rotors",
+    "/world/pad",
+    "/world/target",
+    "/world/trajectory/true",
+    "/world/trajectory/believed",
+    "/world/wind",
+    "/world/wind_at_drone",
+    "/world/landing",
+    "/world/landing/error",
+    "/plots/height",
+    "/plots/radial_error",
+    "/plots/wind_speed",
+    "/plots/rotor_speeds",
+    "/plots/reward",
+    "/episode",
+]
 
 
 def test_replay_holds_the_scene_and_time_series(replay):
@@ -92,13 +122,20 @@ def test_wind_grid_spans_the_flight_domain():
     assert g[:, 0].min() == -1.5 and g[:, 0].max() == 1.5 and g[:, 2].min() > 0
 
 
-@pytest.mark.parametrize("args,needle", [
-    (["--agent", "dslpid", "--task", "land_windy", "--seed", "1", "-o", "x.rrd"],
-     "unknown task 'land_windy'"),
-    (["--agent", "pilot", "--task", "land_calm", "--seed", "1", "-o", "x.rrd"],
-     "unknown agent 'pilot'"),
-    (["--agent", "dslpid", "--task", "land_calm", "--seed", "1", "-o", "x.txt"], "must end in"),
-])
+@pytest.mark.parametrize(
+    "args,needle",
+    [
+        (
+            ["--agent", "dslpid", "--task", "land_windy", "--seed", "1", "-o", "x.rrd"],
+            "unknown task 'land_windy'",
+        ),
+        (
+            ["--agent", "pilot", "--task", "land_calm", "--seed", "1", "-o", "x.rrd"],
+            "unknown agent 'pilot'",
+        ),
+        (["--agent", "dslpid", "--task", "land_calm", "--seed", "1", "-o", "x.txt"], "must end in"),
+    ],
+)
 def test_replay_bad_input(args, needle, capsys):
     """Fails if bad replay arguments do not end with a one-line error naming the problem."""
     assert main(["replay", *args]) == 2

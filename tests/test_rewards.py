@@ -17,8 +17,9 @@ def test_far_from_the_target_only_r1():
 
 def test_inside_c_adds_r2():
     """Fails if R2 = 1 - 0.5 (max(|pitch|,|roll|)/pi + max P / P_max) is wrong inside c."""
-    r = landing_reward([0.06, 0.08, 0.0], [0, 0, 0], -0.3, 0.1, [1000, 1200, 900, 1100],
-                       c_m=0.2, p_max_rad_s=2000)
+    r = landing_reward(
+        [0.06, 0.08, 0.0], [0, 0, 0], -0.3, 0.1, [1000, 1200, 900, 1100], c_m=0.2, p_max_rad_s=2000
+    )
     r1 = -(0.01 / 0.04) - 1
     r2 = 1 - 0.5 * (0.3 / math.pi + 1200 / 2000)
     assert r == pytest.approx(r1 + r2)

@@ -13,8 +13,8 @@ import pytest
 
 pytest.importorskip("torchrl")
 
+from baselines.features import OBSERVATION_SHAPES  # noqa: E402
 from baselines.sac import checkpoint as ckpt  # noqa: E402
-from baselines.sac.features import OBSERVATION_SHAPES  # noqa: E402
 from baselines.sac.policy import NumpyPolicy, SACAgent  # noqa: E402
 from leaderboard.cli import main  # noqa: E402
 
@@ -157,7 +157,7 @@ def test_numpy_and_torch_inference_agree(tiny_run):
     import torch
     from tensordict import TensorDict
 
-    from baselines.sac.features import features
+    from baselines.features import features
     from baselines.torchrl_policies import sac_policy
 
     _, run = tiny_run

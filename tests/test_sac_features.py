@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from baselines.sac.features import (
+from baselines.features import (
     FEATURE_NAMES,
     OBSERVATION_SHAPES,
     STEP_KEY,
@@ -65,7 +65,8 @@ def test_dslpid_prior_and_clip():
     tgt = np.zeros((2, 3))
     np.testing.assert_allclose(  # the task clips to +-0.5 m; the map does it already
         to_action(np.zeros((2, 3)), pos, tgt, amap),
-        np.clip(StraightToTarget().act({"position": pos, "target": tgt}), -0.5, 0.5))
+        np.clip(StraightToTarget().act({"position": pos, "target": tgt}), -0.5, 0.5),
+    )
     a = to_action(np.ones((2, 3)), pos, tgt, amap)
     assert np.all(np.abs(a) <= 0.5)
 
@@ -82,7 +83,8 @@ def test_torch_and_numpy_agree():
     u = np.random.default_rng(1).uniform(-1, 1, (16, 3))
     np.testing.assert_allclose(
         to_action(torch.as_tensor(u), tobs["position"], tobs["target"], amap, xp=torch).numpy(),
-        to_action(u, obs["position"], obs["target"], amap))
+        to_action(u, obs["position"], obs["target"], amap),
+    )
 
 
 def test_bad_maps_are_refused():

@@ -10,8 +10,8 @@ import sys
 import numpy as np
 
 import baselines
+from baselines.features import OBSERVATION_SHAPES
 from baselines.sac import PRETRAINED
-from baselines.sac.features import OBSERVATION_SHAPES
 
 
 def test_sac_is_registered_with_the_shipped_policy():
@@ -42,9 +42,12 @@ def test_shipped_policy_evaluates_deterministically_without_torch(tmp_path):
         "r = evaluate(baselines.make_agent('sac'), 'sac', 'land_strong', 2, seed=3,"
         " progress=False)\n"
         "assert 'torch' not in sys.modules, 'torch was imported'\n"
-        "print(json.dumps(r['records']))\n")
-    runs = [subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                           timeout=300) for _ in range(2)]
+        "print(json.dumps(r['records']))\n"
+    )
+    runs = [
+        subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+        for _ in range(2)
+    ]
     for r in runs:
         assert r.returncode == 0, r.stderr
     assert runs[0].stdout == runs[1].stdout

@@ -10,7 +10,7 @@ pytest.importorskip("torchrl")
 import torch  # noqa: E402
 
 import baselines  # noqa: E402
-from baselines.sac.features import features  # noqa: E402
+from baselines.features import features  # noqa: E402
 from baselines.torchrl_env import feature_norm, make_torchrl_env, seed_episode  # noqa: E402
 from baselines.torchrl_policies import AgentPolicy, dslpid_policy, make_torchrl_policy  # noqa: E402
 from suite.episode import run_episode  # noqa: E402
@@ -38,8 +38,7 @@ def test_dslpid_torchrl_policy_lands_like_the_numpy_agent():
         # float32 observations in torchrl: the same landing to well under a millimetre
         assert float(last["radial_error_m"]) == pytest.approx(ref["radial_error_m"], abs=2e-4)
         assert td.shape[0] == ref["steps"]
-        assert float(last["episode_w_max_per_s"]) == pytest.approx(
-            suite.crazyflie.TASKS[task][0])
+        assert float(last["episode_w_max_per_s"]) == pytest.approx(suite.crazyflie.TASKS[task][0])
 
 
 def test_any_agent_runs_as_a_torchrl_policy():
@@ -74,8 +73,18 @@ def test_transform_features_and_reward_scale():
     seed_episode(env, 5)
     td = _rollout(env, dslpid_policy())
     norm = feature_norm(env)
-    obs = {k: td[k].numpy() for k in ("position", "velocity", "euler", "angular_velocity",
-                                      "rotor_speeds", "target", "step_count")}
+    obs = {
+        k: td[k].numpy()
+        for k in (
+            "position",
+            "velocity",
+            "euler",
+            "angular_velocity",
+            "rotor_speeds",
+            "target",
+            "step_count",
+        )
+    }
     assert td["step_count"][:3].ravel().tolist() == [0, 1, 2]
     np.testing.assert_allclose(td["observation"].numpy(), features(obs, norm), atol=1e-6)
     ref_env = suite.load("crazyflie", "land_moderate")
@@ -110,9 +119,10 @@ def test_batched_torchrl_env_episodes_are_eval_episodes():
         for e in torch.nonzero(done[w]).reshape(-1).tolist():
             rec = run_episode(dm, agent, int(seeds[w, e]))
             assert rec["steps"] == int(nxt["step_count"][w, e]) == e + 1 - prev
-            assert float(nxt["radial_error_m"][w, e]) == pytest.approx(rec["radial_error_m"],
-                                                                      rel=1e-6)
-            ret = float(nxt["reward"][w, prev:e + 1].double().sum())
+            assert float(nxt["radial_error_m"][w, e]) == pytest.approx(
+                rec["radial_error_m"], rel=1e-6
+            )
+            ret = float(nxt["reward"][w, prev : e + 1].double().sum())
             assert ret == pytest.approx(rec["episode_return"], rel=1e-6)
             prev, checked = e + 1, checked + 1
     assert checked >= 8  # two episodes per world at least

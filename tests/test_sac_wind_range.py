@@ -31,8 +31,9 @@ def test_default_tasks_draw_exactly_as_before():
             rng.uniform(-math.pi, math.pi)  # yaw
             expected = wind.sample(rng, cfg.w_max_per_s, cfg.vortices)
             got = env.physics.vortices()
-            np.testing.assert_allclose(env.physics.position(),
-                                       [rho * math.cos(phi), rho * math.sin(phi), z0])
+            np.testing.assert_allclose(
+                env.physics.position(), [rho * math.cos(phi), rho * math.sin(phi), z0]
+            )
             assert env.task.episode_w_max_per_s == cfg.w_max_per_s
             assert got.count == expected.count
             np.testing.assert_allclose(got.radii_m, expected.radii_m)

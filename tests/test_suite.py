@@ -56,8 +56,14 @@ def test_task(task):
     assert isinstance(aspec, specs.BoundedArray) and aspec.shape == (3,)
     assert np.all(aspec.maximum == env.task.config.action_bound_m)
     ospec = env.observation_spec()
-    assert list(ospec) == ["position", "velocity", "euler", "angular_velocity", "rotor_speeds",
-                           "target"]
+    assert list(ospec) == [
+        "position",
+        "velocity",
+        "euler",
+        "angular_velocity",
+        "rotor_speeds",
+        "target",
+    ]
     seed_environment(env, 1)
     ts = env.reset()
     for k, v in ts.observation.items():
@@ -66,9 +72,15 @@ def test_task(task):
     ts = env.step(a)
     phys = env.physics
     kin = phys.kinematics()
-    expected = landing_reward(kin.position_m, [0, 0, 0], kin.euler_rad[0], kin.euler_rad[1],
-                              phys.rotor_speeds(), env.task.config.reward_c_m,
-                              phys.params.max_rotor_speed_rad_s)
+    expected = landing_reward(
+        kin.position_m,
+        [0, 0, 0],
+        kin.euler_rad[0],
+        kin.euler_rad[1],
+        phys.rotor_speeds(),
+        env.task.config.reward_c_m,
+        phys.params.max_rotor_speed_rad_s,
+    )
     assert ts.reward == pytest.approx(expected)
     o1, r1, _ = _rollout(env, 5)
     o2, r2, _ = _rollout(env, 5)
@@ -111,9 +123,15 @@ def test_landing_terminates_with_discount_zero_and_metrics():
     steps_left = env.task.config.max_steps - m.steps
     assert steps_left > 0
     kin = env.physics.kinematics()
-    per_step = landing_reward(kin.position_m, [0, 0, 0], kin.euler_rad[0], kin.euler_rad[1],
-                              env.physics.rotor_speeds(), env.task.config.reward_c_m,
-                              env.physics.params.max_rotor_speed_rad_s)
+    per_step = landing_reward(
+        kin.position_m,
+        [0, 0, 0],
+        kin.euler_rad[0],
+        kin.euler_rad[1],
+        env.physics.rotor_speeds(),
+        env.task.config.reward_c_m,
+        env.physics.params.max_rotor_speed_rad_s,
+    )
     assert last_reward == pytest.approx(per_step * (1 + steps_left))
     assert m.radial_error_m < 0.2 and m.touchdown_speed_m_s < 1.5 and m.energy_j > 0
 

@@ -36,8 +36,9 @@ def variant(tmp: Path, name: str, pattern: str, replacement: str) -> str:
 
 
 def fly_many(params: str | None, n: int = FLIGHTS):
-    return [simulated.fly(StraightToTarget(), "land_calm", seed, params=params)
-            for seed in range(n)]
+    return [
+        simulated.fly(StraightToTarget(), "land_calm", seed, params=params) for seed in range(n)
+    ]
 
 
 @pytest.fixture(scope="module")
@@ -53,8 +54,9 @@ def nominal_flights():
 @pytest.fixture(scope="module")
 def ground_effect_case(tmp_params, nominal_flights):
     """Truth: the nominal set (ground effect on). Under test: the same without it."""
-    blind = variant(tmp_params, "no-ground-effect", r"^ground_effect = true",
-                    "ground_effect = false")
+    blind = variant(
+        tmp_params, "no-ground-effect", r"^ground_effect = true", "ground_effect = false"
+    )
     return identify(nominal_flights, blind, CFG), blind
 
 
@@ -75,8 +77,12 @@ def test_ground_effect_is_found_and_recovered(ground_effect_case):
 def test_weak_motor_is_found_and_recovered(tmp_params):
     """Fails if a motor at 90 % thrust is not named (motor_asymmetry), its scale is off by more
     than 0.02, another motor is blamed, or the held-out error is not at least halved."""
-    truth = variant(tmp_params, "weak-motor", r"^thrust_scale = \[1.0, 1.0, 1.0, 1.0\]",
-                    "thrust_scale = [0.9, 1.0, 1.0, 1.0]")
+    truth = variant(
+        tmp_params,
+        "weak-motor",
+        r"^thrust_scale = \[1.0, 1.0, 1.0, 1.0\]",
+        "thrust_scale = [0.9, 1.0, 1.0, 1.0]",
+    )
     logs = fly_many(truth)
     assert all(g.meta["outcome"] == "landed" for g in logs)
     r = identify(logs, "cf2x_pybullet", CFG)
@@ -92,8 +98,9 @@ def test_weak_motor_is_found_and_recovered(tmp_params):
 def test_steady_side_wind_is_found_and_recovered(tmp_params):
     """Fails if a steady 0.8 m/s wind along x is not named steady_wind, is recovered off by
     more than 0.05 m/s per axis, or the held-out error is not at least halved."""
-    truth = variant(tmp_params, "side-wind", r"^steady_m_s = \[0.0, 0.0, 0.0\]",
-                    "steady_m_s = [0.8, 0.0, 0.0]")
+    truth = variant(
+        tmp_params, "side-wind", r"^steady_m_s = \[0.0, 0.0, 0.0\]", "steady_m_s = [0.8, 0.0, 0.0]"
+    )
     r = identify(fly_many(truth), "cf2x_pybullet", CFG)
     assert r["effects_ranked"][0]["name"] == "steady_wind"
     assert r["effects_added"][0]["name"] == "steady_wind"
@@ -109,13 +116,11 @@ def test_nothing_undeclared_adds_nothing(nominal_flights):
     r = identify(nominal_flights, "cf2x_pybullet", CFG)
     assert r["effects_added"] == []
     assert r["heldout_error_after"] == r["heldout_error_before"]
-    best = max(x["explained_fraction_heldout"] for x in r["effects_ranked"]
-               if x["expressible"])
+    best = max(x["explained_fraction_heldout"] for x in r["effects_ranked"] if x["expressible"])
     assert best < CFG.min_explained
     # the declared fit recovers the simulator's own constants
     assert r["declared_fit"]["thrust"]["params"]["thrust_scale"] == pytest.approx(1.0, abs=1e-3)
-    assert r["declared_fit"]["ground_effect"]["params"]["coeff"] == pytest.approx(11.37,
-                                                                                   rel=0.02)
+    assert r["declared_fit"]["ground_effect"]["params"]["coeff"] == pytest.approx(11.37, rel=0.02)
 
 
 def test_fitted_parameter_set_loads_and_flies(ground_effect_case, tmp_path):
@@ -158,8 +163,7 @@ def test_one_flight_is_refused(nominal_flights):
 def test_window_residual_of_the_true_model_is_small(nominal_flights):
     """Fails if the declared model, on flights of that very model, leaves window residuals
     above 1 % of g: the residual machinery (windows, trapezoid, frames) would be wrong."""
-    r = identify(nominal_flights[:3], "cf2x_pybullet", SysidConfig(max_effects=0,
-                                                                    bootstrap=10))
+    r = identify(nominal_flights[:3], "cf2x_pybullet", SysidConfig(max_effects=0, bootstrap=10))
     rms = r["residual_rms"]["before"]
     assert max(rms["ax_world"], rms["ay_world"], rms["az_world"]) < 0.098
     assert np.isfinite(r["heldout_error_before"]) and r["heldout_error_before"] < 0.002
@@ -168,8 +172,12 @@ def test_window_residual_of_the_true_model_is_small(nominal_flights):
 def test_centre_of_mass_offset_is_found(tmp_params):
     """Fails if a 1 mm x, -0.5 mm y centre-of-mass offset is not named com_offset, is
     recovered off by more than 0.1 mm, or the held-out error is not at least halved."""
-    truth = variant(tmp_params, "com-offset", r"^com_offset_m = \[0.0, 0.0, 0.0\]",
-                    "com_offset_m = [0.001, -0.0005, 0.0]")
+    truth = variant(
+        tmp_params,
+        "com-offset",
+        r"^com_offset_m = \[0.0, 0.0, 0.0\]",
+        "com_offset_m = [0.001, -0.0005, 0.0]",
+    )
     r = identify(fly_many(truth), "cf2x_pybullet", CFG)
     assert r["effects_added"][0]["name"] == "com_offset"
     c = r["effects_added"][0]["params"]

@@ -76,8 +76,24 @@ def test_fly_and_sysid_commands(tmp_path, capsys):
     """Fails if `crazyland fly` does not write logs in the schema, or `crazyland sysid` does
     not write the JSON fields the issue lists and the report's sections and plots."""
     out = tmp_path / "flights"
-    assert main(["fly", "--agent", "dslpid", "--task", "land_calm", "--seed", "0",
-                 "--episodes", "3", "--log", str(out)]) == 0
+    assert (
+        main(
+            [
+                "fly",
+                "--agent",
+                "dslpid",
+                "--task",
+                "land_calm",
+                "--seed",
+                "0",
+                "--episodes",
+                "3",
+                "--log",
+                str(out),
+            ]
+        )
+        == 0
+    )
     files = sorted(out.glob("*.parquet"))
     assert len(files) == 3
     log = flightlog.load(files[0])
@@ -85,23 +101,52 @@ def test_fly_and_sysid_commands(tmp_path, capsys):
     assert log.meta["task"] == "land_calm-v1" and log.meta["seed"] == 0
     assert log.has("rpm1", "rpm2", "rpm3", "rpm4", "ex", "ey", "ez", "vx", "wx")
     one = tmp_path / "one.csv"
-    assert main(["fly", "--agent", "dslpid", "--task", "land_calm", "--seed", "5", "--log",
-                 str(one)]) == 0
+    assert (
+        main(["fly", "--agent", "dslpid", "--task", "land_calm", "--seed", "5", "--log", str(one)])
+        == 0
+    )
     assert flightlog.load(one).meta["seed"] == 5
 
     js = tmp_path / "r.json"
     rep = tmp_path / "report"
-    assert main(["sysid", str(out), "--json", str(js), "--bootstrap", "20", "--quiet",
-                 "--report", str(rep)]) == 0
+    assert (
+        main(
+            [
+                "sysid",
+                str(out),
+                "--json",
+                str(js),
+                "--bootstrap",
+                "20",
+                "--quiet",
+                "--report",
+                str(rep),
+            ]
+        )
+        == 0
+    )
     md = (rep / "report.md").read_text()
-    for section in ("## Data", "## Declared model, fitted", "## Residual", "## Candidate",
-                    "## Effects added", "## Held-out error"):
+    for section in (
+        "## Data",
+        "## Declared model, fitted",
+        "## Residual",
+        "## Candidate",
+        "## Effects added",
+        "## Held-out error",
+    ):
         assert section in md
     assert (rep / "ranking.png").stat().st_size > 1000
     assert json.loads((rep / "sysid.json").read_text())["flights"] == [p.stem for p in files]
     r = json.loads(js.read_text())
-    for key in ("excluded_samples", "effects_ranked", "effects_added", "heldout_error_before",
-                "heldout_error_after", "heldout_metric", "params_out"):
+    for key in (
+        "excluded_samples",
+        "effects_ranked",
+        "effects_added",
+        "heldout_error_before",
+        "heldout_error_after",
+        "heldout_metric",
+        "params_out",
+    ):
         assert key in r
     assert {"count", "reasons"} <= set(r["excluded_samples"])
     assert all(set(x) >= {"name", "explained_fraction_heldout"} for x in r["effects_ranked"])
@@ -123,6 +168,8 @@ def test_sysid_bad_input_is_one_line(tmp_path, capsys):
     assert main(["sysid", str(bad), str(bad)]) == 2
     err = capsys.readouterr().err.strip()
     assert "bad.csv" in err and "'pz'" in err
-    assert main(["fly", "--agent", "dslpid", "--task", "land_calm", "--log",
-                 str(tmp_path / "x.txt")]) == 2
+    assert (
+        main(["fly", "--agent", "dslpid", "--task", "land_calm", "--log", str(tmp_path / "x.txt")])
+        == 2
+    )
     assert "x.txt" in capsys.readouterr().err

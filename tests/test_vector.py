@@ -111,9 +111,9 @@ def test_batched_corrected_agents_equal_single_episodes(base):
     seeds = list(range(300, 309))
     env = suite.load("crazyflie", "land_moderate_drift", task_kwargs={"airframe": 104})
     single = [run_episode(env, agent, s) for s in seeds]
-    batch = VectorLanding("land_moderate_drift", nworlds=4, nthread=2,
-                          task_kwargs={"airframe": 104}).run(make_agent(base + "+corr", ctx),
-                                                             seeds)
+    batch = VectorLanding(
+        "land_moderate_drift", nworlds=4, nthread=2, task_kwargs={"airframe": 104}
+    ).run(make_agent(base + "+corr", ctx), seeds)
     assert batch == single
 
 
@@ -161,7 +161,12 @@ def test_vectorized_drift_estimator_equals_one_world_bit_for_bit():
             ones[i].update(t.row(i), 0.01)
         got = vec.belief(rows)
         for i in range(n):
-            want = (ones[i].position_m, ones[i].velocity_m_s, ones[i].quaternion,
-                    ones[i].euler_rad, ones[i].angular_velocity_rad_s)
+            want = (
+                ones[i].position_m,
+                ones[i].velocity_m_s,
+                ones[i].quaternion,
+                ones[i].euler_rad,
+                ones[i].angular_velocity_rad_s,
+            )
             for g, w in zip(got, want, strict=True):
                 assert np.array_equal(g[i], w)

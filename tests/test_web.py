@@ -32,19 +32,31 @@ def browser() -> str:
         path = shutil.which(name)
         if path:
             return path
-    message = ("no headless browser found (looked for " + ", ".join(BROWSERS) + "): install "
-               "Debian's chromium package (apt-get install chromium); .ci/run does")
+    message = (
+        "no headless browser found (looked for " + ", ".join(BROWSERS) + "): install "
+        "Debian's chromium package (apt-get install chromium); .ci/run does"
+    )
     if os.environ.get("CI"):
         pytest.fail(message)
     pytest.skip(message)
 
 
 def run_browser(*args: str, tmp: Path) -> subprocess.CompletedProcess:
-    cmd = [browser(), "--headless", "--no-sandbox", "--disable-gpu", "--hide-scrollbars",
-           "--no-first-run", "--disable-extensions", f"--user-data-dir={tmp / 'profile'}",
-           "--virtual-time-budget=5000", *args]
-    return subprocess.run(cmd, capture_output=True, text=True, timeout=120,
-                          env={**os.environ, "HOME": str(tmp)})
+    cmd = [
+        browser(),
+        "--headless",
+        "--no-sandbox",
+        "--disable-gpu",
+        "--hide-scrollbars",
+        "--no-first-run",
+        "--disable-extensions",
+        f"--user-data-dir={tmp / 'profile'}",
+        "--virtual-time-budget=5000",
+        *args,
+    ]
+    return subprocess.run(
+        cmd, capture_output=True, text=True, timeout=120, env={**os.environ, "HOME": str(tmp)}
+    )
 
 
 def png_pixels(path: Path) -> tuple[int, int, list[bytes]]:
@@ -53,8 +65,8 @@ def png_pixels(path: Path) -> tuple[int, int, list[bytes]]:
     assert data[:8] == b"\x89PNG\r\n\x1a\n", "not a PNG"
     pos, idat, width = 8, b"", 0
     while pos < len(data):
-        n, kind = struct.unpack(">I4s", data[pos:pos + 8])
-        body = data[pos + 8:pos + 8 + n]
+        n, kind = struct.unpack(">I4s", data[pos : pos + 8])
+        body = data[pos + 8 : pos + 8 + n]
         if kind == b"IHDR":
             width, height, depth, ctype, _, _, interlace = struct.unpack(">IIBBBBB", body)
             assert depth == 8 and interlace == 0 and ctype in (2, 6)
@@ -67,7 +79,7 @@ def png_pixels(path: Path) -> tuple[int, int, list[bytes]]:
     rows, prev = [], bytearray(stride)
     for y in range(height):
         f = raw[y * (stride + 1)]
-        line = bytearray(raw[y * (stride + 1) + 1:(y + 1) * (stride + 1)])
+        line = bytearray(raw[y * (stride + 1) + 1 : (y + 1) * (stride + 1)])
         for i in range(stride):
             a = line[i - bpp] if i >= bpp else 0
             b = prev[i]
@@ -84,8 +96,13 @@ def png_pixels(path: Path) -> tuple[int, int, list[bytes]]:
                 line[i] = (line[i] + (a if pa <= pb and pa <= pc else b if pb <= pc else c)) & 255
         rows.append(bytes(line))
         prev = line
-    return width, height, [r[:] for r in rows] if bpp == 3 else \
-        [bytes(v for j, v in enumerate(r) if j % 4 != 3) for r in rows]
+    return (
+        width,
+        height,
+        [r[:] for r in rows]
+        if bpp == 3
+        else [bytes(v for j, v in enumerate(r) if j % 4 != 3) for r in rows],
+    )
 
 
 @pytest.fixture(scope="module")
@@ -97,15 +114,18 @@ def page(tmp_path_factory):
     doc["agent"].update(name="slower", source="external", description="dslpid, 1 cm worse")
     for e in doc["episodes"]:
         e["final_position_m"][0] += 0.01
-        e["radial_error_m"] = round((e["final_position_m"][0] ** 2
-                                     + e["final_position_m"][1] ** 2) ** 0.5, 9)
+        e["radial_error_m"] = round(
+            (e["final_position_m"][0] ** 2 + e["final_position_m"][1] ** 2) ** 0.5, 9
+        )
     doc.pop("summaries")
     doc.pop("aggregate")
     doc.pop("leaderboard")
     sub = root / "slower.json"
     results.write(sub, doc)
-    assert main(["submit", str(sub), "--protocol", str(SMALL), "--leaderboard", str(root),
-                 "--quiet"]) == 0
+    assert (
+        main(["submit", str(sub), "--protocol", str(SMALL), "--leaderboard", str(root), "--quiet"])
+        == 0
+    )
     return root / "index.html"
 
 
@@ -131,8 +151,7 @@ def test_screenshot_shows_the_table_and_plots(page, tmp_path):
     """Fails if Chromium cannot screenshot the page, or the screenshot is blank (fewer than 1 %
     non-white pixels) or has none of the plots' colours."""
     shot = tmp_path / "leaderboard.png"
-    r = run_browser("--window-size=1280,2000", f"--screenshot={shot}", page.as_uri(),
-                    tmp=tmp_path)
+    r = run_browser("--window-size=1280,2000", f"--screenshot={shot}", page.as_uri(), tmp=tmp_path)
     assert r.returncode == 0 and shot.exists(), r.stderr[-2000:]
     w, h, rows = png_pixels(shot)
     assert (w, h) == (1280, 2000)

@@ -42,20 +42,29 @@ def test_field_is_divergence_free(rng):
     for k in range(3):
         e = np.zeros(3)
         e[k] = h
-        div += (wind.vortex_field(pts + e, c, r, s, 2.0)[:, k]
-                - wind.vortex_field(pts - e, c, r, s, 2.0)[:, k]) / (2 * h)
+        div += (
+            wind.vortex_field(pts + e, c, r, s, 2.0)[:, k]
+            - wind.vortex_field(pts - e, c, r, s, 2.0)[:, k]
+        ) / (2 * h)
     scale = np.abs(wind.vortex_field(pts, c, r, s, 2.0)).max()
     assert np.abs(div).max() < 1e-7 * max(scale, 1.0)
 
 
 def test_superposition_and_drift():
     """Fails if vortices do not add, or centres do not move as c0 + u t."""
-    v = wind.Vortices(np.array([[0, 0, 1.0], [1, 0, 1.0]]), np.array([[0.1, 0, 0], [0, 0.2, 0]]),
-                      np.array([0.5, 0.7]), np.array([1.0, -1.0]), 2.0)
+    v = wind.Vortices(
+        np.array([[0, 0, 1.0], [1, 0, 1.0]]),
+        np.array([[0.1, 0, 0], [0, 0.2, 0]]),
+        np.array([0.5, 0.7]),
+        np.array([1.0, -1.0]),
+        2.0,
+    )
     p = np.array([0.4, 0.3, 1.1])
     t = 2.5
-    single = [wind.vortex_field(p, v.centers(t)[k:k + 1], v.radii_m[k:k + 1], v.signs[k:k + 1],
-                                2.0) for k in range(2)]
+    single = [
+        wind.vortex_field(p, v.centers(t)[k : k + 1], v.radii_m[k : k + 1], v.signs[k : k + 1], 2.0)
+        for k in range(2)
+    ]
     np.testing.assert_allclose(v.velocity(p, t), single[0] + single[1])
     np.testing.assert_allclose(v.centers(t), [[0.25, 0, 1.0], [1, 0.5, 1.0]])
 
@@ -94,5 +103,6 @@ def test_plugin_wind_matches_numpy_along_a_flight(nominal):
         physics.forward()  # the plugin's diagnostics of the current state
         com = physics.data.xipos[1]
         plugin_w = physics.data.plugin_state[3:6]
-        np.testing.assert_allclose(plugin_w, vort.velocity(com, physics.time()), rtol=1e-10,
-                                   atol=1e-14)
+        np.testing.assert_allclose(
+            plugin_w, vort.velocity(com, physics.time()), rtol=1e-10, atol=1e-14
+        )

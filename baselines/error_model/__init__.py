@@ -24,6 +24,19 @@ from baselines.error_model.fit import DEFAULT_RCOND, Fit, calibrate, required_fl
 from baselines.error_model.lattice import fibonacci_sphere
 from baselines.error_model.model_file import ErrorModel, load, save
 
-__all__ = ["BASES", "DEFAULT_RCOND", "Basis", "ErrorModel", "ErrorModelError", "Fit", "Flight",
-           "IncrementalCorrection", "LinearRate", "calibrate", "fibonacci_sphere", "load",
-           "required_flights", "save"]
+__all__ = [
+    "BASES",
+    "DEFAULT_RCOND",
+    "Basis",
+    "ErrorModel",
+    "ErrorModelError",
+    "Fit",
+    "Flight",
+    "IncrementalCorrection",
+    "LinearRate",
+    "calibrate",
+    "fibonacci_sphere",
+    "load",
+    "required_flights",
+    "save",
+]

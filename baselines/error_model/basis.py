@@ -80,15 +80,21 @@ class Flight:
         t = np.asarray(self.time_s, dtype=float)
         shapes = {"time_s": (t.shape, 1)}
         arrays = {"time_s": t}
-        for name, inner in (("velocity_m_s", (3,)), ("rotation", (3, 3)),
-                            ("internal_position_m", (3,)), ("true_position_m", (3,))):
+        for name, inner in (
+            ("velocity_m_s", (3,)),
+            ("rotation", (3, 3)),
+            ("internal_position_m", (3,)),
+            ("true_position_m", (3,)),
+        ):
             a = getattr(self, name)
             if a is None:
                 continue
             a = np.asarray(a, dtype=float)
             if a.ndim != 1 + len(inner) or a.shape[1:] != inner:
-                raise ErrorModelError(f"flight {fid!r}: {name} must have shape (T, "
-                                      f"{', '.join(map(str, inner))}), got {a.shape}")
+                raise ErrorModelError(
+                    f"flight {fid!r}: {name} must have shape (T, "
+                    f"{', '.join(map(str, inner))}), got {a.shape}"
+                )
             arrays[name] = a
             shapes[name] = (a.shape, 0)
         if t.ndim != 1:
@@ -98,14 +104,18 @@ class Flight:
             raise ErrorModelError(f"flight {fid!r}: needs at least 2 samples, has {n}")
         for name, a in arrays.items():
             if len(a) != n:
-                raise ErrorModelError(f"flight {fid!r}: mismatched lengths: time_s has {n} "
-                                      f"samples but {name} has {len(a)}")
+                raise ErrorModelError(
+                    f"flight {fid!r}: mismatched lengths: time_s has {n} "
+                    f"samples but {name} has {len(a)}"
+                )
         for name, a in arrays.items():
             bad = ~np.isfinite(a.reshape(n, -1)).all(axis=1)
             if bad.any():
-                raise ErrorModelError(f"flight {fid!r}: {name} is not finite (NaN or inf) at "
-                                      f"{int(bad.sum())} samples, first at sample "
-                                      f"{int(np.argmax(bad))}")
+                raise ErrorModelError(
+                    f"flight {fid!r}: {name} is not finite (NaN or inf) at "
+                    f"{int(bad.sum())} samples, first at sample "
+                    f"{int(np.argmax(bad))}"
+                )
         if np.any(np.diff(t) <= 0):
             raise ErrorModelError(f"flight {fid!r}: time_s must increase strictly")
         if self.true_end_m is not None:
@@ -117,15 +127,23 @@ class Flight:
             object.__setattr__(self, name, a)
 
     @classmethod
-    def from_euler(cls, flight_id, time_s, velocity_m_s, euler_rad, internal_position_m,
-                   **kwargs) -> Flight:
+    def from_euler(
+        cls, flight_id, time_s, velocity_m_s, euler_rad, internal_position_m, **kwargs
+    ) -> Flight:
         """A flight whose attitude is logged as roll, pitch, yaw (rad; R = Rz Ry Rx)."""
         e = np.asarray(euler_rad, dtype=float)
         if e.ndim != 2 or e.shape[1] != 3:
-            raise ErrorModelError(f"flight {flight_id!r}: euler_rad must have shape (T, 3), "
-                                  f"got {e.shape}")
-        return cls(flight_id, time_s, velocity_m_s, quat_to_mat(euler_to_quat(e)),
-                   internal_position_m, **kwargs)
+            raise ErrorModelError(
+                f"flight {flight_id!r}: euler_rad must have shape (T, 3), got {e.shape}"
+            )
+        return cls(
+            flight_id,
+            time_s,
+            velocity_m_s,
+            quat_to_mat(euler_to_quat(e)),
+            internal_position_m,
+            **kwargs,
+        )
 
     @property
     def samples(self) -> int:
@@ -139,8 +157,10 @@ class Flight:
     def end_error_m(self) -> np.ndarray:
         """Measured landing point minus believed landing point (what calibration fits)."""
         if self.true_end_m is None:
-            raise ErrorModelError(f"flight {self.flight_id!r} has no measured landing point "
-                                  "(true_end_m): it cannot calibrate")
+            raise ErrorModelError(
+                f"flight {self.flight_id!r} has no measured landing point "
+                "(true_end_m): it cannot calibrate"
+            )
         return self.true_end_m - self.internal_end_m
 
 
@@ -174,7 +194,8 @@ def cumulative_trapezoid(values, time_s) -> np.ndarray:
 def elementary_path(flight: Flight) -> np.ndarray:
     """(T, 3, 13): the integral of every elementary rate from the start to each sample."""
     return cumulative_trapezoid(
-        elementary_rates(flight.time_s, flight.velocity_m_s, flight.rotation), flight.time_s)
+        elementary_rates(flight.time_s, flight.velocity_m_s, flight.rotation), flight.time_s
+    )
 
 
 def elementary_end(flight: Flight) -> np.ndarray:
@@ -205,14 +226,19 @@ class Basis:
     def __post_init__(self):
         if self.kind not in BASES:
             raise ErrorModelError(f"unknown basis {self.kind!r}; valid: {', '.join(BASES)}")
-        if isinstance(self.n_points, bool) or not isinstance(self.n_points, (int, np.integer)) \
-                or self.n_points < 1:
-            raise ErrorModelError(f"N (lattice points) must be a whole number >= 1, got "
-                                  f"{self.n_points!r}")
+        if (
+            isinstance(self.n_points, bool)
+            or not isinstance(self.n_points, (int, np.integer))
+            or self.n_points < 1
+        ):
+            raise ErrorModelError(
+                f"N (lattice points) must be a whole number >= 1, got {self.n_points!r}"
+            )
         if self.kind == "body3" and self.n_points != 3:
             raise ErrorModelError("the 3-parameter basis has N = 3 (the body axes)")
-        if not (isinstance(self.alpha, (int, float)) and math.isfinite(self.alpha)
-                and self.alpha > 0):
+        if not (
+            isinstance(self.alpha, (int, float)) and math.isfinite(self.alpha) and self.alpha > 0
+        ):
             raise ErrorModelError(f"alpha must be a finite number > 0, got {self.alpha!r}")
 
     @property
@@ -236,7 +262,7 @@ class Basis:
         L = np.zeros((N_ELEMENTARY, self.size))
         L[SPEED_ROTATION, : self.n_points] = self.alpha * self.lattice.T
         if self.kind == "rich":
-            L[GAIN.start:YAW + 1, self.n_points:] = np.eye(10)
+            L[GAIN.start : YAW + 1, self.n_points :] = np.eye(10)
         return L
 
     def design(self, flights) -> np.ndarray:
@@ -265,13 +291,15 @@ class LinearRate:
     @classmethod
     def from_elementary(cls, theta) -> LinearRate:
         theta = np.asarray(theta, dtype=float)
-        return cls(theta[SPEED_ROTATION].copy(), theta[GAIN].reshape(3, 3).copy(),
-                   float(theta[YAW]))
+        return cls(
+            theta[SPEED_ROTATION].copy(), theta[GAIN].reshape(3, 3).copy(), float(theta[YAW])
+        )
 
     @property
     def elementary(self) -> np.ndarray:
-        return np.concatenate([self.drift_per_m_body, self.gain_body.reshape(-1),
-                               [self.yaw_coefficient_per_s]])
+        return np.concatenate(
+            [self.drift_per_m_body, self.gain_body.reshape(-1), [self.yaw_coefficient_per_s]]
+        )
 
     @property
     def uses_gain(self) -> bool:

@@ -93,7 +93,8 @@ def calibrate(flights, basis: Basis, rcond: float = DEFAULT_RCOND) -> Fit:
         raise ErrorModelError(
             f"the {basis.kind} basis (N = {basis.n_points}) has {basis.rank_bound} unknowns that "
             f"the flights can determine; {len(flights)} calibration flight(s) give "
-            f"{3 * len(flights)} equations: need at least {need} flights")
+            f"{3 * len(flights)} equations: need at least {need} flights"
+        )
     ids = [f.flight_id for f in flights]
     if len(set(ids)) != len(ids):
         dup = sorted({i for i in ids if ids.count(i) > 1})
@@ -110,7 +111,13 @@ def calibrate(flights, basis: Basis, rcond: float = DEFAULT_RCOND) -> Fit:
     keep = s > rcond * s[0] if s.size and s[0] > 0 else np.zeros_like(s, dtype=bool)
     c = Vt[keep].T @ ((U[:, keep].T @ e) / s[keep])
     res = (e - X @ c).reshape(-1, 3)
-    return Fit(basis, c, s, int(keep.sum()),
-               float(np.sqrt(np.mean(np.sum(res * res, axis=1)))),
-               float(np.sqrt(np.mean(np.sum(e.reshape(-1, 3) ** 2, axis=1)))),
-               tuple(ids), float(rcond))
+    return Fit(
+        basis,
+        c,
+        s,
+        int(keep.sum()),
+        float(np.sqrt(np.mean(np.sum(res * res, axis=1)))),
+        float(np.sqrt(np.mean(np.sum(e.reshape(-1, 3) ** 2, axis=1)))),
+        tuple(ids),
+        float(rcond),
+    )

@@ -35,9 +35,23 @@ from baselines.error_model.basis import BASES, Basis, ErrorModelError, LinearRat
 from baselines.error_model.fit import Fit
 
 FORMAT = "crazyland-error-model-v1"
-FIELDS = ("format", "basis", "N", "alpha", "coefficients", "extra_coefficients",
-          "body_drift_per_m", "airframe", "calibration_flights", "singular_values", "rank",
-          "rcond", "fit_residual_m", "prefit_residual_m", "provenance")
+FIELDS = (
+    "format",
+    "basis",
+    "N",
+    "alpha",
+    "coefficients",
+    "extra_coefficients",
+    "body_drift_per_m",
+    "airframe",
+    "calibration_flights",
+    "singular_values",
+    "rank",
+    "rcond",
+    "fit_residual_m",
+    "prefit_residual_m",
+    "provenance",
+)
 
 
 @dataclass(frozen=True)
@@ -62,19 +76,35 @@ class ErrorModel:
         n = fit.basis.n_points
         extra = {}
         if fit.basis.kind == "rich":
-            extra = {"gain_body": fit.coefficients[n:n + 9].reshape(3, 3).tolist(),
-                     "yaw_per_s": float(fit.coefficients[n + 9])}
-        return cls(fit.basis, np.asarray(fit.coefficients[:n], dtype=float), extra, airframe,
-                   fit.flight_ids, np.asarray(fit.singular_values, dtype=float), fit.rank,
-                   fit.rcond, fit.fit_residual_m, fit.prefit_residual_m, dict(provenance or {}))
+            extra = {
+                "gain_body": fit.coefficients[n : n + 9].reshape(3, 3).tolist(),
+                "yaw_per_s": float(fit.coefficients[n + 9]),
+            }
+        return cls(
+            fit.basis,
+            np.asarray(fit.coefficients[:n], dtype=float),
+            extra,
+            airframe,
+            fit.flight_ids,
+            np.asarray(fit.singular_values, dtype=float),
+            fit.rank,
+            fit.rcond,
+            fit.fit_residual_m,
+            fit.prefit_residual_m,
+            dict(provenance or {}),
+        )
 
     @property
     def all_coefficients(self) -> np.ndarray:
         if self.basis.kind != "rich":
             return self.coefficients
-        return np.concatenate([self.coefficients,
-                               np.asarray(self.extra["gain_body"], dtype=float).reshape(-1),
-                               [float(self.extra["yaw_per_s"])]])
+        return np.concatenate(
+            [
+                self.coefficients,
+                np.asarray(self.extra["gain_body"], dtype=float).reshape(-1),
+                [float(self.extra["yaw_per_s"])],
+            ]
+        )
 
     @property
     def rate(self) -> LinearRate:
@@ -111,11 +141,17 @@ class ErrorModel:
 
     def describe(self) -> dict:
         """What a result file records about the model it used."""
-        return {"source": self.source, "sha256": self.digest(), "basis": self.basis.kind,
-                "N": int(self.basis.n_points), "alpha": float(self.basis.alpha),
-                "airframe": self.airframe, "calibration_flights": self.flights,
-                "fit_residual_m": float(self.fit_residual_m),
-                "body_drift_per_m": [float(x) for x in self.rate.drift_per_m_body]}
+        return {
+            "source": self.source,
+            "sha256": self.digest(),
+            "basis": self.basis.kind,
+            "N": int(self.basis.n_points),
+            "alpha": float(self.basis.alpha),
+            "airframe": self.airframe,
+            "calibration_flights": self.flights,
+            "fit_residual_m": float(self.fit_residual_m),
+            "body_drift_per_m": [float(x) for x in self.rate.drift_per_m_body],
+        }
 
 
 def save(model: ErrorModel, path) -> Path:
@@ -150,8 +186,9 @@ def from_json(doc, source: str = "<error model>") -> ErrorModel:
     if doc["format"] != FORMAT:
         raise ErrorModelError(f"{where}: field 'format' is {doc['format']!r}, expected {FORMAT!r}")
     if doc["basis"] not in BASES:
-        raise ErrorModelError(f"{where}: field 'basis' is {doc['basis']!r}; valid: "
-                              f"{', '.join(BASES)}")
+        raise ErrorModelError(
+            f"{where}: field 'basis' is {doc['basis']!r}; valid: {', '.join(BASES)}"
+        )
     n = doc["N"]
     if isinstance(n, bool) or not isinstance(n, int) or n < 1:
         raise ErrorModelError(f"{where}: field 'N' must be a whole number >= 1, got {n!r}")
@@ -166,28 +203,33 @@ def from_json(doc, source: str = "<error model>") -> ErrorModel:
     if not isinstance(coeffs, list):
         raise ErrorModelError(f"{where}: field 'coefficients' must be a list of N numbers")
     if len(coeffs) != n:
-        raise ErrorModelError(f"{where}: field 'N' is {n} but 'coefficients' has "
-                              f"{len(coeffs)} entries")
+        raise ErrorModelError(
+            f"{where}: field 'N' is {n} but 'coefficients' has {len(coeffs)} entries"
+        )
     c = _numbers(f"{where}: field 'coefficients'", coeffs, (n,))
     extra = doc["extra_coefficients"]
     if not isinstance(extra, dict):
         raise ErrorModelError(f"{where}: field 'extra_coefficients' must be an object")
     if basis.kind == "rich":
         if set(extra) != {"gain_body", "yaw_per_s"}:
-            raise ErrorModelError(f"{where}: the rich basis needs extra_coefficients "
-                                  f"'gain_body' and 'yaw_per_s' (and nothing else)")
+            raise ErrorModelError(
+                f"{where}: the rich basis needs extra_coefficients "
+                f"'gain_body' and 'yaw_per_s' (and nothing else)"
+            )
         _numbers(f"{where}: field 'extra_coefficients.gain_body'", extra["gain_body"], (3, 3))
         _numbers(f"{where}: field 'extra_coefficients.yaw_per_s'", extra["yaw_per_s"], ())
     elif extra:
-        raise ErrorModelError(f"{where}: field 'extra_coefficients' must be empty for the "
-                              f"{basis.kind} basis")
+        raise ErrorModelError(
+            f"{where}: field 'extra_coefficients' must be empty for the {basis.kind} basis"
+        )
     af = doc["airframe"]
     if af is not None and (isinstance(af, bool) or not isinstance(af, int) or af < 0):
         raise ErrorModelError(f"{where}: field 'airframe' must be a whole number >= 0 or null")
     ids = doc["calibration_flights"]
     if not isinstance(ids, list) or not ids or not all(isinstance(i, str) for i in ids):
-        raise ErrorModelError(f"{where}: field 'calibration_flights' must be a non-empty list "
-                              "of flight ids")
+        raise ErrorModelError(
+            f"{where}: field 'calibration_flights' must be a non-empty list of flight ids"
+        )
     sv = doc["singular_values"]
     if not isinstance(sv, list) or not sv:
         raise ErrorModelError(f"{where}: field 'singular_values' must be a non-empty list")
@@ -195,29 +237,43 @@ def from_json(doc, source: str = "<error model>") -> ErrorModel:
     if np.any(np.diff(s) > 1e-12 * max(1.0, float(s[0]))) or np.any(s < 0):
         raise ErrorModelError(f"{where}: field 'singular_values' must be >= 0 and largest first")
     if len(s) != min(3 * len(ids), basis.size):
-        raise ErrorModelError(f"{where}: field 'singular_values' has {len(s)} entries; "
-                              f"{len(ids)} flights and {basis.size} coefficients give "
-                              f"{min(3 * len(ids), basis.size)}")
+        raise ErrorModelError(
+            f"{where}: field 'singular_values' has {len(s)} entries; "
+            f"{len(ids)} flights and {basis.size} coefficients give "
+            f"{min(3 * len(ids), basis.size)}"
+        )
     rank = doc["rank"]
     if isinstance(rank, bool) or not isinstance(rank, int) or not 0 <= rank <= len(s):
         raise ErrorModelError(f"{where}: field 'rank' must be a whole number in 0..{len(s)}")
     scalars = {}
     for k in ("rcond", "fit_residual_m", "prefit_residual_m"):
         v = doc[k]
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) \
-                or v < 0:
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0:
             raise ErrorModelError(f"{where}: field {k!r} must be a finite number >= 0")
         scalars[k] = float(v)
     if not isinstance(doc["provenance"], dict):
         raise ErrorModelError(f"{where}: field 'provenance' must be an object")
-    model = ErrorModel(basis, c, {k: extra[k] for k in extra}, af, tuple(ids), s, rank,
-                       scalars["rcond"], scalars["fit_residual_m"],
-                       scalars["prefit_residual_m"], dict(doc["provenance"]), source)
+    model = ErrorModel(
+        basis,
+        c,
+        {k: extra[k] for k in extra},
+        af,
+        tuple(ids),
+        s,
+        rank,
+        scalars["rcond"],
+        scalars["fit_residual_m"],
+        scalars["prefit_residual_m"],
+        dict(doc["provenance"]),
+        source,
+    )
     w = _numbers(f"{where}: field 'body_drift_per_m'", doc["body_drift_per_m"], (3,))
     derived = model.rate.drift_per_m_body
     if not np.allclose(w, derived, rtol=1e-9, atol=1e-12):
-        raise ErrorModelError(f"{where}: field 'body_drift_per_m' {w.tolist()} does not equal "
-                              f"alpha sum_i c_i b_i = {derived.tolist()} (edited or corrupt)")
+        raise ErrorModelError(
+            f"{where}: field 'body_drift_per_m' {w.tolist()} does not equal "
+            f"alpha sum_i c_i b_i = {derived.tolist()} (edited or corrupt)"
+        )
     return model
 
 
@@ -235,4 +291,3 @@ def load(path) -> ErrorModel:
     except json.JSONDecodeError as e:
         raise ErrorModelError(f"{p}: not valid JSON ({e.msg} at line {e.lineno})") from None
     return from_json(doc, str(p))
-

@@ -49,8 +49,10 @@ class CalibrationPilot:
     def reset(self, observation=None) -> None:
         rng = np.random.default_rng([0xCA11, self.seed])
         count = int(rng.integers(0, 3))
-        self._plan = [np.array([rng.uniform(-1, 1), rng.uniform(-1, 1), rng.uniform(0.5, 1.8)])
-                      for _ in range(count)]
+        self._plan = [
+            np.array([rng.uniform(-1, 1), rng.uniform(-1, 1), rng.uniform(0.5, 1.8)])
+            for _ in range(count)
+        ]
         rho, phi = 0.5 * math.sqrt(rng.uniform()), rng.uniform(-math.pi, math.pi)
         self._spot = np.array([rho * math.cos(phi), rho * math.sin(phi), 0.0])
 
@@ -62,16 +64,19 @@ class CalibrationPilot:
         return 0.5 * (goal - p)
 
 
-def _flight(flight_id: str, dt_s: float, obs: list, truth: list, outcome: str,
-            seed: int) -> Flight:
+def _flight(flight_id: str, dt_s: float, obs: list, truth: list, outcome: str, seed: int) -> Flight:
     """A :class:`Flight` from an episode's observations and true positions (one per sample;
     the last true position is the measured landing point)."""
     return Flight.from_euler(
-        flight_id, dt_s * np.arange(len(obs)),
-        np.array([o["velocity"] for o in obs]), np.array([o["euler"] for o in obs]),
+        flight_id,
+        dt_s * np.arange(len(obs)),
+        np.array([o["velocity"] for o in obs]),
+        np.array([o["euler"] for o in obs]),
         np.array([o["position"] for o in obs]),
         true_end_m=np.array(truth[-1], dtype=float),
-        true_position_m=np.array(truth), meta={"seed": int(seed), "outcome": outcome})
+        true_position_m=np.array(truth),
+        meta={"seed": int(seed), "outcome": outcome},
+    )
 
 
 def record_flight(env, agent, seed: int, flight_id: str) -> tuple[Flight, dict]:
@@ -100,9 +105,13 @@ def record_flight(env, agent, seed: int, flight_id: str) -> tuple[Flight, dict]:
 CALIBRATION_WORLDS = 32
 
 
-def calibration_flights(airframe, flights: int = DEFAULT_FLIGHTS,
-                        seed_base: int = CALIBRATION_SEED_BASE, progress=None,
-                        max_attempts: int | None = None) -> tuple[list[Flight], int]:
+def calibration_flights(
+    airframe,
+    flights: int = DEFAULT_FLIGHTS,
+    seed_base: int = CALIBRATION_SEED_BASE,
+    progress=None,
+    max_attempts: int | None = None,
+) -> tuple[list[Flight], int]:
     """Fly ``flights`` landed calibration flights with ``airframe`` (an id or an
     :class:`suite.drift.Airframe`); returns them and how many attempts were discarded.
 
@@ -114,8 +123,12 @@ def calibration_flights(airframe, flights: int = DEFAULT_FLIGHTS,
     if isinstance(flights, bool) or not isinstance(flights, (int, np.integer)) or flights < 1:
         raise ErrorModelError(f"the number of calibration flights must be >= 1, got {flights!r}")
     kwargs = {"airframe": airframe, "time_limit_s": CALIBRATION_TIME_LIMIT_S}
-    vec = VectorLanding(CALIBRATION_TASK, nworlds=min(int(flights), CALIBRATION_WORLDS),
-                        nthread=1, task_kwargs=kwargs)
+    vec = VectorLanding(
+        CALIBRATION_TASK,
+        nworlds=min(int(flights), CALIBRATION_WORLDS),
+        nthread=1,
+        task_kwargs=kwargs,
+    )
     dt = vec.cfg.control_dt_s
     name = airframe if isinstance(airframe, (int, np.integer)) else "custom"
     out: list[Flight] = []
@@ -124,8 +137,10 @@ def calibration_flights(airframe, flights: int = DEFAULT_FLIGHTS,
     k = 0
     while len(out) < flights:
         if k >= limit:
-            raise ErrorModelError(f"only {len(out)} of {k} calibration flights of airframe "
-                                  f"{name} landed; cannot calibrate")
+            raise ErrorModelError(
+                f"only {len(out)} of {k} calibration flights of airframe "
+                f"{name} landed; cannot calibrate"
+            )
         seeds = [seed_base + k + j for j in range(min(flights - len(out), limit - k))]
         traces: list = []
         recs = vec.run(None, seeds, agent_for_seed=CalibrationPilot, traces=traces)
@@ -134,8 +149,7 @@ def calibration_flights(airframe, flights: int = DEFAULT_FLIGHTS,
             if rec["outcome"] != "landed":
                 discarded += 1
                 continue
-            out.append(_flight(f"airframe{name}-cal{seed}", dt, obs, truth, rec["outcome"],
-                               seed))
+            out.append(_flight(f"airframe{name}-cal{seed}", dt, obs, truth, rec["outcome"], seed))
             if progress is not None:
                 progress(rec)
     return out, discarded
@@ -145,10 +159,15 @@ def airframe_id(airframe) -> int | None:
     return int(airframe) if isinstance(airframe, (int, np.integer)) else None
 
 
-def calibrate_airframe(airframe, flights: int = DEFAULT_FLIGHTS, basis: Basis | None = None,
-                       rcond: float = DEFAULT_RCOND, progress=None,
-                       pool: list[Flight] | None = None,
-                       discarded: int | None = None) -> ErrorModel:
+def calibrate_airframe(
+    airframe,
+    flights: int = DEFAULT_FLIGHTS,
+    basis: Basis | None = None,
+    rcond: float = DEFAULT_RCOND,
+    progress=None,
+    pool: list[Flight] | None = None,
+    discarded: int | None = None,
+) -> ErrorModel:
     """Fly the protocol for one airframe and fit ``basis`` (default: Eq. 2, N = 500).
 
     ``pool``: already flown calibration flights of this airframe to use (the first
@@ -161,8 +180,13 @@ def calibrate_airframe(airframe, flights: int = DEFAULT_FLIGHTS, basis: Basis | 
         raise ErrorModelError(f"the pool has {len(pool)} calibration flights, {flights} asked")
     used = pool[:flights]
     fit = calibrate(used, basis, rcond=rcond)
-    prov = {"task": CALIBRATION_TASK, "time_limit_s": CALIBRATION_TIME_LIMIT_S,
-            "pilot": CalibrationPilot.name, "seeds": [f.meta.get("seed") for f in used],
-            "discarded_flights": discarded, "measured": "true landing point (tape measure)",
-            "metadata": "believed velocity and attitude, 50 Hz"}
+    prov = {
+        "task": CALIBRATION_TASK,
+        "time_limit_s": CALIBRATION_TIME_LIMIT_S,
+        "pilot": CalibrationPilot.name,
+        "seeds": [f.meta.get("seed") for f in used],
+        "discarded_flights": discarded,
+        "measured": "true landing point (tape measure)",
+        "metadata": "believed velocity and attitude, 50 Hz",
+    }
     return ErrorModel.from_fit(fit, airframe_id(airframe), prov)

@@ -63,8 +63,10 @@ def from_log(log) -> RealFlight:
     need = ("ex", "ey", "ez", "evx", "evy", "evz", "eqw", "eqx", "eqy", "eqz")
     missing = [c for c in need if not log.has(c)]
     if missing:
-        raise ErrorModelError(f"flight {fid!r}: no onboard estimate column(s) "
-                              f"{', '.join(missing)}: the error model needs the EKF's belief")
+        raise ErrorModelError(
+            f"flight {fid!r}: no onboard estimate column(s) "
+            f"{', '.join(missing)}: the error model needs the EKF's belief"
+        )
     keep = np.asarray(log.valid, dtype=bool).copy()
     excluded = dict(log.exclusion_counts())
     cols = np.concatenate([log.position_m, log.stack(*need)], axis=1)
@@ -85,12 +87,21 @@ def from_log(log) -> RealFlight:
     floor = float(log.meta.get("floor_marker_height_m", 0.0) or 0.0)
     vicon_v = log.velocity_m_s
     end_speed = float(np.linalg.norm(vicon_v[idx[-1]])) if vicon_v is not None else 0.0
-    landed = bool(truth[-1, 2] < floor + LANDED_HEIGHT_M and end_speed < LANDED_SPEED_M_S
-                  and truth[:, 2].max() > floor + FLEW_HEIGHT_M)
-    flight = Flight(fid, t - t[0], log.stack("evx", "evy", "evz")[idx], quat_to_mat(q),
-                    log.stack("ex", "ey", "ez")[idx],
-                    true_end_m=truth[-1] if landed else None, true_position_m=truth,
-                    meta={"source": log.meta.get("source")})
+    landed = bool(
+        truth[-1, 2] < floor + LANDED_HEIGHT_M
+        and end_speed < LANDED_SPEED_M_S
+        and truth[:, 2].max() > floor + FLEW_HEIGHT_M
+    )
+    flight = Flight(
+        fid,
+        t - t[0],
+        log.stack("evx", "evy", "evz")[idx],
+        quat_to_mat(q),
+        log.stack("ex", "ey", "ez")[idx],
+        true_end_m=truth[-1] if landed else None,
+        true_position_m=truth,
+        meta={"source": log.meta.get("source")},
+    )
     return RealFlight(flight, landed, len(log), excluded)
 
 
@@ -135,9 +146,11 @@ def fit_models(calibration: list[Flight], n_points: int = 500, alpha: float = 0.
     """The models of :data:`MODELS` that these flights can determine (a basis with more
     unknowns than the flights' equations is left out: see ``skipped`` in :func:`evaluate`)."""
     out = {}
-    for name, basis in (("spherical", Basis("spherical", n_points, alpha)),
-                        ("body3", Basis("body3", 3, alpha)),
-                        ("rich", Basis("rich", n_points, alpha))):
+    for name, basis in (
+        ("spherical", Basis("spherical", n_points, alpha)),
+        ("body3", Basis("body3", 3, alpha)),
+        ("rich", Basis("rich", n_points, alpha)),
+    ):
         if len(calibration) >= required_flights(basis):
             out[name] = PathModel(calibrate(calibration, basis).rate)
     out["lag"] = _fit_lag(calibration, with_drift=False)
@@ -153,9 +166,10 @@ def _xy_norm(a) -> np.ndarray:
 def flight_errors(flight: Flight, models: dict) -> dict:
     """Before/after errors of one held-out flight (metres, horizontal)."""
     err = flight.true_position_m - flight.internal_position_m
-    rec = {"path_rms_xy_m": {"before": float(np.sqrt(np.mean(_xy_norm(err) ** 2)))},
-           "end_xy_m": {"before": float(_xy_norm(err[-1]))} if flight.true_end_m is not None
-           else None}
+    rec = {
+        "path_rms_xy_m": {"before": float(np.sqrt(np.mean(_xy_norm(err) ** 2)))},
+        "end_xy_m": {"before": float(_xy_norm(err[-1]))} if flight.true_end_m is not None else None,
+    }
     for name, m in models.items():
         res = err - m.predict_path(flight)
         rec["path_rms_xy_m"][name] = float(np.sqrt(np.mean(_xy_norm(res) ** 2)))
@@ -164,29 +178,45 @@ def flight_errors(flight: Flight, models: dict) -> dict:
     return rec
 
 
-def evaluate(flights: list[RealFlight], folds: int = DEFAULT_FOLDS, n_points: int = 500,
-             alpha: float = 0.05) -> dict:
+def evaluate(
+    flights: list[RealFlight], folds: int = DEFAULT_FOLDS, n_points: int = 500, alpha: float = 0.05
+) -> dict:
     """Cross-validated by flight (module docstring): per-flight records and the means."""
     landed = sorted([f for f in flights if f.landed], key=lambda f: f.flight.flight_id)
     others = [f for f in flights if not f.landed]
     folds = min(folds, len(landed))
     if folds < 2:
-        raise ErrorModelError(f"{len(landed)} landed flight(s): need at least 2 to calibrate on "
-                              "some and evaluate on others")
+        raise ErrorModelError(
+            f"{len(landed)} landed flight(s): need at least 2 to calibrate on "
+            "some and evaluate on others"
+        )
     records = []
     for k in range(folds):
         test = [f for i, f in enumerate(landed) if i % folds == k]
         train = [f.flight for i, f in enumerate(landed) if i % folds != k]
         models = fit_models(train, n_points, alpha)
         for f in test:
-            records.append({"flight": f.flight.flight_id, "fold": k, "landed": True,
-                            "calibration_flights": len(train), **flight_errors(f.flight, models)})
+            records.append(
+                {
+                    "flight": f.flight.flight_id,
+                    "fold": k,
+                    "landed": True,
+                    "calibration_flights": len(train),
+                    **flight_errors(f.flight, models),
+                }
+            )
     if others:
         models = fit_models([f.flight for f in landed], n_points, alpha)
         for f in others:
-            records.append({"flight": f.flight.flight_id, "fold": None, "landed": False,
-                            "calibration_flights": len(landed),
-                            **flight_errors(f.flight, models)})
+            records.append(
+                {
+                    "flight": f.flight.flight_id,
+                    "fold": None,
+                    "landed": False,
+                    "calibration_flights": len(landed),
+                    **flight_errors(f.flight, models),
+                }
+            )
     names = [n for n in ("before", *MODELS) if all(n in r["path_rms_xy_m"] for r in records)]
     skipped = [n for n in MODELS if n not in names]
     summary = {"end_xy_mean_m": {}, "end_xy_median_m": {}, "path_rms_xy_mean_m": {}}
@@ -194,21 +224,28 @@ def evaluate(flights: list[RealFlight], folds: int = DEFAULT_FOLDS, n_points: in
     for n in names:
         summary["end_xy_mean_m"][n] = float(np.mean([e[n] for e in ends]))
         summary["end_xy_median_m"][n] = float(np.median([e[n] for e in ends]))
-        summary["path_rms_xy_mean_m"][n] = float(np.mean([r["path_rms_xy_m"][n]
-                                                          for r in records]))
+        summary["path_rms_xy_mean_m"][n] = float(np.mean([r["path_rms_xy_m"][n] for r in records]))
     excluded: dict[str, int] = {}
     for f in flights:
         for reason, count in f.excluded.items():
             excluded[reason] = excluded.get(reason, 0) + int(count)
-    return {"flights": len(flights), "landed_flights": len(landed),
-            "not_landed_flights": sorted(f.flight.flight_id for f in others),
-            "samples": int(sum(f.samples for f in flights)), "excluded_samples": excluded,
-            "excluded_by_flight": {f.flight.flight_id: f.excluded for f in flights
-                                   if f.excluded.get("total", 0)},
-            "folds": folds, "N": n_points, "alpha": alpha, "summary": summary,
-            "models_skipped": {n: "too few calibration flights for its unknowns"
-                               for n in skipped},
-            "lag": lag_analysis([f.flight for f in flights]), "records": records}
+    return {
+        "flights": len(flights),
+        "landed_flights": len(landed),
+        "not_landed_flights": sorted(f.flight.flight_id for f in others),
+        "samples": int(sum(f.samples for f in flights)),
+        "excluded_samples": excluded,
+        "excluded_by_flight": {
+            f.flight.flight_id: f.excluded for f in flights if f.excluded.get("total", 0)
+        },
+        "folds": folds,
+        "N": n_points,
+        "alpha": alpha,
+        "summary": summary,
+        "models_skipped": {n: "too few calibration flights for its unknowns" for n in skipped},
+        "lag": lag_analysis([f.flight for f in flights]),
+        "records": records,
+    }
 
 
 def lag_analysis(flights: list[Flight]) -> dict:
@@ -225,6 +262,8 @@ def lag_analysis(flights: list[Flight]) -> dict:
         ss = float(np.sum(err * err))
         taus.append(tau)
         shares.append(1.0 - float(np.sum((err - tau * v) ** 2)) / ss if ss > 0 else 0.0)
-    return {"tau_median_s": float(np.median(taus)), "tau_p10_p90_s":
-            [float(np.quantile(taus, 0.1)), float(np.quantile(taus, 0.9))],
-            "explained_share_median": float(np.median(shares))}
+    return {
+        "tau_median_s": float(np.median(taus)),
+        "tau_p10_p90_s": [float(np.quantile(taus, 0.1)), float(np.quantile(taus, 0.9))],
+        "explained_share_median": float(np.median(shares)),
+    }

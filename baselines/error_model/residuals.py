@@ -39,8 +39,14 @@ from baselines.error_model.basis import (
 )
 from baselines.error_model.fit import single_threaded_blas
 
-FAMILIES = ("body_gain", "yaw_time", "world_gain", "world_per_metre", "world_per_second",
-            "body_speed2")
+FAMILIES = (
+    "body_gain",
+    "yaw_time",
+    "world_gain",
+    "world_per_metre",
+    "world_per_second",
+    "body_speed2",
+)
 
 
 def family_features(flight: Flight, family: str) -> np.ndarray:
@@ -48,7 +54,7 @@ def family_features(flight: Flight, family: str) -> np.ndarray:
     if family == "body_gain":
         return elementary_end(flight)[:, GAIN]
     if family == "yaw_time":
-        return elementary_end(flight)[:, YAW:YAW + 1]
+        return elementary_end(flight)[:, YAW : YAW + 1]
     v, R, t = flight.velocity_m_s, flight.rotation, flight.time_s
     T = len(t)
     speed = np.sqrt(np.einsum("ti,ti->t", v, v))
@@ -111,8 +117,10 @@ def heading_frame_residual_regression(flights, residuals) -> dict:
     coef, *_ = np.linalg.lstsq(X, r, rcond=None)
     fitted = X @ coef
     ss = float(np.sum((r - r.mean(axis=0)) ** 2))
-    return {"r2_horizontal": float(1 - np.sum((r - fitted) ** 2) / ss) if ss > 0 else 0.0,
-            "slope_heading_from_body_displacement": coef[:3].T.tolist()}
+    return {
+        "r2_horizontal": float(1 - np.sum((r - fitted) ** 2) / ss) if ss > 0 else 0.0,
+        "slope_heading_from_body_displacement": coef[:3].T.tolist(),
+    }
 
 
 def analyse(flights, basis: Basis, folds: int = 5) -> dict:
@@ -120,8 +128,11 @@ def analyse(flights, basis: Basis, folds: int = 5) -> dict:
     basis alone and with each family, and the share of it each family explains."""
     base = cross_validated_residuals(flights, basis, (), folds)
     rms = float(np.sqrt(np.mean(np.sum(base[:, :2] ** 2, axis=1))))
-    out = {"spherical_rms_xy_m": rms, "families": {},
-           "heading_regression": heading_frame_residual_regression(flights, base)}
+    out = {
+        "spherical_rms_xy_m": rms,
+        "families": {},
+        "heading_regression": heading_frame_residual_regression(flights, base),
+    }
     for fam in FAMILIES:
         res = cross_validated_residuals(flights, basis, (fam,), folds)
         r = float(np.sqrt(np.mean(np.sum(res[:, :2] ** 2, axis=1))))
@@ -136,6 +147,5 @@ def analyse(flights, basis: Basis, folds: int = 5) -> dict:
             continue
         res = cross_validated_residuals(flights, basis, (best, fam), folds)
         r = float(np.sqrt(np.mean(np.sum(res[:, :2] ** 2, axis=1))))
-        out["second_round"]["families"][fam] = {"rms_xy_m": r,
-                                                "explained": 1.0 - (r / rms2) ** 2}
+        out["second_round"]["families"][fam] = {"rms_xy_m": r, "explained": 1.0 - (r / rms2) ** 2}
     return out

@@ -14,8 +14,10 @@ from pathlib import Path
 
 PRETRAINED = Path(__file__).with_name("pretrained")
 
-DESCRIPTION = ("Soft Actor-Critic (torchrl) setting position differences for the DSLPID inner "
-               "loop, trained over w_max 0-2 1/s; numpy inference (the paper's learned agent)")
+DESCRIPTION = (
+    "Soft Actor-Critic (torchrl) setting position differences for the DSLPID inner "
+    "loop, trained over w_max 0-2 1/s; numpy inference (the paper's learned agent)"
+)
 
 
 def make(context) -> object:

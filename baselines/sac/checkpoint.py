@@ -55,11 +55,25 @@ def git_commit(root: str | os.PathLike | None = None) -> dict[str, Any]:
     """The commit of the source tree and whether it had uncommitted changes."""
     root = Path(root or Path(__file__).resolve().parents[2])
     try:
-        commit = subprocess.run(["git", "rev-parse", "HEAD"], cwd=root, capture_output=True,
-                                text=True, timeout=10, check=True).stdout.strip()
-        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"],
-                               cwd=root, capture_output=True, text=True, timeout=10,
-                               check=True).stdout.strip() != ""
+        commit = subprocess.run(
+            ["git", "rev-parse", "HEAD"],
+            cwd=root,
+            capture_output=True,
+            text=True,
+            timeout=10,
+            check=True,
+        ).stdout.strip()
+        dirty = (
+            subprocess.run(
+                ["git", "status", "--porcelain", "--untracked-files=no"],
+                cwd=root,
+                capture_output=True,
+                text=True,
+                timeout=10,
+                check=True,
+            ).stdout.strip()
+            != ""
+        )
     except (OSError, subprocess.SubprocessError):
         return {"commit": "unknown", "dirty": None}
     return {"commit": commit, "dirty": dirty}
@@ -79,8 +93,9 @@ def _serialize(tensors: dict[str, np.ndarray]) -> bytes:
     return save(clean, metadata={"writer": "crazyland"})
 
 
-def write_checkpoint(folder: str | os.PathLike, manifest: dict,
-                     files: dict[str, dict[str, np.ndarray]]) -> Path:
+def write_checkpoint(
+    folder: str | os.PathLike, manifest: dict, files: dict[str, dict[str, np.ndarray]]
+) -> Path:
     """Write ``files`` (name -> tensors) and the manifest (with their hashes) as ``folder``.
 
     The folder appears complete or not at all: everything is written into a temporary folder
@@ -123,8 +138,7 @@ def resolve(path: str | os.PathLike) -> Path:
     latest = p / "checkpoints" / "LATEST"
     if latest.is_file():
         return p / "checkpoints" / latest.read_text().strip()
-    raise CheckpointError(f"{p}: no {MANIFEST} here (not a crazyland SAC checkpoint or run "
-                          "folder)")
+    raise CheckpointError(f"{p}: no {MANIFEST} here (not a crazyland SAC checkpoint or run folder)")
 
 
 def read_manifest(folder: str | os.PathLike) -> dict:
@@ -139,8 +153,10 @@ def read_manifest(folder: str | os.PathLike) -> dict:
     try:
         manifest = json.loads(text)
     except json.JSONDecodeError as e:
-        raise CheckpointError(f"{path}: not valid JSON (line {e.lineno}: {e.msg}); the "
-                              "manifest is corrupt or truncated") from None
+        raise CheckpointError(
+            f"{path}: not valid JSON (line {e.lineno}: {e.msg}); the "
+            "manifest is corrupt or truncated"
+        ) from None
     if not isinstance(manifest, dict) or manifest.get("format") != POLICY_FORMAT:
         got = manifest.get("format") if isinstance(manifest, dict) else type(manifest).__name__
         raise CheckpointError(f"{path}: format {got!r}, expected {POLICY_FORMAT!r}")
@@ -159,18 +175,17 @@ def read_tensors(manifest: dict, name: str) -> dict[str, np.ndarray]:
     path = folder / name
     entry = manifest["files"].get(name)
     if not isinstance(entry, dict) or "sha256" not in entry or "bytes" not in entry:
-        raise CheckpointError(f"{folder / MANIFEST}: does not list {name} with its sha256 and "
-                              "size")
+        raise CheckpointError(f"{folder / MANIFEST}: does not list {name} with its sha256 and size")
     try:
         data = path.read_bytes()
     except FileNotFoundError:
         raise CheckpointError(f"{path}: missing (the manifest lists it)") from None
     if len(data) != entry["bytes"]:
-        raise CheckpointError(f"{path}: {len(data)} bytes, the manifest says {entry['bytes']} "
-                              "(truncated or replaced)")
+        raise CheckpointError(
+            f"{path}: {len(data)} bytes, the manifest says {entry['bytes']} (truncated or replaced)"
+        )
     if sha256_bytes(data) != entry["sha256"]:
-        raise CheckpointError(f"{path}: sha256 differs from the manifest (corrupt or "
-                              "tampered)")
+        raise CheckpointError(f"{path}: sha256 differs from the manifest (corrupt or tampered)")
     try:
         return load(data)
     except SafetensorError as e:

@@ -1,9 +1,9 @@
 """The SAC policy in plain numpy: what ``crazyland eval --agent sac`` runs (no torch needed).
 
-The actor is an MLP from the features (:mod:`baselines.sac.features`) to the location and scale
+The actor is an MLP from the features (:mod:`baselines.features`) to the location and scale
 of a tanh-squashed Gaussian; acting deterministically takes u = tanh(location), as torchrl's
 ``TanhNormal`` does in deterministic mode, and maps u to the position difference with the
-checkpoint's :class:`~baselines.sac.features.ActionMap`. Everything is computed in float32, as
+checkpoint's :class:`~baselines.features.ActionMap`. Everything is computed in float32, as
 in torch, and works on one observation ((k,) arrays) or a batch ((n, k) arrays).
 """
 
@@ -13,8 +13,7 @@ import os
 
 import numpy as np
 
-from baselines.sac import checkpoint as ckpt
-from baselines.sac.features import (
+from baselines.features import (
     ACTION_DIM,
     FEATURE_NAMES,
     N_FEATURES,
@@ -24,6 +23,7 @@ from baselines.sac.features import (
     features,
     to_action,
 )
+from baselines.sac import checkpoint as ckpt
 
 ACTIVATIONS = {
     "relu": lambda x: np.maximum(x, 0.0),
@@ -41,15 +41,18 @@ def _network_layers(manifest: dict) -> list[tuple[str, int, int]]:
         sizes = [int(net["inputs"]), *(int(h) for h in net["hidden"]), int(net["outputs"])]
         act = net["activation"]
     except (KeyError, TypeError, ValueError) as e:
-        raise ckpt.CheckpointError(f"{manifest['_folder']}: malformed 'network' table ({e})") \
-            from None
+        raise ckpt.CheckpointError(
+            f"{manifest['_folder']}: malformed 'network' table ({e})"
+        ) from None
     if act not in ACTIVATIONS:
-        raise ckpt.CheckpointError(f"{manifest['_folder']}: unknown activation {act!r}; "
-                                   f"valid: {', '.join(ACTIVATIONS)}")
+        raise ckpt.CheckpointError(
+            f"{manifest['_folder']}: unknown activation {act!r}; valid: {', '.join(ACTIVATIONS)}"
+        )
     if sizes[0] != N_FEATURES or sizes[-1] != 2 * ACTION_DIM:
         raise ckpt.CheckpointError(
             f"{manifest['_folder']}: network maps {sizes[0]} -> {sizes[-1]}, this version reads "
-            f"{N_FEATURES} features and writes {2 * ACTION_DIM} (mismatched checkpoint)")
+            f"{N_FEATURES} features and writes {2 * ACTION_DIM} (mismatched checkpoint)"
+        )
     return [(f"layer{i}", sizes[i], sizes[i + 1]) for i in range(len(sizes) - 1)]
 
 
@@ -60,12 +63,16 @@ class NumpyPolicy:
         self.manifest = manifest
         folder = manifest["_folder"]
         layers = _network_layers(manifest)
-        expected = {f"{n}.{k}": (o, i) if k == "weight" else (o,)
-                    for n, i, o in layers for k in ("weight", "bias")}
+        expected = {
+            f"{n}.{k}": (o, i) if k == "weight" else (o,)
+            for n, i, o in layers
+            for k in ("weight", "bias")
+        }
         if set(tensors) != set(expected):
             raise ckpt.CheckpointError(
                 f"{folder}/{ckpt.POLICY_FILE}: tensors {sorted(tensors)}, the manifest's network "
-                f"needs {sorted(expected)} (mismatched checkpoint)")
+                f"needs {sorted(expected)} (mismatched checkpoint)"
+            )
         self.weights, self.biases = [], []
         for name, _, _ in layers:
             w, b = tensors[f"{name}.weight"], tensors[f"{name}.bias"]
@@ -73,28 +80,35 @@ class NumpyPolicy:
                 if tuple(t.shape) != expected[key] or t.dtype != np.float32:
                     raise ckpt.CheckpointError(
                         f"{folder}/{ckpt.POLICY_FILE}: {key} is {t.dtype}{list(t.shape)}, "
-                        f"expected float32{list(expected[key])} (mismatched checkpoint)")
+                        f"expected float32{list(expected[key])} (mismatched checkpoint)"
+                    )
                 if not np.all(np.isfinite(t)):
-                    raise ckpt.CheckpointError(f"{folder}/{ckpt.POLICY_FILE}: {key} has "
-                                               "non-finite values")
+                    raise ckpt.CheckpointError(
+                        f"{folder}/{ckpt.POLICY_FILE}: {key} has non-finite values"
+                    )
             self.weights.append(np.ascontiguousarray(w.T))
             self.biases.append(b)
         self.activation = ACTIVATIONS[manifest["network"]["activation"]]
         try:
             obs = manifest["observation"]
             if list(obs["features"]["names"]) != list(FEATURE_NAMES):
-                raise ckpt.CheckpointError(f"{folder}: feature names differ from this version's "
-                                           "(mismatched checkpoint)")
-            self.norm = FeatureNorm(tuple(obs["features"]["loc"]),
-                                    tuple(obs["features"]["scale"]),
-                                    int(obs["features"]["max_steps"]))
+                raise ckpt.CheckpointError(
+                    f"{folder}: feature names differ from this version's (mismatched checkpoint)"
+                )
+            self.norm = FeatureNorm(
+                tuple(obs["features"]["loc"]),
+                tuple(obs["features"]["scale"]),
+                int(obs["features"]["max_steps"]),
+            )
             self.observation_shapes = {k: tuple(v) for k, v in obs["keys"].items()}
             self.action_map = ActionMap(**manifest["action"]["map"])
         except ckpt.CheckpointError:
             raise
         except (KeyError, TypeError, ValueError) as e:
-            raise ckpt.CheckpointError(f"{folder}/{ckpt.MANIFEST}: malformed observation or "
-                                       f"action table ({type(e).__name__}: {e})") from None
+            raise ckpt.CheckpointError(
+                f"{folder}/{ckpt.MANIFEST}: malformed observation or "
+                f"action table ({type(e).__name__}: {e})"
+            ) from None
 
     @classmethod
     def load(cls, path: str | os.PathLike) -> NumpyPolicy:
@@ -107,13 +121,15 @@ class NumpyPolicy:
         if missing:
             raise ckpt.CheckpointError(
                 f"{self.manifest['_folder']}: the policy reads observation keys "
-                f"{', '.join(missing)}, which this environment does not give (mismatched)")
+                f"{', '.join(missing)}, which this environment does not give (mismatched)"
+            )
         for k, shape in self.observation_shapes.items():
-            got = tuple(np.shape(observation[k]))[-len(shape):]
+            got = tuple(np.shape(observation[k]))[-len(shape) :]
             if got != shape:
                 raise ckpt.CheckpointError(
                     f"{self.manifest['_folder']}: observation {k!r} has shape "
-                    f"{np.shape(observation[k])}, the policy was trained on {shape} (mismatched)")
+                    f"{np.shape(observation[k])}, the policy was trained on {shape} (mismatched)"
+                )
 
     def network_output(self, feats: np.ndarray) -> np.ndarray:
         """The MLP on (k,) or (n, k) features. Every row goes through the same (1, k) @ (k, h)
@@ -132,8 +148,10 @@ class NumpyPolicy:
     def _inputs(self, observation, steps) -> dict:
         obs = {k: np.asarray(observation[k], dtype=np.float32) for k in self.observation_shapes}
         lead = obs["position"].shape[:-1]
-        obs[STEP_KEY] = np.broadcast_to(np.asarray(steps, dtype=np.float32).reshape(
-            (-1, 1) if np.ndim(steps) else (1,)), (*lead, 1))
+        obs[STEP_KEY] = np.broadcast_to(
+            np.asarray(steps, dtype=np.float32).reshape((-1, 1) if np.ndim(steps) else (1,)),
+            (*lead, 1),
+        )
         return obs
 
     def u(self, observation, steps=0) -> np.ndarray:
@@ -174,7 +192,7 @@ class SACAgent:
             return
         if world >= len(self._world_steps):
             grown = np.zeros(world + 1, dtype=np.int64)
-            grown[:len(self._world_steps)] = self._world_steps
+            grown[: len(self._world_steps)] = self._world_steps
             self._world_steps = grown
         self._world_steps[world] = 0
 

@@ -48,16 +48,36 @@ import numpy as np
 import torch
 from tensordict import TensorDict
 
+from baselines.features import OBSERVATION_SHAPES, ActionMap, FeatureNorm
 from baselines.sac import checkpoint as ckpt
 from baselines.sac import utils
-from baselines.sac.features import OBSERVATION_SHAPES, ActionMap, FeatureNorm
 from baselines.sac.policy import NumpyPolicy
 from suite.io import atomic_write_text, write_json
 
-EPISODE_FIELDS = ("episode", "frames", "updates", "wall_s", "return", "radial_error_m",
-                  "landed", "w_max_per_s", "steps", "alpha", "loss_qvalue", "loss_actor")
-EVAL_FIELDS = ("episode", "frames", "wall_s", "task", "episodes", "radial_error_mean_m",
-               "success_rate", "return_mean")
+EPISODE_FIELDS = (
+    "episode",
+    "frames",
+    "updates",
+    "wall_s",
+    "return",
+    "radial_error_m",
+    "landed",
+    "w_max_per_s",
+    "steps",
+    "alpha",
+    "loss_qvalue",
+    "loss_actor",
+)
+EVAL_FIELDS = (
+    "episode",
+    "frames",
+    "wall_s",
+    "task",
+    "episodes",
+    "radial_error_mean_m",
+    "success_rate",
+    "return_mean",
+)
 
 
 class RunFolderError(ValueError):
@@ -70,8 +90,12 @@ def _software() -> dict:
 
     from suite.versions import software_versions
 
-    return {**software_versions(), "torch": torch.__version__, "torchrl": torchrl.__version__,
-            "tensordict": tensordict.__version__}
+    return {
+        **software_versions(),
+        "torch": torch.__version__,
+        "torchrl": torchrl.__version__,
+        "tensordict": tensordict.__version__,
+    }
 
 
 def policy_manifest(cfg: dict, norm: FeatureNorm, amap: ActionMap, training: dict) -> dict:
@@ -79,18 +103,31 @@ def policy_manifest(cfg: dict, norm: FeatureNorm, amap: ActionMap, training: dic
     return {
         "format": ckpt.POLICY_FORMAT,
         "algorithm": "SAC (torchrl SACLoss: twin Q, TanhNormal actor, learned temperature)",
-        "observation": {"keys": {k: list(s) for k, s in OBSERVATION_SHAPES.items()},
-                        "features": norm.as_dict(),
-                        "agent_state": "step_count: control steps since reset (time_frac)"},
-        "action": {"key": "action", "units": "m", "frame": "world",
-                   "low": -amap.action_bound_m, "high": amap.action_bound_m,
-                   "network_output": "u = tanh(loc) in [-1, 1]^3 (deterministic)",
-                   "map": amap.as_dict()},
-        "network": {"inputs": len(norm.loc), "hidden": utils.actor_hidden(cfg),
-                    "activation": cfg["network"]["activation"], "outputs": 6,
-                    "output_layout": "loc[0:3], scale before biased softplus[3:6]"},
-        "reward": {"definition": "the task's (Eq. 8 with terminal completion)",
-                   "scale": cfg["env"]["reward_scale"]},
+        "observation": {
+            "keys": {k: list(s) for k, s in OBSERVATION_SHAPES.items()},
+            "features": norm.as_dict(),
+            "agent_state": "step_count: control steps since reset (time_frac)",
+        },
+        "action": {
+            "key": "action",
+            "units": "m",
+            "frame": "world",
+            "low": -amap.action_bound_m,
+            "high": amap.action_bound_m,
+            "network_output": "u = tanh(loc) in [-1, 1]^3 (deterministic)",
+            "map": amap.as_dict(),
+        },
+        "network": {
+            "inputs": len(norm.loc),
+            "hidden": utils.actor_hidden(cfg),
+            "activation": cfg["network"]["activation"],
+            "outputs": 6,
+            "output_layout": "loc[0:3], scale before biased softplus[3:6]",
+        },
+        "reward": {
+            "definition": "the task's (Eq. 8 with terminal completion)",
+            "scale": cfg["env"]["reward_scale"],
+        },
         "training": training,
         "source": ckpt.git_commit(),
         "software": _software(),
@@ -128,7 +165,7 @@ def _load_optimizer(name: str, opt, tensors: dict, groups: list) -> None:
     prefix = f"opt.{name}."
     for key, v in tensors.items():
         if key.startswith(prefix):
-            idx, k = key[len(prefix):].split(".", 1)
+            idx, k = key[len(prefix) :].split(".", 1)
             state.setdefault(int(idx), {})[k] = torch.from_numpy(v.copy())
     for g in groups:
         if "betas" in g:
@@ -153,34 +190,44 @@ def _state_tensors(loss, opts, buffer, env) -> tuple[dict, dict]:
         for k, v in stored.items():
             tensors[f"buffer.{k}"] = v.cpu().numpy()
     tensors["rng.torch"] = torch.get_rng_state().numpy()
-    meta = {"optimizer_groups": groups, "buffer_len": n,
-            "buffer_cursor": int(buffer._writer._cursor),  # noqa: SLF001
-            "rng_env": None}
+    meta = {
+        "optimizer_groups": groups,
+        "buffer_len": n,
+        "buffer_cursor": int(buffer._writer._cursor),  # noqa: SLF001
+        "rng_env": None,
+    }
     if env is not None:  # one environment in this process (ParallelEnv: see train)
         kind, keys, pos, has_gauss, cached = _env_random(env).get_state()
         tensors["rng.env.keys"] = np.asarray(keys)
-        meta["rng_env"] = {"kind": kind, "pos": int(pos), "has_gauss": int(has_gauss),
-                           "cached_gaussian": float(cached)}
+        meta["rng_env"] = {
+            "kind": kind,
+            "pos": int(pos),
+            "has_gauss": int(has_gauss),
+            "cached_gaussian": float(cached),
+        }
     return tensors, meta
 
 
 def _restore_state(tensors: dict, meta: dict, loss, opts, buffer, env) -> None:
-    loss.load_state_dict({k[5:]: torch.from_numpy(v.copy()) for k, v in tensors.items()
-                          if k.startswith("loss.")})
+    loss.load_state_dict(
+        {k[5:]: torch.from_numpy(v.copy()) for k, v in tensors.items() if k.startswith("loss.")}
+    )
     for name, opt in opts.items():
         _load_optimizer(name, opt, tensors, meta["optimizer_groups"][name])
     n = int(meta["buffer_len"])
     if n:
-        flat = {k[7:]: torch.from_numpy(v.copy()) for k, v in tensors.items()
-                if k.startswith("buffer.")}
+        flat = {
+            k[7:]: torch.from_numpy(v.copy()) for k, v in tensors.items() if k.startswith("buffer.")
+        }
         buffer.extend(TensorDict(flat, batch_size=[n]).unflatten_keys("."))
         buffer._writer._cursor = int(meta["buffer_cursor"])  # noqa: SLF001
     torch.set_rng_state(torch.from_numpy(tensors["rng.torch"].copy()))
     r = meta["rng_env"]
     if env is None or r is None:
         return
-    _env_random(env).set_state((r["kind"], tensors["rng.env.keys"].copy(), r["pos"],
-                                r["has_gauss"], r["cached_gaussian"]))
+    _env_random(env).set_state(
+        (r["kind"], tensors["rng.env.keys"].copy(), r["pos"], r["has_gauss"], r["cached_gaussian"])
+    )
 
 
 # ---- evaluation ----
@@ -204,24 +251,35 @@ class PeriodicEval:
         for t, env in self.envs.items():
             recs = [run_episode(env, agent, s) for s in episode_seeds(self.seed, self.episodes)]
             errs = [r["radial_error_m"] for r in recs]
-            out[t] = {"episodes": len(recs),
-                      "radial_error_mean_m": float(np.mean([e for e in errs if e is not None]
-                                                           or [math.nan])),
-                      "success_rate": float(np.mean([r["outcome"] == "landed" for r in recs])),
-                      "return_mean": float(np.mean([r["episode_return"] for r in recs]))}
+            out[t] = {
+                "episodes": len(recs),
+                "radial_error_mean_m": float(
+                    np.mean([e for e in errs if e is not None] or [math.nan])
+                ),
+                "success_rate": float(np.mean([r["outcome"] == "landed" for r in recs])),
+                "return_mean": float(np.mean([r["episode_return"] for r in recs])),
+            }
         return out
 
     @staticmethod
     def score(result: dict[str, dict]) -> float:
         """Mean over tasks of (mean radial error + 1 m per failed landing fraction)."""
-        return float(np.mean([r["radial_error_mean_m"] + (1.0 - r["success_rate"])
-                              for r in result.values()]))
+        return float(
+            np.mean([r["radial_error_mean_m"] + (1.0 - r["success_rate"]) for r in result.values()])
+        )
 
 
 # ---- the loop ----
-def train(cfg: dict, run_dir: str | os.PathLike, episodes: int | None = None,
-          frames: int | None = None, seed: int = 0, command: str = "",
-          progress: bool = True, threads: int | None = None) -> dict:
+def train(
+    cfg: dict,
+    run_dir: str | os.PathLike,
+    episodes: int | None = None,
+    frames: int | None = None,
+    seed: int = 0,
+    command: str = "",
+    progress: bool = True,
+    threads: int | None = None,
+) -> dict:
     """Train (or resume) a SAC policy; returns the summary (also written to summary.json)."""
     from suite.progress import Progress
 
@@ -237,8 +295,10 @@ def train(cfg: dict, run_dir: str | os.PathLike, episodes: int | None = None,
     if cfg_path.exists():
         old = json.loads(cfg_path.read_text())
         if {"config": old.get("config"), "seed": old.get("seed")} != identity:
-            raise RunFolderError(f"{run}: this run folder was started with another config or "
-                                 "seed; give another -o or the same arguments")
+            raise RunFolderError(
+                f"{run}: this run folder was started with another config or "
+                "seed; give another -o or the same arguments"
+            )
     write_json(cfg_path, {**identity, "command": command})
     if threads:
         torch.set_num_threads(int(threads))
@@ -258,8 +318,16 @@ def train(cfg: dict, run_dir: str | os.PathLike, episodes: int | None = None,
     ema_rate = float(cfg["optim"]["policy_ema"])
     ema = utils.actor_tensors(actor)  # what is evaluated and shipped (= the actor if rate 0)
 
-    counters = {"episodes": 0, "frames": 0, "updates": 0, "wall_s": 0.0, "cpu_s": 0.0,
-                "owed_updates": 0.0, "best_score": None, "best_episode": None}
+    counters = {
+        "episodes": 0,
+        "frames": 0,
+        "updates": 0,
+        "wall_s": 0.0,
+        "cpu_s": 0.0,
+        "owed_updates": 0.0,
+        "best_score": None,
+        "best_episode": None,
+    }
     rows = _read_csv(run / "metrics.csv")
     eval_rows = _read_csv(run / "eval.csv")
     ck_root = run / "checkpoints"
@@ -267,20 +335,33 @@ def train(cfg: dict, run_dir: str | os.PathLike, episodes: int | None = None,
     if latest.is_file():
         man = ckpt.read_manifest(ck_root / latest.read_text().strip())
         st = man["training_state"]
-        _restore_state(ckpt.read_tensors(man, ckpt.STATE_FILE), st, loss, opts, buffer,
-                       env if n_envs == 1 else None)
+        _restore_state(
+            ckpt.read_tensors(man, ckpt.STATE_FILE),
+            st,
+            loss,
+            opts,
+            buffer,
+            env if n_envs == 1 else None,
+        )
         state = ckpt.read_tensors(man, ckpt.STATE_FILE)
-        ema = {k[4:]: v for k, v in state.items() if k.startswith("ema.")} or \
-            utils.actor_tensors(actor)
+        ema = {k[4:]: v for k, v in state.items() if k.startswith("ema.")} or utils.actor_tensors(
+            actor
+        )
         counters.update(st["counters"])
         rows = [r for r in rows if int(r["episode"]) <= counters["episodes"]]
         eval_rows = [r for r in eval_rows if int(r["episode"]) <= counters["episodes"]]
         if n_envs > 1:  # the workers' generators live in their processes: reseed them
             env.set_seed(int(seed) + int(counters["frames"]))
         if progress:
-            print(f"resuming {run} from episode {counters['episodes']}, frame "
-                  f"{counters['frames']}" + (f" (the {n_envs} environments reseeded with "
-                                             f"seed + frames)" if n_envs > 1 else ""))
+            print(
+                f"resuming {run} from episode {counters['episodes']}, frame "
+                f"{counters['frames']}"
+                + (
+                    f" (the {n_envs} environments reseeded with seed + frames)"
+                    if n_envs > 1
+                    else ""
+                )
+            )
     else:
         rows, eval_rows = [], []
 
@@ -298,19 +379,28 @@ def train(cfg: dict, run_dir: str | os.PathLike, episodes: int | None = None,
     every_ck = int(cfg["checkpoint"]["every_episodes"])
 
     def training_meta() -> dict:
-        return {"command": command, "seed": int(seed), "config": cfg,
-                "task": cfg["env"]["task"], "task_kwargs": {k: list(v) for k, v in
-                                                            utils.task_kwargs(cfg).items()},
-                "episodes": counters["episodes"], "frames": counters["frames"],
-                "updates": counters["updates"], "wall_s": round(counters["wall_s"], 1),
-                "cpu_s": round(counters["cpu_s"], 1)}
+        return {
+            "command": command,
+            "seed": int(seed),
+            "config": cfg,
+            "task": cfg["env"]["task"],
+            "task_kwargs": {k: list(v) for k, v in utils.task_kwargs(cfg).items()},
+            "episodes": counters["episodes"],
+            "frames": counters["frames"],
+            "updates": counters["updates"],
+            "wall_s": round(counters["wall_s"], 1),
+            "cpu_s": round(counters["cpu_s"], 1),
+        }
 
     def deployed() -> dict[str, np.ndarray]:
         return ema if ema_rate > 0 else utils.actor_tensors(actor)
 
     def save_policy(folder: Path) -> None:
-        ckpt.write_checkpoint(folder, policy_manifest(cfg, norm, amap, training_meta()),
-                              {ckpt.POLICY_FILE: deployed()})
+        ckpt.write_checkpoint(
+            folder,
+            policy_manifest(cfg, norm, amap, training_meta()),
+            {ckpt.POLICY_FILE: deployed()},
+        )
 
     def save_checkpoint() -> None:
         tensors, meta = _state_tensors(loss, opts, buffer, env if n_envs == 1 else None)
@@ -318,8 +408,9 @@ def train(cfg: dict, run_dir: str | os.PathLike, episodes: int | None = None,
         man = policy_manifest(cfg, norm, amap, training_meta())
         man["training_state"] = {**meta, "counters": dict(counters)}
         name = f"ep{counters['episodes']:06d}"
-        ckpt.write_checkpoint(ck_root / name, man, {ckpt.POLICY_FILE: deployed(),
-                                                    ckpt.STATE_FILE: tensors})
+        ckpt.write_checkpoint(
+            ck_root / name, man, {ckpt.POLICY_FILE: deployed(), ckpt.STATE_FILE: tensors}
+        )
         ckpt.write_latest(ck_root, name, keep=int(cfg["checkpoint"]["keep"]))
         write_logs()
 
@@ -332,11 +423,19 @@ def train(cfg: dict, run_dir: str | os.PathLike, episodes: int | None = None,
         man["_folder"] = "<training>"
         result = evaluator(NumpyPolicy(man, deployed()))
         for t, r in result.items():
-            eval_rows.append({"episode": counters["episodes"], "frames": counters["frames"],
-                              "wall_s": round(counters["wall_s"], 1), "task": t, **r})
+            eval_rows.append(
+                {
+                    "episode": counters["episodes"],
+                    "frames": counters["frames"],
+                    "wall_s": round(counters["wall_s"], 1),
+                    "task": t,
+                    **r,
+                }
+            )
             if tb is not None:
-                tb.add_scalar(f"eval/{t}/radial_error_mean_m", r["radial_error_mean_m"],
-                              counters["frames"])
+                tb.add_scalar(
+                    f"eval/{t}/radial_error_mean_m", r["radial_error_mean_m"], counters["frames"]
+                )
         score = evaluator.score(result)
         if counters["best_score"] is None or score < counters["best_score"]:
             counters["best_score"] = score
@@ -345,8 +444,10 @@ def train(cfg: dict, run_dir: str | os.PathLike, episodes: int | None = None,
         return result
 
     def budget_left() -> bool:
-        return not ((episodes and counters["episodes"] >= episodes)
-                    or (frames and counters["frames"] >= frames))
+        return not (
+            (episodes and counters["episodes"] >= episodes)
+            or (frames and counters["frames"] >= frames)
+        )
 
     total = episodes or frames
     bar = Progress(total, "sac", enabled=progress)
@@ -378,8 +479,9 @@ def train(cfg: dict, run_dir: str | os.PathLike, episodes: int | None = None,
                     ep_return[e] += rewards[e][i] / scale
                     ep_steps[e] += 1
                     if dones[e][i]:
-                        finished.append((ep_return[e], errs[e][i], landed[e][i], w_max[e][i],
-                                         ep_steps[e]))
+                        finished.append(
+                            (ep_return[e], errs[e][i], landed[e][i], w_max[e][i], ep_steps[e])
+                        )
                         ep_return[e], ep_steps[e] = 0.0, 0
             if counters["frames"] >= init_frames:
                 counters["owed_updates"] += utd * n
@@ -390,7 +492,8 @@ def train(cfg: dict, run_dir: str | os.PathLike, episodes: int | None = None,
                     out = loss(sample)
                     actor_on = counters["frames"] >= actor_start
                     total_loss = out["loss_qvalue"] + (
-                        out["loss_actor"] + out["loss_alpha"] if actor_on else 0.0)
+                        out["loss_actor"] + out["loss_alpha"] if actor_on else 0.0
+                    )
                     for opt in opts.values():
                         opt.zero_grad(set_to_none=True)
                     total_loss.backward()
@@ -405,8 +508,10 @@ def train(cfg: dict, run_dir: str | os.PathLike, episodes: int | None = None,
                     for name, v in utils.actor_tensors(actor).items():
                         ema[name] = (keep * ema[name] + (1.0 - keep) * v).astype(np.float32)
                 if k:
-                    last = {"loss_qvalue": float(out["loss_qvalue"].detach()),
-                            "loss_actor": float(out["loss_actor"].detach())}
+                    last = {
+                        "loss_qvalue": float(out["loss_qvalue"].detach()),
+                        "loss_actor": float(out["loss_actor"].detach()),
+                    }
             now_w, now_c = time.perf_counter(), time.process_time()
             counters["wall_s"] += now_w - t_wall
             counters["cpu_s"] += now_c - t_cpu
@@ -414,13 +519,21 @@ def train(cfg: dict, run_dir: str | os.PathLike, episodes: int | None = None,
             for ret, err, ok, w, steps in finished:
                 counters["episodes"] += 1
                 alpha = float(loss.log_alpha.detach().exp())
-                rows.append({"episode": counters["episodes"], "frames": counters["frames"],
-                             "updates": counters["updates"],
-                             "wall_s": round(counters["wall_s"], 2), "return": round(ret, 3),
-                             "radial_error_m": round(err, 6), "landed": int(ok),
-                             "w_max_per_s": round(w, 4), "steps": steps,
-                             "alpha": round(alpha, 6), **{k: round(v, 6) for k, v in
-                                                          last.items()}})
+                rows.append(
+                    {
+                        "episode": counters["episodes"],
+                        "frames": counters["frames"],
+                        "updates": counters["updates"],
+                        "wall_s": round(counters["wall_s"], 2),
+                        "return": round(ret, 3),
+                        "radial_error_m": round(err, 6),
+                        "landed": int(ok),
+                        "w_max_per_s": round(w, 4),
+                        "steps": steps,
+                        "alpha": round(alpha, 6),
+                        **{k: round(v, 6) for k, v in last.items()},
+                    }
+                )
                 if tb is not None:
                     tb.add_scalar("train/return", ret, counters["frames"])
                     tb.add_scalar("train/radial_error_m", err, counters["frames"])
@@ -428,13 +541,17 @@ def train(cfg: dict, run_dir: str | os.PathLike, episodes: int | None = None,
                 mean_err = 1000 * np.nanmean([float(r["radial_error_m"]) for r in recent])
                 land = np.mean([float(r["landed"]) for r in recent])
                 if episodes:
-                    bar.update(1, note=f"ret {ret:7.0f} err {1000 * err:6.1f} mm | last 20: "
-                                       f"{mean_err:5.1f} mm, {100 * land:3.0f} % landed"
-                                       f"{eval_note}")
+                    bar.update(
+                        1,
+                        note=f"ret {ret:7.0f} err {1000 * err:6.1f} mm | last 20: "
+                        f"{mean_err:5.1f} mm, {100 * land:3.0f} % landed"
+                        f"{eval_note}",
+                    )
                 if counters["episodes"] % every_eval == 0:
                     res = run_eval()
                     eval_note = " | eval " + " ".join(
-                        f"{t}: {1000 * r['radial_error_mean_m']:.1f} mm" for t, r in res.items())
+                        f"{t}: {1000 * r['radial_error_mean_m']:.1f} mm" for t, r in res.items()
+                    )
                 if counters["episodes"] % every_ck == 0:
                     save_checkpoint()
                 if not budget_left():
@@ -452,14 +569,22 @@ def train(cfg: dict, run_dir: str | os.PathLike, episodes: int | None = None,
         run_eval()
     save_checkpoint()
     save_policy(run / "final")
-    summary = {"run_dir": str(run), "command": command, "seed": int(seed),
-               "episodes": counters["episodes"], "frames": counters["frames"],
-               "updates": counters["updates"], "wall_s": round(counters["wall_s"], 1),
-               "cpu_s": round(counters["cpu_s"], 1), "envs": n_envs,
-               "env_kind": cfg["collector"]["env_kind"] if n_envs > 1 else "single",
-               "best_episode": counters["best_episode"],
-               "best_score": counters["best_score"], "threads": torch.get_num_threads(),
-               "last_eval": [r for r in eval_rows if int(r["episode"]) == counters["episodes"]]}
+    summary = {
+        "run_dir": str(run),
+        "command": command,
+        "seed": int(seed),
+        "episodes": counters["episodes"],
+        "frames": counters["frames"],
+        "updates": counters["updates"],
+        "wall_s": round(counters["wall_s"], 1),
+        "cpu_s": round(counters["cpu_s"], 1),
+        "envs": n_envs,
+        "env_kind": cfg["collector"]["env_kind"] if n_envs > 1 else "single",
+        "best_episode": counters["best_episode"],
+        "best_score": counters["best_score"],
+        "threads": torch.get_num_threads(),
+        "last_eval": [r for r in eval_rows if int(r["episode"]) == counters["episodes"]],
+    }
     write_json(run / "summary.json", summary)
     if tb is not None:
         tb.close()

@@ -31,14 +31,20 @@ from torchrl.envs.utils import ExplorationType
 from torchrl.modules import MLP, ProbabilisticActor, TanhNormal, ValueOperator
 from torchrl.objectives import SACLoss, SoftUpdate
 
-from baselines.sac.features import ACTION_DIM, N_FEATURES, ActionMap, FeatureNorm, to_action
+from baselines.features import ACTION_DIM, N_FEATURES, ActionMap, FeatureNorm, to_action
 from baselines.torchrl_env import make_torchrl_env
 
 CONFIG_PATH = Path(__file__).with_name("config.toml")
 ACTIVATIONS = {"relu": nn.ReLU, "tanh": nn.Tanh, "elu": nn.ELU}
 #: what the replay buffer keeps of each transition
-BUFFER_KEYS = ("observation", "u", ("next", "observation"), ("next", "reward"),
-               ("next", "done"), ("next", "terminated"))
+BUFFER_KEYS = (
+    "observation",
+    "u",
+    ("next", "observation"),
+    ("next", "reward"),
+    ("next", "done"),
+    ("next", "terminated"),
+)
 
 
 class ConfigError(ValueError):
@@ -51,8 +57,7 @@ def _merge(base: dict, over: dict, where: str, path: str) -> dict:
     for k, v in over.items():
         key = f"{where}.{k}" if where else k
         if k not in base:
-            raise ConfigError(f"{path}: unknown key {key!r}; valid: "
-                              f"{', '.join(sorted(base))}")
+            raise ConfigError(f"{path}: unknown key {key!r}; valid: {', '.join(sorted(base))}")
         if isinstance(base[k], dict):
             if not isinstance(v, dict):
                 raise ConfigError(f"{path}: {key} must be a table")
@@ -60,8 +65,9 @@ def _merge(base: dict, over: dict, where: str, path: str) -> dict:
             continue
         ok = type(v) is type(base[k]) or (isinstance(base[k], float) and type(v) is int)
         if not ok:
-            raise ConfigError(f"{path}: {key} must be {type(base[k]).__name__}, got "
-                              f"{type(v).__name__} {v!r}")
+            raise ConfigError(
+                f"{path}: {key} must be {type(base[k]).__name__}, got {type(v).__name__} {v!r}"
+            )
         out[k] = float(v) if isinstance(base[k], float) else v
     return out
 
@@ -98,30 +104,54 @@ def check_config(cfg: dict, path: str) -> None:
     rng = cfg["env"]["w_max_range_per_s"]
     need(len(rng) in (0, 2), "env.w_max_range_per_s", "must be [] or [lo, hi]")
     need(cfg["env"]["reward_scale"] > 0, "env.reward_scale", "must be positive")
-    need(all(isinstance(h, int) and h > 0 for h in cfg["network"]["hidden"]), "network.hidden",
-         "must be positive integers")
-    need(all(isinstance(h, int) and h > 0 for h in cfg["network"]["actor_hidden"]),
-         "network.actor_hidden", "must be positive integers ([]: a linear actor)")
+    need(
+        all(isinstance(h, int) and h > 0 for h in cfg["network"]["hidden"]),
+        "network.hidden",
+        "must be positive integers",
+    )
+    need(
+        all(isinstance(h, int) and h > 0 for h in cfg["network"]["actor_hidden"]),
+        "network.actor_hidden",
+        "must be positive integers ([]: a linear actor)",
+    )
     need(cfg["network"]["init_scale"] > 0, "network.init_scale", "must be positive")
-    need(cfg["network"]["activation"] in ACTIVATIONS, "network.activation",
-         f"must be one of {', '.join(ACTIVATIONS)}")
+    need(
+        cfg["network"]["activation"] in ACTIVATIONS,
+        "network.activation",
+        f"must be one of {', '.join(ACTIVATIONS)}",
+    )
     for key in ("frames_per_batch", "envs"):
-        need(isinstance(cfg["collector"][key], int) and cfg["collector"][key] > 0,
-             f"collector.{key}", "must be a positive integer")
-    need(cfg["collector"]["env_kind"] in ("batched", "parallel"), "collector.env_kind",
-         "must be 'batched' or 'parallel'")
-    need(cfg["collector"]["frames_per_batch"] % cfg["collector"]["envs"] == 0,
-         "collector.frames_per_batch", "must be a multiple of collector.envs")
+        need(
+            isinstance(cfg["collector"][key], int) and cfg["collector"][key] > 0,
+            f"collector.{key}",
+            "must be a positive integer",
+        )
+    need(
+        cfg["collector"]["env_kind"] in ("batched", "parallel"),
+        "collector.env_kind",
+        "must be 'batched' or 'parallel'",
+    )
+    need(
+        cfg["collector"]["frames_per_batch"] % cfg["collector"]["envs"] == 0,
+        "collector.frames_per_batch",
+        "must be a multiple of collector.envs",
+    )
     for key in ("batch_size", "lr", "utd_ratio"):
         need(cfg["optim"][key] > 0, f"optim.{key}", "must be positive")
     need(0 < cfg["optim"]["gamma"] <= 1, "optim.gamma", "must be in (0, 1]")
     need(0 <= cfg["optim"]["policy_ema"] < 1, "optim.policy_ema", "must be in [0, 1)")
     need(cfg["optim"]["actor_lr"] >= 0, "optim.actor_lr", "must be >= 0 (0: optim.lr)")
-    need(cfg["optim"]["loss_function"] in ("l2", "smooth_l1", "l1"), "optim.loss_function",
-         "must be l2, smooth_l1 or l1")
+    need(
+        cfg["optim"]["loss_function"] in ("l2", "smooth_l1", "l1"),
+        "optim.loss_function",
+        "must be l2, smooth_l1 or l1",
+    )
     need(0 < cfg["optim"]["tau"] <= 1, "optim.tau", "must be in (0, 1]")
-    need(cfg["replay"]["size"] >= cfg["optim"]["batch_size"], "replay.size",
-         "must be at least optim.batch_size")
+    need(
+        cfg["replay"]["size"] >= cfg["optim"]["batch_size"],
+        "replay.size",
+        "must be at least optim.batch_size",
+    )
     for key in ("every_episodes", "keep"):
         need(cfg["checkpoint"][key] > 0, f"checkpoint.{key}", "must be positive")
     try:
@@ -137,12 +167,16 @@ def task_kwargs(cfg: dict) -> dict:
 
 
 # ---- the make_* functions ----
-def make_environment(cfg: dict, seed: int | None = None, task: str | None = None,
-                     train: bool = True):
+def make_environment(
+    cfg: dict, seed: int | None = None, task: str | None = None, train: bool = True
+):
     """The torchrl env of the config's task (training: with the per-episode w_max draw)."""
-    return make_torchrl_env(task or cfg["env"]["task"],
-                            task_kwargs=task_kwargs(cfg) if train else None, seed=seed,
-                            reward_scale=cfg["env"]["reward_scale"])
+    return make_torchrl_env(
+        task or cfg["env"]["task"],
+        task_kwargs=task_kwargs(cfg) if train else None,
+        seed=seed,
+        reward_scale=cfg["env"]["reward_scale"],
+    )
 
 
 def _env_factory(cfg: dict, seed: int | None):
@@ -164,14 +198,20 @@ def make_parallel_environment(cfg: dict, seed: int | None = None):
     if cfg["collector"]["env_kind"] == "batched":
         from baselines.torchrl_vector_env import make_vector_torchrl_env
 
-        return make_vector_torchrl_env(cfg["env"]["task"], n, task_kwargs=task_kwargs(cfg),
-                                       seed=seed, reward_scale=cfg["env"]["reward_scale"])
+        return make_vector_torchrl_env(
+            cfg["env"]["task"],
+            n,
+            task_kwargs=task_kwargs(cfg),
+            seed=seed,
+            reward_scale=cfg["env"]["reward_scale"],
+        )
     import functools
 
     from torchrl.envs import EnvCreator, ParallelEnv
 
-    env = ParallelEnv(n, EnvCreator(functools.partial(_env_factory, cfg, None)),
-                      mp_start_method="fork")
+    env = ParallelEnv(
+        n, EnvCreator(functools.partial(_env_factory, cfg, None)), mp_start_method="fork"
+    )
     if seed is not None:
         env.set_seed(int(seed))
     return env
@@ -181,16 +221,25 @@ def action_map(cfg: dict, action_bound_m: float) -> ActionMap:
     """The config's action map for a task with this action bound (m)."""
     a = cfg["action"]
     u_scale = float(a["u_scale_m"]) or float(action_bound_m)
-    return ActionMap(action_bound_m=float(action_bound_m), u_scale_m=u_scale,
-                     rescale=bool(a["rescale"]), radius_m=float(a["radius_m"]),
-                     min_scale=float(a["min_scale"]), prior=a["prior"],
-                     prior_fraction=float(a["prior_fraction"]))
+    return ActionMap(
+        action_bound_m=float(action_bound_m),
+        u_scale_m=u_scale,
+        rescale=bool(a["rescale"]),
+        radius_m=float(a["radius_m"]),
+        min_scale=float(a["min_scale"]),
+        prior=a["prior"],
+        prior_fraction=float(a["prior_fraction"]),
+    )
 
 
 def _mlp(cfg: dict, inputs: int, outputs: int, hidden: list[int] | None = None) -> MLP:
     cells = list(cfg["network"]["hidden"] if hidden is None else hidden)
-    return MLP(in_features=inputs, out_features=outputs, num_cells=cells,
-               activation_class=ACTIVATIONS[cfg["network"]["activation"]])
+    return MLP(
+        in_features=inputs,
+        out_features=outputs,
+        num_cells=cells,
+        activation_class=ACTIVATIONS[cfg["network"]["activation"]],
+    )
 
 
 def actor_hidden(cfg: dict) -> list[int]:
@@ -198,14 +247,16 @@ def actor_hidden(cfg: dict) -> list[int]:
     return list(cfg["network"].get("actor_hidden", cfg["network"]["hidden"]))
 
 
-def make_actor(cfg: dict, interaction: ExplorationType = ExplorationType.RANDOM
-               ) -> ProbabilisticActor:
+def make_actor(
+    cfg: dict, interaction: ExplorationType = ExplorationType.RANDOM
+) -> ProbabilisticActor:
     """features -> (loc, scale) -> TanhNormal on [-1, 1]^3, sampled into ``u`` (``interaction``:
     the default when no exploration type is set; DETERMINISTIC gives u = tanh(loc))."""
     init_scale = float(cfg["network"].get("init_scale", 1.0))
-    net = nn.Sequential(_mlp(cfg, N_FEATURES, 2 * ACTION_DIM, actor_hidden(cfg)),
-                        NormalParamExtractor(scale_mapping=f"biased_softplus_{init_scale}",
-                                             scale_lb=1e-4))
+    net = nn.Sequential(
+        _mlp(cfg, N_FEATURES, 2 * ACTION_DIM, actor_hidden(cfg)),
+        NormalParamExtractor(scale_mapping=f"biased_softplus_{init_scale}", scale_lb=1e-4),
+    )
     if cfg["network"].get("zero_last", False):
         # the last layer starts at zero: loc = 0 (u = 0, the prior alone), scale = init_scale
         last = [m for m in net.modules() if isinstance(m, nn.Linear)][-1]
@@ -213,10 +264,15 @@ def make_actor(cfg: dict, interaction: ExplorationType = ExplorationType.RANDOM
         nn.init.zeros_(last.bias)
     module = TensorDictModule(net, in_keys=["observation"], out_keys=["loc", "scale"])
     return ProbabilisticActor(
-        module, in_keys=["loc", "scale"], out_keys=["u"],
-        spec=Bounded(-1.0, 1.0, (ACTION_DIM,)), distribution_class=TanhNormal,
+        module,
+        in_keys=["loc", "scale"],
+        out_keys=["u"],
+        spec=Bounded(-1.0, 1.0, (ACTION_DIM,)),
+        distribution_class=TanhNormal,
         distribution_kwargs={"low": -1.0, "high": 1.0, "tanh_loc": False},
-        default_interaction_type=interaction, return_log_prob=False)
+        default_interaction_type=interaction,
+        return_log_prob=False,
+    )
 
 
 def make_action_map(amap: ActionMap) -> TensorDictModule:
@@ -235,8 +291,11 @@ def make_policy(actor: ProbabilisticActor, amap: ActionMap) -> TensorDictSequent
 
 def make_critic(cfg: dict) -> ValueOperator:
     """Q(features, u): one critic; SACLoss keeps two independent copies (twin Q)."""
-    return ValueOperator(_mlp(cfg, N_FEATURES + ACTION_DIM, 1), in_keys=["observation", "u"],
-                         out_keys=["state_action_value"])
+    return ValueOperator(
+        _mlp(cfg, N_FEATURES + ACTION_DIM, 1),
+        in_keys=["observation", "u"],
+        out_keys=["state_action_value"],
+    )
 
 
 def make_loss(cfg: dict, actor, critic) -> tuple[SACLoss, SoftUpdate]:
@@ -244,35 +303,49 @@ def make_loss(cfg: dict, actor, critic) -> tuple[SACLoss, SoftUpdate]:
     target_entropy = o["target_entropy"]
     if target_entropy != "auto":
         target_entropy = float(target_entropy)
-    loss = SACLoss(actor_network=actor, qvalue_network=critic, num_qvalue_nets=2,
-                   loss_function=o["loss_function"], delay_actor=False, delay_qvalue=True,
-                   alpha_init=float(o["alpha_init"]), target_entropy=target_entropy,
-                   action_spec=Bounded(-1.0, 1.0, (ACTION_DIM,)))
+    loss = SACLoss(
+        actor_network=actor,
+        qvalue_network=critic,
+        num_qvalue_nets=2,
+        loss_function=o["loss_function"],
+        delay_actor=False,
+        delay_qvalue=True,
+        alpha_init=float(o["alpha_init"]),
+        target_entropy=target_entropy,
+        action_spec=Bounded(-1.0, 1.0, (ACTION_DIM,)),
+    )
     loss.set_keys(action="u")
     loss.make_value_estimator(gamma=float(o["gamma"]))
     return loss, SoftUpdate(loss, tau=float(o["tau"]))
 
 
 def make_replay_buffer(cfg: dict) -> TensorDictReplayBuffer:
-    return TensorDictReplayBuffer(storage=LazyTensorStorage(int(cfg["replay"]["size"])),
-                                  sampler=RandomSampler(),
-                                  batch_size=int(cfg["optim"]["batch_size"]))
+    return TensorDictReplayBuffer(
+        storage=LazyTensorStorage(int(cfg["replay"]["size"])),
+        sampler=RandomSampler(),
+        batch_size=int(cfg["optim"]["batch_size"]),
+    )
 
 
 def make_collector(cfg: dict, env, policy) -> Collector:
     """torchrl's Collector; the training loop stops it at its episode or frame budget."""
-    return Collector(env, policy, frames_per_batch=int(cfg["collector"]["frames_per_batch"]),
-                     total_frames=-1, exploration_type=ExplorationType.RANDOM)
+    return Collector(
+        env,
+        policy,
+        frames_per_batch=int(cfg["collector"]["frames_per_batch"]),
+        total_frames=-1,
+        exploration_type=ExplorationType.RANDOM,
+    )
 
 
 def make_optimizers(cfg: dict, loss: SACLoss) -> dict[str, torch.optim.Optimizer]:
     lr = float(cfg["optim"]["lr"])
     actor_lr = float(cfg["optim"]["actor_lr"]) or lr
     return {
-        "actor": torch.optim.Adam(list(loss.actor_network_params.flatten_keys().values()),
-                                  lr=actor_lr),
-        "critic": torch.optim.Adam(list(loss.qvalue_network_params.flatten_keys().values()),
-                                   lr=lr),
+        "actor": torch.optim.Adam(
+            list(loss.actor_network_params.flatten_keys().values()), lr=actor_lr
+        ),
+        "critic": torch.optim.Adam(list(loss.qvalue_network_params.flatten_keys().values()), lr=lr),
         "alpha": torch.optim.Adam([loss.log_alpha], lr=lr),
     }
 

@@ -30,7 +30,8 @@ def command_modules() -> list[str]:
 def build_parser() -> tuple[argparse.ArgumentParser, dict]:
     parser = argparse.ArgumentParser(
         prog="crazyland",
-        description="crazyland: precise Crazyflie landing in wind, a MuJoCo/dm_control benchmark")
+        description="crazyland: precise Crazyflie landing in wind, a MuJoCo/dm_control benchmark",
+    )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     sub.required = True
     modules = {}
@@ -56,8 +57,9 @@ def main(argv=None) -> int:
     except Exception as e:  # an internal error: one line, unless debugging
         if os.environ.get("CRAZYLAND_DEBUG"):
             raise
-        return error(f"internal error: {type(e).__name__}: {e} (CRAZYLAND_DEBUG=1 for a "
-                     "traceback)", code=1)
+        return error(
+            f"internal error: {type(e).__name__}: {e} (CRAZYLAND_DEBUG=1 for a traceback)", code=1
+        )
 
 
 if __name__ == "__main__":  # pragma: no cover

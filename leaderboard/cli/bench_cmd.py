@@ -22,21 +22,38 @@ PARTIAL_OUT = "bench-results"
 def add_arguments(p) -> None:
     from leaderboard.cli.common import add_backend_arguments
 
-    p.add_argument("--agents", default=None,
-                   help="comma-separated agents (default: the protocol's built-in agents)")
-    p.add_argument("--tasks", default=None,
-                   help="comma-separated protocol tasks (default: all; a subset is a partial run)")
-    p.add_argument("--quick", action="store_true",
-                   help="a small run: the protocol's quick episodes (partial, under a minute)")
-    p.add_argument("--out", default=None,
-                   help="leaderboard folder to write (default: the project's leaderboard/ for a "
-                        f"full run, {PARTIAL_OUT}/ for a partial one)")
-    p.add_argument("--protocol", default=None,
-                   help="protocol name or JSON path (default: the current, crazyland-v1)")
+    p.add_argument(
+        "--agents",
+        default=None,
+        help="comma-separated agents (default: the protocol's built-in agents)",
+    )
+    p.add_argument(
+        "--tasks",
+        default=None,
+        help="comma-separated protocol tasks (default: all; a subset is a partial run)",
+    )
+    p.add_argument(
+        "--quick",
+        action="store_true",
+        help="a small run: the protocol's quick episodes (partial, under a minute)",
+    )
+    p.add_argument(
+        "--out",
+        default=None,
+        help="leaderboard folder to write (default: the project's leaderboard/ for a "
+        f"full run, {PARTIAL_OUT}/ for a partial one)",
+    )
+    p.add_argument(
+        "--protocol",
+        default=None,
+        help="protocol name or JSON path (default: the current, crazyland-v1)",
+    )
     p.add_argument("--no-replay", action="store_true", help="write no rerun replays")
-    p.add_argument("--pages", action="store_true",
-                   help="evaluate nothing: only regenerate README.md and index.html from the "
-                        "results files")
+    p.add_argument(
+        "--pages",
+        action="store_true",
+        help="evaluate nothing: only regenerate README.md and index.html from the results files",
+    )
     add_backend_arguments(p, "vector")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
 
@@ -86,8 +103,10 @@ def run(args) -> int:
     tasks = _split(args.tasks) or list(proto.task_names)
     for t in tasks:
         if t not in proto.task_names:
-            raise CLIError(f"--tasks: {t!r} is not a task of protocol {proto.name}; its tasks: "
-                           f"{', '.join(proto.task_names)}")
+            raise CLIError(
+                f"--tasks: {t!r} is not a task of protocol {proto.name}; its tasks: "
+                f"{', '.join(proto.task_names)}"
+            )
     agents = _split(args.agents) or list(proto.agents)
     try:
         if not args.agents:
@@ -96,13 +115,16 @@ def run(args) -> int:
         raise CLIError(str(e)) from None
     for a in agents:
         if a not in baselines.AGENTS:
-            raise CLIError(f"--agents: unknown agent {a!r}; registered: "
-                           f"{', '.join(baselines.AGENTS)}")
+            raise CLIError(
+                f"--agents: unknown agent {a!r}; registered: {', '.join(baselines.AGENTS)}"
+            )
     partial = args.quick or set(tasks) != set(proto.task_names)
     out = Path(args.out) if args.out else (Path(PARTIAL_OUT) if partial else DEFAULT_ROOT)
     if partial and out.resolve() == DEFAULT_ROOT.resolve():
-        raise CLIError("a partial run (--quick or --tasks) cannot be written into the "
-                       f"leaderboard ({DEFAULT_ROOT}); pick another --out")
+        raise CLIError(
+            "a partial run (--quick or --tasks) cannot be written into the "
+            f"leaderboard ({DEFAULT_ROOT}); pick another --out"
+        )
     board = Board(out, proto)
     if args.pages:
         try:
@@ -121,17 +143,18 @@ def run(args) -> int:
     first = episodes[0]
     for name in agents:  # fail before the run, not after the other agents' minutes
         try:
-            baselines.make_agent(name, agent_context(proto, AgentSpec(name), first.task,
-                                                     first.airframe))
+            baselines.make_agent(
+                name, agent_context(proto, AgentSpec(name), first.task, first.airframe)
+            )
         except (ValueError, OSError) as e:
             raise CLIError(f"agent {name!r} cannot be built: {e}") from None
     replay = not args.no_replay
     if replay and not _replay_ok():
-        raise CLIError("rerun-sdk is not installed (pip install -e '.[viz]'), or pass "
-                       "--no-replay")
+        raise CLIError("rerun-sdk is not installed (pip install -e '.[viz]'), or pass --no-replay")
     total = len(agents) * (len(episodes) + (1 if replay else 0))
-    bar = Progress(total, f"bench {proto.name}{' quick' if args.quick else ''}",
-                   enabled=not args.quiet)
+    bar = Progress(
+        total, f"bench {proto.name}{' quick' if args.quick else ''}", enabled=not args.quiet
+    )
     docs, wall = [], {}
     for name in agents:
         t0 = time.perf_counter()
@@ -152,18 +175,29 @@ def run(args) -> int:
             ep = proto.replay_episode(tasks)
             env = make_environment(ep.task, ep.airframe)
             agent = baselines.make_agent(name, agent_context(proto, spec, ep.task, ep.airframe))
-            title = (f"{name} on {ep.task} seed {ep.seed}"
-                     f"{'' if ep.airframe is None else f' airframe {ep.airframe}'}")
+            title = (
+                f"{name} on {ep.task} seed {ep.seed}"
+                f"{'' if ep.airframe is None else f' airframe {ep.airframe}'}"
+            )
             rec = record_episode(env, agent, ep.seed, board.replays_dir / f"{name}.rrd", title)
-            same = [r for r in records if (r["task"], r["seed"], r["airframe"]) ==
-                    (ep.task, ep.seed, ep.airframe)]
+            same = [
+                r
+                for r in records
+                if (r["task"], r["seed"], r["airframe"]) == (ep.task, ep.seed, ep.airframe)
+            ]
             if same and runner.record(ep.task, ep.airframe, rec) != same[0]:  # determinism, live
-                raise RuntimeError(f"the replay of {title} did not reproduce its evaluated "
-                                   "record: the evaluation is not deterministic")
+                raise RuntimeError(
+                    f"the replay of {title} did not reproduce its evaluated "
+                    "record: the evaluation is not deterministic"
+                )
             bar.update(note=f"{name}: replay {ep.task} seed {ep.seed}")
-            doc["leaderboard"]["replay"] = {"file": f"replays/{name}.rrd", "task": ep.task,
-                                            "seed": ep.seed, "airframe": ep.airframe,
-                                            "radial_error_m": rec["radial_error_m"]}
+            doc["leaderboard"]["replay"] = {
+                "file": f"replays/{name}.rrd",
+                "task": ep.task,
+                "seed": ep.seed,
+                "airframe": ep.airframe,
+                "radial_error_m": rec["radial_error_m"],
+            }
         docs.append(doc)
         wall[name] = time.perf_counter() - t0
     bar.close()
@@ -179,15 +213,24 @@ def run(args) -> int:
     for d in ranked(docs):
         a = d["aggregate"]
         lo, hi = a["iqm_radial_error_ci95_m"]
-        rows.append([d["agent"]["name"], str(a["episodes"]),
-                     f"{fmt_m(a['iqm_radial_error_m'])} [{fmt_m(lo)}, {fmt_m(hi)}]",
-                     fmt_m(a["mean_radial_error_m"]), f"{100 * a['success_rate']:.0f} %",
-                     f"{wall[d['agent']['name']]:.1f} s"])
-    print(table(rows, ["agent", "episodes", "IQM radial error [95 % CI]", "mean", "landed",
-                       "wall"]))
+        rows.append(
+            [
+                d["agent"]["name"],
+                str(a["episodes"]),
+                f"{fmt_m(a['iqm_radial_error_m'])} [{fmt_m(lo)}, {fmt_m(hi)}]",
+                fmt_m(a["mean_radial_error_m"]),
+                f"{100 * a['success_rate']:.0f} %",
+                f"{wall[d['agent']['name']]:.1f} s",
+            ]
+        )
+    print(
+        table(rows, ["agent", "episodes", "IQM radial error [95 % CI]", "mean", "landed", "wall"])
+    )
     kind = "quick run" if args.quick else ("partial run" if partial else "full protocol")
-    print(f"{kind} {proto.name}: {len(agents)} agents x {len(tasks)} tasks, "
-          f"{len(episodes)} episodes per agent; wrote {out / 'results'}/, {out / 'README.md'}, "
-          f"{out / 'index.html'}{', ' + str(out / 'replays') + '/' if replay else ''} in "
-          f"{time.perf_counter() - t_start:.1f} s")
+    print(
+        f"{kind} {proto.name}: {len(agents)} agents x {len(tasks)} tasks, "
+        f"{len(episodes)} episodes per agent; wrote {out / 'results'}/, {out / 'README.md'}, "
+        f"{out / 'index.html'}{', ' + str(out / 'replays') + '/' if replay else ''} in "
+        f"{time.perf_counter() - t_start:.1f} s"
+    )
     return 0

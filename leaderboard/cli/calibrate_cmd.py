@@ -35,17 +35,34 @@ def add_arguments(p) -> None:
     from leaderboard.cli.common import nonneg_int, positive_int
 
     p.add_argument("--airframe", type=nonneg_int, required=True, help="airframe id (seed)")
-    p.add_argument("--flights", type=positive_int, default=protocol.DEFAULT_FLIGHTS,
-                   help=f"calibration flights M (default {protocol.DEFAULT_FLIGHTS})")
-    p.add_argument("--basis", type=positive_int, default=protocol.DEFAULT_N,
-                   help=f"Fibonacci lattice points N (default {protocol.DEFAULT_N})")
-    p.add_argument("--alpha", type=_positive_float, default=protocol.DEFAULT_ALPHA,
-                   help=f"scale alpha of Eq. 2 (default {protocol.DEFAULT_ALPHA})")
-    p.add_argument("--model", choices=["spherical", "body3", "rich"], default="spherical",
-                   help="basis: spherical (Eq. 2, default), body3 (3 parameters), rich (Eq. 2 "
-                        "plus the body-frame velocity gain and yaw drift of part 4)")
-    p.add_argument("-o", "--output", required=True, metavar="MODEL.json",
-                   help="where to write the error model")
+    p.add_argument(
+        "--flights",
+        type=positive_int,
+        default=protocol.DEFAULT_FLIGHTS,
+        help=f"calibration flights M (default {protocol.DEFAULT_FLIGHTS})",
+    )
+    p.add_argument(
+        "--basis",
+        type=positive_int,
+        default=protocol.DEFAULT_N,
+        help=f"Fibonacci lattice points N (default {protocol.DEFAULT_N})",
+    )
+    p.add_argument(
+        "--alpha",
+        type=_positive_float,
+        default=protocol.DEFAULT_ALPHA,
+        help=f"scale alpha of Eq. 2 (default {protocol.DEFAULT_ALPHA})",
+    )
+    p.add_argument(
+        "--model",
+        choices=["spherical", "body3", "rich"],
+        default="spherical",
+        help="basis: spherical (Eq. 2, default), body3 (3 parameters), rich (Eq. 2 "
+        "plus the body-frame velocity gain and yaw drift of part 4)",
+    )
+    p.add_argument(
+        "-o", "--output", required=True, metavar="MODEL.json", help="where to write the error model"
+    )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
@@ -60,27 +77,37 @@ def run(args) -> int:
     basis = Basis(args.model, n, args.alpha)
     need = required_flights(basis)
     if args.flights < need:
-        raise CLIError(f"--flights {args.flights}: the {args.model} basis needs at least {need} "
-                       f"calibration flights ({basis.rank_bound} unknowns, 3 equations a flight)")
+        raise CLIError(
+            f"--flights {args.flights}: the {args.model} basis needs at least {need} "
+            f"calibration flights ({basis.rank_bound} unknowns, 3 equations a flight)"
+        )
     bar = Progress(args.flights, f"calibrating airframe {args.airframe}", enabled=not args.quiet)
 
     def progress(rec):
         bar.update(note=f"landed {rec['seed']}")
 
-    flights, discarded = protocol.calibration_flights(args.airframe, args.flights,
-                                                      progress=progress)
+    flights, discarded = protocol.calibration_flights(
+        args.airframe, args.flights, progress=progress
+    )
     bar.close()
-    model = protocol.calibrate_airframe(args.airframe, args.flights, basis, pool=flights,
-                                        discarded=discarded)
+    model = protocol.calibrate_airframe(
+        args.airframe, args.flights, basis, pool=flights, discarded=discarded
+    )
     save(model, args.output)
     s = np.asarray(model.singular_values)
     shown = ", ".join(f"{x:.3g}" for x in s[:6])
-    print(f"airframe {args.airframe}: {args.flights} flights ({discarded} discarded), basis "
-          f"{args.model} N = {n}, alpha = {args.alpha}")
-    print(f"design matrix {3 * args.flights} x {basis.size}: singular values (largest first) "
-          f"{shown}{', ...' if len(s) > 6 else ''}; rank {model.rank}")
-    print(f"landing error RMS {1000 * model.prefit_residual_m:.1f} mm before, fit residual "
-          f"{1000 * model.fit_residual_m:.1f} mm; body drift w = "
-          f"{np.round(model.rate.drift_per_m_body, 4).tolist()} m/m")
+    print(
+        f"airframe {args.airframe}: {args.flights} flights ({discarded} discarded), basis "
+        f"{args.model} N = {n}, alpha = {args.alpha}"
+    )
+    print(
+        f"design matrix {3 * args.flights} x {basis.size}: singular values (largest first) "
+        f"{shown}{', ...' if len(s) > 6 else ''}; rank {model.rank}"
+    )
+    print(
+        f"landing error RMS {1000 * model.prefit_residual_m:.1f} mm before, fit residual "
+        f"{1000 * model.fit_residual_m:.1f} mm; body drift w = "
+        f"{np.round(model.rate.drift_per_m_body, 4).tolist()} m/m"
+    )
     print(f"wrote {args.output}")
     return 0

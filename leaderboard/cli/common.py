@@ -32,10 +32,19 @@ def _checkpoint_error():
     return CheckpointError
 
 
-USER_ERRORS = (CLIError, ParameterError, UnknownTaskError, TaskArgumentError, _agent_error(),
-               _checkpoint_error(),
-               _error_model_error(), FileNotFoundError,
-               PermissionError, IsADirectoryError, json.JSONDecodeError)
+USER_ERRORS = (
+    CLIError,
+    ParameterError,
+    UnknownTaskError,
+    TaskArgumentError,
+    _agent_error(),
+    _checkpoint_error(),
+    _error_model_error(),
+    FileNotFoundError,
+    PermissionError,
+    IsADirectoryError,
+    json.JSONDecodeError,
+)
 
 
 def error(message: str, code: int = 2) -> int:
@@ -79,33 +88,55 @@ def add_backend_arguments(p, default_backend: str, what: str = "") -> None:
     (:func:`leaderboard.runner.backends.run_chunks`; the records never depend on them)."""
     from leaderboard.runner.backends import BACKENDS, VECTOR_WORLDS
 
-    p.add_argument("--workers", type=positive_int, default=1,
-                   help=f"worker processes{what} (default 1: this process; with the vector "
-                        "backend they share out the (agent, task, airframe) groups)")
-    p.add_argument("--backend", choices=list(BACKENDS), default=default_backend,
-                   help="vector: batched worlds (--worlds, the fastest here); local: one "
-                        "environment per process (--workers, the reference path); ray: a Ray "
-                        f"cluster (--address; pip install 'crazyland[cluster]'). Default "
-                        f"{default_backend}; results are identical")
-    p.add_argument("--address", default=None,
-                   help="Ray cluster address (default: start a local Ray instance)")
-    p.add_argument("--worlds", type=positive_int, default=None,
-                   help=f"worlds stepped together: with --backend vector (default "
-                        f"{VECTOR_WORLDS}); with --backend ray, each Ray task then flies a "
-                        "batched group instead of one environment (default 1)")
-    p.add_argument("--threads", type=positive_int, default=None,
-                   help="with --backend vector: MuJoCo threads (default: one per CPU, or one "
-                        "per worker with --workers)")
+    p.add_argument(
+        "--workers",
+        type=positive_int,
+        default=1,
+        help=f"worker processes{what} (default 1: this process; with the vector "
+        "backend they share out the (agent, task, airframe) groups)",
+    )
+    p.add_argument(
+        "--backend",
+        choices=list(BACKENDS),
+        default=default_backend,
+        help="vector: batched worlds (--worlds, the fastest here); local: one "
+        "environment per process (--workers, the reference path); ray: a Ray "
+        f"cluster (--address; pip install 'crazyland[cluster]'). Default "
+        f"{default_backend}; results are identical",
+    )
+    p.add_argument(
+        "--address", default=None, help="Ray cluster address (default: start a local Ray instance)"
+    )
+    p.add_argument(
+        "--worlds",
+        type=positive_int,
+        default=None,
+        help=f"worlds stepped together: with --backend vector (default "
+        f"{VECTOR_WORLDS}); with --backend ray, each Ray task then flies a "
+        "batched group instead of one environment (default 1)",
+    )
+    p.add_argument(
+        "--threads",
+        type=positive_int,
+        default=None,
+        help="with --backend vector: MuJoCo threads (default: one per CPU, or one "
+        "per worker with --workers)",
+    )
 
 
 def backend_options(args) -> dict:
     """The run_chunks keyword arguments of :func:`add_backend_arguments`'s flags, checked
     together (a bad combination is a CLIError naming the flags)."""
     if args.worlds is not None and args.backend == "local":
-        raise CLIError("--worlds applies to --backend vector or ray, not local (one "
-                       "environment per process)")
+        raise CLIError(
+            "--worlds applies to --backend vector or ray, not local (one environment per process)"
+        )
     if args.address is not None and args.backend != "ray":
         raise CLIError("--address applies to --backend ray")
-    return {"workers": args.workers, "backend": args.backend, "address": args.address,
-            "worlds": args.worlds, "threads": args.threads or 0}
-
+    return {
+        "workers": args.workers,
+        "backend": args.backend,
+        "address": args.address,
+        "worlds": args.worlds,
+        "threads": args.threads or 0,
+    }

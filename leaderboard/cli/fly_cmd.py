@@ -3,8 +3,9 @@
 from __future__ import annotations
 
 NAME = "fly"
-HELP = ("fly an agent on a task and write the flight log (Parquet or CSV, the same schema as "
-        "real logs)")
+HELP = (
+    "fly an agent on a task and write the flight log (Parquet or CSV, the same schema as real logs)"
+)
 
 
 def add_arguments(p) -> None:
@@ -13,15 +14,29 @@ def add_arguments(p) -> None:
     p.add_argument("--agent", required=True, help="agent name (crazyland list)")
     p.add_argument("--task", required=True, help="task name (crazyland list)")
     p.add_argument("--seed", type=nonneg_int, default=0, help="episode seed (default 0)")
-    p.add_argument("--log", required=True, metavar="OUT",
-                   help="output .parquet or .csv file; with --episodes > 1 a folder")
-    p.add_argument("--episodes", type=positive_int, default=1,
-                   help="fly seeds SEED .. SEED+N-1, one log each (default 1)")
-    p.add_argument("--params", default=None,
-                   help="parameter set name or .toml path the simulator flies (default: the "
-                        "task's)")
-    p.add_argument("--format", choices=("parquet", "csv"), default="parquet",
-                   help="file format inside a folder (default parquet)")
+    p.add_argument(
+        "--log",
+        required=True,
+        metavar="OUT",
+        help="output .parquet or .csv file; with --episodes > 1 a folder",
+    )
+    p.add_argument(
+        "--episodes",
+        type=positive_int,
+        default=1,
+        help="fly seeds SEED .. SEED+N-1, one log each (default 1)",
+    )
+    p.add_argument(
+        "--params",
+        default=None,
+        help="parameter set name or .toml path the simulator flies (default: the task's)",
+    )
+    p.add_argument(
+        "--format",
+        choices=("parquet", "csv"),
+        default="parquet",
+        help="file format inside a folder (default parquet)",
+    )
 
 
 def run(args) -> int:
@@ -35,7 +50,8 @@ def run(args) -> int:
 
     if ("crazyflie", args.task) not in suite.ALL_TASKS:
         raise suite.UnknownTaskError(
-            f"unknown task {args.task!r}; valid: {', '.join(t for _, t in suite.ALL_TASKS)}")
+            f"unknown task {args.task!r}; valid: {', '.join(t for _, t in suite.ALL_TASKS)}"
+        )
     baselines.make_agent(args.agent, baselines.AgentContext(task=args.task))  # fail early
     if args.params is not None:
         from suite import params
@@ -49,13 +65,14 @@ def run(args) -> int:
     else:
         if out.suffix:
             raise CLIError(f"--log {out}: with --episodes > 1, give a folder")
-        targets = [(s, out / f"{args.agent}-{args.task}-seed{s}.{args.format}")
-                   for s in range(args.seed, args.seed + args.episodes)]
+        targets = [
+            (s, out / f"{args.agent}-{args.task}-seed{s}.{args.format}")
+            for s in range(args.seed, args.seed + args.episodes)
+        ]
     for seed, path in targets:
         ctx = baselines.AgentContext(task=args.task, seed=seed)
         agent = baselines.make_agent(args.agent, ctx)
         log = simulated.fly(agent, args.task, seed, agent_name=args.agent, params=args.params)
         flightlog.write(log, path)
-        print(f"wrote {path} ({len(log)} samples, {log.t[-1]:.2f} s, "
-              f"{log.meta['outcome']})")
+        print(f"wrote {path} ({len(log)} samples, {log.t[-1]:.2f} s, {log.meta['outcome']})")
     return 0

@@ -17,27 +17,51 @@ plots ``intrinsic_curve_M.png``, ``intrinsic_curve_N.png``, ``intrinsic_main.png
 from __future__ import annotations
 
 NAME = "intrinsic"
-HELP = ("measure the intrinsic module: error-model reduction, curves in M and N, rank, "
-        "onboard cost, real data")
+HELP = (
+    "measure the intrinsic module: error-model reduction, curves in M and N, rank, "
+    "onboard cost, real data"
+)
 
 
 def add_arguments(p) -> None:
     from leaderboard.cli.common import positive_int
 
     p.add_argument("--json", required=True, metavar="OUT", help="results JSON")
-    p.add_argument("--out", default=None, metavar="DIR",
-                   help="folder for the CSV and PNG files (default: the JSON's folder)")
-    p.add_argument("--airframes", type=positive_int, default=None,
-                   help="evaluation airframes 0..K-1 (default 10; --quick 2)")
-    p.add_argument("--landings", type=positive_int, default=None,
-                   help="landings per airframe and task (default 20, at most 100; --quick 2)")
-    p.add_argument("--real-data", default=None, metavar="DIR",
-                   help="NanoBench flights (default: the shipped subset)")
-    p.add_argument("--sections", default=None,
-                   help="comma-separated subset of: effects, rank, main, curve_M, curve_N, "
-                        "residuals, onboard, real")
-    p.add_argument("--quick", action="store_true",
-                   help="a smoke-test size (2 airframes x 2 landings); numbers not meaningful")
+    p.add_argument(
+        "--out",
+        default=None,
+        metavar="DIR",
+        help="folder for the CSV and PNG files (default: the JSON's folder)",
+    )
+    p.add_argument(
+        "--airframes",
+        type=positive_int,
+        default=None,
+        help="evaluation airframes 0..K-1 (default 10; --quick 2)",
+    )
+    p.add_argument(
+        "--landings",
+        type=positive_int,
+        default=None,
+        help="landings per airframe and task (default 20, at most 100; --quick 2)",
+    )
+    p.add_argument(
+        "--real-data",
+        default=None,
+        metavar="DIR",
+        help="NanoBench flights (default: the shipped subset)",
+    )
+    p.add_argument(
+        "--sections",
+        default=None,
+        help="comma-separated subset of: effects, rank, main, curve_M, curve_N, "
+        "residuals, onboard, real",
+    )
+    p.add_argument(
+        "--quick",
+        action="store_true",
+        help="a smoke-test size (2 airframes x 2 landings); numbers not meaningful",
+    )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
@@ -68,11 +92,19 @@ def _png(fig, path) -> None:
 def _curve_rows(section: dict, key: str) -> list[dict]:
     out = []
     for r in section["rows"]:
-        out.append({key: r[key], "basis": r.get("basis", "spherical"), "N": r["N"], "M": r["M"],
-                    "reduction": round(r["reduction"], 6), "ci95_low": round(r["ci95"][0], 6),
-                    "ci95_high": round(r["ci95"][1], 6),
-                    "radial_mean_m": round(r["radial_mean_m"], 6),
-                    "belief_error_mean_m": round(r["belief_error_mean_m"], 6)})
+        out.append(
+            {
+                key: r[key],
+                "basis": r.get("basis", "spherical"),
+                "N": r["N"],
+                "M": r["M"],
+                "reduction": round(r["reduction"], 6),
+                "ci95_low": round(r["ci95"][0], 6),
+                "ci95_high": round(r["ci95"][1], 6),
+                "radial_mean_m": round(r["radial_mean_m"], 6),
+                "belief_error_mean_m": round(r["belief_error_mean_m"], 6),
+            }
+        )
     return out
 
 
@@ -122,14 +154,28 @@ def write_outputs(result: dict, landings: list[dict], out_dir) -> list[str]:
         put_csv("intrinsic_landings.csv", landings)
     if "curve_M" in result:
         put_csv("intrinsic_curve_M.csv", _curve_rows(result["curve_M"], "M"))
-        put_png("intrinsic_curve_M.png", _plot_curve(
-            plt, result["curve_M"], "M", f"reduction against M (calibration flights), "
-            f"{result['curve_M']['task']}", logx=True))
+        put_png(
+            "intrinsic_curve_M.png",
+            _plot_curve(
+                plt,
+                result["curve_M"],
+                "M",
+                f"reduction against M (calibration flights), {result['curve_M']['task']}",
+                logx=True,
+            ),
+        )
     if "curve_N" in result:
         put_csv("intrinsic_curve_N.csv", _curve_rows(result["curve_N"], "N"))
-        put_png("intrinsic_curve_N.png", _plot_curve(
-            plt, result["curve_N"], "N", f"reduction against N (lattice points), M = 30, "
-            f"{result['curve_N']['task']}", logx=True))
+        put_png(
+            "intrinsic_curve_N.png",
+            _plot_curve(
+                plt,
+                result["curve_N"],
+                "N",
+                f"reduction against N (lattice points), M = 30, {result['curve_N']['task']}",
+                logx=True,
+            ),
+        )
     if "main" in result:
         rows = []
         for task, agents in result["main"].items():
@@ -137,50 +183,94 @@ def write_outputs(result: dict, landings: list[dict], out_dir) -> list[str]:
                 continue
             for agent, s in agents.items():
                 red = next((v for k, v in s.items() if k.startswith("reduction_vs_")), None)
-                rows.append({"task": task, "agent": agent,
-                             "radial_mean_m": round(s["radial"]["mean_m"], 6),
-                             "radial_ci95_low_m": round(s["radial"]["ci95_m"][0], 6),
-                             "radial_ci95_high_m": round(s["radial"]["ci95_m"][1], 6),
-                             "belief_error_mean_m": round(s["belief_error"]["mean_m"], 6),
-                             "success_rate": s["success_rate"],
-                             "reduction": None if red is None else round(red["reduction"], 6),
-                             "reduction_ci95_low": None if red is None
-                             else round(red["ci95"][0], 6),
-                             "reduction_ci95_high": None if red is None
-                             else round(red["ci95"][1], 6)})
+                rows.append(
+                    {
+                        "task": task,
+                        "agent": agent,
+                        "radial_mean_m": round(s["radial"]["mean_m"], 6),
+                        "radial_ci95_low_m": round(s["radial"]["ci95_m"][0], 6),
+                        "radial_ci95_high_m": round(s["radial"]["ci95_m"][1], 6),
+                        "belief_error_mean_m": round(s["belief_error"]["mean_m"], 6),
+                        "success_rate": s["success_rate"],
+                        "reduction": None if red is None else round(red["reduction"], 6),
+                        "reduction_ci95_low": None if red is None else round(red["ci95"][0], 6),
+                        "reduction_ci95_high": None if red is None else round(red["ci95"][1], 6),
+                    }
+                )
         put_csv("intrinsic_main.csv", rows)
         tasks = [t for t, a in result["main"].items() if isinstance(a, dict)]
         agents = list(dict.fromkeys(r["agent"] for r in rows))
         fig, ax = plt.subplots(figsize=(8, 3.8))
         width = 0.8 / max(1, len(agents))
         for i, agent in enumerate(agents):
-            vals = [next((1000 * r["radial_mean_m"] for r in rows
-                          if r["task"] == t and r["agent"] == agent), float("nan")) for t in tasks]
-            err = [[next((1000 * (r["radial_mean_m"] - r["radial_ci95_low_m"]) for r in rows
-                          if r["task"] == t and r["agent"] == agent), 0) for t in tasks],
-                   [next((1000 * (r["radial_ci95_high_m"] - r["radial_mean_m"]) for r in rows
-                          if r["task"] == t and r["agent"] == agent), 0) for t in tasks]]
-            ax.bar([k + i * width for k in range(len(tasks))], vals, width, yerr=err,
-                   label=agent, capsize=2)
+            vals = [
+                next(
+                    (
+                        1000 * r["radial_mean_m"]
+                        for r in rows
+                        if r["task"] == t and r["agent"] == agent
+                    ),
+                    float("nan"),
+                )
+                for t in tasks
+            ]
+            err = [
+                [
+                    next(
+                        (
+                            1000 * (r["radial_mean_m"] - r["radial_ci95_low_m"])
+                            for r in rows
+                            if r["task"] == t and r["agent"] == agent
+                        ),
+                        0,
+                    )
+                    for t in tasks
+                ],
+                [
+                    next(
+                        (
+                            1000 * (r["radial_ci95_high_m"] - r["radial_mean_m"])
+                            for r in rows
+                            if r["task"] == t and r["agent"] == agent
+                        ),
+                        0,
+                    )
+                    for t in tasks
+                ],
+            ]
+            ax.bar(
+                [k + i * width for k in range(len(tasks))],
+                vals,
+                width,
+                yerr=err,
+                label=agent,
+                capsize=2,
+            )
         ax.set_xticks([k + 0.4 - width / 2 for k in range(len(tasks))])
         ax.set_xticklabels([t.replace("_drift", "") for t in tasks], fontsize=8)
         ax.set_ylabel("mean radial landing error (mm)")
-        ax.set_title("drift tasks: mean radial landing error, 95 % bootstrap intervals",
-                     fontsize=10)
+        ax.set_title(
+            "drift tasks: mean radial landing error, 95 % bootstrap intervals", fontsize=10
+        )
         ax.legend(fontsize=7)
         ax.grid(axis="y", alpha=0.3)
         put_png("intrinsic_main.png", fig)
     if "rank" in result:
         s = result["rank"]["singular_values"]
-        put_csv("intrinsic_singular_values.csv",
-                [{"index": i + 1, "singular_value": v} for i, v in enumerate(s)])
+        put_csv(
+            "intrinsic_singular_values.csv",
+            [{"index": i + 1, "singular_value": v} for i, v in enumerate(s)],
+        )
         fig, ax = plt.subplots(figsize=(6, 3.4))
         ax.semilogy(range(1, len(s) + 1), [max(v, 1e-18) for v in s], marker=".")
         ax.set_xlabel("index")
         ax.set_ylabel("singular value")
-        ax.set_title(f"design matrix {result['rank']['design_shape'][0]} x "
-                     f"{result['rank']['design_shape'][1]} (M = {result['rank']['M']}, "
-                     f"N = {result['rank']['N']}): rank {result['rank']['rank']}", fontsize=10)
+        ax.set_title(
+            f"design matrix {result['rank']['design_shape'][0]} x "
+            f"{result['rank']['design_shape'][1]} (M = {result['rank']['M']}, "
+            f"N = {result['rank']['N']}): rank {result['rank']['rank']}",
+            fontsize=10,
+        )
         ax.grid(alpha=0.3)
         put_png("intrinsic_singular_values.png", fig)
     if result.get("real"):
@@ -221,8 +311,9 @@ def run(args) -> int:
         chosen = tuple(s.strip() for s in args.sections.split(",") if s.strip())
         bad = [s for s in chosen if s not in valid]
         if bad or not chosen:
-            raise CLIError(f"--sections: unknown {', '.join(bad) or '(empty)'}; valid: "
-                           f"{', '.join(valid)}")
+            raise CLIError(
+                f"--sections: unknown {', '.join(bad) or '(empty)'}; valid: {', '.join(valid)}"
+            )
         kw["sections"] = chosen
     try:
         cfg = study.StudyConfig.quick(**kw) if args.quick else study.StudyConfig(**kw)
@@ -251,20 +342,28 @@ def _print_summary(r: dict) -> None:
             red = next((v for k, v in s.items() if k.startswith("reduction_vs_")), None)
             txt = f"{agent} {1000 * s['radial']['mean_m']:.1f} mm"
             if red is not None:
-                txt += (f" ({100 * red['reduction']:+.0f} % [{100 * red['ci95'][0]:.0f}, "
-                        f"{100 * red['ci95'][1]:.0f}])")
+                txt += (
+                    f" ({100 * red['reduction']:+.0f} % [{100 * red['ci95'][0]:.0f}, "
+                    f"{100 * red['ci95'][1]:.0f}])"
+                )
             parts.append(txt)
         print(f"{task}: " + "; ".join(parts))
     if "rank" in r:
         s = r["rank"]["singular_values"]
-        print(f"rank: singular values {', '.join(f'{x:.3g}' for x in s[:5])} ... -> rank "
-              f"{r['rank']['rank']}")
+        print(
+            f"rank: singular values {', '.join(f'{x:.3g}' for x in s[:5])} ... -> rank "
+            f"{r['rank']['rank']}"
+        )
     if "onboard" in r:
         o = r["onboard"]
-        print(f"onboard: {o['us_per_step']['spherical']:.1f} us/step (Python), "
-              f"{o['flops_per_step']['spherical']['arithmetic']} flops, "
-              f"{o['state_bytes']['spherical']} bytes of state")
+        print(
+            f"onboard: {o['us_per_step']['spherical']:.1f} us/step (Python), "
+            f"{o['flops_per_step']['spherical']['arithmetic']} flops, "
+            f"{o['state_bytes']['spherical']} bytes of state"
+        )
     if r.get("real"):
         s = r["real"]["summary"]
-        print("real data: end-point error " + ", ".join(
-            f"{k} {1000 * v:.2f} mm" for k, v in s["end_xy_mean_m"].items()))
+        print(
+            "real data: end-point error "
+            + ", ".join(f"{k} {1000 * v:.2f} mm" for k, v in s["end_xy_mean_m"].items())
+        )

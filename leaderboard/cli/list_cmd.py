@@ -20,9 +20,15 @@ def catalogue() -> dict:
     tasks = []
     for domain, name in suite.ALL_TASKS:
         w_max, _ = crazyflie.TASKS[name]
-        tasks.append({"domain": domain, "task": name, "version": crazyflie.task_version(name),
-                      "w_max_per_s": w_max,
-                      "benchmarking": (domain, name) in suite.BENCHMARKING})
+        tasks.append(
+            {
+                "domain": domain,
+                "task": name,
+                "version": crazyflie.task_version(name),
+                "w_max_per_s": w_max,
+                "benchmarking": (domain, name) in suite.BENCHMARKING,
+            }
+        )
     agents = [{"agent": n, "description": s.description} for n, s in baselines.AGENTS.items()]
     return {"tasks": tasks, "agents": agents, "parameter_sets": params.available()}
 
@@ -34,9 +40,20 @@ def run(args) -> int:
     if args.json:
         print(json.dumps(cat, indent=2, sort_keys=True))
         return 0
-    print(table([[t["task"], t["version"], f"{t['w_max_per_s']:.1f}",
-                  "yes" if t["benchmarking"] else "no"] for t in cat["tasks"]],
-                ["task", "version", "w_max (1/s)", "benchmark"]))
+    print(
+        table(
+            [
+                [
+                    t["task"],
+                    t["version"],
+                    f"{t['w_max_per_s']:.1f}",
+                    "yes" if t["benchmarking"] else "no",
+                ]
+                for t in cat["tasks"]
+            ],
+            ["task", "version", "w_max (1/s)", "benchmark"],
+        )
+    )
     print()
     print(table([[a["agent"], a["description"]] for a in cat["agents"]], ["agent", "description"]))
     print()

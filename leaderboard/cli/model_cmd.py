@@ -24,7 +24,9 @@ def run(args) -> int:
         print("note: loading it needs the crazyland.quadrotor plugin (import suite first)")
     else:
         print(f"{p.name} v{p.version} ({p.source}): {p.description}")
-        print(f"  mass {p.mass_kg} kg, hover {p.hover_rotor_speed_rad_s:.1f} rad/s, "
-              f"max {p.max_rotor_speed_rad_s:.1f} rad/s, motor tau {p.motor_tau_s} s")
+        print(
+            f"  mass {p.mass_kg} kg, hover {p.hover_rotor_speed_rad_s:.1f} rad/s, "
+            f"max {p.max_rotor_speed_rad_s:.1f} rad/s, motor tau {p.motor_tau_s} s"
+        )
         print(f"  effects: {', '.join(sorted(p.effects))}")
     return 0

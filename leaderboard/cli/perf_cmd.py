@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 NAME = "perf"
-HELP = ("measure in one run: bare MuJoCo steps/s, full-physics steps/s and their ratio, the "
-        "DSLPID landing loop through the environment, and the DSLPID hover accuracy")
+HELP = (
+    "measure in one run: bare MuJoCo steps/s, full-physics steps/s and their ratio, the "
+    "DSLPID landing loop through the environment, and the DSLPID hover accuracy"
+)
 
 
 def add_arguments(p) -> None:
@@ -12,18 +14,34 @@ def add_arguments(p) -> None:
 
     p.add_argument("--json", metavar="OUT", help="write the measurements as JSON")
     p.add_argument("--params", default="cf2x_pybullet", help="parameter set (default nominal)")
-    p.add_argument("--steps", type=positive_int, default=100_000,
-                   help="physics steps per timed run (default 100000)")
-    p.add_argument("--repeats", type=positive_int, default=5,
-                   help="timed runs per measurement, the median is reported (default 5)")
+    p.add_argument(
+        "--steps",
+        type=positive_int,
+        default=100_000,
+        help="physics steps per timed run (default 100000)",
+    )
+    p.add_argument(
+        "--repeats",
+        type=positive_int,
+        default=5,
+        help="timed runs per measurement, the median is reported (default 5)",
+    )
     p.add_argument("--quick", action="store_true", help="short runs (for a smoke test)")
-    p.add_argument("--batch-worlds", type=positive_int, default=1024,
-                   help="worlds of the batched-physics measurement (default 1024)")
-    p.add_argument("--threads", type=positive_int, default=2,
-                   help="threads of mujoco.batch (default 2)")
-    p.add_argument("--scaling", action="store_true",
-                   help="instead: throughput against batched worlds (1 to 4096) and workers, "
-                        "as JSON (--json) and an SVG plot (--plot)")
+    p.add_argument(
+        "--batch-worlds",
+        type=positive_int,
+        default=1024,
+        help="worlds of the batched-physics measurement (default 1024)",
+    )
+    p.add_argument(
+        "--threads", type=positive_int, default=2, help="threads of mujoco.batch (default 2)"
+    )
+    p.add_argument(
+        "--scaling",
+        action="store_true",
+        help="instead: throughput against batched worlds (1 to 4096) and workers, "
+        "as JSON (--json) and an SVG plot (--plot)",
+    )
     p.add_argument("--plot", metavar="SVG", help="with --scaling: write the plot here")
 
 
@@ -35,16 +53,36 @@ def run(args) -> int:
 
     if args.scaling:
         worlds = (1, 4, 16) if args.quick else (1, 4, 16, 64, 256, 1024, 4096)
-        r = perf.scaling(worlds=worlds, workers=(1, 2), nthread=args.threads,
-                         worker_episodes=8 if args.quick else 400,
-                         p=params_lib.load(args.params))
-        rows = [[str(x["worlds"]), f"{x['control_steps_per_s']:,.0f}",
-                 f"{x['episodes_per_s']:.1f}", f"{x['batch_full_steps_per_s']:,.0f}"]
-                for x in r["by_worlds"]]
+        r = perf.scaling(
+            worlds=worlds,
+            workers=(1, 2),
+            nthread=args.threads,
+            worker_episodes=8 if args.quick else 400,
+            p=params_lib.load(args.params),
+        )
+        rows = [
+            [
+                str(x["worlds"]),
+                f"{x['control_steps_per_s']:,.0f}",
+                f"{x['episodes_per_s']:.1f}",
+                f"{x['batch_full_steps_per_s']:,.0f}",
+            ]
+            for x in r["by_worlds"]
+        ]
         print(table(rows, ["worlds", "control steps/s", "episodes/s", "physics substeps/s"]))
-        print(table([[str(x["workers"]), f"{x['control_steps_per_s']:,.0f}",
-                      f"{x['episodes_per_s']:.1f}"] for x in r["by_workers"]],
-                    ["workers", "control steps/s", "episodes/s"]))
+        print(
+            table(
+                [
+                    [
+                        str(x["workers"]),
+                        f"{x['control_steps_per_s']:,.0f}",
+                        f"{x['episodes_per_s']:.1f}",
+                    ]
+                    for x in r["by_workers"]
+                ],
+                ["workers", "control steps/s", "episodes/s"],
+            )
+        )
         if args.json:
             write_json(args.json, r)
             print(f"wrote {args.json}")
@@ -55,8 +93,14 @@ def run(args) -> int:
     steps, repeats, episodes, worlds = args.steps, args.repeats, 10, args.batch_worlds
     if args.quick:
         steps, repeats, episodes, worlds = 10_000, 1, 2, min(worlds, 64)
-    r = perf.run(args.params, steps=steps, repeats=repeats, env_episodes=episodes,
-                 batch_worlds=worlds, batch_threads=args.threads)
+    r = perf.run(
+        args.params,
+        steps=steps,
+        repeats=repeats,
+        env_episodes=episodes,
+        batch_worlds=worlds,
+        batch_threads=args.threads,
+    )
     rows = [
         ["bare MuJoCo step loop", f"{r['bare_steps_per_s']:,.0f} steps/s"],
         ["full physics (C plugin)", f"{r['full_steps_per_s']:,.0f} steps/s"],
@@ -66,8 +110,10 @@ def run(args) -> int:
         ["real-time factor", f"{r['realtime_factor']:.0f}x"],
         ["hover RMS error after 3 s", f"{1000 * r['hover_rms_error_m']:.2f} mm"],
         ["hover thrust / weight", f"{r['hover_thrust_to_weight']:.4f}"],
-        [f"batch, {r['batch_worlds']} worlds, {r['batch_threads']} threads: bare",
-         f"{r['batch_bare_steps_per_s']:,.0f} steps/s"],
+        [
+            f"batch, {r['batch_worlds']} worlds, {r['batch_threads']} threads: bare",
+            f"{r['batch_bare_steps_per_s']:,.0f} steps/s",
+        ],
         ["batch: full physics", f"{r['batch_full_steps_per_s']:,.0f} steps/s"],
         ["batch: full / bare", f"{r['batch_full_to_bare']:.3f}"],
     ]

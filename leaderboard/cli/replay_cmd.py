@@ -20,13 +20,21 @@ def add_arguments(p) -> None:
     p.add_argument("--agent", required=True, help="agent name (crazyland list)")
     p.add_argument("--task", required=True, help="task name (crazyland list)")
     p.add_argument("--seed", type=nonneg_int, required=True, help="the episode's task seed")
-    p.add_argument("--airframe", type=nonneg_int, default=None,
-                   help="airframe of a drifting task (default: the task's)")
+    p.add_argument(
+        "--airframe",
+        type=nonneg_int,
+        default=None,
+        help="airframe of a drifting task (default: the task's)",
+    )
     p.add_argument("--checkpoint", default=None, help="policy checkpoint folder (learned agents)")
     p.add_argument("--correction", default=None, help="error-model JSON for the +corr agents")
     p.add_argument("-o", "--out", required=True, metavar="OUT.rrd", help="the replay file")
-    p.add_argument("--wind-every", type=nonneg_int, default=5,
-                   help="draw the wind grid every N control steps (default 5)")
+    p.add_argument(
+        "--wind-every",
+        type=nonneg_int,
+        default=5,
+        help="draw the wind grid every N control steps (default 5)",
+    )
     p.add_argument("--spawn", action="store_true", help="open the replay in the rerun viewer")
 
 
@@ -48,7 +56,8 @@ def run(args) -> int:
         raise suite.UnknownTaskError(f"unknown task {args.task!r}; valid: {', '.join(tasks)}")
     if args.agent not in baselines.AGENTS:
         raise baselines.UnknownAgentError(
-            f"unknown agent {args.agent!r}; valid: {', '.join(baselines.AGENTS)}")
+            f"unknown agent {args.agent!r}; valid: {', '.join(baselines.AGENTS)}"
+        )
     if args.wind_every < 1:
         raise CLIError("--wind-every: must be at least 1")
     out = Path(args.out)
@@ -64,18 +73,25 @@ def run(args) -> int:
     spec = AgentSpec(args.agent, checkpoint=args.checkpoint, correction=args.correction)
     env = make_environment(args.task, args.airframe)
     agent = baselines.make_agent(args.agent, agent_context(proto, spec, args.task, args.airframe))
-    title = (f"{args.agent} on {args.task} seed {args.seed}"
-             f"{'' if args.airframe is None else f' airframe {args.airframe}'}")
+    title = (
+        f"{args.agent} on {args.task} seed {args.seed}"
+        f"{'' if args.airframe is None else f' airframe {args.airframe}'}"
+    )
     rec = record_episode(env, agent, args.seed, out, title, wind_every=args.wind_every)
     err = rec["radial_error_m"]
-    print(f"{title}: {rec['outcome']}, radial error "
-          f"{'-' if err is None else f'{1000 * err:.1f} mm'}, {rec['steps']} steps; wrote {out}")
+    print(
+        f"{title}: {rec['outcome']}, radial error "
+        f"{'-' if err is None else f'{1000 * err:.1f} mm'}, {rec['steps']} steps; wrote {out}"
+    )
     if args.spawn:
-        viewer = shutil.which("rerun") or shutil.which("rerun", path=os.path.dirname(
-            sys.executable))
+        viewer = shutil.which("rerun") or shutil.which(
+            "rerun", path=os.path.dirname(sys.executable)
+        )
         if viewer is None:
-            raise CLIError("--spawn: no rerun viewer found (the rerun-sdk package installs "
-                           f"`rerun`); open {out} with it yourself")
+            raise CLIError(
+                "--spawn: no rerun viewer found (the rerun-sdk package installs "
+                f"`rerun`); open {out} with it yourself"
+            )
         subprocess.Popen([viewer, str(out)], start_new_session=True)  # noqa: S603
         print(f"opened {out} in {viewer}")
     return 0

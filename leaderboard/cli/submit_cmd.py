@@ -20,23 +20,46 @@ def add_arguments(p) -> None:
     from leaderboard.cli.common import add_backend_arguments, nonneg_int
 
     p.add_argument("file", nargs="?", help="a results JSON (crazyland-results-v1)")
-    p.add_argument("--policy", metavar="DIR",
-                   help="a policy folder (safetensors + manifest.json) to evaluate here")
+    p.add_argument(
+        "--policy",
+        metavar="DIR",
+        help="a policy folder (safetensors + manifest.json) to evaluate here",
+    )
     p.add_argument("--name", help="the entry's agent name (with --policy)")
     p.add_argument("--description", help="the entry's description (with --policy)")
-    p.add_argument("--agent", default="sac",
-                   help="registered agent that loads the policy (with --policy; default sac)")
-    p.add_argument("--leaderboard", default=None,
-                   help="leaderboard folder (default: the project's leaderboard/)")
-    p.add_argument("--protocol", default=None,
-                   help="protocol name or JSON path (default: the current, crazyland-v1)")
+    p.add_argument(
+        "--agent",
+        default="sac",
+        help="registered agent that loads the policy (with --policy; default sac)",
+    )
+    p.add_argument(
+        "--leaderboard",
+        default=None,
+        help="leaderboard folder (default: the project's leaderboard/)",
+    )
+    p.add_argument(
+        "--protocol",
+        default=None,
+        help="protocol name or JSON path (default: the current, crazyland-v1)",
+    )
     p.add_argument("--replace", action="store_true", help="replace an entry of the same name")
-    p.add_argument("--sample-per-task", type=nonneg_int, default=None,
-                   help="episodes re-run per task (default: the protocol's)")
-    p.add_argument("--verify-seed", type=nonneg_int, default=None,
-                   help="seed of the re-run sample (default: unpredictable)")
-    add_backend_arguments(p, "vector", " for --policy (the re-run of a results file's "
-                                         "sample always uses one environment)")
+    p.add_argument(
+        "--sample-per-task",
+        type=nonneg_int,
+        default=None,
+        help="episodes re-run per task (default: the protocol's)",
+    )
+    p.add_argument(
+        "--verify-seed",
+        type=nonneg_int,
+        default=None,
+        help="seed of the re-run sample (default: unpredictable)",
+    )
+    add_backend_arguments(
+        p,
+        "vector",
+        " for --policy (the re-run of a results file's sample always uses one environment)",
+    )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
@@ -60,20 +83,38 @@ def run(args) -> int:
     board = Board(args.leaderboard or DEFAULT_ROOT, proto)
     try:
         if args.file:
-            per = proto.verification["sample_per_task"] if args.sample_per_task is None \
+            per = (
+                proto.verification["sample_per_task"]
+                if args.sample_per_task is None
                 else args.sample_per_task
-            bar = Progress(per * len(proto.task_names), f"re-running a sample of {args.file}",
-                           enabled=not args.quiet)
-            acc = submit_results(args.file, board, replace=args.replace,
-                                 per_task=args.sample_per_task, seed=args.verify_seed,
-                                 on_chunk=lambda c, recs: bar.update(len(recs), note=c.task))
+            )
+            bar = Progress(
+                per * len(proto.task_names),
+                f"re-running a sample of {args.file}",
+                enabled=not args.quiet,
+            )
+            acc = submit_results(
+                args.file,
+                board,
+                replace=args.replace,
+                per_task=args.sample_per_task,
+                seed=args.verify_seed,
+                on_chunk=lambda c, recs: bar.update(len(recs), note=c.task),
+            )
         else:
-            bar = Progress(len(proto.all_episodes()), f"evaluating {args.name}",
-                           enabled=not args.quiet)
-            acc = submit_policy(args.policy, board, args.name, agent=args.agent,
-                                description=args.description, replace=args.replace,
-                                **spread,
-                                on_chunk=lambda c, recs: bar.update(len(recs), note=c.task))
+            bar = Progress(
+                len(proto.all_episodes()), f"evaluating {args.name}", enabled=not args.quiet
+            )
+            acc = submit_policy(
+                args.policy,
+                board,
+                args.name,
+                agent=args.agent,
+                description=args.description,
+                replace=args.replace,
+                **spread,
+                on_chunk=lambda c, recs: bar.update(len(recs), note=c.task),
+            )
         bar.close()
     except SubmissionRejected as e:
         raise CLIError(f"rejected: {e}") from None
@@ -81,6 +122,8 @@ def run(args) -> int:
         raise CLIError(f"not written: {e}") from None
     n = acc.verification.get("episodes_rerun", 0)
     how = f"{n} episodes run here" if n else acc.verification.get("why", "")
-    print(f"accepted {acc.name} as {acc.status} ({how}); wrote {acc.path} and rebuilt "
-          f"{board.root / 'README.md'}, {board.root / 'index.html'}")
+    print(
+        f"accepted {acc.name} as {acc.status} ({how}); wrote {acc.path} and rebuilt "
+        f"{board.root / 'README.md'}, {board.root / 'index.html'}"
+    )
     return 0

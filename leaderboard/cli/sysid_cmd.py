@@ -4,8 +4,10 @@ the model lacks, add it to a new parameter set, report the held-out error before
 from __future__ import annotations
 
 NAME = "sysid"
-HELP = ("identify the model from flight logs: fit, rank candidate effects on held-out "
-        "flights, add the best to a new parameter set, report the error before and after")
+HELP = (
+    "identify the model from flight logs: fit, rank candidate effects on held-out "
+    "flights, add the best to a new parameter set, report the error before and after"
+)
 
 
 def _positive_float(text: str) -> float:
@@ -23,31 +25,59 @@ def _positive_float(text: str) -> float:
 def add_arguments(p) -> None:
     from leaderboard.cli.common import int_at_least, nonneg_int
 
-    p.add_argument("logs", nargs="+", metavar="LOGS",
-                   help="flight logs (.parquet/.csv, canonical or NanoBench) or folders of them")
-    p.add_argument("--params", default="cf2x_pybullet",
-                   help="parameter set under test: name or .toml path (default cf2x_pybullet)")
-    p.add_argument("--report", metavar="DIR", default=None,
-                   help="write report.md, sysid.json and plots here")
+    p.add_argument(
+        "logs",
+        nargs="+",
+        metavar="LOGS",
+        help="flight logs (.parquet/.csv, canonical or NanoBench) or folders of them",
+    )
+    p.add_argument(
+        "--params",
+        default="cf2x_pybullet",
+        help="parameter set under test: name or .toml path (default cf2x_pybullet)",
+    )
+    p.add_argument(
+        "--report", metavar="DIR", default=None, help="write report.md, sysid.json and plots here"
+    )
     p.add_argument("--json", metavar="OUT", default=None, help="write the result JSON here")
-    p.add_argument("--params-out", metavar="PATH", default=None,
-                   help="where to write the new parameter set (.toml named after it; default "
-                        "DIR/<params>-fitted.toml with --report, else none)")
-    p.add_argument("--name", default=None,
-                   help="name of the new parameter set (default: the file name of --params-out)")
-    p.add_argument("--thrust-stand", metavar="DIR", default=None,
-                   help="Bitcraze thrust-stand CSVs: the declared motor map and kf for PWM logs")
-    p.add_argument("--folds", type=int_at_least(2), default=5,
-                   help="flight-wise folds (default 5)")
+    p.add_argument(
+        "--params-out",
+        metavar="PATH",
+        default=None,
+        help="where to write the new parameter set (.toml named after it; default "
+        "DIR/<params>-fitted.toml with --report, else none)",
+    )
+    p.add_argument(
+        "--name",
+        default=None,
+        help="name of the new parameter set (default: the file name of --params-out)",
+    )
+    p.add_argument(
+        "--thrust-stand",
+        metavar="DIR",
+        default=None,
+        help="Bitcraze thrust-stand CSVs: the declared motor map and kf for PWM logs",
+    )
+    p.add_argument("--folds", type=int_at_least(2), default=5, help="flight-wise folds (default 5)")
     p.add_argument("--seed", type=nonneg_int, default=0, help="folds and bootstrap (default 0)")
-    p.add_argument("--horizon", type=_positive_float, default=0.2,
-                   help="open-loop rollout horizon of the held-out error, s (default 0.2)")
-    p.add_argument("--window", type=_positive_float, default=0.05,
-                   help="residual window, s (default 0.05)")
-    p.add_argument("--max-effects", type=nonneg_int, default=3,
-                   help="most effects to add (default 3)")
-    p.add_argument("--bootstrap", type=int_at_least(10), default=200,
-                   help="bootstrap draws for the intervals (default 200)")
+    p.add_argument(
+        "--horizon",
+        type=_positive_float,
+        default=0.2,
+        help="open-loop rollout horizon of the held-out error, s (default 0.2)",
+    )
+    p.add_argument(
+        "--window", type=_positive_float, default=0.05, help="residual window, s (default 0.05)"
+    )
+    p.add_argument(
+        "--max-effects", type=nonneg_int, default=3, help="most effects to add (default 3)"
+    )
+    p.add_argument(
+        "--bootstrap",
+        type=int_at_least(10),
+        default=200,
+        help="bootstrap draws for the intervals (default 200)",
+    )
     p.add_argument("--quiet", action="store_true", help="no progress lines")
 
 
@@ -79,10 +109,18 @@ def run(args) -> int:
         if out_params.suffix != ".toml":
             raise CLIError(f"--params-out {out_params}: must be a .toml file")
         if args.name and out_params.stem != args.name:
-            raise CLIError(f"--params-out {out_params}: a parameter set's file must be named "
-                           f"after it ({args.name}.toml)")
-    cfg = SysidConfig(window_s=args.window, horizon_s=args.horizon, folds=args.folds,
-                      seed=args.seed, max_effects=args.max_effects, bootstrap=args.bootstrap)
+            raise CLIError(
+                f"--params-out {out_params}: a parameter set's file must be named "
+                f"after it ({args.name}.toml)"
+            )
+    cfg = SysidConfig(
+        window_s=args.window,
+        horizon_s=args.horizon,
+        folds=args.folds,
+        seed=args.seed,
+        max_effects=args.max_effects,
+        bootstrap=args.bootstrap,
+    )
 
     def say(msg):
         if not args.quiet:
@@ -92,30 +130,41 @@ def run(args) -> int:
         result = identify(logs, args.params, cfg, thrust_stand=stand, progress=say)
     except SysidError as e:
         raise CLIError(str(e)) from None
-    command = "crazyland sysid " + " ".join(sys.argv[2:]) if len(sys.argv) > 2 else \
-        "crazyland sysid"
+    command = (
+        "crazyland sysid " + " ".join(sys.argv[2:]) if len(sys.argv) > 2 else "crazyland sysid"
+    )
     result["params_out"] = None
     if out_params is not None and result["effects_added"]:
         result["params_out"] = paramset.write(result, out_params, args.name, command=command)
     result["run_time_s"] = time.perf_counter() - t0
     result["command"] = command
 
-    rows = [[r["name"], f"{r['explained_fraction_heldout']:.4f}",
-             "yes" if r["expressible"] else "no"] for r in result["rounds"][0]["ranking"]]
+    rows = [
+        [r["name"], f"{r['explained_fraction_heldout']:.4f}", "yes" if r["expressible"] else "no"]
+        for r in result["rounds"][0]["ranking"]
+    ]
     print(table(rows, ["candidate (round 1)", "explained (held-out)", "expressible"]))
     for eff in result["effects_added"]:
-        print(f"added {eff['name']}: " + ", ".join(
-            f"{k} = {v:.5g} [{eff['params_ci'][k][0]:.5g}, {eff['params_ci'][k][1]:.5g}]"
-            for k, v in eff["params"].items()))
+        print(
+            f"added {eff['name']}: "
+            + ", ".join(
+                f"{k} = {v:.5g} [{eff['params_ci'][k][0]:.5g}, {eff['params_ci'][k][1]:.5g}]"
+                for k, v in eff["params"].items()
+            )
+        )
     if not result["effects_added"]:
         print("added nothing")
     ratio = result["heldout_error_ratio"]
-    print(f"held-out {result['heldout_metric']['name']}: before "
-          f"{1000 * result['heldout_error_before']:.2f} mm, after "
-          f"{1000 * result['heldout_error_after']:.2f} mm"
-          + (f" (ratio {ratio:.3f})" if ratio is not None else ""))
-    print(f"excluded samples: {result['excluded_samples']['count']} "
-          f"({', '.join(f'{k} {v}' for k, v in result['excluded_samples']['reasons'].items())})")
+    print(
+        f"held-out {result['heldout_metric']['name']}: before "
+        f"{1000 * result['heldout_error_before']:.2f} mm, after "
+        f"{1000 * result['heldout_error_after']:.2f} mm"
+        + (f" (ratio {ratio:.3f})" if ratio is not None else "")
+    )
+    print(
+        f"excluded samples: {result['excluded_samples']['count']} "
+        f"({', '.join(f'{k} {v}' for k, v in result['excluded_samples']['reasons'].items())})"
+    )
     if result["params_out"]:
         print(f"wrote parameter set {result['params_out']}")
     if args.report:

@@ -12,23 +12,48 @@ def add_arguments(p) -> None:
     from leaderboard.cli.common import nonneg_int, positive_int
 
     p.add_argument("algorithm", choices=ALGORITHMS, help="what to train")
-    p.add_argument("--config", default=None,
-                   help="TOML merged over baselines/sac/config.toml (only the keys it sets)")
+    p.add_argument(
+        "--config",
+        default=None,
+        help="TOML merged over baselines/sac/config.toml (only the keys it sets)",
+    )
     budget = p.add_mutually_exclusive_group()
-    budget.add_argument("--episodes", type=positive_int, default=None,
-                        help="stop after this many training episodes (default: the config's)")
-    budget.add_argument("--frames", type=positive_int, default=None,
-                        help="stop after this many environment steps (frames)")
+    budget.add_argument(
+        "--episodes",
+        type=positive_int,
+        default=None,
+        help="stop after this many training episodes (default: the config's)",
+    )
+    budget.add_argument(
+        "--frames",
+        type=positive_int,
+        default=None,
+        help="stop after this many environment steps (frames)",
+    )
     p.add_argument("--seed", type=nonneg_int, default=0, help="training seed (default 0)")
-    p.add_argument("--threads", type=positive_int, default=None,
-                   help="torch CPU threads (default: torch's)")
-    p.add_argument("--envs", type=positive_int, default=None,
-                   help="training environments (collector.envs; >1: batched worlds in one "
-                        "torchrl env, or with --env-kind parallel a torchrl ParallelEnv)")
-    p.add_argument("--env-kind", choices=["batched", "parallel"], default=None,
-                   help="collector.env_kind (default: the config's, batched)")
-    p.add_argument("-o", "--out", required=True, metavar="RUN_DIR",
-                   help="run folder: config, metrics.csv, eval.csv, checkpoints, best/, final/")
+    p.add_argument(
+        "--threads", type=positive_int, default=None, help="torch CPU threads (default: torch's)"
+    )
+    p.add_argument(
+        "--envs",
+        type=positive_int,
+        default=None,
+        help="training environments (collector.envs; >1: batched worlds in one "
+        "torchrl env, or with --env-kind parallel a torchrl ParallelEnv)",
+    )
+    p.add_argument(
+        "--env-kind",
+        choices=["batched", "parallel"],
+        default=None,
+        help="collector.env_kind (default: the config's, batched)",
+    )
+    p.add_argument(
+        "-o",
+        "--out",
+        required=True,
+        metavar="RUN_DIR",
+        help="run folder: config, metrics.csv, eval.csv, checkpoints, best/, final/",
+    )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
@@ -56,17 +81,28 @@ def run(args) -> int:
         raise CLIError(str(e)) from None
     command = "crazyland " + " ".join(shlex.quote(a) for a in _argv(args))
     try:
-        summary = sac.train(cfg, args.out, episodes=args.episodes, frames=args.frames,
-                            seed=args.seed, command=command, progress=not args.quiet,
-                            threads=args.threads)
+        summary = sac.train(
+            cfg,
+            args.out,
+            episodes=args.episodes,
+            frames=args.frames,
+            seed=args.seed,
+            command=command,
+            progress=not args.quiet,
+            threads=args.threads,
+        )
     except (utils.ConfigError, sac.RunFolderError, checkpoint.CheckpointError) as e:
         raise CLIError(str(e)) from None
-    print(f"trained {summary['episodes']} episodes, {summary['frames']} frames, "
-          f"{summary['updates']} updates in {summary['wall_s']:.0f} s wall "
-          f"({summary['cpu_s']:.0f} s CPU)")
+    print(
+        f"trained {summary['episodes']} episodes, {summary['frames']} frames, "
+        f"{summary['updates']} updates in {summary['wall_s']:.0f} s wall "
+        f"({summary['cpu_s']:.0f} s CPU)"
+    )
     for r in summary["last_eval"]:
-        print(f"  eval {r['task']}: radial error {1000 * float(r['radial_error_mean_m']):.1f} mm, "
-              f"{100 * float(r['success_rate']):.0f} % landed ({r['episodes']} seeds)")
+        print(
+            f"  eval {r['task']}: radial error {1000 * float(r['radial_error_mean_m']):.1f} mm, "
+            f"{100 * float(r['success_rate']):.0f} % landed ({r['episodes']} seeds)"
+        )
     print(f"wrote {args.out} (best policy: {args.out}/best, last: {args.out}/final)")
     return 0
 

@@ -43,8 +43,7 @@ def _pct(x) -> str:
 
 
 def ranked(entries: list[dict]) -> list[dict]:
-    return sorted(entries, key=lambda d: (d["aggregate"]["iqm_radial_error_m"],
-                                          d["agent"]["name"]))
+    return sorted(entries, key=lambda d: (d["aggregate"]["iqm_radial_error_m"], d["agent"]["name"]))
 
 
 def _status(doc: dict) -> str:
@@ -70,10 +69,14 @@ def improvement_matrix(protocol: Protocol, entries: list[dict]) -> dict:
     out = {}
     names = [d["agent"]["name"] for d in entries]
     for i, a in enumerate(names):
-        for c in names[i + 1:]:
+        for c in names[i + 1 :]:
             p, (lo, hi) = stats.probability_of_improvement(
-                scores[a], scores[c], int(b["aggregate_resamples"]), int(b["seed"]),
-                float(b["level"]))
+                scores[a],
+                scores[c],
+                int(b["aggregate_resamples"]),
+                int(b["seed"]),
+                float(b["level"]),
+            )
             out[(a, c)] = (p, (lo, hi))
             out[(c, a)] = (1 - p, (1 - hi, 1 - lo))
     return out
@@ -92,8 +95,10 @@ def _partial_note(entries: list[dict]) -> str:
         return ""
     quick = any(d["quick"] for d in entries)
     kind = "--quick run" if quick else "partial run"
-    return (f"This is a {kind} ({', '.join(partial)}): fewer episodes or tasks than the protocol; "
-            "not leaderboard results.")
+    return (
+        f"This is a {kind} ({', '.join(partial)}): fewer episodes or tasks than the protocol; "
+        "not leaderboard results."
+    )
 
 
 # ---------------------------------------------------------------- README.md
@@ -102,17 +107,22 @@ def readme(protocol: Protocol, entries: list[dict], excluded: list[tuple[str, st
     ref = _reference(entries)
     poi = improvement_matrix(protocol, entries) if len(entries) > 1 else {}
     tasks = [t for t in protocol.task_names if any(t in d["summaries"] for d in entries)]
-    lines = [f"# crazyland leaderboard: protocol {protocol.name}", "",
-             "Generated from `results/*.json` by `crazyland bench` and `crazyland submit`; do not "
-             "edit by hand. `index.html` beside this file has the same tables and the plots.", "",
-             f"Protocol `{protocol.name}` (`protocol/{protocol.name}.json`, sha256 "
-             f"`{protocol.sha256[:12]}`): {len(protocol.task_names)} tasks x "
-             f"{protocol.episodes_per_task} episodes, drift tasks on "
-             f"{len(protocol.airframes)} airframes, calibration budget "
-             f"{protocol.calibration_flights} measured landings per airframe. Errors are radial "
-             "landing errors (true position at touchdown, xy distance to the pad centre) in mm; "
-             "[brackets]: bootstrap 95 % intervals. IQM: interquartile mean over every episode of "
-             "every task (rliable), lower is better.", ""]
+    lines = [
+        f"# crazyland leaderboard: protocol {protocol.name}",
+        "",
+        "Generated from `results/*.json` by `crazyland bench` and `crazyland submit`; do not "
+        "edit by hand. `index.html` beside this file has the same tables and the plots.",
+        "",
+        f"Protocol `{protocol.name}` (`protocol/{protocol.name}.json`, sha256 "
+        f"`{protocol.sha256[:12]}`): {len(protocol.task_names)} tasks x "
+        f"{protocol.episodes_per_task} episodes, drift tasks on "
+        f"{len(protocol.airframes)} airframes, calibration budget "
+        f"{protocol.calibration_flights} measured landings per airframe. Errors are radial "
+        "landing errors (true position at touchdown, xy distance to the pad centre) in mm; "
+        "[brackets]: bootstrap 95 % intervals. IQM: interquartile mean over every episode of "
+        "every task (rliable), lower is better.",
+        "",
+    ]
     note = _partial_note(entries)
     if note:
         lines += [f"> **{note}**", ""]
@@ -125,9 +135,14 @@ def readme(protocol: Protocol, entries: list[dict], excluded: list[tuple[str, st
         lines += ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
         for k, d in enumerate(entries, 1):
             a = d["aggregate"]
-            row = [str(k), f"`{d['agent']['name']}`", _status(d),
-                   f"{_mm(a['iqm_radial_error_m'])} {_ci_mm(a['iqm_radial_error_ci95_m'])}",
-                   _mm(a["mean_radial_error_m"]), _pct(a["success_rate"])]
+            row = [
+                str(k),
+                f"`{d['agent']['name']}`",
+                _status(d),
+                f"{_mm(a['iqm_radial_error_m'])} {_ci_mm(a['iqm_radial_error_ci95_m'])}",
+                _mm(a["mean_radial_error_m"]),
+                _pct(a["success_rate"]),
+            ]
             if ref:
                 name = d["agent"]["name"]
                 if name == ref:
@@ -138,31 +153,45 @@ def readme(protocol: Protocol, entries: list[dict], excluded: list[tuple[str, st
             lines.append("| " + " | ".join(row) + " |")
         lines += ["", "## Mean radial error per task (mm)", ""]
         names = [d["agent"]["name"] for d in entries]
-        lines += ["| task | w_max (1/s) | drift | " + " | ".join(f"`{n}`" for n in names) + " |",
-                  "|" + "---|" * (3 + len(names))]
+        lines += [
+            "| task | w_max (1/s) | drift | " + " | ".join(f"`{n}`" for n in names) + " |",
+            "|" + "---|" * (3 + len(names)),
+        ]
         for t in tasks:
             spec = protocol.task(t)
             cells = []
             for d in entries:
                 s = d["summaries"].get(t)
-                cells.append("-" if s is None else f"{_mm(s['radial_error_mean_m'])} "
-                             f"{_ci_mm(s['radial_error_mean_ci95_m'])}")
-            lines.append(f"| `{t}` | {spec.w_max_per_s:g} | {'yes' if spec.drift else 'no'} | "
-                         + " | ".join(cells) + " |")
+                cells.append(
+                    "-"
+                    if s is None
+                    else f"{_mm(s['radial_error_mean_m'])} {_ci_mm(s['radial_error_mean_ci95_m'])}"
+                )
+            lines.append(
+                f"| `{t}` | {spec.w_max_per_s:g} | {'yes' if spec.drift else 'no'} | "
+                + " | ".join(cells)
+                + " |"
+            )
         lines += ["", "## Success rate per task", ""]
-        lines += ["| task | " + " | ".join(f"`{n}`" for n in names) + " |",
-                  "|" + "---|" * (1 + len(names))]
+        lines += [
+            "| task | " + " | ".join(f"`{n}`" for n in names) + " |",
+            "|" + "---|" * (1 + len(names)),
+        ]
         for t in tasks:
-            cells = [("-" if d["summaries"].get(t) is None else
-                      _pct(d["summaries"][t]["success_rate"])) for d in entries]
+            cells = [
+                ("-" if d["summaries"].get(t) is None else _pct(d["summaries"][t]["success_rate"]))
+                for d in entries
+            ]
             lines.append(f"| `{t}` | " + " | ".join(cells) + " |")
         lines += ["", "## Entries", ""]
         for d in entries:
             c = d["commit"]
-            lines.append(f"- `{d['agent']['name']}` ({d['agent']['source']}, {_status(d)}): "
-                         f"{d['agent']['description']} Commit `{c['sha'][:10]}`"
-                         f"{' (uncommitted changes)' if c.get('dirty') else ''}, "
-                         f"{d['machine'].get('cpus', '?')} CPUs.")
+            lines.append(
+                f"- `{d['agent']['name']}` ({d['agent']['source']}, {_status(d)}): "
+                f"{d['agent']['description']} Commit `{c['sha'][:10]}`"
+                f"{' (uncommitted changes)' if c.get('dirty') else ''}, "
+                f"{d['machine'].get('cpus', '?')} CPUs."
+            )
     if excluded:
         lines += ["", "## Not shown", ""]
         lines += [f"- `{name}`: {why}" for name, why in excluded]
@@ -185,9 +214,15 @@ def plot_error_vs_wind(protocol: Protocol, entries: list[dict]) -> str:
                 s = d["summaries"].get(t.task)
                 if s and s["radial_error_mean_ci95_m"][1] is not None:
                     hi = max(hi, 1000 * s["radial_error_mean_ci95_m"][1])
-        ax = svg.Axes(420, 280, (min(winds) - 0.15, max(winds) + 0.15), (0, max(hi * 1.1, 1.0)),
-                      title=("drifting airframe" if drift else "perfect estimate"),
-                      xlabel="wind intensity w_max (1/s)", ylabel="mean radial error (mm)")
+        ax = svg.Axes(
+            420,
+            280,
+            (min(winds) - 0.15, max(winds) + 0.15),
+            (0, max(hi * 1.1, 1.0)),
+            title=("drifting airframe" if drift else "perfect estimate"),
+            xlabel="wind intensity w_max (1/s)",
+            ylabel="mean radial error (mm)",
+        )
         ax.frame(xticks=winds)
         n = len(present)
         for k, d in enumerate(present):
@@ -201,14 +236,23 @@ def plot_error_vs_wind(protocol: Protocol, entries: list[dict]) -> str:
                 x = t.w_max_per_s + off
                 lo, up = s["radial_error_mean_ci95_m"]
                 ax.errorbar(x, 1000 * lo, 1000 * up, c)
-                ax.circle(x, 1000 * s["radial_error_mean_m"], 3.5, c,
-                          title=f"{d['agent']['name']} {t.task}: "
-                                f"{_mm(s['radial_error_mean_m'])} mm {_ci_mm([lo, up])}")
+                ax.circle(
+                    x,
+                    1000 * s["radial_error_mean_m"],
+                    3.5,
+                    c,
+                    title=f"{d['agent']['name']} {t.task}: "
+                    f"{_mm(s['radial_error_mean_m'])} mm {_ci_mm([lo, up])}",
+                )
                 xs.append(x)
                 ys.append(1000 * s["radial_error_mean_m"])
             ax.polyline(xs, ys, c, dash="" if not drift else "4 2")
-        panels.append(ax.svg("landing error against wind intensity"
-                             + (", drifting airframe" if drift else ", perfect estimate")))
+        panels.append(
+            ax.svg(
+                "landing error against wind intensity"
+                + (", drifting airframe" if drift else ", perfect estimate")
+            )
+        )
     return "".join(panels)
 
 
@@ -228,8 +272,17 @@ def plot_landings(protocol: Protocol, entries: list[dict]) -> str:
     r = min(1.2 * r, 2.6)
     out = []
     for d in entries:
-        ax = svg.Axes(340, 350, (-r, r), (-r, r), title=d["agent"]["name"], xlabel="x (m)",
-                      ylabel="y (m)", margin=(44, 10, 26, 34), equal=True)
+        ax = svg.Axes(
+            340,
+            350,
+            (-r, r),
+            (-r, r),
+            title=d["agent"]["name"],
+            xlabel="x (m)",
+            ylabel="y (m)",
+            margin=(44, 10, 26, 34),
+            equal=True,
+        )
         ax.frame()
         if r >= 0.2:  # Eq. 8's c: the reward's precision radius
             ax.data_circle(0, 0, 0.2, "#999", dash="3 2")
@@ -238,18 +291,22 @@ def plot_landings(protocol: Protocol, entries: list[dict]) -> str:
             if fp[0] is None or fp[1] is None:
                 continue
             c = wind_color[wmax[e["task"]]]
-            title = (f"{e['task']} seed {e['seed']}"
-                     f"{'' if e['airframe'] is None else ' airframe ' + str(e['airframe'])}: "
-                     f"{e['outcome']}, {_mm(e['radial_error_m'])} mm")
+            title = (
+                f"{e['task']} seed {e['seed']}"
+                f"{'' if e['airframe'] is None else ' airframe ' + str(e['airframe'])}: "
+                f"{e['outcome']}, {_mm(e['radial_error_m'])} mm"
+            )
             if drift[e["task"]]:
                 ax.circle(fp[0], fp[1], 2.4, "none", stroke=c, title=title)
             else:
                 ax.circle(fp[0], fp[1], 2.0, c, title=title, opacity=0.75)
-        ax.parts.append(f'<path d="M{ax.x(0) - 5:.1f},{ax.y(0):.1f}h10M{ax.x(0):.1f},'
-                        f'{ax.y(0) - 5:.1f}v10" stroke="#000"/>')
+        ax.parts.append(
+            f'<path d="M{ax.x(0) - 5:.1f},{ax.y(0):.1f}h10M{ax.x(0):.1f},'
+            f'{ax.y(0) - 5:.1f}v10" stroke="#000"/>'
+        )
         out.append(ax.svg(f"landing points of {d['agent']['name']} around the pad"))
     items = [(f"w_max {w:g}", wind_color[w]) for w in winds]
-    return f"<div>{svg.legend(items, 500)}</div><div class=\"plots\">{''.join(out)}</div>"
+    return f'<div>{svg.legend(items, 500)}</div><div class="plots">{"".join(out)}</div>'
 
 
 def plot_drift_matrix(protocol: Protocol, entries: list[dict]) -> str:
@@ -257,36 +314,51 @@ def plot_drift_matrix(protocol: Protocol, entries: list[dict]) -> str:
     winds = sorted({t.w_max_per_s for t in protocol.tasks})
     cell_w, cell_h, left, top = 64, 26, 150, 34
     by = {(t.drift, t.w_max_per_s): t.task for t in protocol.tasks}
-    values = [d["summaries"][t]["radial_error_mean_m"] for d in entries for t in d["summaries"]
-              if d["summaries"][t]["radial_error_mean_m"] is not None]
+    values = [
+        d["summaries"][t]["radial_error_mean_m"]
+        for d in entries
+        for t in d["summaries"]
+        if d["summaries"][t]["radial_error_mean_m"] is not None
+    ]
     lo, hi = (min(values), max(values)) if values else (0.0, 1.0)
     parts = []
     for j, w in enumerate(winds):
-        parts.append(f'<text x="{left + j * cell_w + cell_w / 2}" y="{top - 8}" '
-                     f'text-anchor="middle">w_max {w:g}</text>')
+        parts.append(
+            f'<text x="{left + j * cell_w + cell_w / 2}" y="{top - 8}" '
+            f'text-anchor="middle">w_max {w:g}</text>'
+        )
     row = 0
     drifts = sorted({t.drift for t in protocol.tasks})
     for d in entries:
         for drift in drifts:
             y = top + row * cell_h
             label = f"{d['agent']['name']} {'drift' if drift else 'no drift'}"
-            parts.append(f'<text x="{left - 6}" y="{y + 17}" text-anchor="end">'
-                         f'{escape(label)}</text>')
+            parts.append(
+                f'<text x="{left - 6}" y="{y + 17}" text-anchor="end">{escape(label)}</text>'
+            )
             for j, w in enumerate(winds):
                 task = by.get((drift, w))
                 s = d["summaries"].get(task) if task else None
                 v = s["radial_error_mean_m"] if s else None
-                parts.append(f'<rect class="cell" x="{left + j * cell_w}" y="{y}" '
-                             f'width="{cell_w - 2}" height="{cell_h - 2}" '
-                             f'fill="{svg.heat(v, lo, hi)}"><title>{escape(str(task))}: '
-                             f'{_mm(v)} mm</title></rect>')
-                parts.append(f'<text x="{left + j * cell_w + cell_w / 2 - 1}" y="{y + 17}" '
-                             f'text-anchor="middle">{_mm(v)}</text>')
+                parts.append(
+                    f'<rect class="cell" x="{left + j * cell_w}" y="{y}" '
+                    f'width="{cell_w - 2}" height="{cell_h - 2}" '
+                    f'fill="{svg.heat(v, lo, hi)}"><title>{escape(str(task))}: '
+                    f"{_mm(v)} mm</title></rect>"
+                )
+                parts.append(
+                    f'<text x="{left + j * cell_w + cell_w / 2 - 1}" y="{y + 17}" '
+                    f'text-anchor="middle">{_mm(v)}</text>'
+                )
             row += 1
         row += 0.3
     height = int(top + row * cell_h + 8)
-    return svg.svg(left + len(winds) * cell_w + 10, height, "".join(parts),
-                   "mean radial error (mm), drift against wind")
+    return svg.svg(
+        left + len(winds) * cell_w + 10,
+        height,
+        "".join(parts),
+        "mean radial error (mm), drift against wind",
+    )
 
 
 # ---------------------------------------------------------------- index.html
@@ -319,31 +391,41 @@ _SELFTEST = """
 
 def _table_html(head: list[str], rows: list[list[str]], table_id: str = "") -> str:
     idattr = f' id="{table_id}"' if table_id else ""
-    h = "".join(f'<th class="{"l" if i < 2 else ""}">{escape(c)}</th>'
-                for i, c in enumerate(head))
-    body = "".join("<tr>" + "".join(f'<td class="{"l" if i < 2 else ""}">{c}</td>'
-                                    for i, c in enumerate(r)) + "</tr>" for r in rows)
+    h = "".join(f'<th class="{"l" if i < 2 else ""}">{escape(c)}</th>' for i, c in enumerate(head))
+    body = "".join(
+        "<tr>"
+        + "".join(f'<td class="{"l" if i < 2 else ""}">{c}</td>' for i, c in enumerate(r))
+        + "</tr>"
+        for r in rows
+    )
     return f"<table{idattr}><thead><tr>{h}</tr></thead><tbody>{body}</tbody></table>"
 
 
-def html(protocol: Protocol, entries: list[dict], excluded: list[tuple[str, str]],
-         replays: dict[str, str] | None = None) -> str:
+def html(
+    protocol: Protocol,
+    entries: list[dict],
+    excluded: list[tuple[str, str]],
+    replays: dict[str, str] | None = None,
+) -> str:
     entries = ranked(entries)
     replays = replays or {}
     ref = _reference(entries)
     poi = improvement_matrix(protocol, entries) if len(entries) > 1 else {}
     names = [d["agent"]["name"] for d in entries]
     tasks = [t for t in protocol.task_names if any(t in d["summaries"] for d in entries)]
-    out = ["<!DOCTYPE html>", '<html lang="en"><head><meta charset="utf-8">',
-           f"<title>crazyland leaderboard: {escape(protocol.name)}</title>",
-           f"<style>{_CSS}</style><script>{_SELFTEST}</script></head><body>",
-           f"<h1>crazyland leaderboard <small>protocol {escape(protocol.name)}</small></h1>",
-           f'<p class="small">{escape(protocol.raw.get("description", ""))} Protocol file sha256 '
-           f"<code>{protocol.sha256[:12]}</code>. Radial landing error: xy distance of the true "
-           "position at touchdown from the pad centre, mm; [brackets]: bootstrap 95 % intervals. "
-           "IQM: interquartile mean over every episode of every task (rliable), lower is better. "
-           "P(better): probability that the agent lands closer than the reference on a random "
-           "episode of a random task.</p>"]
+    out = [
+        "<!DOCTYPE html>",
+        '<html lang="en"><head><meta charset="utf-8">',
+        f"<title>crazyland leaderboard: {escape(protocol.name)}</title>",
+        f"<style>{_CSS}</style><script>{_SELFTEST}</script></head><body>",
+        f"<h1>crazyland leaderboard <small>protocol {escape(protocol.name)}</small></h1>",
+        f'<p class="small">{escape(protocol.raw.get("description", ""))} Protocol file sha256 '
+        f"<code>{protocol.sha256[:12]}</code>. Radial landing error: xy distance of the true "
+        "position at touchdown from the pad centre, mm; [brackets]: bootstrap 95 % intervals. "
+        "IQM: interquartile mean over every episode of every task (rliable), lower is better. "
+        "P(better): probability that the agent lands closer than the reference on a random "
+        "episode of a random task.</p>",
+    ]
     note = _partial_note(entries)
     if note:
         out.append(f'<p class="note">{escape(note)}</p>')
@@ -357,11 +439,14 @@ def html(protocol: Protocol, entries: list[dict], excluded: list[tuple[str, str]
         a = d["aggregate"]
         st = _status(d)
         name = d["agent"]["name"]
-        row = [str(k), f'<span title="{escape(d["agent"]["description"])}">'
-                       f"{escape(name)}</span>",
-               f'<span class="{escape(st)}">{escape(st)}</span>',
-               f"{_mm(a['iqm_radial_error_m'])} {_ci_mm(a['iqm_radial_error_ci95_m'])}",
-               _mm(a["mean_radial_error_m"]), _pct(a["success_rate"])]
+        row = [
+            str(k),
+            f'<span title="{escape(d["agent"]["description"])}">{escape(name)}</span>',
+            f'<span class="{escape(st)}">{escape(st)}</span>',
+            f"{_mm(a['iqm_radial_error_m'])} {_ci_mm(a['iqm_radial_error_ci95_m'])}",
+            _mm(a["mean_radial_error_m"]),
+            _pct(a["success_rate"]),
+        ]
         if ref:
             if name == ref:
                 row.append("-")
@@ -372,52 +457,70 @@ def html(protocol: Protocol, entries: list[dict], excluded: list[tuple[str, str]
         row.append(f'<a href="{escape(rel)}">.rrd</a>' if rel else "-")
         rows.append(row)
     out.append(_table_html(head, rows, "ranking"))
-    out.append('<p class="small">Status: <b>verified</b> entries were run here (crazyland bench, '
-               "a policy evaluated by crazyland submit --policy, or a results file whose sampled "
-               "episodes reproduced when re-run); <b>self-reported</b> ones passed every check "
-               "but could not be re-run here. Replays: the protocol's replay episode of each "
-               "built-in agent, written by crazyland bench beside this page (not kept in git); "
-               "open one with <code>rerun replays/AGENT.rrd</code>, record any other episode "
-               "with <code>crazyland replay</code>.</p>")
+    out.append(
+        '<p class="small">Status: <b>verified</b> entries were run here (crazyland bench, '
+        "a policy evaluated by crazyland submit --policy, or a results file whose sampled "
+        "episodes reproduced when re-run); <b>self-reported</b> ones passed every check "
+        "but could not be re-run here. Replays: the protocol's replay episode of each "
+        "built-in agent, written by crazyland bench beside this page (not kept in git); "
+        "open one with <code>rerun replays/AGENT.rrd</code>, record any other episode "
+        "with <code>crazyland replay</code>.</p>"
+    )
     if entries:
-        out.append("<h2>Landing error against wind intensity</h2><div class=\"plots\">")
+        out.append('<h2>Landing error against wind intensity</h2><div class="plots">')
         out.append(svg.legend([(n, svg.color(i)) for i, n in enumerate(names)], 600))
-        out.append("</div><div class=\"plots\">" + plot_error_vs_wind(protocol, entries)
-                   + "</div>")
+        out.append('</div><div class="plots">' + plot_error_vs_wind(protocol, entries) + "</div>")
         out.append("<h2>Drift against wind: mean radial error (mm)</h2>")
         out.append('<div class="plots">' + plot_drift_matrix(protocol, entries) + "</div>")
-        out.append("<h2>Landing points around the pad</h2><p class=\"small\">Filled: perfect "
-                   "estimate; ring: drifting airframe; colour: wind intensity; dashed circle (when "
-                   "in range): 0.2 m, the reward's precision radius c; cross: the pad "
-                   "centre.</p>")
+        out.append(
+            '<h2>Landing points around the pad</h2><p class="small">Filled: perfect '
+            "estimate; ring: drifting airframe; colour: wind intensity; dashed circle (when "
+            "in range): 0.2 m, the reward's precision radius c; cross: the pad "
+            "centre.</p>"
+        )
         out.append(plot_landings(protocol, entries))
         out.append("<h2>Per task</h2>")
-        head = ["task", "agent", "mean (mm)", "median (mm)", "p90 (mm)", "success",
-                "landing time (s)", "touchdown (m/s)"]
+        head = [
+            "task",
+            "agent",
+            "mean (mm)",
+            "median (mm)",
+            "p90 (mm)",
+            "success",
+            "landing time (s)",
+            "touchdown (m/s)",
+        ]
         rows = []
         for t in tasks:
             for d in entries:
                 s = d["summaries"].get(t)
                 if s is None:
                     continue
-                rows.append([escape(t), escape(d["agent"]["name"]),
-                             f"{_mm(s['radial_error_mean_m'])} "
-                             f"{_ci_mm(s['radial_error_mean_ci95_m'])}",
-                             f"{_mm(s['radial_error_median_m'])} "
-                             f"{_ci_mm(s['radial_error_median_ci95_m'])}",
-                             f"{_mm(s['radial_error_p90_m'])} "
-                             f"{_ci_mm(s['radial_error_p90_ci95_m'])}",
-                             f"{_pct(s['success_rate'])} [{_pct(s['success_rate_ci95'][0])}, "
-                             f"{_pct(s['success_rate_ci95'][1])}]",
-                             "-" if s["landing_time_mean_s"] is None
-                             else f"{s['landing_time_mean_s']:.2f}",
-                             "-" if s["touchdown_speed_mean_m_s"] is None
-                             else f"{s['touchdown_speed_mean_m_s']:.2f}"])
+                rows.append(
+                    [
+                        escape(t),
+                        escape(d["agent"]["name"]),
+                        f"{_mm(s['radial_error_mean_m'])} {_ci_mm(s['radial_error_mean_ci95_m'])}",
+                        f"{_mm(s['radial_error_median_m'])} "
+                        f"{_ci_mm(s['radial_error_median_ci95_m'])}",
+                        f"{_mm(s['radial_error_p90_m'])} {_ci_mm(s['radial_error_p90_ci95_m'])}",
+                        f"{_pct(s['success_rate'])} [{_pct(s['success_rate_ci95'][0])}, "
+                        f"{_pct(s['success_rate_ci95'][1])}]",
+                        "-"
+                        if s["landing_time_mean_s"] is None
+                        else f"{s['landing_time_mean_s']:.2f}",
+                        "-"
+                        if s["touchdown_speed_mean_m_s"] is None
+                        else f"{s['touchdown_speed_mean_m_s']:.2f}",
+                    ]
+                )
         out.append(_table_html(head, rows, "per-task"))
         if len(entries) > 1:
-            out.append("<h2>Probability of improvement</h2><p class=\"small\">P(row lands "
-                       "closer than column), averaged over the shared tasks, with stratified "
-                       "bootstrap 95 % intervals.</p>")
+            out.append(
+                '<h2>Probability of improvement</h2><p class="small">P(row lands '
+                "closer than column), averaged over the shared tasks, with stratified "
+                "bootstrap 95 % intervals.</p>"
+            )
             rows = []
             for a in names:
                 cells = [escape(a)]
@@ -432,12 +535,14 @@ def html(protocol: Protocol, entries: list[dict], excluded: list[tuple[str, str]
         out.append("<h2>Entries</h2><ul>")
         for d in entries:
             c = d["commit"]
-            out.append(f"<li><b>{escape(d['agent']['name'])}</b> ({escape(d['agent']['source'])},"
-                       f" {escape(_status(d))}): {escape(d['agent']['description'])} commit "
-                       f"<code>{escape(c['sha'][:10])}</code>"
-                       f"{' (uncommitted changes)' if c.get('dirty') else ''}, "
-                       f"{escape(str(d['machine'].get('cpus', '?')))} CPUs, "
-                       f"{len(d['episodes'])} episodes.</li>")
+            out.append(
+                f"<li><b>{escape(d['agent']['name'])}</b> ({escape(d['agent']['source'])},"
+                f" {escape(_status(d))}): {escape(d['agent']['description'])} commit "
+                f"<code>{escape(c['sha'][:10])}</code>"
+                f"{' (uncommitted changes)' if c.get('dirty') else ''}, "
+                f"{escape(str(d['machine'].get('cpus', '?')))} CPUs, "
+                f"{len(d['episodes'])} episodes.</li>"
+            )
         out.append("</ul>")
     else:
         out.append("<p>No results yet: run <code>crazyland bench</code>.</p>")

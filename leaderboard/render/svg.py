@@ -12,8 +12,18 @@ import math
 from html import escape
 
 #: Okabe-Ito colours (colour-blind safe), then a few more
-PALETTE = ("#0072B2", "#D55E00", "#009E73", "#CC79A7", "#E69F00", "#56B4E9", "#000000",
-           "#F0E442", "#999999", "#882255")
+PALETTE = (
+    "#0072B2",
+    "#D55E00",
+    "#009E73",
+    "#CC79A7",
+    "#E69F00",
+    "#56B4E9",
+    "#000000",
+    "#F0E442",
+    "#999999",
+    "#882255",
+)
 
 
 #: viridis, without its pale yellow end (legible on white)
@@ -55,8 +65,18 @@ def fmt(v: float) -> str:
 class Axes:
     """A plot frame of ``width`` x ``height`` pixels for data ranges ``xlim`` x ``ylim``."""
 
-    def __init__(self, width: int, height: int, xlim, ylim, title: str = "", xlabel: str = "",
-                 ylabel: str = "", margin=(48, 16, 30, 44), equal: bool = False):
+    def __init__(
+        self,
+        width: int,
+        height: int,
+        xlim,
+        ylim,
+        title: str = "",
+        xlabel: str = "",
+        ylabel: str = "",
+        margin=(48, 16, 30, 44),
+        equal: bool = False,
+    ):
         self.w, self.h = width, height
         self.ml, self.mr, self.mt, self.mb = margin
         self.xlim, self.ylim = (float(xlim[0]), float(xlim[1])), (float(ylim[0]), float(ylim[1]))
@@ -87,75 +107,109 @@ class Axes:
 
     def frame(self, xticks=None, yticks=None) -> None:
         p = self.parts
-        p.append(f'<rect x="{self.ml}" y="{self.mt}" width="{self.pw:.1f}" height="{self.ph:.1f}" '
-                 'fill="#fff" stroke="#888"/>')
+        p.append(
+            f'<rect x="{self.ml}" y="{self.mt}" width="{self.pw:.1f}" height="{self.ph:.1f}" '
+            'fill="#fff" stroke="#888"/>'
+        )
         for t in xticks if xticks is not None else nice_ticks(*self.xlim):
             if self.xlim[0] - 1e-12 <= t <= self.xlim[1] + 1e-12:
                 xx = self.x(t)
-                p.append(f'<line x1="{xx:.1f}" y1="{self.mt}" x2="{xx:.1f}" '
-                         f'y2="{self.mt + self.ph:.1f}" stroke="#eee"/>')
-                p.append(f'<text x="{xx:.1f}" y="{self.mt + self.ph + 14:.1f}" '
-                         f'text-anchor="middle">{fmt(t)}</text>')
+                p.append(
+                    f'<line x1="{xx:.1f}" y1="{self.mt}" x2="{xx:.1f}" '
+                    f'y2="{self.mt + self.ph:.1f}" stroke="#eee"/>'
+                )
+                p.append(
+                    f'<text x="{xx:.1f}" y="{self.mt + self.ph + 14:.1f}" '
+                    f'text-anchor="middle">{fmt(t)}</text>'
+                )
         for t in yticks if yticks is not None else nice_ticks(*self.ylim):
             if self.ylim[0] - 1e-12 <= t <= self.ylim[1] + 1e-12:
                 yy = self.y(t)
-                p.append(f'<line x1="{self.ml}" y1="{yy:.1f}" x2="{self.ml + self.pw:.1f}" '
-                         f'y2="{yy:.1f}" stroke="#eee"/>')
-                p.append(f'<text x="{self.ml - 4}" y="{yy + 4:.1f}" '
-                         f'text-anchor="end">{fmt(t)}</text>')
+                p.append(
+                    f'<line x1="{self.ml}" y1="{yy:.1f}" x2="{self.ml + self.pw:.1f}" '
+                    f'y2="{yy:.1f}" stroke="#eee"/>'
+                )
+                p.append(
+                    f'<text x="{self.ml - 4}" y="{yy + 4:.1f}" text-anchor="end">{fmt(t)}</text>'
+                )
         if self.title:
-            p.append(f'<text x="{self.ml + self.pw / 2:.1f}" y="{self.mt - 10}" '
-                     f'text-anchor="middle" font-weight="bold">{escape(self.title)}</text>')
+            p.append(
+                f'<text x="{self.ml + self.pw / 2:.1f}" y="{self.mt - 10}" '
+                f'text-anchor="middle" font-weight="bold">{escape(self.title)}</text>'
+            )
         if self.xlabel:
-            p.append(f'<text x="{self.ml + self.pw / 2:.1f}" y="{self.h - 4}" '
-                     f'text-anchor="middle">{escape(self.xlabel)}</text>')
+            p.append(
+                f'<text x="{self.ml + self.pw / 2:.1f}" y="{self.h - 4}" '
+                f'text-anchor="middle">{escape(self.xlabel)}</text>'
+            )
         if self.ylabel:
             cy = self.mt + self.ph / 2
-            p.append(f'<text x="12" y="{cy:.1f}" text-anchor="middle" '
-                     f'transform="rotate(-90 12 {cy:.1f})">{escape(self.ylabel)}</text>')
+            p.append(
+                f'<text x="12" y="{cy:.1f}" text-anchor="middle" '
+                f'transform="rotate(-90 12 {cy:.1f})">{escape(self.ylabel)}</text>'
+            )
 
     def polyline(self, xs, ys, stroke: str, width: float = 1.5, dash: str = "") -> None:
-        pts = " ".join(f"{self.x(a):.1f},{self.y(b):.1f}" for a, b in zip(xs, ys, strict=True)
-                       if b is not None)
+        pts = " ".join(
+            f"{self.x(a):.1f},{self.y(b):.1f}" for a, b in zip(xs, ys, strict=True) if b is not None
+        )
         d = f' stroke-dasharray="{dash}"' if dash else ""
-        self.parts.append(f'<polyline points="{pts}" fill="none" stroke="{stroke}" '
-                          f'stroke-width="{width}"{d}/>')
+        self.parts.append(
+            f'<polyline points="{pts}" fill="none" stroke="{stroke}" stroke-width="{width}"{d}/>'
+        )
 
-    def circle(self, x: float, y: float, r: float, fill: str, stroke: str = "none",
-               title: str = "", cls: str = "mark", opacity: float = 1.0) -> None:
+    def circle(
+        self,
+        x: float,
+        y: float,
+        r: float,
+        fill: str,
+        stroke: str = "none",
+        title: str = "",
+        cls: str = "mark",
+        opacity: float = 1.0,
+    ) -> None:
         t = f"<title>{escape(title)}</title>" if title else ""
-        self.parts.append(f'<circle class="{cls}" cx="{self.x(x):.1f}" cy="{self.y(y):.1f}" '
-                          f'r="{r}" fill="{fill}" stroke="{stroke}" fill-opacity="{opacity}">'
-                          f'{t}</circle>')
+        self.parts.append(
+            f'<circle class="{cls}" cx="{self.x(x):.1f}" cy="{self.y(y):.1f}" '
+            f'r="{r}" fill="{fill}" stroke="{stroke}" fill-opacity="{opacity}">'
+            f"{t}</circle>"
+        )
 
     def data_circle(self, x: float, y: float, r_data: float, stroke: str, dash: str = "") -> None:
         """A circle of radius ``r_data`` in data units (equal axes)."""
         r = r_data / (self.xlim[1] - self.xlim[0]) * self.pw
         d = f' stroke-dasharray="{dash}"' if dash else ""
-        self.parts.append(f'<circle cx="{self.x(x):.1f}" cy="{self.y(y):.1f}" r="{r:.1f}" '
-                          f'fill="none" stroke="{stroke}"{d}/>')
+        self.parts.append(
+            f'<circle cx="{self.x(x):.1f}" cy="{self.y(y):.1f}" r="{r:.1f}" '
+            f'fill="none" stroke="{stroke}"{d}/>'
+        )
 
     def errorbar(self, x: float, lo: float, hi: float, stroke: str) -> None:
         xx, y0, y1 = self.x(x), self.y(lo), self.y(hi)
         self.parts.append(
             f'<path class="errorbar" d="M{xx:.1f},{y0:.1f}V{y1:.1f}M{xx - 3:.1f},{y0:.1f}'
             f'H{xx + 3:.1f}M{xx - 3:.1f},{y1:.1f}H{xx + 3:.1f}" stroke="{stroke}" '
-            'fill="none"/>')
+            'fill="none"/>'
+        )
 
     def text(self, x: float, y: float, s: str, anchor: str = "start", px: bool = False) -> None:
         xx, yy = (x, y) if px else (self.x(x), self.y(y))
-        self.parts.append(f'<text x="{xx:.1f}" y="{yy:.1f}" text-anchor="{anchor}">'
-                          f'{escape(s)}</text>')
+        self.parts.append(
+            f'<text x="{xx:.1f}" y="{yy:.1f}" text-anchor="{anchor}">{escape(s)}</text>'
+        )
 
     def svg(self, label: str) -> str:
         return svg(self.w, self.h, "".join(self.parts), label)
 
 
 def svg(width: int, height: int, body: str, label: str) -> str:
-    return (f'<svg xmlns="http://www.w3.org/2000/svg" class="plot" width="{width}" '
-            f'height="{height}" viewBox="0 0 {width} {height}" role="img" '
-            f'aria-label="{escape(label)}" font-family="sans-serif" font-size="11">'
-            f"<title>{escape(label)}</title>{body}</svg>")
+    return (
+        f'<svg xmlns="http://www.w3.org/2000/svg" class="plot" width="{width}" '
+        f'height="{height}" viewBox="0 0 {width} {height}" role="img" '
+        f'aria-label="{escape(label)}" font-family="sans-serif" font-size="11">'
+        f"<title>{escape(label)}</title>{body}</svg>"
+    )
 
 
 def legend(items: list[tuple[str, str]], width: int, x0: int = 8, y0: int = 14) -> str:

@@ -59,22 +59,41 @@ def run_chunk(chunk: EpisodeChunk) -> list[dict]:
     return [run_episode(env, agent, s) for s in chunk.seeds]
 
 
-def split(agent: str, task: str, seeds: Sequence[int], parts: int, context=None,
-          task_kwargs: dict | None = None) -> list[EpisodeChunk]:
+def split(
+    agent: str,
+    task: str,
+    seeds: Sequence[int],
+    parts: int,
+    context=None,
+    task_kwargs: dict | None = None,
+) -> list[EpisodeChunk]:
     """Cut a seed list into ``parts`` chunks of consecutive seeds (sizes differ by at most 1)."""
     seeds = list(seeds)
     parts = max(1, min(int(parts), len(seeds)))
     size = len(seeds) / parts
     bounds = [round(i * size) for i in range(parts + 1)]
-    return [EpisodeChunk(agent, task, tuple(seeds[bounds[i]:bounds[i + 1]]), context,
-                         dict(task_kwargs or {}), i) for i in range(parts)]
+    return [
+        EpisodeChunk(
+            agent,
+            task,
+            tuple(seeds[bounds[i] : bounds[i + 1]]),
+            context,
+            dict(task_kwargs or {}),
+            i,
+        )
+        for i in range(parts)
+    ]
 
 
-def run_chunks(chunks: Sequence[EpisodeChunk], workers: int = 1, backend: str = "local",
-               address: str | None = None,
-               on_done: Callable[[EpisodeChunk, list[dict]], None] | None = None,
-               worlds: int | None = None, threads: int = VECTOR_THREADS,
-               ) -> list[list[dict]]:
+def run_chunks(
+    chunks: Sequence[EpisodeChunk],
+    workers: int = 1,
+    backend: str = "local",
+    address: str | None = None,
+    on_done: Callable[[EpisodeChunk, list[dict]], None] | None = None,
+    worlds: int | None = None,
+    threads: int = VECTOR_THREADS,
+) -> list[list[dict]]:
     """Run chunks and return their records in chunk order.
 
     ``on_done(chunk, records)`` is called as each chunk finishes (for progress bars).
@@ -97,8 +116,10 @@ def run_chunks(chunks: Sequence[EpisodeChunk], workers: int = 1, backend: str = 
     if worlds is not None and worlds < 1:
         raise ValueError(f"worlds must be at least 1, got {worlds}")
     if worlds is not None and backend == "local":
-        raise ValueError("worlds (batched worlds) applies to the vector and ray backends, not "
-                         "to local (one environment per process)")
+        raise ValueError(
+            "worlds (batched worlds) applies to the vector and ray backends, not "
+            "to local (one environment per process)"
+        )
     if backend == "ray":
         _run_ray(chunks, address, done, worlds or 1, threads)
     elif backend == "vector":
@@ -111,8 +132,9 @@ def run_chunks(chunks: Sequence[EpisodeChunk], workers: int = 1, backend: str = 
         import multiprocessing as mp
 
         ctx = mp.get_context("spawn")
-        with cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx,
-                                    initializer=_worker_init) as pool:
+        with cf.ProcessPoolExecutor(
+            max_workers=workers, mp_context=ctx, initializer=_worker_init
+        ) as pool:
             futures = {pool.submit(run_chunk, c): i for i, c in enumerate(chunks)}
             for fut in cf.as_completed(futures):
                 done(futures[fut], fut.result())
@@ -142,12 +164,16 @@ def run_group(chunks: Sequence[EpisodeChunk], worlds: int, threads: int) -> list
 
     first = chunks[0]
     seeds = [s for c in chunks for s in c.seeds]
-    vec = VectorLanding(first.task, nworlds=max(1, min(worlds, len(seeds))), nthread=threads,
-                        task_kwargs=dict(first.task_kwargs))
+    vec = VectorLanding(
+        first.task,
+        nworlds=max(1, min(worlds, len(seeds))),
+        nthread=threads,
+        task_kwargs=dict(first.task_kwargs),
+    )
     recs = vec.run(baselines.make_agent(first.agent, first.context), seeds)
     out, k = [], 0
     for c in chunks:
-        out.append(recs[k:k + len(c.seeds)])
+        out.append(recs[k : k + len(c.seeds)])
         k += len(c.seeds)
     return out
 
@@ -156,18 +182,22 @@ def _run_vector(chunks, worlds: int, threads: int, done, workers: int = 1) -> No
     groups = vector_groups(chunks)
     if workers == 1:
         for members in groups:
-            for i, recs in zip(members, run_group([chunks[i] for i in members], worlds,
-                                                  threads), strict=True):
+            for i, recs in zip(
+                members, run_group([chunks[i] for i in members], worlds, threads), strict=True
+            ):
                 done(i, recs)
         return
     import concurrent.futures as cf
     import multiprocessing as mp
 
     ctx = mp.get_context("spawn")
-    with cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx,
-                                initializer=_worker_init) as pool:
-        futures = {pool.submit(run_group, [chunks[i] for i in members], worlds,
-                               threads or 1): members for members in groups}
+    with cf.ProcessPoolExecutor(
+        max_workers=workers, mp_context=ctx, initializer=_worker_init
+    ) as pool:
+        futures = {
+            pool.submit(run_group, [chunks[i] for i in members], worlds, threads or 1): members
+            for members in groups
+        }
         for fut in cf.as_completed(futures):
             for i, recs in zip(futures[fut], fut.result(), strict=True):
                 done(i, recs)
@@ -208,14 +238,15 @@ def _run_ray(chunks, address, done, worlds: int = 1, threads: int = 0) -> None:
         kwargs = {"address": address} if address else {}
         # no runtime_env: Ray already sets OMP_NUM_THREADS to a task's num_cpus (1), and a
         # runtime_env costs a second worker start-up (measured: init 3.3 s instead of 2.1 s)
-        ray.init(include_dashboard=False, logging_level="WARNING", log_to_driver=False,
-                 **kwargs)
+        ray.init(include_dashboard=False, logging_level="WARNING", log_to_driver=False, **kwargs)
         started = True
     try:
         if worlds > 1:  # a part of a batched group per task
             remote = ray.remote(num_cpus=max(1, threads))(run_group)
-            refs = {remote.remote([chunks[i] for i in members], worlds, threads or 1): members
-                    for members in _task_parts(chunks, worlds)}
+            refs = {
+                remote.remote([chunks[i] for i in members], worlds, threads or 1): members
+                for members in _task_parts(chunks, worlds)
+            }
         else:  # one chunk per task, on one environment
             remote = ray.remote(num_cpus=1)(_run_one_env)
             refs = {remote.remote([c]): [i] for i, c in enumerate(chunks)}
@@ -234,5 +265,3 @@ def chunk_count(n_seeds: int, workers: int) -> int:
     """How many chunks to cut a job into: one per worker (agents may have a set-up cost, such
     as a calibration, that is paid once per chunk)."""
     return max(1, min(n_seeds, workers))
-
-

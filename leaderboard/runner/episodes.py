@@ -20,9 +20,21 @@ from typing import Any
 from leaderboard.protocol import Episode, Protocol
 
 #: the per-episode fields a results file records (results-v1), in order
-EPISODE_FIELDS = ("task", "seed", "airframe", "outcome", "reason", "radial_error_m",
-                  "landing_time_s", "touchdown_speed_m_s", "max_tilt_rad", "energy_j",
-                  "episode_return", "steps", "final_position_m")
+EPISODE_FIELDS = (
+    "task",
+    "seed",
+    "airframe",
+    "outcome",
+    "reason",
+    "radial_error_m",
+    "landing_time_s",
+    "touchdown_speed_m_s",
+    "max_tilt_rad",
+    "energy_j",
+    "episode_return",
+    "steps",
+    "final_position_m",
+)
 
 #: seeds per chunk: small enough for a smooth progress bar, large enough to amortise set-up
 CHUNK_SEEDS = 10
@@ -46,8 +58,13 @@ def agent_context(protocol: Protocol, spec: AgentSpec, task: str, airframe: int 
     options = dict(spec.options)
     if spec.name.endswith("+corr"):
         options.setdefault("flights", protocol.calibration_flights)
-    return baselines.AgentContext(task=task, airframe=airframe, checkpoint=spec.checkpoint,
-                                  correction=spec.correction, options=options)
+    return baselines.AgentContext(
+        task=task,
+        airframe=airframe,
+        checkpoint=spec.checkpoint,
+        correction=spec.correction,
+        options=options,
+    )
 
 
 def task_kwargs(airframe: int | None) -> dict[str, Any]:
@@ -72,14 +89,26 @@ def chunks(protocol: Protocol, spec: AgentSpec, episodes: Iterable[Episode]) -> 
 
     groups: list[tuple[str, int | None, list[int]]] = []
     for e in episodes:
-        if groups and groups[-1][0] == e.task and groups[-1][1] == e.airframe and \
-                len(groups[-1][2]) < CHUNK_SEEDS:
+        if (
+            groups
+            and groups[-1][0] == e.task
+            and groups[-1][1] == e.airframe
+            and len(groups[-1][2]) < CHUNK_SEEDS
+        ):
             groups[-1][2].append(e.seed)
         else:
             groups.append((e.task, e.airframe, [e.seed]))
-    return [EpisodeChunk(spec.name, task, tuple(seeds),
-                         agent_context(protocol, spec, task, airframe), task_kwargs(airframe), i)
-            for i, (task, airframe, seeds) in enumerate(groups)]
+    return [
+        EpisodeChunk(
+            spec.name,
+            task,
+            tuple(seeds),
+            agent_context(protocol, spec, task, airframe),
+            task_kwargs(airframe),
+            i,
+        )
+        for i, (task, airframe, seeds) in enumerate(groups)
+    ]
 
 
 def chunk_airframe(chunk) -> int | None:
@@ -87,11 +116,17 @@ def chunk_airframe(chunk) -> int | None:
     return None if a is None else int(a)
 
 
-def run_episodes(protocol: Protocol, spec: AgentSpec, episodes: Iterable[Episode],
-                 workers: int = 1,
-                 on_chunk: Callable[[Any, list[dict]], None] | None = None,
-                 backend: str = "local", address: str | None = None, worlds: int | None = None,
-                 threads: int = 0) -> list[dict[str, Any]]:
+def run_episodes(
+    protocol: Protocol,
+    spec: AgentSpec,
+    episodes: Iterable[Episode],
+    workers: int = 1,
+    on_chunk: Callable[[Any, list[dict]], None] | None = None,
+    backend: str = "local",
+    address: str | None = None,
+    worlds: int | None = None,
+    threads: int = 0,
+) -> list[dict[str, Any]]:
     """Evaluate ``spec`` on ``episodes``; returns results-v1 records in the episodes' order.
 
     ``on_chunk(chunk, records)`` is called as each chunk finishes (progress bars); the backend
@@ -106,7 +141,17 @@ def run_episodes(protocol: Protocol, spec: AgentSpec, episodes: Iterable[Episode
         if on_chunk is not None:
             on_chunk(chunk, [record(chunk.task, chunk_airframe(chunk), r) for r in recs])
 
-    per_chunk = run_chunks(work, workers=workers, on_done=done, backend=backend,
-                           address=address, worlds=worlds, threads=threads)
-    return [record(c.task, chunk_airframe(c), r) for c, recs in zip(work, per_chunk, strict=True)
-            for r in recs]
+    per_chunk = run_chunks(
+        work,
+        workers=workers,
+        on_done=done,
+        backend=backend,
+        address=address,
+        worlds=worlds,
+        threads=threads,
+    )
+    return [
+        record(c.task, chunk_airframe(c), r)
+        for c, recs in zip(work, per_chunk, strict=True)
+        for r in recs
+    ]

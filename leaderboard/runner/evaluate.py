@@ -21,18 +21,30 @@ FORMAT = "crazyland-eval-v1"
 
 def task_info(task_name: str, env) -> dict[str, Any]:
     cfg = env.task.config
-    return {"name": task_name, "version": crazyflie.task_version(task_name),
-            "w_max_per_s": cfg.w_max_per_s, "control_rate_hz": cfg.control_rate_hz,
-            "physics_rate_hz": cfg.physics_rate_hz, "time_limit_s": cfg.time_limit_s}
+    return {
+        "name": task_name,
+        "version": crazyflie.task_version(task_name),
+        "w_max_per_s": cfg.w_max_per_s,
+        "control_rate_hz": cfg.control_rate_hz,
+        "physics_rate_hz": cfg.physics_rate_hz,
+        "time_limit_s": cfg.time_limit_s,
+    }
 
 
 def _note(rec: dict) -> str:
     return f"last {rec['outcome']} {1000 * (rec['radial_error_m'] or 0):.1f} mm"
 
 
-def evaluate(agent, agent_name: str, task_name: str, episodes: int, seed: int = 0,
-             task_kwargs: dict | None = None, progress: bool = True,
-             agent_info: dict | None = None) -> dict[str, Any]:
+def evaluate(
+    agent,
+    agent_name: str,
+    task_name: str,
+    episodes: int,
+    seed: int = 0,
+    task_kwargs: dict | None = None,
+    progress: bool = True,
+    agent_info: dict | None = None,
+) -> dict[str, Any]:
     """Evaluate the agent object ``agent`` on ``episodes`` seeded episodes, in this process."""
     if episodes < 1:
         raise ValueError(f"episodes must be at least 1, got {episodes}")
@@ -50,11 +62,21 @@ def evaluate(agent, agent_name: str, task_name: str, episodes: int, seed: int = 
     return result_document(env, agent_name, task_name, seed, records, task_kwargs, agent_info)
 
 
-def evaluate_named(agent_name: str, task_name: str, episodes: int, seed: int = 0,
-                   context=None, task_kwargs: dict | None = None, progress: bool = True,
-                   agent_info: dict | None = None, workers: int = 1, backend: str = "local",
-                   address: str | None = None, worlds: int | None = None,
-                   threads: int = 0) -> dict[str, Any]:
+def evaluate_named(
+    agent_name: str,
+    task_name: str,
+    episodes: int,
+    seed: int = 0,
+    context=None,
+    task_kwargs: dict | None = None,
+    progress: bool = True,
+    agent_info: dict | None = None,
+    workers: int = 1,
+    backend: str = "local",
+    address: str | None = None,
+    worlds: int | None = None,
+    threads: int = 0,
+) -> dict[str, Any]:
     """Evaluate a registered agent, its episodes spread over ``workers`` processes or a Ray
     cluster (:mod:`leaderboard.runner.backends`); the result is the same for any workers and
     backend."""
@@ -67,22 +89,39 @@ def evaluate_named(agent_name: str, task_name: str, episodes: int, seed: int = 0
     # what the agent is built from in this context (e.g. a +corr agent's error model)
     agent_info = {**(agent_info or {}), **baselines.agent_info(agent_name, context)}
     seeds = list(episode_seeds(seed, episodes))
-    chunks = parallel.split(agent_name, task_name, seeds,
-                            parallel.chunk_count(episodes, workers if backend == "local"
-                                                 else max(workers, 2)),
-                            context, task_kwargs)
+    chunks = parallel.split(
+        agent_name,
+        task_name,
+        seeds,
+        parallel.chunk_count(episodes, workers if backend == "local" else max(workers, 2)),
+        context,
+        task_kwargs,
+    )
     bar = Progress(episodes, f"{agent_name} on {task_name}", enabled=progress)
-    parts = parallel.run_chunks(chunks, workers=workers, backend=backend, address=address,
-                                on_done=lambda c, recs: bar.update(len(recs), _note(recs[-1])),
-                                worlds=worlds, threads=threads)
+    parts = parallel.run_chunks(
+        chunks,
+        workers=workers,
+        backend=backend,
+        address=address,
+        on_done=lambda c, recs: bar.update(len(recs), _note(recs[-1])),
+        worlds=worlds,
+        threads=threads,
+    )
     bar.close()
     records = [r for part in parts for r in part]
     env = suite.load("crazyflie", task_name, task_kwargs=dict(task_kwargs or {}))
     return result_document(env, agent_name, task_name, seed, records, task_kwargs, agent_info)
 
 
-def result_document(env, agent_name: str, task_name: str, seed: int, records: list[dict],
-                    task_kwargs: dict | None, agent_info: dict | None) -> dict[str, Any]:
+def result_document(
+    env,
+    agent_name: str,
+    task_name: str,
+    seed: int,
+    records: list[dict],
+    task_kwargs: dict | None,
+    agent_info: dict | None,
+) -> dict[str, Any]:
     """The eval JSON: metadata from the environment, the records and their summary."""
     episodes = len(records)
     physics = env.physics

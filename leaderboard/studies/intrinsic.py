@@ -48,8 +48,13 @@ BOTH_MODULES_TASK = "land_extreme_drift"
 class StudyConfig:
     airframes: tuple[int, ...] = tuple(range(10))
     landings: int = 20
-    tasks: tuple[str, ...] = ("land_calm_drift", "land_light_drift", "land_moderate_drift",
-                              "land_strong_drift", "land_extreme_drift")
+    tasks: tuple[str, ...] = (
+        "land_calm_drift",
+        "land_light_drift",
+        "land_moderate_drift",
+        "land_strong_drift",
+        "land_extreme_drift",
+    )
     flights: int = protocol.DEFAULT_FLIGHTS
     n_points: int = protocol.DEFAULT_N
     alpha: float = protocol.DEFAULT_ALPHA
@@ -61,15 +66,33 @@ class StudyConfig:
     cost_steps: int = 20000
     boot: int = 2000
     real_data: str | None = None
-    sections: tuple[str, ...] = ("effects", "rank", "main", "curve_M", "curve_N", "residuals",
-                                 "onboard", "real")
+    sections: tuple[str, ...] = (
+        "effects",
+        "rank",
+        "main",
+        "curve_M",
+        "curve_N",
+        "residuals",
+        "onboard",
+        "real",
+    )
 
     @classmethod
     def quick(cls, **kw) -> StudyConfig:
         """A smoke-test size (seconds, not minutes); numbers are not meaningful."""
-        base = dict(airframes=(0, 1), landings=2, tasks=("land_calm_drift", "land_extreme_drift"),
-                    flights=6, m_values=(1, 6), n_values=(1, 3, 50), dev_airframes=(200,),
-                    dev_flights=10, effect_landings=1, cost_steps=200, boot=200)
+        base = dict(
+            airframes=(0, 1),
+            landings=2,
+            tasks=("land_calm_drift", "land_extreme_drift"),
+            flights=6,
+            m_values=(1, 6),
+            n_values=(1, 3, 50),
+            dev_airframes=(200,),
+            dev_flights=10,
+            effect_landings=1,
+            cost_steps=200,
+            boot=200,
+        )
         base.update(kw)
         return cls(**base)
 
@@ -112,8 +135,7 @@ def reduction_ci(base, corrected, boot: int = 2000, seed: int = 0) -> dict:
     ia, il = _boot_indices(b.shape, boot, seed)
     r = 1.0 - np.nanmean(c[ia, il], axis=(1, 2)) / np.nanmean(b[ia, il], axis=(1, 2))
     lo, hi = np.quantile(r, [0.025, 0.975])
-    return {"reduction": float(1.0 - np.nanmean(c) / np.nanmean(b)),
-            "ci95": [float(lo), float(hi)]}
+    return {"reduction": float(1.0 - np.nanmean(c) / np.nanmean(b)), "ci95": [float(lo), float(hi)]}
 
 
 # ---------------------------------------------------------------- landings
@@ -182,12 +204,14 @@ class Study:
     def pool(self, airframe: int) -> list:
         if airframe not in self._pools:
             flights, _ = protocol.calibration_flights(
-                airframe, self.cfg.pool_size, progress=lambda rec: self.progress(1, "calibration"))
+                airframe, self.cfg.pool_size, progress=lambda rec: self.progress(1, "calibration")
+            )
             self._pools[airframe] = flights
         return self._pools[airframe]
 
-    def model(self, airframe: int, kind: str = "spherical", m: int | None = None,
-              n: int | None = None) -> ErrorModel:
+    def model(
+        self, airframe: int, kind: str = "spherical", m: int | None = None, n: int | None = None
+    ) -> ErrorModel:
         """The error model of one airframe from the first ``m`` flights of its pool."""
         c = self.cfg
         m = c.flights if m is None else m
@@ -195,7 +219,8 @@ class Study:
         key = (airframe, kind, m, n)
         if key not in self._models:
             self._models[key] = protocol.calibrate_airframe(
-                airframe, m, Basis(kind, n, c.alpha), pool=self.pool(airframe))
+                airframe, m, Basis(kind, n, c.alpha), pool=self.pool(airframe)
+            )
         return self._models[key]
 
     def corrected(self, base_name: str, model: ErrorModel, airframe: int, task: str):
@@ -225,32 +250,54 @@ class Study:
                 r_row.append(np.nan if r is None else r)
                 b_row.append(rec["belief_error_m"])
                 l_row.append(rec["outcome"] == "landed")
-                self.landings_csv.append({"task": task, "agent": label, "airframe": a,
-                                          "seed": s, "outcome": rec["outcome"],
-                                          "radial_error_m": r,
-                                          "belief_error_m": rec["belief_error_m"]})
+                self.landings_csv.append(
+                    {
+                        "task": task,
+                        "agent": label,
+                        "airframe": a,
+                        "seed": s,
+                        "outcome": rec["outcome"],
+                        "radial_error_m": r,
+                        "belief_error_m": rec["belief_error_m"],
+                    }
+                )
                 self.progress(1, f"{label} on {task}")
             radial.append(r_row)
             belief.append(b_row)
             landed.append(l_row)
-        self._runs[key] = {"radial": np.array(radial), "belief": np.array(belief),
-                           "landed": np.array(landed)}
+        self._runs[key] = {
+            "radial": np.array(radial),
+            "belief": np.array(belief),
+            "landed": np.array(landed),
+        }
         return self._runs[key]
 
-    def corrected_run(self, task: str, kind: str = "spherical", m: int | None = None,
-                      n: int | None = None, base: str = "dslpid") -> dict[str, np.ndarray]:
+    def corrected_run(
+        self,
+        task: str,
+        kind: str = "spherical",
+        m: int | None = None,
+        n: int | None = None,
+        base: str = "dslpid",
+    ) -> dict[str, np.ndarray]:
         c = self.cfg
         m = c.flights if m is None else m
         n = (3 if kind == "body3" else c.n_points) if n is None else n
-        return self.fly(task, lambda a: self.corrected(base, self.model(a, kind, m, n), a, task),
-                        f"{base}+corr {kind} M={m} N={n}")
+        return self.fly(
+            task,
+            lambda a: self.corrected(base, self.model(a, kind, m, n), a, task),
+            f"{base}+corr {kind} M={m} N={n}",
+        )
 
     def summary(self, runs: dict, base: str = "dslpid") -> dict:
         b = self.cfg.boot
         out = {}
         for name, r in runs.items():
-            row = {"radial": mean_ci(r["radial"], b), "belief_error": mean_ci(r["belief"], b),
-                   "success_rate": float(np.mean(r["landed"]))}
+            row = {
+                "radial": mean_ci(r["radial"], b),
+                "belief_error": mean_ci(r["belief"], b),
+                "success_rate": float(np.mean(r["landed"])),
+            }
             if name != base and base in runs:
                 row["reduction_vs_" + base] = reduction_ci(runs[base]["radial"], r["radial"], b)
             out[name] = row
@@ -265,16 +312,20 @@ class Study:
         variants = {
             "all": lambda f: f,
             "body_drift_only": lambda f: dataclasses.replace(
-                f, velocity_gain_body=eye, yaw_drift_rad_s=0.0, random_walk_m_sqrt_s=0.0),
+                f, velocity_gain_body=eye, yaw_drift_rad_s=0.0, random_walk_m_sqrt_s=0.0
+            ),
             "gain_only": lambda f: dataclasses.replace(
-                f, drift_per_m_body=(0.0, 0.0, 0.0), yaw_drift_rad_s=0.0,
-                random_walk_m_sqrt_s=0.0),
+                f, drift_per_m_body=(0.0, 0.0, 0.0), yaw_drift_rad_s=0.0, random_walk_m_sqrt_s=0.0
+            ),
             "yaw_drift_only": lambda f: dataclasses.replace(
-                f, drift_per_m_body=(0.0, 0.0, 0.0), velocity_gain_body=eye,
-                random_walk_m_sqrt_s=0.0),
+                f,
+                drift_per_m_body=(0.0, 0.0, 0.0),
+                velocity_gain_body=eye,
+                random_walk_m_sqrt_s=0.0,
+            ),
             "random_walk_only": lambda f: dataclasses.replace(
-                f, drift_per_m_body=(0.0, 0.0, 0.0), velocity_gain_body=eye,
-                yaw_drift_rad_s=0.0),
+                f, drift_per_m_body=(0.0, 0.0, 0.0), velocity_gain_body=eye, yaw_drift_rad_s=0.0
+            ),
         }
         import suite
 
@@ -289,8 +340,10 @@ class Study:
                     radial.append(rec["radial_error_m"])
                     belief.append(rec["belief_error_m"])
                     self.progress(1, f"effect {name}")
-            out[name] = {"radial_mean_m": float(np.mean(radial)),
-                         "belief_error_mean_m": float(np.mean(belief))}
+            out[name] = {
+                "radial_mean_m": float(np.mean(radial)),
+                "belief_error_mean_m": float(np.mean(belief)),
+            }
         out["task"] = CURVE_TASK
         out["landings"] = len(self.cfg.airframes) * self.cfg.effect_landings
         return out
@@ -303,29 +356,42 @@ class Study:
         per_airframe = []
         for a in c.airframes:
             fl = self.pool(a)[: c.flights]
-            t_big = _median_time(lambda fl=fl: calibrate(fl, Basis("spherical", c.n_points,
-                                                                  c.alpha)), 5)
+            t_big = _median_time(
+                lambda fl=fl: calibrate(fl, Basis("spherical", c.n_points, c.alpha)), 5
+            )
             t_3 = _median_time(lambda fl=fl: calibrate(fl, Basis("body3", 3, c.alpha)), 5)
             w_big = self.model(a, "spherical").rate.drift_per_m_body
             w_3 = self.model(a, "body3").rate.drift_per_m_body
-            per_airframe.append({"airframe": a, "max_abs_w_difference_per_m":
-                                 float(np.max(np.abs(w_big - w_3))),
-                                 "fit_time_s": {"N": t_big, "3": t_3}})
-        runs = {f"dslpid+corr N={c.n_points}": self.corrected_run(CURVE_TASK),
-                "dslpid+corr 3-parameter": self.corrected_run(CURVE_TASK, "body3")}
+            per_airframe.append(
+                {
+                    "airframe": a,
+                    "max_abs_w_difference_per_m": float(np.max(np.abs(w_big - w_3))),
+                    "fit_time_s": {"N": t_big, "3": t_3},
+                }
+            )
+        runs = {
+            f"dslpid+corr N={c.n_points}": self.corrected_run(CURVE_TASK),
+            "dslpid+corr 3-parameter": self.corrected_run(CURVE_TASK, "body3"),
+        }
         r = list(runs.values())
-        return {"airframe": a0, "M": c.flights, "N": c.n_points,
-                "design_shape": [3 * c.flights, c.n_points],
-                "singular_values": [float(x) for x in s],
-                "rank": int(np.sum(s > 1e-9 * s[0])),
-                "sigma4_over_sigma1": float(s[3] / s[0]) if len(s) > 3 else None,
-                "per_airframe": per_airframe,
-                "fit_time_median_s": {
-                    "N": float(np.median([p["fit_time_s"]["N"] for p in per_airframe])),
-                    "3": float(np.median([p["fit_time_s"]["3"] for p in per_airframe]))},
-                "landings": self.summary(runs, base="none"),
-                "max_abs_landing_difference_m": float(np.nanmax(np.abs(r[0]["radial"]
-                                                                       - r[1]["radial"])))}
+        return {
+            "airframe": a0,
+            "M": c.flights,
+            "N": c.n_points,
+            "design_shape": [3 * c.flights, c.n_points],
+            "singular_values": [float(x) for x in s],
+            "rank": int(np.sum(s > 1e-9 * s[0])),
+            "sigma4_over_sigma1": float(s[3] / s[0]) if len(s) > 3 else None,
+            "per_airframe": per_airframe,
+            "fit_time_median_s": {
+                "N": float(np.median([p["fit_time_s"]["N"] for p in per_airframe])),
+                "3": float(np.median([p["fit_time_s"]["3"] for p in per_airframe])),
+            },
+            "landings": self.summary(runs, base="none"),
+            "max_abs_landing_difference_m": float(
+                np.nanmax(np.abs(r[0]["radial"] - r[1]["radial"]))
+            ),
+        }
 
     def main(self) -> dict:
         import baselines
@@ -340,8 +406,9 @@ class Study:
                 "dslpid": self.fly(task, lambda a: make_agent("dslpid"), "dslpid"),
                 "dslpid+corr": self.corrected_run(task),
                 "dslpid+corr (rich basis)": self.corrected_run(task, "rich"),
-                "dslpid, perfect estimate": self.fly(twin, lambda a: make_agent("dslpid"),
-                                                     "dslpid-perfect", env_airframe=None),
+                "dslpid, perfect estimate": self.fly(
+                    twin, lambda a: make_agent("dslpid"), "dslpid-perfect", env_airframe=None
+                ),
             }
             if task == BOTH_MODULES_TASK and "sac" in baselines.AGENTS:
                 try:
@@ -349,17 +416,27 @@ class Study:
                 except Exception as e:  # noqa: BLE001 - recorded, not hidden
                     out["sac_unavailable"] = f"{type(e).__name__}: {e}"
                 else:
-                    runs["sac"] = self.fly(task, lambda a, t=task: make_agent(
-                        "sac", AgentContext(task=t, airframe=a)), "sac")
+                    runs["sac"] = self.fly(
+                        task,
+                        lambda a, t=task: make_agent("sac", AgentContext(task=t, airframe=a)),
+                        "sac",
+                    )
                     runs["sac+corr"] = self.corrected_run(task, base="sac")
             out[task] = self.summary(runs)
-            for name in ("dslpid", "dslpid+corr", "dslpid+corr (rich basis)",
-                         "dslpid, perfect estimate"):
+            for name in (
+                "dslpid",
+                "dslpid+corr",
+                "dslpid+corr (rich basis)",
+                "dslpid, perfect estimate",
+            ):
                 pooled.setdefault(name, []).append(runs[name])
         # all drift tasks together: each airframe's landings of every task side by side
         out["all_drift_tasks"] = self.summary(
-            {name: {k: np.concatenate([r[k] for r in rs], axis=1) for k in rs[0]}
-             for name, rs in pooled.items()})
+            {
+                name: {k: np.concatenate([r[k] for r in rs], axis=1) for k in rs[0]}
+                for name, rs in pooled.items()
+            }
+        )
         if "sac" not in baselines.AGENTS:
             out["sac_unavailable"] = "no agent 'sac' is registered"
         return out
@@ -374,12 +451,21 @@ class Study:
                 if m < required_flights(Basis(kind, self.cfg.n_points, 1.0)):
                     continue
                 run = self.corrected_run(CURVE_TASK, kind, m=m)
-                rows.append({"M": m, "basis": kind, "N": self.cfg.n_points,
-                             **reduction_ci(base["radial"], run["radial"], self.cfg.boot),
-                             "radial_mean_m": float(np.nanmean(run["radial"])),
-                             "belief_error_mean_m": float(np.nanmean(run["belief"]))})
-        return {"task": CURVE_TASK, "dslpid_radial_mean_m": float(np.nanmean(base["radial"])),
-                "rows": rows}
+                rows.append(
+                    {
+                        "M": m,
+                        "basis": kind,
+                        "N": self.cfg.n_points,
+                        **reduction_ci(base["radial"], run["radial"], self.cfg.boot),
+                        "radial_mean_m": float(np.nanmean(run["radial"])),
+                        "belief_error_mean_m": float(np.nanmean(run["belief"])),
+                    }
+                )
+        return {
+            "task": CURVE_TASK,
+            "dslpid_radial_mean_m": float(np.nanmean(base["radial"])),
+            "rows": rows,
+        }
 
     def curve_n(self) -> dict:
         from baselines import make_agent
@@ -389,40 +475,55 @@ class Study:
         for n in self.cfg.n_values:
             run = self.corrected_run(CURVE_TASK, "spherical", n=n)
             rank = self.model(self.cfg.airframes[0], "spherical", n=n).rank
-            rows.append({"N": n, "M": self.cfg.flights, "rank": rank,
-                         **reduction_ci(base["radial"], run["radial"], self.cfg.boot),
-                         "radial_mean_m": float(np.nanmean(run["radial"])),
-                         "belief_error_mean_m": float(np.nanmean(run["belief"]))})
-        return {"task": CURVE_TASK, "dslpid_radial_mean_m": float(np.nanmean(base["radial"])),
-                "rows": rows}
+            rows.append(
+                {
+                    "N": n,
+                    "M": self.cfg.flights,
+                    "rank": rank,
+                    **reduction_ci(base["radial"], run["radial"], self.cfg.boot),
+                    "radial_mean_m": float(np.nanmean(run["radial"])),
+                    "belief_error_mean_m": float(np.nanmean(run["belief"])),
+                }
+            )
+        return {
+            "task": CURVE_TASK,
+            "dslpid_radial_mean_m": float(np.nanmean(base["radial"])),
+            "rows": rows,
+        }
 
     def residuals(self) -> dict:
         c = self.cfg
         per = {}
         for a in c.dev_airframes:
             flights, _ = protocol.calibration_flights(
-                a, c.dev_flights, progress=lambda rec: self.progress(1, "residuals"))
-            per[a] = residuals.analyse(flights, Basis("spherical", c.n_points, c.alpha),
-                                       folds=5)
+                a, c.dev_flights, progress=lambda rec: self.progress(1, "residuals")
+            )
+            per[a] = residuals.analyse(flights, Basis("spherical", c.n_points, c.alpha), folds=5)
         fams = list(next(iter(per.values()))["families"])
-        mean = {f: float(np.mean([p["families"][f]["explained"] for p in per.values()]))
-                for f in fams}
+        mean = {
+            f: float(np.mean([p["families"][f]["explained"] for p in per.values()])) for f in fams
+        }
         second: dict[str, list[float]] = {}
         for p in per.values():
             for f, v in p["second_round"]["families"].items():
                 second.setdefault(f, []).append(v["explained"])
         picks = [p["second_round"]["with"] for p in per.values()]
-        return {"dev_airframes": list(c.dev_airframes), "flights_per_airframe": c.dev_flights,
-                "folds": 5, "explained_mean": mean,
-                "first_pick": {f: picks.count(f) for f in sorted(set(picks))},
-                "second_round_explained_mean": {f: float(np.mean(v))
-                                                for f, v in second.items()},
-                "heading_regression_r2_mean": float(np.mean(
-                    [p["heading_regression"]["r2_horizontal"] for p in per.values()])),
-                "spherical_rms_xy_mean_m": float(np.mean([p["spherical_rms_xy_m"]
-                                                         for p in per.values()])),
-                "per_airframe": {str(k): v for k, v in per.items()},
-                "winner": max(mean, key=mean.get)}
+        return {
+            "dev_airframes": list(c.dev_airframes),
+            "flights_per_airframe": c.dev_flights,
+            "folds": 5,
+            "explained_mean": mean,
+            "first_pick": {f: picks.count(f) for f in sorted(set(picks))},
+            "second_round_explained_mean": {f: float(np.mean(v)) for f, v in second.items()},
+            "heading_regression_r2_mean": float(
+                np.mean([p["heading_regression"]["r2_horizontal"] for p in per.values()])
+            ),
+            "spherical_rms_xy_mean_m": float(
+                np.mean([p["spherical_rms_xy_m"] for p in per.values()])
+            ),
+            "per_airframe": {str(k): v for k, v in per.items()},
+            "winner": max(mean, key=mean.get),
+        }
 
     def onboard(self) -> dict:
         return onboard_cost(self.cfg.n_points, self.cfg.cost_steps)
@@ -436,13 +537,23 @@ class Study:
         return out
 
     def run(self) -> dict:
-        out: dict = {"config": {k: (list(v) if isinstance(v, tuple) else v)
-                                for k, v in dataclasses.asdict(self.cfg).items()}}
+        out: dict = {
+            "config": {
+                k: (list(v) if isinstance(v, tuple) else v)
+                for k, v in dataclasses.asdict(self.cfg).items()
+            }
+        }
         times = {}
-        for name, fn in (("effects", self.effects), ("rank", self.rank), ("main", self.main),
-                         ("curve_M", self.curve_m), ("curve_N", self.curve_n),
-                         ("residuals", self.residuals), ("onboard", self.onboard),
-                         ("real", self.real)):
+        for name, fn in (
+            ("effects", self.effects),
+            ("rank", self.rank),
+            ("main", self.main),
+            ("curve_M", self.curve_m),
+            ("curve_N", self.curve_n),
+            ("residuals", self.residuals),
+            ("onboard", self.onboard),
+            ("real", self.real),
+        ):
             if name not in self.cfg.sections:
                 continue
             t0 = time.perf_counter()
@@ -486,8 +597,13 @@ class NaiveSphericalCorrection:
 
     @property
     def state_bytes(self) -> int:
-        return self.c.nbytes + self.B.nbytes + self.integrals.nbytes + self.prev.nbytes \
+        return (
+            self.c.nbytes
+            + self.B.nbytes
+            + self.integrals.nbytes
+            + self.prev.nbytes
             + self.error_m.nbytes
+        )
 
 
 def flops_per_step(kind: str, n_points: int = 500) -> dict:
@@ -500,8 +616,11 @@ def flops_per_step(kind: str, n_points: int = 500) -> dict:
     s R b_i for every i (18 N), trapezoid (9 N), sum_i c_i I_i (6 N), times alpha (3).
     """
     common = 21 + 5 + 6
-    arithmetic = {"spherical": common + 18 + 10, "rich": common + 18 + 10 + 33,
-                  "naive_N": common + 33 * n_points + 3}[kind]
+    arithmetic = {
+        "spherical": common + 18 + 10,
+        "rich": common + 18 + 10 + 33,
+        "naive_N": common + 33 * n_points + 3,
+    }[kind]
     return {"arithmetic": arithmetic, "sqrt": 1, "sin_cos": 6}
 
 
@@ -539,11 +658,18 @@ def onboard_cost(n_points: int = 500, steps: int = 20000, seed: int = 0) -> dict
         rows.setdefault("rotation_only", []).append(time_rotation_only())
     us = {k: float(np.median(v)) for k, v in rows.items()}
     state = lambda o: o.error_m.nbytes + o.rate_m_s.nbytes + o.w.nbytes + o.G.nbytes + 8  # noqa: E731
-    return {"us_per_step": us, "steps": steps, "N": n_points,
-            "flops_per_step": {k: flops_per_step(k, n_points)
-                               for k in ("spherical", "rich", "naive_N")},
-            "state_bytes": {"spherical": live.error_m.nbytes + live.rate_m_s.nbytes
-                            + live.w.nbytes + 8,
-                            "rich": state(live_rich), "naive_N": naive.state_bytes},
-            "note": "time measured in Python/numpy on this machine (shared CPU); operations "
-                    "counted from the update's formulas"}
+    return {
+        "us_per_step": us,
+        "steps": steps,
+        "N": n_points,
+        "flops_per_step": {
+            k: flops_per_step(k, n_points) for k in ("spherical", "rich", "naive_N")
+        },
+        "state_bytes": {
+            "spherical": live.error_m.nbytes + live.rate_m_s.nbytes + live.w.nbytes + 8,
+            "rich": state(live_rich),
+            "naive_N": naive.state_bytes,
+        },
+        "note": "time measured in Python/numpy on this machine (shared CPU); operations "
+        "counted from the update's formulas",
+    }

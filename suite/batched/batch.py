@@ -40,8 +40,14 @@ class BatchPhysics:
     the number of contacts of each world's last substep.
     """
 
-    def __init__(self, params: ParameterSet, nworlds: int, nthread: int = 0,
-                 variant: str = "full", timestep_s: float = 0.002):
+    def __init__(
+        self,
+        params: ParameterSet,
+        nworlds: int,
+        nthread: int = 0,
+        variant: str = "full",
+        timestep_s: float = 0.002,
+    ):
         if nworlds < 1:
             raise ValueError(f"nworlds must be at least 1, got {nworlds}")
         self.params = params

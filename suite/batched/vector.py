@@ -46,8 +46,15 @@ _OUTCOME = {_LANDED: "landed", _CRASHED: "crashed", _TIMEOUT: "timeout", _DIVERG
 class Truth:
     """The true rigid-body state of n worlds (arrays with a leading world axis)."""
 
-    __slots__ = ("position_m", "velocity_m_s", "quaternion", "rotation", "euler_rad",
-                 "angular_velocity_rad_s", "tilt_rad")
+    __slots__ = (
+        "position_m",
+        "velocity_m_s",
+        "quaternion",
+        "rotation",
+        "euler_rad",
+        "angular_velocity_rad_s",
+        "tilt_rad",
+    )
 
     def __init__(self, qpos: np.ndarray, qvel: np.ndarray, com_body: np.ndarray):
         n = len(qpos)
@@ -55,8 +62,17 @@ class Truth:
         v = np.ascontiguousarray(qvel[:, 0:6])
         self.position_m, self.velocity_m_s = np.empty((n, 3)), np.empty((n, 3))
         self.rotation, self.euler_rad, tilt = np.empty((n, 3, 3)), np.empty((n, 3)), np.empty(n)
-        _quadrotor.kinematics(n, q, v, com_body, self.position_m, self.velocity_m_s,
-                              self.rotation, self.euler_rad, tilt)
+        _quadrotor.kinematics(
+            n,
+            q,
+            v,
+            com_body,
+            self.position_m,
+            self.velocity_m_s,
+            self.rotation,
+            self.euler_rad,
+            tilt,
+        )
         self.tilt_rad = tilt
         self.quaternion = q[:, 3:7].copy()
         self.angular_velocity_rad_s = v[:, 3:6].copy()
@@ -64,10 +80,15 @@ class Truth:
     def row(self, i: int):
         from suite.physics import Kinematics
 
-        return Kinematics(self.position_m[i].copy(), self.velocity_m_s[i].copy(),
-                          self.quaternion[i].copy(), self.rotation[i].copy(),
-                          self.euler_rad[i].copy(), self.angular_velocity_rad_s[i].copy(),
-                          float(self.tilt_rad[i]))
+        return Kinematics(
+            self.position_m[i].copy(),
+            self.velocity_m_s[i].copy(),
+            self.quaternion[i].copy(),
+            self.rotation[i].copy(),
+            self.euler_rad[i].copy(),
+            self.angular_velocity_rad_s[i].copy(),
+            float(self.tilt_rad[i]),
+        )
 
 
 class VectorPerfectEstimator:
@@ -82,18 +103,23 @@ class VectorPerfectEstimator:
         self.describe = PerfectEstimator().describe
 
     def reset(self, i: int, truth_i, random) -> None:  # noqa: ARG002 - draws nothing
-        self.pos[i], self.vel[i], self.quat[i] = (truth_i.position_m, truth_i.velocity_m_s,
-                                                  truth_i.quaternion)
+        self.pos[i], self.vel[i], self.quat[i] = (
+            truth_i.position_m,
+            truth_i.velocity_m_s,
+            truth_i.quaternion,
+        )
         self.eul[i], self.angvel[i] = truth_i.euler_rad, truth_i.angular_velocity_rad_s
 
     def update(self, rows: np.ndarray, truth: Truth, dt_s: float) -> None:  # noqa: ARG002
-        self.pos[rows], self.vel[rows], self.quat[rows] = (truth.position_m, truth.velocity_m_s,
-                                                           truth.quaternion)
+        self.pos[rows], self.vel[rows], self.quat[rows] = (
+            truth.position_m,
+            truth.velocity_m_s,
+            truth.quaternion,
+        )
         self.eul[rows], self.angvel[rows] = truth.euler_rad, truth.angular_velocity_rad_s
 
     def belief(self, rows: np.ndarray) -> tuple[np.ndarray, ...]:
-        return (self.pos[rows], self.vel[rows], self.quat[rows], self.eul[rows],
-                self.angvel[rows])
+        return (self.pos[rows], self.vel[rows], self.quat[rows], self.eul[rows], self.angvel[rows])
 
 
 def vector_estimator(template, n: int):
@@ -124,16 +150,21 @@ class PerWorldEstimators:
 
     def belief(self, rows: np.ndarray) -> tuple[np.ndarray, ...]:
         e = [self.est[i] for i in rows]
-        return (np.array([x.position_m for x in e]), np.array([x.velocity_m_s for x in e]),
-                np.array([x.quaternion for x in e]), np.array([x.euler_rad for x in e]),
-                np.array([x.angular_velocity_rad_s for x in e]))
+        return (
+            np.array([x.position_m for x in e]),
+            np.array([x.velocity_m_s for x in e]),
+            np.array([x.quaternion for x in e]),
+            np.array([x.euler_rad for x in e]),
+            np.array([x.angular_velocity_rad_s for x in e]),
+        )
 
 
 class VectorLanding:
     """Landing episodes of one task, ``nworlds`` at a time (see the module docstring)."""
 
-    def __init__(self, task_name: str, nworlds: int = 64, nthread: int = 0,
-                 task_kwargs: dict | None = None):
+    def __init__(
+        self, task_name: str, nworlds: int = 64, nthread: int = 0, task_kwargs: dict | None = None
+    ):
         kwargs = dict(task_kwargs or {})
         self.template = suite.load("crazyflie", task_name, task_kwargs=kwargs)
         task = self.template.task
@@ -184,7 +215,7 @@ class VectorLanding:
         b.qvel[i, :] = 0.0
         b.act[i, :] = self.hover
         b.ctrl[i, :] = self.hover
-        state = b.plugin_state[i, self._qs:]
+        state = b.plugin_state[i, self._qs :]
         qs.write_wind(state, start.vortices, self._cap)
         self.controller.reset([i])
         self.yaw[i] = start.yaw_rad
@@ -198,15 +229,20 @@ class VectorLanding:
         self.w_max_per_s[i] = start.w_max_per_s
         self.touch_speed[i] = np.nan
         self.seed[i] = seed
-        truth = Truth(b.qpos[i:i + 1], b.qvel[i:i + 1], self._com)
+        truth = Truth(b.qpos[i : i + 1], b.qvel[i : i + 1], self._com)
         self.estimators.reset(i, truth.row(0), rng)
         self.saved[i] = b.state[i]
 
     def observation(self, rows: np.ndarray) -> dict[str, np.ndarray]:
         pos, vel, quat, eul, angvel = self.estimators.belief(rows)
-        return {"position": pos, "velocity": vel, "euler": eul, "angular_velocity": angvel,
-                "rotor_speeds": self.batch.act[rows][:, self._act],
-                "target": np.tile(TARGET_M, (len(rows), 1))}
+        return {
+            "position": pos,
+            "velocity": vel,
+            "euler": eul,
+            "angular_velocity": angvel,
+            "rotor_speeds": self.batch.act[rows][:, self._act],
+            "target": np.tile(TARGET_M, (len(rows), 1)),
+        }
 
     # ---- one control step of the running worlds ----
     def step(self, rows: np.ndarray, actions: np.ndarray) -> None:
@@ -244,9 +280,11 @@ class VectorLanding:
                 if after[k] != before[k] or not math.isfinite(energy[k]):
                     b.state[i] = self.saved[i]
                     self.outcome[i] = _DIVERGED
-                    self.reason[i] = ("MuJoCo found the state unstable (bad position, velocity "
-                                      "or acceleration)" if after[k] != before[k]
-                                      else "the state became non-finite")
+                    self.reason[i] = (
+                        "MuJoCo found the state unstable (bad position, velocity or acceleration)"
+                        if after[k] != before[k]
+                        else "the state became non-finite"
+                    )
                 else:
                     self.saved[i] = b.state[i]
         self._after_step(rows)
@@ -259,15 +297,18 @@ class VectorLanding:
             self.estimators.update(rows, truth, cfg.inner_dt_s)
         pos, vel, quat, _, _ = self.estimators.belief(rows)
         low = ~self.cut[rows] & (pos[:, 2] - self.rest_height < cfg.cutoff_height_m)
-        slow = (vel[:, 0] * vel[:, 0] + vel[:, 1] * vel[:, 1] + vel[:, 2] * vel[:, 2]
-                < cfg.cutoff_speed_m_s ** 2)
+        slow = (
+            vel[:, 0] * vel[:, 0] + vel[:, 1] * vel[:, 1] + vel[:, 2] * vel[:, 2]
+            < cfg.cutoff_speed_m_s**2
+        )
         self.cut[rows[low & slow]] = True
         fly = ~self.cut[rows]
         cmd = np.zeros((len(rows), 4))
         if fly.any():
             f = rows[fly]
-            cmd[fly] = self.controller.compute_rows(f, pos[fly], quat[fly], vel[fly],
-                                                    self.setpoint[f], self.yaw[f])
+            cmd[fly] = self.controller.compute_rows(
+                f, pos[fly], quat[fly], vel[fly], self.setpoint[f], self.yaw[f]
+            )
         b.ctrl[rows, self._ctrl] = cmd
 
     def _after_step(self, rows: np.ndarray) -> None:
@@ -284,8 +325,9 @@ class VectorLanding:
             ncon = b.ncon[live]
             for k, i in enumerate(live):
                 if pos[k, 2] < self.contact_check_height and ncon[k] > 0:
-                    speed = math.sqrt(vel[k, 0] * vel[k, 0] + vel[k, 1] * vel[k, 1]
-                                      + vel[k, 2] * vel[k, 2])
+                    speed = math.sqrt(
+                        vel[k, 0] * vel[k, 0] + vel[k, 1] * vel[k, 1] + vel[k, 2] * vel[k, 2]
+                    )
                     self.touch_speed[i] = speed
                     if speed > cfg.touchdown_speed_max_m_s:
                         self.outcome[i], self.reason[i] = _CRASHED, f"touchdown at {speed:.2f} m/s"
@@ -296,18 +338,26 @@ class VectorLanding:
                         self.outcome[i] = _LANDED
                 elif tilt[k] > cfg.tilt_max_rad:
                     self.outcome[i], self.reason[i] = _CRASHED, f"tilt {tilt[k]:.2f} rad in flight"
-                elif (abs(pos[k, 0]) > cfg.domain_half_width_m
-                      or abs(pos[k, 1]) > cfg.domain_half_width_m
-                      or pos[k, 2] > cfg.domain_height_m):
+                elif (
+                    abs(pos[k, 0]) > cfg.domain_half_width_m
+                    or abs(pos[k, 1]) > cfg.domain_half_width_m
+                    or pos[k, 2] > cfg.domain_height_m
+                ):
                     self.outcome[i], self.reason[i] = _CRASHED, "left the flight domain"
                 elif self.step_count[i] >= cfg.max_steps:
                     self.outcome[i] = _TIMEOUT
         # reward of every world that stepped (Eq. 8 with the terminal completion)
         truth = Truth(b.qpos[rows], b.qvel[rows], self._com)
         omega = b.act[rows][:, self._act]
-        r = rewards.landing_reward_batch(truth.position_m, TARGET_M, truth.euler_rad[:, 0],
-                                         truth.euler_rad[:, 1], omega, cfg.reward_c_m,
-                                         self.p_max)
+        r = rewards.landing_reward_batch(
+            truth.position_m,
+            TARGET_M,
+            truth.euler_rad[:, 0],
+            truth.euler_rad[:, 1],
+            omega,
+            cfg.reward_c_m,
+            self.p_max,
+        )
         oc = self.outcome[rows]
         term = (oc != _NONE) & (oc != _TIMEOUT)
         steps_left = np.maximum(0, cfg.max_steps - self.step_count[rows])
@@ -336,8 +386,14 @@ class VectorLanding:
         self.metrics[i] = m
 
     # ---- running a seed list ----
-    def run(self, agent, seeds: Sequence[int], on_record=None, agent_for_seed=None,
-            traces: list | None = None) -> list[dict]:
+    def run(
+        self,
+        agent,
+        seeds: Sequence[int],
+        on_record=None,
+        agent_for_seed=None,
+        traces: list | None = None,
+    ) -> list[dict]:
         """Run one episode per seed; records in seed-list order (as run_episode makes them).
 
         ``agent_for_seed(seed)``: instead of copies of ``agent``, a fresh (per-world) agent for
@@ -346,8 +402,11 @@ class VectorLanding:
         centre-of-mass positions at the same instants: what a flight log records."""
         seeds = [int(s) for s in seeds]
         batched = agent_for_seed is None and bool(getattr(agent, "batched", False))
-        agents = None if batched else [None if agent_for_seed else copy.deepcopy(agent)
-                                       for _ in range(self.n)]
+        agents = (
+            None
+            if batched
+            else [None if agent_for_seed else copy.deepcopy(agent) for _ in range(self.n)]
+        )
         records: dict[int, dict] = {}
         traced: dict[int, tuple[list, list]] = {}
         live_trace: list = [None] * self.n
@@ -386,9 +445,15 @@ class VectorLanding:
             if batched:
                 actions = np.asarray(agent.act(obs, worlds=rows), dtype=float)
             else:
-                actions = np.array([np.asarray(agents[i].act({k: v[k_] for k, v in obs.items()}),
-                                               dtype=float).reshape(-1)
-                                    for k_, i in enumerate(rows)], dtype=object)
+                actions = np.array(
+                    [
+                        np.asarray(
+                            agents[i].act({k: v[k_] for k, v in obs.items()}), dtype=float
+                        ).reshape(-1)
+                        for k_, i in enumerate(rows)
+                    ],
+                    dtype=object,
+                )
                 try:
                     actions = np.stack([np.asarray(x, dtype=float) for x in actions])
                 except ValueError:  # a malformed action: the step reports it as diverged
@@ -412,4 +477,3 @@ class VectorLanding:
         if traces is not None:
             traces.extend(traced[j] for j in range(len(seeds)))
         return [records[j] for j in range(len(seeds))]
-

@@ -16,8 +16,14 @@ from __future__ import annotations
 import numpy as np
 
 
-def rotor_drag_world(velocity_world_m_s, wind_world_m_s, rot_body_to_world, rotor_speeds_rad_s,
-                     k_xy: float, k_z: float) -> np.ndarray:
+def rotor_drag_world(
+    velocity_world_m_s,
+    wind_world_m_s,
+    rot_body_to_world,
+    rotor_speeds_rad_s,
+    k_xy: float,
+    k_z: float,
+) -> np.ndarray:
     """Drag force (N, world frame) on the air-relative velocity.
 
     Args:

@@ -14,16 +14,24 @@ from __future__ import annotations
 import numpy as np
 
 
-def ground_effect_gain(rotor_height_m, coeff: float, prop_radius_m: float,
-                       h_clip_m: float) -> np.ndarray:
+def ground_effect_gain(
+    rotor_height_m, coeff: float, prop_radius_m: float, h_clip_m: float
+) -> np.ndarray:
     """Extra thrust as a fraction of the rotor's thrust, per rotor height (m above the floor)."""
     h = np.maximum(np.asarray(rotor_height_m, dtype=float), h_clip_m)
     return coeff * (prop_radius_m / (4.0 * h)) ** 2
 
 
-def ground_effect_thrust(thrust_n, rotor_height_m, coeff: float, prop_radius_m: float,
-                         h_clip_m: float, roll_rad: float = 0.0, pitch_rad: float = 0.0,
-                         max_tilt_rad: float = np.pi / 2) -> np.ndarray:
+def ground_effect_thrust(
+    thrust_n,
+    rotor_height_m,
+    coeff: float,
+    prop_radius_m: float,
+    h_clip_m: float,
+    roll_rad: float = 0.0,
+    pitch_rad: float = 0.0,
+    max_tilt_rad: float = np.pi / 2,
+) -> np.ndarray:
     """Extra thrust per rotor (N, along body z); zero when tilted past max_tilt_rad."""
     thrust = np.asarray(thrust_n, dtype=float)
     if abs(roll_rad) >= max_tilt_rad or abs(pitch_rad) >= max_tilt_rad:

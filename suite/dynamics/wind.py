@@ -47,8 +47,10 @@ def vortex_field(points, centers, radii, signs, w_max) -> np.ndarray:
     r = np.asarray(radii, dtype=float).reshape(-1)
     s = np.asarray(signs, dtype=float).reshape(-1)
     if not (len(c) == len(r) == len(s)):
-        raise ValueError(f"centers ({len(c)}), radii ({len(r)}) and signs ({len(s)}) "
-                         "must have one entry per vortex")
+        raise ValueError(
+            f"centers ({len(c)}), radii ({len(r)}) and signs ({len(s)}) "
+            "must have one entry per vortex"
+        )
     if np.any(r <= 0):
         raise ValueError("vortex radii must be positive (m)")
     amp = s * np.broadcast_to(np.asarray(w_max, dtype=float), s.shape)
@@ -125,8 +127,11 @@ def _integer(rng, lo: int, hi: int) -> int:
     return int(rng.randint(lo, hi + 1))
 
 
-def sample(rng: np.random.RandomState | np.random.Generator, w_max: float,
-           cfg: VortexSampling = VortexSampling()) -> Vortices:
+def sample(
+    rng: np.random.RandomState | np.random.Generator,
+    w_max: float,
+    cfg: VortexSampling = VortexSampling(),
+) -> Vortices:
     """Draw an episode's vortices from the task's random generator.
 
     With w_max == 0 no vortex is drawn (calm air) and the generator is not advanced, so calm

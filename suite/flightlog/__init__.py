@@ -26,8 +26,21 @@ from suite.flightlog.files import find_logs, read, write
 from suite.flightlog.log import FlightLog, FlightLogError, make
 from suite.flightlog.quality import QualityConfig
 
-__all__ = ["FlightLog", "FlightLogError", "QualityConfig", "find_logs", "load", "load_many",
-           "make", "nanobench", "quality", "read", "schema", "thrust_stand", "write"]
+__all__ = [
+    "FlightLog",
+    "FlightLogError",
+    "QualityConfig",
+    "find_logs",
+    "load",
+    "load_many",
+    "make",
+    "nanobench",
+    "quality",
+    "read",
+    "schema",
+    "thrust_stand",
+    "write",
+]
 
 
 def _columns_of(path: Path) -> list[str]:
@@ -55,7 +68,9 @@ def load_many(paths, *, config: QualityConfig = quality.DEFAULT) -> list[FlightL
     seen: dict[str, str] = {}
     for log in logs:
         if log.flight_id in seen:
-            raise FlightLogError(f"flight id {log.flight_id!r} appears twice ("
-                                 f"{seen[log.flight_id]} and {log.meta.get('source')})")
+            raise FlightLogError(
+                f"flight id {log.flight_id!r} appears twice ("
+                f"{seen[log.flight_id]} and {log.meta.get('source')})"
+            )
         seen[log.flight_id] = str(log.meta.get("source"))
     return logs

@@ -46,8 +46,9 @@ def parquet_table(path: Path):
         import pyarrow as pa
         import pyarrow.parquet as pq
     except ImportError:  # pragma: no cover - pyarrow is in the 'data' extra
-        raise FlightLogError(f"{path}: reading Parquet needs pyarrow "
-                             "(pip install 'crazyland[data]')") from None
+        raise FlightLogError(
+            f"{path}: reading Parquet needs pyarrow (pip install 'crazyland[data]')"
+        ) from None
     try:
         return pq.read_table(path)
     except (OSError, pa.ArrowException) as e:
@@ -67,8 +68,9 @@ def _read_parquet(path: Path) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
         try:
             meta = json.loads(raw)
         except json.JSONDecodeError as e:
-            raise FlightLogError(f"{path}: metadata '{schema.METADATA_KEY}' is not JSON: "
-                                 f"{e}") from None
+            raise FlightLogError(
+                f"{path}: metadata '{schema.METADATA_KEY}' is not JSON: {e}"
+            ) from None
     return cols, meta
 
 
@@ -87,8 +89,9 @@ def _read_csv(path: Path) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
     body = [r for r in rows[1:] if r and any(x.strip() for x in r)]
     for i, r in enumerate(body):
         if len(r) != len(header):
-            raise FlightLogError(f"{path}: row {i + 2} has {len(r)} fields, the header has "
-                                 f"{len(header)}")
+            raise FlightLogError(
+                f"{path}: row {i + 2} has {len(r)} fields, the header has {len(header)}"
+            )
     cols: dict[str, np.ndarray] = {}
     for j, name in enumerate(header):
         raw = [r[j].strip() for r in body]
@@ -97,8 +100,9 @@ def _read_csv(path: Path) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
         except ValueError:
             if name in schema.COLUMNS:
                 bad = next(i for i, x in enumerate(raw) if not _is_float(x))
-                raise FlightLogError(f"{path}: column {name!r} row {bad + 2}: "
-                                     f"{raw[bad]!r} is not a number") from None
+                raise FlightLogError(
+                    f"{path}: column {name!r} row {bad + 2}: {raw[bad]!r} is not a number"
+                ) from None
             cols[name] = np.array(raw, dtype=object)
     return cols, {}
 
@@ -111,13 +115,18 @@ def _is_float(x: str) -> bool:
     return True
 
 
-def read(path: str | Path, *, config: quality.QualityConfig = quality.DEFAULT,
-         flight_id: str | None = None) -> FlightLog:
+def read(
+    path: str | Path,
+    *,
+    config: quality.QualityConfig = quality.DEFAULT,
+    flight_id: str | None = None,
+) -> FlightLog:
     """Read a canonical flight log (.parquet or .csv) and run the quality checks."""
     path = Path(path)
     if path.suffix.lower() not in SUFFIXES:
-        raise FlightLogError(f"{path}: unknown flight-log format {path.suffix!r}; expected "
-                             f"{' or '.join(SUFFIXES)}")
+        raise FlightLogError(
+            f"{path}: unknown flight-log format {path.suffix!r}; expected {' or '.join(SUFFIXES)}"
+        )
     if not path.exists():
         raise FlightLogError(f"{path}: no such flight-log file")
     if path.is_dir():
@@ -129,8 +138,10 @@ def read(path: str | Path, *, config: quality.QualityConfig = quality.DEFAULT,
     meta = {**meta, **_read_sidecar(path)}
     version = meta.get("schema_version", schema.SCHEMA_VERSION)
     if version != schema.SCHEMA_VERSION:
-        raise FlightLogError(f"{path}: schema_version {version!r} is not supported (this "
-                             f"crazyland reads version {schema.SCHEMA_VERSION})")
+        raise FlightLogError(
+            f"{path}: schema_version {version!r} is not supported (this "
+            f"crazyland reads version {schema.SCHEMA_VERSION})"
+        )
     meta.setdefault("flight_id", flight_id or path.stem)
     if flight_id is not None:
         meta["flight_id"] = flight_id
@@ -158,11 +169,13 @@ def write(log: FlightLog, path: str | Path) -> Path:
             import pyarrow as pa
             import pyarrow.parquet as pq
         except ImportError:  # pragma: no cover
-            raise FlightLogError(f"{path}: writing Parquet needs pyarrow "
-                                 "(pip install 'crazyland[data]')") from None
+            raise FlightLogError(
+                f"{path}: writing Parquet needs pyarrow (pip install 'crazyland[data]')"
+            ) from None
         table = pa.table({k: np.asarray(v) for k, v in cols.items()})
-        table = table.replace_schema_metadata({schema.METADATA_KEY: json.dumps(meta,
-                                                                               sort_keys=True)})
+        table = table.replace_schema_metadata(
+            {schema.METADATA_KEY: json.dumps(meta, sort_keys=True)}
+        )
         sink = pa.BufferOutputStream()
         pq.write_table(table, sink, compression="zstd")
         return atomic_write_bytes(path, sink.getvalue().to_pybytes())
@@ -172,15 +185,22 @@ def write(log: FlightLog, path: str | Path) -> Path:
         w.writerow(list(cols))
         arrays = list(cols.values())
         for i in range(len(log)):
-            w.writerow([repr(float(a[i])) if np.issubdtype(np.asarray(a).dtype, np.number)
-                        else str(a[i]) for a in arrays])
+            w.writerow(
+                [
+                    repr(float(a[i]))
+                    if np.issubdtype(np.asarray(a).dtype, np.number)
+                    else str(a[i])
+                    for a in arrays
+                ]
+            )
         from suite.io import atomic_write_text
 
         atomic_write_text(path, buf.getvalue())
         write_json(sidecar_path(path), meta)
         return path
-    raise FlightLogError(f"{path}: unknown flight-log format {path.suffix!r}; expected "
-                         f"{' or '.join(SUFFIXES)}")
+    raise FlightLogError(
+        f"{path}: unknown flight-log format {path.suffix!r}; expected {' or '.join(SUFFIXES)}"
+    )
 
 
 def find_logs(paths) -> list[Path]:

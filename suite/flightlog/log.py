@@ -53,8 +53,10 @@ class FlightLog:
             return self.columns[name]
         if name in self.extras:
             return self.extras[name]
-        raise FlightLogError(f"flight {self.flight_id!r}: no column {name!r} (has: "
-                             f"{', '.join([*self.columns, *self.extras])})")
+        raise FlightLogError(
+            f"flight {self.flight_id!r}: no column {name!r} (has: "
+            f"{', '.join([*self.columns, *self.extras])})"
+        )
 
     def stack(self, *names: str) -> np.ndarray:
         """(n, len(names)) array of the named columns."""
@@ -117,8 +119,9 @@ class FlightLog:
 
     def exclusion_counts(self) -> dict[str, int]:
         """Samples flagged per reason (a sample may have several) and the total excluded."""
-        counts = {r: int(m.sum()) for r, m in self.flags.items()
-                  if r in self.exclude_reasons and m.any()}
+        counts = {
+            r: int(m.sum()) for r, m in self.flags.items() if r in self.exclude_reasons and m.any()
+        }
         counts["total"] = int(self.excluded.sum())
         return counts
 
@@ -128,21 +131,27 @@ class FlightLog:
             "flight_id": self.flight_id,
             "samples": len(self),
             "excluded": self.exclusion_counts(),
-            "gaps": {"count": len(self.gaps),
-                     "longest_s": max((g.duration_s for g in self.gaps), default=0.0)},
+            "gaps": {
+                "count": len(self.gaps),
+                "longest_s": max((g.duration_s for g in self.gaps), default=0.0),
+            },
             "unit_flags": [str(u) for u in self.unit_flags],
         }
 
-    def check(self, config: quality.QualityConfig = quality.DEFAULT,
-              onboard: Mapping[str, np.ndarray] | None = None) -> FlightLog:
+    def check(
+        self,
+        config: quality.QualityConfig = quality.DEFAULT,
+        onboard: Mapping[str, np.ndarray] | None = None,
+    ) -> FlightLog:
         """(Re-)run the quality checks; returns self."""
         if self.meta.get("origin") == "simulated":
             # no logging dropouts in a simulator, and its noise-free signals may well run
             # along straight lines (a constant torque ramps the body rates exactly)
             config = dataclasses.replace(config, ramp_min_samples=0)
         self.flags, self.gaps = quality.detect(self.columns, config, onboard=onboard)
-        numeric = {k: v for k, v in self.extras.items()
-                   if np.issubdtype(np.asarray(v).dtype, np.number)}
+        numeric = {
+            k: v for k, v in self.extras.items() if np.issubdtype(np.asarray(v).dtype, np.number)
+        }
         self.unit_flags = quality.unit_flags({**numeric, **self.columns}, valid=self.valid)
         return self
 
@@ -151,10 +160,12 @@ class FlightLog:
         reasons = tuple(reasons)
         unknown = [r for r in reasons if r not in quality.REASONS]
         if unknown:
-            raise FlightLogError(f"unknown exclusion reason(s) {unknown}; known: "
-                                 f"{', '.join(quality.REASONS)}")
-        return FlightLog(self.columns, self.meta, self.extras, self.flags, self.gaps,
-                         self.unit_flags, reasons)
+            raise FlightLogError(
+                f"unknown exclusion reason(s) {unknown}; known: {', '.join(quality.REASONS)}"
+            )
+        return FlightLog(
+            self.columns, self.meta, self.extras, self.flags, self.gaps, self.unit_flags, reasons
+        )
 
 
 def validate_columns(columns: Mapping[str, Any], where: str) -> dict[str, np.ndarray]:
@@ -164,8 +175,9 @@ def validate_columns(columns: Mapping[str, Any], where: str) -> dict[str, np.nda
     """
     missing = [n for n in schema.names(schema.REQUIRED) if n not in columns]
     if missing:
-        raise FlightLogError(f"{where}: missing required column(s) "
-                             f"{', '.join(repr(m) for m in missing)}")
+        raise FlightLogError(
+            f"{where}: missing required column(s) {', '.join(repr(m) for m in missing)}"
+        )
     have_rpm = [n for n in schema.names(schema.RPM) if n in columns]
     have_pwm = [n for n in schema.names(schema.PWM) if n in columns]
     if len(have_rpm) < 4:
@@ -173,21 +185,26 @@ def validate_columns(columns: Mapping[str, Any], where: str) -> dict[str, np.nda
         lacking = [n for n in pwm_group if n not in columns]
         if lacking:
             if have_rpm:
-                detail = "missing " + ", ".join(repr(n) for n in schema.names(schema.RPM)
-                                                if n not in columns)
+                detail = "missing " + ", ".join(
+                    repr(n) for n in schema.names(schema.RPM) if n not in columns
+                )
             elif have_pwm:
                 detail = "missing " + ", ".join(repr(n) for n in lacking)
             else:
                 detail = "no 'rpm1'..'rpm4' and no 'pwm1'..'pwm4' with 'vbat'"
-            raise FlightLogError(f"{where}: input columns incomplete: {detail} (a log needs "
-                                 "rotor speeds rpm1..rpm4, or motor commands pwm1..pwm4 "
-                                 "with vbat)")
+            raise FlightLogError(
+                f"{where}: input columns incomplete: {detail} (a log needs "
+                "rotor speeds rpm1..rpm4, or motor commands pwm1..pwm4 "
+                "with vbat)"
+            )
     for gname, group in schema.GROUPS.items():
         present = [c.name for c in group if c.name in columns]
         if present and len(present) < len(group):
             lacking = [c.name for c in group if c.name not in columns]
-            raise FlightLogError(f"{where}: column group {gname} is incomplete: has "
-                                 f"{', '.join(present)} but not {', '.join(lacking)}")
+            raise FlightLogError(
+                f"{where}: column group {gname} is incomplete: has "
+                f"{', '.join(present)} but not {', '.join(lacking)}"
+            )
     out: dict[str, np.ndarray] = {}
     n = None
     for name, values in columns.items():
@@ -208,20 +225,29 @@ def validate_columns(columns: Mapping[str, Any], where: str) -> dict[str, np.nda
     if t.size < 2:
         raise FlightLogError(f"{where}: needs at least 2 samples, has {t.size}")
     if not np.all(np.isfinite(t)):
-        raise FlightLogError(f"{where}: column 't' has non-finite values (row "
-                             f"{int(np.flatnonzero(~np.isfinite(t))[0])})")
+        raise FlightLogError(
+            f"{where}: column 't' has non-finite values (row "
+            f"{int(np.flatnonzero(~np.isfinite(t))[0])})"
+        )
     bad = np.flatnonzero(np.diff(t) <= 0)
     if bad.size:
-        raise FlightLogError(f"{where}: column 't' must increase; row {int(bad[0]) + 1} "
-                             f"(t = {t[bad[0] + 1]!r}) is not after row {int(bad[0])} "
-                             f"(t = {t[bad[0]]!r})")
+        raise FlightLogError(
+            f"{where}: column 't' must increase; row {int(bad[0]) + 1} "
+            f"(t = {t[bad[0] + 1]!r}) is not after row {int(bad[0])} "
+            f"(t = {t[bad[0]]!r})"
+        )
     return out
 
 
-def make(columns: Mapping[str, Any], meta: Mapping[str, Any] | None = None, *,
-         where: str = "<columns>", extras: Mapping[str, Any] | None = None,
-         config: quality.QualityConfig = quality.DEFAULT,
-         onboard: Mapping[str, np.ndarray] | None = None) -> FlightLog:
+def make(
+    columns: Mapping[str, Any],
+    meta: Mapping[str, Any] | None = None,
+    *,
+    where: str = "<columns>",
+    extras: Mapping[str, Any] | None = None,
+    config: quality.QualityConfig = quality.DEFAULT,
+    onboard: Mapping[str, np.ndarray] | None = None,
+) -> FlightLog:
     """Build a checked FlightLog from canonical columns (and extras); the loaders' last step.
 
     ``t`` is shifted to start at 0; the shift is kept in ``meta['t0_unix_s']`` when the first
@@ -243,12 +269,15 @@ def make(columns: Mapping[str, Any], meta: Mapping[str, Any] | None = None, *,
             full_meta["t_offset_s"] = t0
     n = cols["t"].size
     ex: dict[str, np.ndarray] = {}
-    for name, values in {**{k: v for k, v in columns.items() if k not in schema.COLUMNS},
-                         **(extras or {})}.items():
+    for name, values in {
+        **{k: v for k, v in columns.items() if k not in schema.COLUMNS},
+        **(extras or {}),
+    }.items():
         arr = np.asarray(values)
         if arr.shape[:1] != (n,):
-            raise FlightLogError(f"{where}: extra column {name!r} has {arr.shape[:1]} rows, "
-                                 f"'t' has {n}")
+            raise FlightLogError(
+                f"{where}: extra column {name!r} has {arr.shape[:1]} rows, 't' has {n}"
+            )
         ex[name] = arr
     log = FlightLog(cols, full_meta, ex)
     return log.check(config, onboard=onboard)

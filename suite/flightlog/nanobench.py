@@ -55,22 +55,54 @@ FLOOR_MARKER_HEIGHT_M = 0.054
 PARAMS = "cf2x_pybullet"  # the parameter set describing the airframe (Crazyflie 2.x)
 
 RENAME = {
-    "px": "px", "py": "py", "pz": "pz",
-    "qw": "qw", "qx": "qx", "qy": "qy", "qz": "qz",
-    "vx": "vx", "vy": "vy", "vz": "vz",
-    "imu_gyro_x": "wx", "imu_gyro_y": "wy", "imu_gyro_z": "wz",
-    "motor_motor_m1": "pwm1", "motor_motor_m2": "pwm2", "motor_motor_m3": "pwm3",
+    "px": "px",
+    "py": "py",
+    "pz": "pz",
+    "qw": "qw",
+    "qx": "qx",
+    "qy": "qy",
+    "qz": "qz",
+    "vx": "vx",
+    "vy": "vy",
+    "vz": "vz",
+    "imu_gyro_x": "wx",
+    "imu_gyro_y": "wy",
+    "imu_gyro_z": "wz",
+    "motor_motor_m1": "pwm1",
+    "motor_motor_m2": "pwm2",
+    "motor_motor_m3": "pwm3",
     "motor_motor_m4": "pwm4",
     "pwr_pm_vbat": "vbat",
-    "est_stateEstimate_x": "ex", "est_stateEstimate_y": "ey", "est_stateEstimate_z": "ez",
-    "est_stateEstimate_vx": "evx", "est_stateEstimate_vy": "evy", "est_stateEstimate_vz": "evz",
-    "att_stateEstimate_qw": "eqw", "att_stateEstimate_qx": "eqx",
-    "att_stateEstimate_qy": "eqy", "att_stateEstimate_qz": "eqz",
-    "sp_ctrltarget_x": "spx", "sp_ctrltarget_y": "spy", "sp_ctrltarget_z": "spz",
+    "est_stateEstimate_x": "ex",
+    "est_stateEstimate_y": "ey",
+    "est_stateEstimate_z": "ez",
+    "est_stateEstimate_vx": "evx",
+    "est_stateEstimate_vy": "evy",
+    "est_stateEstimate_vz": "evz",
+    "att_stateEstimate_qw": "eqw",
+    "att_stateEstimate_qx": "eqx",
+    "att_stateEstimate_qy": "eqy",
+    "att_stateEstimate_qz": "eqz",
+    "sp_ctrltarget_x": "spx",
+    "sp_ctrltarget_y": "spy",
+    "sp_ctrltarget_z": "spz",
 }
 ACCEL_G = {"imu_acc_x": "acc_x", "imu_acc_y": "acc_y", "imu_acc_z": "acc_z"}
-REQUIRED_SOURCE = ("t", "px", "py", "pz", "qx", "qy", "qz", "qw", "motor_motor_m1",
-                   "motor_motor_m2", "motor_motor_m3", "motor_motor_m4", "pwr_pm_vbat")
+REQUIRED_SOURCE = (
+    "t",
+    "px",
+    "py",
+    "pz",
+    "qx",
+    "qy",
+    "qz",
+    "qw",
+    "motor_motor_m1",
+    "motor_motor_m2",
+    "motor_motor_m3",
+    "motor_motor_m4",
+    "pwr_pm_vbat",
+)
 
 
 def is_nanobench(column_names) -> bool:
@@ -149,15 +181,18 @@ def _vehicle(params_name: str) -> dict[str, Any]:
     from suite import params as params_lib
 
     p = params_lib.load(params_name)
-    return {"mass_kg": None,  # not in the files (the paper says 27 g); identify it
-            "arm_m": p.arm_m,
-            "rotor_positions_m": [list(r) for r in p.rotor_positions_m],
-            "rotor_order": "M1..M4: front-right, back-right, back-left, front-left",
-            "params": params_name}
+    return {
+        "mass_kg": None,  # not in the files (the paper says 27 g); identify it
+        "arm_m": p.arm_m,
+        "rotor_positions_m": [list(r) for r in p.rotor_positions_m],
+        "rotor_order": "M1..M4: front-right, back-right, back-left, front-left",
+        "params": params_name,
+    }
 
 
-def read(path: str | Path, *, config: quality.QualityConfig = quality.DEFAULT,
-         params: str = PARAMS) -> FlightLog:
+def read(
+    path: str | Path, *, config: quality.QualityConfig = quality.DEFAULT, params: str = PARAMS
+) -> FlightLog:
     """Read one NanoBench flight (``<name>.parquet``, metadata YAML beside it if present)."""
     path = Path(path)
     if not path.exists():
@@ -166,8 +201,10 @@ def read(path: str | Path, *, config: quality.QualityConfig = quality.DEFAULT,
     names = table.column_names
     missing = [c for c in REQUIRED_SOURCE if c not in names]
     if missing:
-        raise FlightLogError(f"{path}: not a complete NanoBench flight: missing column(s) "
-                             f"{', '.join(repr(m) for m in missing)}")
+        raise FlightLogError(
+            f"{path}: not a complete NanoBench flight: missing column(s) "
+            f"{', '.join(repr(m) for m in missing)}"
+        )
     raw = {n: table.column(n).to_numpy().astype(np.float64) for n in names}
 
     cols: dict[str, np.ndarray] = {"t": raw["t"]}

@@ -40,9 +40,19 @@ import numpy as np
 
 from suite.flightlog import schema
 
-REASONS = ("nonfinite", "pwm_out_of_range", "rpm_out_of_range", "vbat_out_of_range",
-           "onboard_gap", "onboard_extrapolated", "estimate_divergence", "estimate_jump",
-           "position_jump", "gap", "nonunit_quaternion")
+REASONS = (
+    "nonfinite",
+    "pwm_out_of_range",
+    "rpm_out_of_range",
+    "vbat_out_of_range",
+    "onboard_gap",
+    "onboard_extrapolated",
+    "estimate_divergence",
+    "estimate_jump",
+    "position_jump",
+    "gap",
+    "nonunit_quaternion",
+)
 
 
 @dataclass(frozen=True)
@@ -121,15 +131,16 @@ def straight_runs(x: np.ndarray, min_samples: int, rtol: float) -> np.ndarray:
     flags[1:-1] = straight
     for s, e in _runs(flags):
         if e - s >= min_samples:
-            out[max(s - 1, 0):min(e + 1, n)] = True  # the neighbours lie on the line too
+            out[max(s - 1, 0) : min(e + 1, n)] = True  # the neighbours lie on the line too
     return out
 
 
 def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
     """(start, end) index pairs of the runs of True in a boolean mask (end exclusive)."""
     edges = np.diff(np.concatenate(([0], np.asarray(mask, dtype=np.int8), [0])))
-    return list(zip(np.flatnonzero(edges == 1).tolist(), np.flatnonzero(edges == -1).tolist(),
-                    strict=True))
+    return list(
+        zip(np.flatnonzero(edges == 1).tolist(), np.flatnonzero(edges == -1).tolist(), strict=True)
+    )
 
 
 def _stack(columns: Mapping[str, np.ndarray], names) -> np.ndarray | None:
@@ -138,9 +149,11 @@ def _stack(columns: Mapping[str, np.ndarray], names) -> np.ndarray | None:
     return None
 
 
-def detect(columns: Mapping[str, np.ndarray], config: QualityConfig = DEFAULT,
-           onboard: Mapping[str, np.ndarray] | None = None) -> tuple[dict[str, np.ndarray],
-                                                                     list[Gap]]:
+def detect(
+    columns: Mapping[str, np.ndarray],
+    config: QualityConfig = DEFAULT,
+    onboard: Mapping[str, np.ndarray] | None = None,
+) -> tuple[dict[str, np.ndarray], list[Gap]]:
     """Run every check on canonical ``columns``; returns {reason: mask} and the gaps.
 
     ``onboard`` adds channels that are logged onboard (for the extrapolation check) beyond
@@ -151,8 +164,9 @@ def detect(columns: Mapping[str, np.ndarray], config: QualityConfig = DEFAULT,
     flags = {r: np.zeros(n, dtype=bool) for r in REASONS}
 
     required = [c for c in schema.names(schema.REQUIRED) if c in columns]
-    inputs = [c for c in (*schema.names(schema.RPM), *schema.names(schema.PWM), "vbat")
-              if c in columns]
+    inputs = [
+        c for c in (*schema.names(schema.RPM), *schema.names(schema.PWM), "vbat") if c in columns
+    ]
     for c in (*required, *inputs):
         flags["nonfinite"] |= ~np.isfinite(np.asarray(columns[c], dtype=float))
 
@@ -170,8 +184,15 @@ def detect(columns: Mapping[str, np.ndarray], config: QualityConfig = DEFAULT,
         with np.errstate(invalid="ignore"):
             flags["vbat_out_of_range"] = (v < lo) | (v > hi)
 
-    channels = {c: columns[c] for c in (*schema.names(schema.PWM), *schema.names(schema.ACCEL),
-                                        *schema.names(schema.RATES)) if c in columns}
+    channels = {
+        c: columns[c]
+        for c in (
+            *schema.names(schema.PWM),
+            *schema.names(schema.ACCEL),
+            *schema.names(schema.RATES),
+        )
+        if c in columns
+    }
     channels.update(onboard or {})
     if channels and config.ramp_min_samples > 0:
         votes = np.zeros(n, dtype=np.int32)
@@ -192,8 +213,9 @@ def detect(columns: Mapping[str, np.ndarray], config: QualityConfig = DEFAULT,
     dt = np.diff(t)
     if est is not None:
         with np.errstate(invalid="ignore"):
-            flags["estimate_divergence"] = (np.linalg.norm(est - pos, axis=1)
-                                            > config.estimate_divergence_m)
+            flags["estimate_divergence"] = (
+                np.linalg.norm(est - pos, axis=1) > config.estimate_divergence_m
+            )
             step = np.linalg.norm(np.diff(est, axis=0), axis=1)
             flags["estimate_jump"][1:] = step > config.jump_speed_m_s * np.maximum(dt, 1e-6)
     with np.errstate(invalid="ignore"):
@@ -202,15 +224,17 @@ def detect(columns: Mapping[str, np.ndarray], config: QualityConfig = DEFAULT,
 
     q = _stack(columns, schema.names(schema.QUATERNION))
     with np.errstate(invalid="ignore"):
-        flags["nonunit_quaternion"] = np.abs(np.linalg.norm(q, axis=1) - 1.0) > \
-            config.quaternion_norm_tol
+        flags["nonunit_quaternion"] = (
+            np.abs(np.linalg.norm(q, axis=1) - 1.0) > config.quaternion_norm_tol
+        )
 
     flags["gap"], gaps = find_gaps(t, config.gap_factor)
     return flags, gaps
 
 
-def unit_flags(columns: Mapping[str, np.ndarray],
-               valid: np.ndarray | None = None) -> list[UnitFlag]:
+def unit_flags(
+    columns: Mapping[str, np.ndarray], valid: np.ndarray | None = None
+) -> list[UnitFlag]:
     """Columns whose values look like the wrong unit (degrees in a radian column, ...).
 
     Only the ``valid`` samples are looked at (corrupt ones say nothing about units). These
@@ -225,26 +249,42 @@ def unit_flags(columns: Mapping[str, np.ndarray],
 
     for name in ("roll", "pitch", "yaw"):  # optional Euler columns some logs carry
         if name in columns and finite(name).size and np.max(np.abs(finite(name))) > 2 * np.pi + 0.1:
-            out.append(UnitFlag(name, f"|values| up to {np.max(np.abs(finite(name))):.1f}, "
-                                      "beyond 2 pi: degrees in a radian column?"))
+            out.append(
+                UnitFlag(
+                    name,
+                    f"|values| up to {np.max(np.abs(finite(name))):.1f}, "
+                    "beyond 2 pi: degrees in a radian column?",
+                )
+            )
     for name in schema.names(schema.RATES):
         if name in columns and finite(name).size:
             p99 = float(np.percentile(np.abs(finite(name)), 99))
             if p99 > 35.0:  # 2000 deg/s, the gyroscope's full range, is 35 rad/s
-                out.append(UnitFlag(name, f"99th percentile |value| {p99:.1f} > 35 rad/s "
-                                          "(a gyroscope's full range): deg/s in a rad/s column?"))
+                out.append(
+                    UnitFlag(
+                        name,
+                        f"99th percentile |value| {p99:.1f} > 35 rad/s "
+                        "(a gyroscope's full range): deg/s in a rad/s column?",
+                    )
+                )
     acc = [c for c in schema.names(schema.ACCEL) if c in columns]
     if len(acc) == 3:
         norm = np.linalg.norm(np.stack([finite(c) for c in acc], 1), axis=1)
         med = float(np.median(norm)) if norm.size else float("nan")
         if 0.5 < med < 2.0:
-            out.append(UnitFlag("acc_x,acc_y,acc_z", f"median |specific force| {med:.2f}: "
-                                                     "in g, not m/s^2?"))
+            out.append(
+                UnitFlag(
+                    "acc_x,acc_y,acc_z", f"median |specific force| {med:.2f}: in g, not m/s^2?"
+                )
+            )
     for group in (schema.POSITION, schema.ESTIMATE_POSITION):
         for c in schema.names(group):
             if c in columns and finite(c).size and np.max(np.abs(finite(c))) > 100.0:
-                out.append(UnitFlag(c, f"|values| up to {np.max(np.abs(finite(c))):.0f}: "
-                                       "mm in a metre column?"))
+                out.append(
+                    UnitFlag(
+                        c, f"|values| up to {np.max(np.abs(finite(c))):.0f}: mm in a metre column?"
+                    )
+                )
     if "vbat" in columns and finite("vbat").size:
         med = float(np.median(finite("vbat")))
         if med > 20.0:
@@ -254,13 +294,19 @@ def unit_flags(columns: Mapping[str, np.ndarray],
         allr = np.concatenate([finite(c) for c in rpm])
         spinning = allr[allr > 0]
         if spinning.size and float(np.median(spinning)) < 4000.0:
-            out.append(UnitFlag("rpm1..rpm4", f"median spinning value {np.median(spinning):.0f}:"
-                                              " rad/s in a rev/min column? (Crazyflie hover is "
-                                              "~15,000-20,000 rev/min)"))
+            out.append(
+                UnitFlag(
+                    "rpm1..rpm4",
+                    f"median spinning value {np.median(spinning):.0f}:"
+                    " rad/s in a rev/min column? (Crazyflie hover is "
+                    "~15,000-20,000 rev/min)",
+                )
+            )
     pwm = [c for c in schema.names(schema.PWM) if c in columns]
     if pwm:
         allp = np.concatenate([finite(c) for c in pwm])
         if allp.size and np.max(np.abs(allp)) <= 1.0:
-            out.append(UnitFlag("pwm1..pwm4", "all values within [-1, 1]: a fraction, not "
-                                              "0-65535?"))
+            out.append(
+                UnitFlag("pwm1..pwm4", "all values within [-1, 1]: a fraction, not 0-65535?")
+            )
     return out

@@ -69,18 +69,33 @@ SETPOINT = _cols("spx spy spz", "m", "position setpoint, world frame")
 REQUIRED = (TIME, *POSITION, *QUATERNION)
 #: The inputs: one of these groups must be complete.
 INPUT_GROUPS = {"rpm": RPM, "pwm": (*PWM, VBAT)}
-OPTIONAL = (VBAT, *VELOCITY, *ACCEL, *RATES, *ESTIMATE_POSITION, *ESTIMATE_VELOCITY,
-            *ESTIMATE_QUATERNION, *SETPOINT)
+OPTIONAL = (
+    VBAT,
+    *VELOCITY,
+    *ACCEL,
+    *RATES,
+    *ESTIMATE_POSITION,
+    *ESTIMATE_VELOCITY,
+    *ESTIMATE_QUATERNION,
+    *SETPOINT,
+)
 
 COLUMNS: dict[str, Column] = {c.name: c for c in (*REQUIRED, *RPM, *PWM, *OPTIONAL)}
 CANONICAL = tuple(COLUMNS)
 
 #: Groups that are only meaningful whole (a log with ``ex`` but not ``ey`` is malformed).
 GROUPS = {
-    "position": POSITION, "quaternion": QUATERNION, "rpm": RPM, "pwm": PWM,
-    "velocity": VELOCITY, "accelerometer": ACCEL, "rates": RATES,
-    "estimate_position": ESTIMATE_POSITION, "estimate_velocity": ESTIMATE_VELOCITY,
-    "estimate_quaternion": ESTIMATE_QUATERNION, "setpoint": SETPOINT,
+    "position": POSITION,
+    "quaternion": QUATERNION,
+    "rpm": RPM,
+    "pwm": PWM,
+    "velocity": VELOCITY,
+    "accelerometer": ACCEL,
+    "rates": RATES,
+    "estimate_position": ESTIMATE_POSITION,
+    "estimate_velocity": ESTIMATE_VELOCITY,
+    "estimate_quaternion": ESTIMATE_QUATERNION,
+    "setpoint": SETPOINT,
 }
 
 PWM_MAX = 65535.0

@@ -45,22 +45,41 @@ class _Recorder:
     def record(self, physics) -> None:
         k = physics.kinematics()
         est = self.task.estimator
-        row = np.concatenate([
-            [physics.time()], k.position_m, k.quaternion, k.velocity_m_s,
-            k.angular_velocity_rad_s, physics.rotor_commands() / RPM_TO_RAD_S,
-            physics.rotor_speeds() / RPM_TO_RAD_S, [float(physics.floor_contact())],
-            est.position_m, est.velocity_m_s, est.quaternion])
+        row = np.concatenate(
+            [
+                [physics.time()],
+                k.position_m,
+                k.quaternion,
+                k.velocity_m_s,
+                k.angular_velocity_rad_s,
+                physics.rotor_commands() / RPM_TO_RAD_S,
+                physics.rotor_speeds() / RPM_TO_RAD_S,
+                [float(physics.floor_contact())],
+                est.position_m,
+                est.velocity_m_s,
+                est.quaternion,
+            ]
+        )
         self.rows.append(row)
 
 
-_NAMES = ("t px py pz qw qx qy qz vx vy vz wx wy wz rpm1 rpm2 rpm3 rpm4 rpm_actual1 "
-          "rpm_actual2 rpm_actual3 rpm_actual4 floor_contact ex ey ez evx evy evz eqw eqx eqy "
-          "eqz").split()
+_NAMES = (
+    "t px py pz qw qx qy qz vx vy vz wx wy wz rpm1 rpm2 rpm3 rpm4 rpm_actual1 "
+    "rpm_actual2 rpm_actual3 rpm_actual4 floor_contact ex ey ez evx evy evz eqw eqx eqy "
+    "eqz"
+).split()
 _EXTRAS = {"rpm_actual1", "rpm_actual2", "rpm_actual3", "rpm_actual4", "floor_contact"}
 
 
-def fly(agent, task: str, seed: int, *, agent_name: str | None = None,
-        params: str | None = None, task_kwargs: dict[str, Any] | None = None) -> FlightLog:
+def fly(
+    agent,
+    task: str,
+    seed: int,
+    *,
+    agent_name: str | None = None,
+    params: str | None = None,
+    task_kwargs: dict[str, Any] | None = None,
+) -> FlightLog:
     """Flies one seeded episode with ``agent`` and returns its log (see the module docstring).
 
     Args:
@@ -97,12 +116,18 @@ def fly(agent, task: str, seed: int, *, agent_name: str | None = None,
         "flight_id": f"{agent_name}-{task}-seed{seed}",
         "origin": "simulated",
         "source": f"crazyland fly --agent {agent_name} --task {task} --seed {seed}"
-                  + (f" --params {params}" if params else ""),
-        "vehicle": {"mass_kg": p.mass_kg, "arm_m": p.arm_m,
-                    "rotor_positions_m": [list(r) for r in p.rotor_positions_m],
-                    "params": p.name, "params_sha256": p.sha256},
+        + (f" --params {params}" if params else ""),
+        "vehicle": {
+            "mass_kg": p.mass_kg,
+            "arm_m": p.arm_m,
+            "rotor_positions_m": [list(r) for r in p.rotor_positions_m],
+            "params": p.name,
+            "params_sha256": p.sha256,
+        },
         "rest_pz_m": physics.rest_height(),
-        "agent": agent_name, "task": crazyflie.task_version(task), "seed": int(seed),
+        "agent": agent_name,
+        "task": crazyflie.task_version(task),
+        "seed": int(seed),
         "outcome": metrics.get("outcome"),
         "estimator": env.task.estimator.describe(),
     }

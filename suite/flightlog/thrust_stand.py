@@ -81,15 +81,23 @@ def read(path: str | Path) -> ThrustStandData:
             try:
                 data[c].append(float(r[j]))
             except (ValueError, IndexError):
-                raise FlightLogError(f"{path}: row {lineno}, column {c!r}: "
-                                     f"{r[j] if j < len(r) else '(missing)'!r} is not a "
-                                     "number") from None
+                raise FlightLogError(
+                    f"{path}: row {lineno}, column {c!r}: "
+                    f"{r[j] if j < len(r) else '(missing)'!r} is not a "
+                    "number"
+                ) from None
     a = {c: np.asarray(v, dtype=float) for c, v in data.items()}
     out = ThrustStandData(
-        name=path.stem, source=str(path),
-        thrust_n=a["weight[g]"] * 1e-3 * G0_M_S2, pwm=a["pwm"], vbat_v=a["vbat[V]"],
+        name=path.stem,
+        source=str(path),
+        thrust_n=a["weight[g]"] * 1e-3 * G0_M_S2,
+        pwm=a["pwm"],
+        vbat_v=a["vbat[V]"],
         rpm=np.stack([a[f"rpm{i}"] for i in range(1, 5)], axis=1),
-        supply_v=a["v[V]"], current_a=a["i[A]"], power_w=a["p[W]"])
+        supply_v=a["v[V]"],
+        current_a=a["i[A]"],
+        power_w=a["p[W]"],
+    )
     finite = np.isfinite(np.column_stack([out.thrust_n, out.pwm, out.vbat_v, out.rpm]))
     out.flags = {
         "nonfinite": ~finite.all(axis=1),

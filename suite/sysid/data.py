@@ -93,12 +93,22 @@ def body_rates_from_quaternions(t: np.ndarray, q: np.ndarray) -> np.ndarray:
     R = quat_to_mat(q)
     dR = np.gradient(R, t, axis=0)
     W = np.einsum("nji,njk->nik", R, dR)  # R^T dR = [w]x
-    return np.stack([W[:, 2, 1] - W[:, 1, 2], W[:, 0, 2] - W[:, 2, 0],
-                     W[:, 1, 0] - W[:, 0, 1]], axis=1) / 2.0
+    return (
+        np.stack(
+            [W[:, 2, 1] - W[:, 1, 2], W[:, 0, 2] - W[:, 2, 0], W[:, 1, 0] - W[:, 0, 1]], axis=1
+        )
+        / 2.0
+    )
 
 
-def prepare(log: FlightLog, veh: Vehicle, motor_map: MotorMap, rest_com_height_m: float,
-            window_s: float, min_height_m: float) -> FlightData:
+def prepare(
+    log: FlightLog,
+    veh: Vehicle,
+    motor_map: MotorMap,
+    rest_com_height_m: float,
+    window_s: float,
+    min_height_m: float,
+) -> FlightData:
     """Turn a checked FlightLog into regression data (see the module docstring)."""
     t = log.t
     q = log.quaternion / np.linalg.norm(log.quaternion, axis=1, keepdims=True)
@@ -117,8 +127,11 @@ def prepare(log: FlightLog, veh: Vehicle, motor_map: MotorMap, rest_com_height_m
     v = log.velocity_m_s
     if v is None:
         v = np.gradient(p, t, axis=0)
-    w = log.stack("wx", "wy", "wz") if log.has("wx", "wy", "wz") else \
-        body_rates_from_quaternions(t, q)
+    w = (
+        log.stack("wx", "wy", "wz")
+        if log.has("wx", "wy", "wz")
+        else body_rates_from_quaternions(t, q)
+    )
 
     excluded: dict[str, int] = dict(log.exclusion_counts())
     good = log.valid.copy()
@@ -139,8 +152,22 @@ def prepare(log: FlightLog, veh: Vehicle, motor_map: MotorMap, rest_com_height_m
     excluded["used"] = int(good.sum())
 
     windows = make_windows(t, good, window_s)
-    return FlightData(log.flight_id, t, p, v, q, R, w, cmd, vbat, kind, good, windows,
-                      excluded, str(log.meta.get("source", "")))
+    return FlightData(
+        log.flight_id,
+        t,
+        p,
+        v,
+        q,
+        R,
+        w,
+        cmd,
+        vbat,
+        kind,
+        good,
+        windows,
+        excluded,
+        str(log.meta.get("source", "")),
+    )
 
 
 def make_windows(t: np.ndarray, good: np.ndarray, window_s: float) -> np.ndarray:

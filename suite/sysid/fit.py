@@ -77,8 +77,7 @@ class Design:
         if key not in self._cache:
             a, b = self._split(i)
             fd = self.flights[i]
-            self._cache[key] = window_average(fd, fixed_part(a, self.veh),
-                                              fixed_part(b, self.veh))
+            self._cache[key] = window_average(fd, fixed_part(a, self.veh), fixed_part(b, self.veh))
         return self._cache[key]
 
     def features(self, i: int, term: Term, tau: float, cache: bool = True) -> np.ndarray:
@@ -101,8 +100,11 @@ class Design:
             if self.flights[i].windows.shape[0] == 0:
                 continue
             feats = [self.features(i, t, spec.tau_s, cache) for t in spec.terms]
-            xs.append(np.concatenate(feats, axis=2) if feats else
-                      np.zeros((self.targets[i].shape[0], 6, 0)))
+            xs.append(
+                np.concatenate(feats, axis=2)
+                if feats
+                else np.zeros((self.targets[i].shape[0], 6, 0))
+            )
             rs.append(self.targets[i] - self.fixed(i))
             idx.append(np.full(self.targets[i].shape[0], i))
         if not xs:
@@ -113,8 +115,15 @@ class Design:
 def _take(s, sl):
     from suite.sysid.terms import State
 
-    return State(s.p[sl], s.v[sl], s.R[sl], s.w[sl], s.h[sl], s.level[sl],
-                 None if s.vbat is None else s.vbat[sl])
+    return State(
+        s.p[sl],
+        s.v[sl],
+        s.R[sl],
+        s.w[sl],
+        s.h[sl],
+        s.level[sl],
+        None if s.vbat is None else s.vbat[sl],
+    )
 
 
 def channel_scales(residual: np.ndarray) -> np.ndarray:
@@ -145,8 +154,13 @@ def prior_rows(spec: ModelSpec) -> tuple[np.ndarray, np.ndarray]:
     return np.array(rows).reshape(-1, P), np.array(ys)
 
 
-def solve(X: np.ndarray, r0: np.ndarray, scales: np.ndarray, spec: ModelSpec,
-          weights: np.ndarray | None = None) -> np.ndarray:
+def solve(
+    X: np.ndarray,
+    r0: np.ndarray,
+    scales: np.ndarray,
+    spec: ModelSpec,
+    weights: np.ndarray | None = None,
+) -> np.ndarray:
     """The least-squares parameters (see the module docstring); ``weights`` per window."""
     A = (X / scales[None, :, None]).reshape(-1, X.shape[2])
     b = (r0 / scales[None, :]).reshape(-1)

@@ -42,20 +42,34 @@ class MotorMap:
         return 1.0 + self.thrust_per_volt * (np.asarray(vbat_v, dtype=float) - self.vbat_ref_v)
 
     def as_dict(self) -> dict:
-        return {"rpm_const": self.rpm_const, "rpm_per_pwm": self.rpm_per_pwm,
-                "thrust_per_volt": self.thrust_per_volt, "vbat_ref_v": self.vbat_ref_v,
-                "source": self.source}
+        return {
+            "rpm_const": self.rpm_const,
+            "rpm_per_pwm": self.rpm_per_pwm,
+            "thrust_per_volt": self.thrust_per_volt,
+            "vbat_ref_v": self.vbat_ref_v,
+            "source": self.source,
+        }
 
 
 def declared(p: ParameterSet) -> MotorMap:
     """The parameter set's motor map, or DSLPID's PWM-to-rpm line when it declares none."""
     mm = getattr(p, "motor_map", None)
     if mm:
-        return MotorMap(mm["rpm_const"], mm["rpm_per_pwm"], mm.get("thrust_per_volt", 0.0),
-                        mm.get("vbat_ref_v", 3.7), f"{p.name} [motor_map]")
+        return MotorMap(
+            mm["rpm_const"],
+            mm["rpm_per_pwm"],
+            mm.get("thrust_per_volt", 0.0),
+            mm.get("vbat_ref_v", 3.7),
+            f"{p.name} [motor_map]",
+        )
     g = DSLPIDGains()
-    return MotorMap(g.pwm2rpm_const, g.pwm2rpm_scale, 0.0, 3.7,
-                    "gym-pybullet-drones DSLPIDControl PWM2RPM (no battery term)")
+    return MotorMap(
+        g.pwm2rpm_const,
+        g.pwm2rpm_scale,
+        0.0,
+        3.7,
+        "gym-pybullet-drones DSLPIDControl PWM2RPM (no battery term)",
+    )
 
 
 @dataclass(frozen=True)
@@ -69,9 +83,15 @@ class ThrustStandFit:
     files: tuple[str, ...]
 
     def as_dict(self) -> dict:
-        return {"kf_n_per_rpm2": self.kf_n_per_rpm2, "kf_rms_n": self.kf_rms_n,
-                "pwm_only": self.pwm_only.as_dict(), "with_battery": self.with_battery.as_dict(),
-                "rpm_rms": self.rpm_rms, "samples": self.samples, "files": list(self.files)}
+        return {
+            "kf_n_per_rpm2": self.kf_n_per_rpm2,
+            "kf_rms_n": self.kf_rms_n,
+            "pwm_only": self.pwm_only.as_dict(),
+            "with_battery": self.with_battery.as_dict(),
+            "rpm_rms": self.rpm_rms,
+            "samples": self.samples,
+            "files": list(self.files),
+        }
 
 
 #: PWM at which the stand's battery dependence is expressed as a thrust fraction per volt
@@ -108,7 +128,12 @@ def fit_thrust_stand(records) -> ThrustStandFit:
     c, *_ = np.linalg.lstsq(A, rpm, rcond=None)
     line = MotorMap(float(c[0]), float(c[1]), 0.0, v_ref, "thrust stand, PWM only (at v_ref)")
     per_volt = float(2.0 * c[2] * PWM_REF / (c[0] + c[1] * PWM_REF))
-    full = MotorMap(line.rpm_const, line.rpm_per_pwm, per_volt, v_ref,
-                    "thrust stand, PWM and vbat (battery term at PWM 50,000)")
+    full = MotorMap(
+        line.rpm_const,
+        line.rpm_per_pwm,
+        per_volt,
+        v_ref,
+        "thrust stand, PWM and vbat (battery term at PWM 50,000)",
+    )
     rpm_rms = float(np.sqrt(np.mean((A @ c - rpm) ** 2)))
     return ThrustStandFit(kf, kf_rms, line, full, rpm_rms, int(rpm.size), tuple(files))

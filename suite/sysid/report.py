@@ -37,82 +37,132 @@ def public(result: dict) -> dict:
 
 
 def _mm(x) -> str:
-    return "-" if x is None or (isinstance(x, float) and not math.isfinite(x)) \
+    return (
+        "-"
+        if x is None or (isinstance(x, float) and not math.isfinite(x))
         else f"{1000 * x:.2f} mm"
+    )
 
 
 def markdown(result: dict) -> str:
     r = result
     lines = ["# crazyland sysid report", ""]
-    lines += [f"Parameter set under test: `{r['params_in']['name']}` "
-              f"({r['params_in']['source']}); inputs: {r['inputs']}; "
-              f"{len(r['flights'])} flights; run time {r['run_time_s']:.1f} s.", ""]
+    lines += [
+        f"Parameter set under test: `{r['params_in']['name']}` "
+        f"({r['params_in']['source']}); inputs: {r['inputs']}; "
+        f"{len(r['flights'])} flights; run time {r['run_time_s']:.1f} s.",
+        "",
+    ]
     ex = r["excluded_samples"]
-    lines += ["## Data", "",
-              f"Samples used: {r['samples_used']}. Excluded by the log quality checks: "
-              f"{ex['count']}.", "", "| reason | samples |", "|---|---|"]
+    lines += [
+        "## Data",
+        "",
+        f"Samples used: {r['samples_used']}. Excluded by the log quality checks: {ex['count']}.",
+        "",
+        "| reason | samples |",
+        "|---|---|",
+    ]
     lines += [f"| {k} | {v} |" for k, v in sorted(ex["reasons"].items())]
     if r["flights_dropped"]:
-        lines += ["", "Flights dropped: " + ", ".join(f"{k} ({v})" for k, v in
-                                                      r["flights_dropped"].items())]
-    lines += ["", "Folds (held-out flights, split by flight): " +
-              "; ".join(", ".join(f) for f in r["folds"]), ""]
+        lines += [
+            "",
+            "Flights dropped: " + ", ".join(f"{k} ({v})" for k, v in r["flights_dropped"].items()),
+        ]
+    lines += [
+        "",
+        "Folds (held-out flights, split by flight): " + "; ".join(", ".join(f) for f in r["folds"]),
+        "",
+    ]
     if r.get("thrust_stand"):
         ts = r["thrust_stand"]
-        lines += ["## Thrust stand", "",
-                  f"kf = {ts['kf_n_per_rpm2']:.4g} N/rpm^2 (RMS {1000 * ts['kf_rms_n']:.2f} mN "
-                  f"per rotor), rpm = {ts['pwm_only']['rpm_const']:.1f} + "
-                  f"{ts['pwm_only']['rpm_per_pwm']:.4f} pwm at {ts['pwm_only']['vbat_ref_v']:.2f}"
-                  f" V; battery term {ts['with_battery']['thrust_per_volt']:.3f} of thrust per "
-                  f"volt at PWM 50,000 ({ts['samples']} samples).", ""]
+        lines += [
+            "## Thrust stand",
+            "",
+            f"kf = {ts['kf_n_per_rpm2']:.4g} N/rpm^2 (RMS {1000 * ts['kf_rms_n']:.2f} mN "
+            f"per rotor), rpm = {ts['pwm_only']['rpm_const']:.1f} + "
+            f"{ts['pwm_only']['rpm_per_pwm']:.4f} pwm at {ts['pwm_only']['vbat_ref_v']:.2f}"
+            f" V; battery term {ts['with_battery']['thrust_per_volt']:.3f} of thrust per "
+            f"volt at PWM 50,000 ({ts['samples']} samples).",
+            "",
+        ]
     lines += ["## Declared model, fitted", "", "| term | parameter | value |", "|---|---|---|"]
     for term, entry in r["declared_fit"].items():
         for k, v in entry["params"].items():
             lines.append(f"| {term} | {k} | {v:.6g} |")
-    lines += ["", "## Residual (RMS over windows, all flights)", "",
-              "| channel | before | after |", "|---|---|---|"]
+    lines += [
+        "",
+        "## Residual (RMS over windows, all flights)",
+        "",
+        "| channel | before | after |",
+        "|---|---|---|",
+    ]
     for ch, v in r["residual_rms"]["before"].items():
         lines.append(f"| {ch} | {v:.4g} | {r['residual_rms']['after'][ch]:.4g} |")
     lines += ["", f"Units: {r['residual_rms']['unit']}.", ""]
     lines += ["## Candidate effects ranked by held-out explained fraction", ""]
     for rnd in r["rounds"]:
-        lines += [f"Round {rnd['round']}: added **{rnd['added'] or 'nothing'}**"
-                  + (f" ({rnd['stop']})" if rnd.get("stop") else ""), "",
-                  "| rank | effect | explained fraction (held-out) | simulator can express | "
-                  "note |", "|---|---|---|---|---|"]
+        lines += [
+            f"Round {rnd['round']}: added **{rnd['added'] or 'nothing'}**"
+            + (f" ({rnd['stop']})" if rnd.get("stop") else ""),
+            "",
+            "| rank | effect | explained fraction (held-out) | simulator can express | note |",
+            "|---|---|---|---|---|",
+        ]
         for i, row in enumerate(rnd["ranking"], 1):
             note = row.get("rejected", "")
             if "heldout_error_with_m" in row and not note:
                 note = f"held-out error with it {_mm(row['heldout_error_with_m'])}"
-            lines.append(f"| {i} | {row['name']} | {row['explained_fraction_heldout']:.4f} | "
-                         f"{'yes' if row['expressible'] else 'no'} | {note} |")
+            lines.append(
+                f"| {i} | {row['name']} | {row['explained_fraction_heldout']:.4f} | "
+                f"{'yes' if row['expressible'] else 'no'} | {note} |"
+            )
         lines.append("")
     if r["effects_skipped"]:
-        lines += ["Not searched: " + "; ".join(f"{k} ({v})" for k, v in
-                                                r["effects_skipped"].items()), ""]
+        lines += [
+            "Not searched: " + "; ".join(f"{k} ({v})" for k, v in r["effects_skipped"].items()),
+            "",
+        ]
     lines += ["## Effects added", ""]
     if not r["effects_added"]:
-        lines += ["None: nothing the simulator can express explains enough of the held-out "
-                  "residual.", ""]
+        lines += [
+            "None: nothing the simulator can express explains enough of the held-out residual.",
+            "",
+        ]
     for eff in r["effects_added"]:
-        lines.append(f"- **{eff['name']}**: " + ", ".join(
-            f"{k} = {v:.6g} [{eff['params_ci'].get(k, [math.nan] * 2)[0]:.6g}, "
-            f"{eff['params_ci'].get(k, [math.nan] * 2)[1]:.6g}] {eff['units'].get(k, '')}"
-            for k, v in eff["params"].items()))
+        lines.append(
+            f"- **{eff['name']}**: "
+            + ", ".join(
+                f"{k} = {v:.6g} [{eff['params_ci'].get(k, [math.nan] * 2)[0]:.6g}, "
+                f"{eff['params_ci'].get(k, [math.nan] * 2)[1]:.6g}] {eff['units'].get(k, '')}"
+                for k, v in eff["params"].items()
+            )
+        )
     lines += ["", "Intervals: 95 % block bootstrap (1 s blocks within flights).", ""]
     if r.get("sindy_terms"):
-        lines += ["Sparse regression (SINDy) of the final residual keeps "
-                  f"{len(r['sindy_terms'])} terms; the largest: " + ", ".join(
-                      f"{t['channel']}: {t['coefficient']:.3g} {t['feature']}"
-                      for t in sorted(r["sindy_terms"], key=lambda t: -abs(t["coefficient"]))
-                      [:6]), ""]
+        lines += [
+            "Sparse regression (SINDy) of the final residual keeps "
+            f"{len(r['sindy_terms'])} terms; the largest: "
+            + ", ".join(
+                f"{t['channel']}: {t['coefficient']:.3g} {t['feature']}"
+                for t in sorted(r["sindy_terms"], key=lambda t: -abs(t["coefficient"]))[:6]
+            ),
+            "",
+        ]
     m = r["heldout_metric"]
-    lines += ["## Held-out error", "", f"Metric: `{m['name']}` ({m['unit']}): "
-              f"{m['description']}.", "",
-              f"Overall: before {_mm(r['heldout_error_before'])}, after "
-              f"{_mm(r['heldout_error_after'])}, ratio "
-              f"{r['heldout_error_ratio']:.3f}." if r["heldout_error_ratio"] is not None else
-              "", "", "| flight | before | after |", "|---|---|---|"]
+    lines += [
+        "## Held-out error",
+        "",
+        f"Metric: `{m['name']}` ({m['unit']}): {m['description']}.",
+        "",
+        f"Overall: before {_mm(r['heldout_error_before'])}, after "
+        f"{_mm(r['heldout_error_after'])}, ratio "
+        f"{r['heldout_error_ratio']:.3f}."
+        if r["heldout_error_ratio"] is not None
+        else "",
+        "",
+        "| flight | before | after |",
+        "|---|---|---|",
+    ]
     for fid, b in r["heldout_error_per_flight"]["before"].items():
         lines.append(f"| {fid} | {_mm(b)} | {_mm(r['heldout_error_per_flight']['after'][fid])} |")
     lines += ["", f"New parameter set: {r.get('params_out') or 'none written'}.", ""]
@@ -142,8 +192,9 @@ def _plots(result: dict, folder: Path) -> list[str]:
     fig, ax = plt.subplots(figsize=(7, 0.35 * len(ranking) + 1))
     names = [r["name"] for r in ranking][::-1]
     vals = [max(r["explained_fraction_heldout"], -0.1) for r in ranking][::-1]
-    ax.barh(names, vals, color=["tab:blue" if r["expressible"] else "tab:gray"
-                                for r in ranking][::-1])
+    ax.barh(
+        names, vals, color=["tab:blue" if r["expressible"] else "tab:gray" for r in ranking][::-1]
+    )
     ax.axvline(result["config"]["min_explained"], color="k", lw=0.8, ls="--")
     ax.set_xlabel("explained fraction of the held-out residual (round 1; clipped at -0.1)")
     save(fig, "ranking.png")
@@ -165,8 +216,13 @@ def _plots(result: dict, folder: Path) -> list[str]:
     if internal is not None:
         design = internal["design"]
         rb, ra = internal["res_before"], internal["res_after"]
-        h = np.concatenate([fd.p[(fd.windows[:, 0] + fd.windows[:, 1]) // 2, 2]
-                            for fd in design.flights if fd.windows.shape[0]])
+        h = np.concatenate(
+            [
+                fd.p[(fd.windows[:, 0] + fd.windows[:, 1]) // 2, 2]
+                for fd in design.flights
+                if fd.windows.shape[0]
+            ]
+        )
         fig, ax = plt.subplots(figsize=(6, 3.5))
         ax.plot(h, rb[:, 2], ".", ms=1, alpha=0.4, label="before")
         ax.plot(h, ra[:, 2], ".", ms=1, alpha=0.4, label="after")
@@ -187,5 +243,8 @@ def write_report(result: dict, folder) -> dict[str, str]:
         text += "\n## Plots\n\n" + "\n".join(f"![{p}]({p})" for p in plots) + "\n"
     atomic_write_text(folder / "report.md", text)
     write_json(folder / "sysid.json", public(result))
-    return {"markdown": str(folder / "report.md"), "json": str(folder / "sysid.json"),
-            "plots": [str(folder / p) for p in plots]}
+    return {
+        "markdown": str(folder / "report.md"),
+        "json": str(folder / "sysid.json"),
+        "plots": [str(folder / p) for p in plots],
+    }

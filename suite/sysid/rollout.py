@@ -23,14 +23,20 @@ SUBSTEPS = 1
 def _quat_mul(a, b):
     w1, x1, y1, z1 = a[:, 0], a[:, 1], a[:, 2], a[:, 3]
     w2, x2, y2, z2 = b[:, 0], b[:, 1], b[:, 2], b[:, 3]
-    return np.stack([w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
-                     w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
-                     w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
-                     w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2], axis=1)
+    return np.stack(
+        [
+            w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
+            w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
+            w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
+            w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2,
+        ],
+        axis=1,
+    )
 
 
-def accelerations(spec: ModelSpec, theta: np.ndarray, veh: Vehicle, p, v, q, w, omega,
-                  vbat=None) -> np.ndarray:
+def accelerations(
+    spec: ModelSpec, theta: np.ndarray, veh: Vehicle, p, v, q, w, omega, vbat=None
+) -> np.ndarray:
     """(n, 6) [dv/dt world ; dw/dt body] of the model at states and rotor speeds."""
     R = quat_to_mat(q)
     s = make_state(p, v, R, w, veh, vbat)
@@ -38,7 +44,7 @@ def accelerations(spec: ModelSpec, theta: np.ndarray, veh: Vehicle, p, v, q, w, 
     k = 0
     for term in spec.terms:
         n = len(term.params)
-        out += np.einsum("mcp,p->mc", term.features(s, omega), theta[k:k + n])
+        out += np.einsum("mcp,p->mc", term.features(s, omega), theta[k : k + n])
         k += n
     return out
 
@@ -56,14 +62,26 @@ def start_points(fd: FlightData, horizon_s: float, stride_s: float) -> tuple[np.
     return cand[good], steps
 
 
-def rollout_errors(fd: FlightData, spec: ModelSpec, theta: np.ndarray, veh: Vehicle,
-                   horizon_s: float, stride_s: float) -> np.ndarray:
+def rollout_errors(
+    fd: FlightData,
+    spec: ModelSpec,
+    theta: np.ndarray,
+    veh: Vehicle,
+    horizon_s: float,
+    stride_s: float,
+) -> np.ndarray:
     """Position errors (m) at the end of the horizon, one per start point of the flight."""
     return rollout_many([fd], spec, theta, veh, horizon_s, stride_s)[0]
 
 
-def rollout_many(flights: list[FlightData], spec: ModelSpec, theta: np.ndarray, veh: Vehicle,
-                 horizon_s: float, stride_s: float) -> list[np.ndarray]:
+def rollout_many(
+    flights: list[FlightData],
+    spec: ModelSpec,
+    theta: np.ndarray,
+    veh: Vehicle,
+    horizon_s: float,
+    stride_s: float,
+) -> list[np.ndarray]:
     """:func:`rollout_errors` for several flights at once (one batch, same model)."""
     starts, lengths, offset = [], [], 0
     t, p, v, q, w, u0, u1, vb = [], [], [], [], [], [], [], []
@@ -72,8 +90,7 @@ def rollout_many(flights: list[FlightData], spec: ModelSpec, theta: np.ndarray, 
         s, k = start_points(fd, horizon_s, stride_s)
         steps = k if steps is None else steps
         if k != steps:  # a different sample period: its own batch
-            return [rollout_many([f], spec, theta, veh, horizon_s, stride_s)[0]
-                    for f in flights]
+            return [rollout_many([f], spec, theta, veh, horizon_s, stride_s)[0] for f in flights]
         a, b = fd.rotor_speeds(spec.tau_s)
         pad = np.zeros((1, 4))
         t.append(fd.t)
@@ -88,8 +105,9 @@ def rollout_many(flights: list[FlightData], spec: ModelSpec, theta: np.ndarray, 
         lengths.append(s.size)
         offset += fd.t.size
     has_vbat = all(fd.vbat is not None for fd in flights)
-    t, p_log, v_log, q_log, w_log, u0, u1, vb = (np.concatenate(x) for x in
-                                                (t, p, v, q, w, u0, u1, vb))
+    t, p_log, v_log, q_log, w_log, u0, u1, vb = (
+        np.concatenate(x) for x in (t, p, v, q, w, u0, u1, vb)
+    )
     idx = np.concatenate(starts)
     if idx.size == 0:
         return [np.zeros(0) for _ in flights]
@@ -111,10 +129,22 @@ def rollout_many(flights: list[FlightData], spec: ModelSpec, theta: np.ndarray, 
             om_m = u0[k] + (u1[k] - u0[k]) * 0.5 * (f0 + f1)
             om_b = u0[k] + (u1[k] - u0[k]) * f1
             k1 = deriv(p, v, q, w, om_a, vbat)
-            k2 = deriv(p + 0.5 * h * k1[0], v + 0.5 * h * k1[1], q + 0.5 * h * k1[2],
-                       w + 0.5 * h * k1[3], om_m, vbat)
-            k3 = deriv(p + 0.5 * h * k2[0], v + 0.5 * h * k2[1], q + 0.5 * h * k2[2],
-                       w + 0.5 * h * k2[3], om_m, vbat)
+            k2 = deriv(
+                p + 0.5 * h * k1[0],
+                v + 0.5 * h * k1[1],
+                q + 0.5 * h * k1[2],
+                w + 0.5 * h * k1[3],
+                om_m,
+                vbat,
+            )
+            k3 = deriv(
+                p + 0.5 * h * k2[0],
+                v + 0.5 * h * k2[1],
+                q + 0.5 * h * k2[2],
+                w + 0.5 * h * k2[3],
+                om_m,
+                vbat,
+            )
             k4 = deriv(p + h * k3[0], v + h * k3[1], q + h * k3[2], w + h * k3[3], om_b, vbat)
             p = p + h / 6 * (k1[0] + 2 * k2[0] + 2 * k3[0] + k4[0])
             v = v + h / 6 * (k1[1] + 2 * k2[1] + 2 * k3[1] + k4[1])

@@ -32,9 +32,28 @@ VBAT_REF_V = 3.7
 
 
 def library_names(with_vbat: bool) -> list[str]:
-    names = ["1", "v_bx", "v_by", "v_bz", "w_x", "w_y", "w_z", "T", "T*v_bx", "T*v_by",
-             "T*v_bz", "|v|*v_bx", "|v|*v_by", "|v|*v_bz", "T/h", "T/h^2", "T1", "T2", "T3",
-             "T4"]
+    names = [
+        "1",
+        "v_bx",
+        "v_by",
+        "v_bz",
+        "w_x",
+        "w_y",
+        "w_z",
+        "T",
+        "T*v_bx",
+        "T*v_by",
+        "T*v_bz",
+        "|v|*v_bx",
+        "|v|*v_by",
+        "|v|*v_bz",
+        "T/h",
+        "T/h^2",
+        "T1",
+        "T2",
+        "T3",
+        "T4",
+    ]
     if with_vbat:
         names += ["(vbat-3.7)", "T*(vbat-3.7)"]
     return names
@@ -47,9 +66,28 @@ def library(s: State, omega: np.ndarray, kf: np.ndarray, with_vbat: bool) -> np.
     T = Tk.sum(axis=1)
     h = np.maximum(s.h.mean(axis=1), 0.01)
     speed = np.linalg.norm(vb, axis=1)
-    cols = [np.ones(len(s)), vb[:, 0], vb[:, 1], vb[:, 2], s.w[:, 0], s.w[:, 1], s.w[:, 2], T,
-            T * vb[:, 0], T * vb[:, 1], T * vb[:, 2], speed * vb[:, 0], speed * vb[:, 1],
-            speed * vb[:, 2], T / h, T / h**2, Tk[:, 0], Tk[:, 1], Tk[:, 2], Tk[:, 3]]
+    cols = [
+        np.ones(len(s)),
+        vb[:, 0],
+        vb[:, 1],
+        vb[:, 2],
+        s.w[:, 0],
+        s.w[:, 1],
+        s.w[:, 2],
+        T,
+        T * vb[:, 0],
+        T * vb[:, 1],
+        T * vb[:, 2],
+        speed * vb[:, 0],
+        speed * vb[:, 1],
+        speed * vb[:, 2],
+        T / h,
+        T / h**2,
+        Tk[:, 0],
+        Tk[:, 1],
+        Tk[:, 2],
+        Tk[:, 3],
+    ]
     if with_vbat:
         dv = s.vbat - VBAT_REF_V
         cols += [dv, T * dv]
@@ -67,15 +105,17 @@ def window_library(design, i: int, tau: float, with_vbat: bool) -> np.ndarray:
 
 def to_body(design, flights, res_world: np.ndarray) -> np.ndarray:
     """Rotate the acceleration part of window residuals (M, 6) into the body frame."""
-    R = np.concatenate([window_rotation(design.flights[i]) for i in flights
-                        if design.flights[i].windows.shape[0]])
+    R = np.concatenate(
+        [window_rotation(design.flights[i]) for i in flights if design.flights[i].windows.shape[0]]
+    )
     out = res_world.copy()
     out[:, :3] = np.einsum("mji,mj->mi", R, res_world[:, :3])
     return out, R
 
 
-def stlsq(A: np.ndarray, y: np.ndarray, threshold: float, iterations: int = 10,
-          ridge: float = 1e-6) -> np.ndarray:
+def stlsq(
+    A: np.ndarray, y: np.ndarray, threshold: float, iterations: int = 10, ridge: float = 1e-6
+) -> np.ndarray:
     """Sequentially thresholded least squares on columns scaled to unit RMS."""
     scale = np.sqrt(np.mean(A**2, axis=0))
     scale[scale == 0] = 1.0
@@ -111,8 +151,13 @@ class SindyModel:
         for c, ch in enumerate(BODY_CHANNELS):
             for f, name in enumerate(self.names):
                 if self.coefficients[c, f] != 0.0:
-                    out.append({"channel": ch, "feature": name,
-                                "coefficient": float(self.coefficients[c, f])})
+                    out.append(
+                        {
+                            "channel": ch,
+                            "feature": name,
+                            "coefficient": float(self.coefficients[c, f]),
+                        }
+                    )
         return out[: max(top, 0)] if top else out
 
 

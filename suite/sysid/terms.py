@@ -64,13 +64,23 @@ class Vehicle:
     @classmethod
     def from_params(cls, p: ParameterSet) -> Vehicle:
         com = np.asarray(p.com_offset_m, dtype=float)
-        return cls(p.mass_kg, np.asarray(p.inertia_kg_m2, dtype=float), p.gravity_m_s2,
-                   np.asarray(p.rotor_positions_m, dtype=float) - com,
-                   np.asarray(p.kf_n_s2_per_rad2), np.asarray(p.km_nm_s2_per_rad2),
-                   np.asarray(p.yaw_torque_sign, dtype=float), p.prop_radius_m, p.ge_coeff,
-                   p.ge_h_clip_m, p.ge_max_tilt_rad, (p.drag_k_xy, p.drag_k_z),
-                   np.asarray(p.steady_wind_m_s, dtype=float)
-                   if p.has("wind") else np.zeros(3), p.floor_height_m, p.effects)
+        return cls(
+            p.mass_kg,
+            np.asarray(p.inertia_kg_m2, dtype=float),
+            p.gravity_m_s2,
+            np.asarray(p.rotor_positions_m, dtype=float) - com,
+            np.asarray(p.kf_n_s2_per_rad2),
+            np.asarray(p.km_nm_s2_per_rad2),
+            np.asarray(p.yaw_torque_sign, dtype=float),
+            p.prop_radius_m,
+            p.ge_coeff,
+            p.ge_h_clip_m,
+            p.ge_max_tilt_rad,
+            (p.drag_k_xy, p.drag_k_z),
+            np.asarray(p.steady_wind_m_s, dtype=float) if p.has("wind") else np.zeros(3),
+            p.floor_height_m,
+            p.effects,
+        )
 
 
 def rotor_heights(p: np.ndarray, R: np.ndarray, arms: np.ndarray, floor_m: float) -> np.ndarray:

@@ -95,16 +95,21 @@ def _rest_com_height(p: params_lib.ParameterSet) -> float:
     return float(make_physics(p).rest_height())
 
 
-def _declared_spec(veh: T.Vehicle, p: params_lib.ParameterSet, mm: MotorMap, pwm: bool,
-                   cfg: SysidConfig) -> tuple[fit_lib.ModelSpec, T.Thrust]:
+def _declared_spec(
+    veh: T.Vehicle, p: params_lib.ParameterSet, mm: MotorMap, pwm: bool, cfg: SysidConfig
+) -> tuple[fit_lib.ModelSpec, T.Thrust]:
     gain = None
     if pwm and mm.thrust_per_volt:
+
         def gain(s, mm=mm):
             return mm.thrust_gain(s.vbat)
+
     thrust = T.Thrust(veh, thrust_gain=gain)
     terms: list = [thrust, T.RotorTorque(veh, thrust)]
-    priors = {"thrust": (np.ones(1), np.array([cfg.prior_rel])),
-              "rotor_torque": (np.ones(1), np.array([cfg.prior_rel]))}
+    priors = {
+        "thrust": (np.ones(1), np.array([cfg.prior_rel])),
+        "rotor_torque": (np.ones(1), np.array([cfg.prior_rel])),
+    }
     if p.has("drag"):
         d = T.Drag(veh)
         terms.append(d)
@@ -117,9 +122,15 @@ def _declared_spec(veh: T.Vehicle, p: params_lib.ParameterSet, mm: MotorMap, pwm
     return fit_lib.ModelSpec(terms, tau, priors), thrust
 
 
-def _candidates(veh: T.Vehicle, p: params_lib.ParameterSet, thrust: T.Thrust, pwm: bool,
-                has_vbat: bool, mm: MotorMap, cfg: SysidConfig) -> tuple[list[Candidate],
-                                                                        dict[str, str]]:
+def _candidates(
+    veh: T.Vehicle,
+    p: params_lib.ParameterSet,
+    thrust: T.Thrust,
+    pwm: bool,
+    has_vbat: bool,
+    mm: MotorMap,
+    cfg: SysidConfig,
+) -> tuple[list[Candidate], dict[str, str]]:
     out, skipped = [], {}
     if p.has("ground_effect"):
         skipped["ground_effect"] = "declared by the parameter set (its coefficient is fitted)"
@@ -130,12 +141,18 @@ def _candidates(veh: T.Vehicle, p: params_lib.ParameterSet, thrust: T.Thrust, pw
     elif not pwm:
         skipped["battery_voltage"] = "inputs are rotor speeds: the battery acts through them"
     else:
-        skipped["battery_voltage"] = ("no battery voltage in the logs" if not has_vbat else
-                                      "declared by the motor map")
+        skipped["battery_voltage"] = (
+            "no battery voltage in the logs" if not has_vbat else "declared by the motor map"
+        )
     asym = T.RotorAsymmetry(veh, thrust)
-    out.append(Candidate("motor_asymmetry", [asym], replaces=("thrust",),
-                         priors={"motor_asymmetry": (np.ones(4),
-                                                     np.full(4, cfg.prior_rel))}))
+    out.append(
+        Candidate(
+            "motor_asymmetry",
+            [asym],
+            replaces=("thrust",),
+            priors={"motor_asymmetry": (np.ones(4), np.full(4, cfg.prior_rel))},
+        )
+    )
     out.append(Candidate("drag_airspeed", [T.LinearDrag(veh)]))
     if p.has("drag"):
         skipped["rotor_drag"] = "declared by the parameter set (its coefficients are fitted)"
@@ -185,8 +202,7 @@ class Scorer:
     def fit(self, spec: fit_lib.ModelSpec, flights, scales=None, cache=True):
         X, r0, _ = self.design.stack(spec, flights, cache)
         if scales is None:
-            nominal = np.concatenate([t.nominal for t in spec.terms]) if spec.terms else \
-                np.zeros(0)
+            nominal = np.concatenate([t.nominal for t in spec.terms]) if spec.terms else np.zeros(0)
             scales = fit_lib.channel_scales(fit_lib.residual(X, r0, nominal))
             theta = fit_lib.solve(X, r0, scales, spec)
             scales = fit_lib.channel_scales(fit_lib.residual(X, r0, theta))
@@ -244,7 +260,7 @@ class Scorer:
             sse.append(fit_lib.weighted_sse(fit_lib.residual(X, r0, theta), scales))
         j = int(np.argmin(sse))
         if 0 < j < len(grid) - 1:
-            x, y = np.array(grid[j - 1:j + 2]), np.array(sse[j - 1:j + 2])
+            x, y = np.array(grid[j - 1 : j + 2]), np.array(sse[j - 1 : j + 2])
             a, b, _ = np.polyfit(x, y, 2)
             if a > 0:
                 return float(np.clip(-b / (2 * a), x[0], x[2]))
@@ -258,8 +274,7 @@ class Scorer:
             scales, _, theta, _ = base[k]
             res_tr, lib_tr = self._residual_body(base_spec, theta, self.train[k], with_vbat)
             names = sindy_lib.library_names(with_vbat)
-            model = sindy_lib.fit(lib_tr / 1.0, res_tr / scales, names,
-                                  self.cfg.sindy_threshold)
+            model = sindy_lib.fit(lib_tr / 1.0, res_tr / scales, names, self.cfg.sindy_threshold)
             res_te, lib_te = self._residual_body(base_spec, theta, self.folds[k], with_vbat)
             pred = model.predict_body(lib_te)
             sse_b += float(np.sum((res_te / scales) ** 2))
@@ -270,16 +285,22 @@ class Scorer:
         X, r0, _ = self.design.stack(spec, flights)
         res = fit_lib.residual(X, r0, theta)
         body, _ = sindy_lib.to_body(self.design, flights, res)
-        lib = np.concatenate([sindy_lib.window_library(self.design, i, spec.tau_s, with_vbat)
-                              for i in flights if self.design.flights[i].windows.shape[0]])
+        lib = np.concatenate(
+            [
+                sindy_lib.window_library(self.design, i, spec.tau_s, with_vbat)
+                for i in flights
+                if self.design.flights[i].windows.shape[0]
+            ]
+        )
         return body, lib
 
     def sindy_terms(self, spec, with_vbat: bool) -> list[dict]:
         everyone = list(range(len(self.design.flights)))
         theta, scales, _, _ = self.fit(spec, everyone)
         res, lib = self._residual_body(spec, theta, everyone, with_vbat)
-        model = sindy_lib.fit(lib, res, sindy_lib.library_names(with_vbat),
-                              self.cfg.sindy_threshold)
+        model = sindy_lib.fit(
+            lib, res, sindy_lib.library_names(with_vbat), self.cfg.sindy_threshold
+        )
         return model.terms(top=0)
 
     def rollout(self, spec, flights_theta) -> dict[str, np.ndarray]:
@@ -287,8 +308,14 @@ class Scorer:
         out = {}
         for k, fold in enumerate(self.folds):
             fds = [self.design.flights[i] for i in fold]
-            errs = rollout_lib.rollout_many(fds, spec, flights_theta[k], self.design.veh,
-                                            self.cfg.horizon_s, self.cfg.rollout_stride_s)
+            errs = rollout_lib.rollout_many(
+                fds,
+                spec,
+                flights_theta[k],
+                self.design.veh,
+                self.cfg.horizon_s,
+                self.cfg.rollout_stride_s,
+            )
             out.update({fd.flight_id: e for fd, e in zip(fds, errs, strict=True)})
         return out
 
@@ -323,8 +350,9 @@ def _out_of_bounds(spec, theta, names) -> list[str]:
     for term in spec.terms:
         if term.name not in names or not term.bounds:
             continue
-        for pname, value, (lo, hi) in zip(term.params, phys[sl[term.name]], term.bounds,
-                                          strict=True):
+        for pname, value, (lo, hi) in zip(
+            term.params, phys[sl[term.name]], term.bounds, strict=True
+        ):
             if not lo <= value <= hi:
                 out.append(f"{pname} = {value:.4g} outside [{lo:g}, {hi:g}]")
     return out
@@ -341,9 +369,13 @@ def _rms(errors: dict[str, np.ndarray]) -> float:
 # ---- the loop ---------------------------------------------------------------------------------
 
 
-def identify(logs: list[FlightLog], params: str = params_lib.NOMINAL,
-             config: SysidConfig = SysidConfig(), thrust_stand=None,
-             progress=None) -> dict[str, Any]:
+def identify(
+    logs: list[FlightLog],
+    params: str = params_lib.NOMINAL,
+    config: SysidConfig = SysidConfig(),
+    thrust_stand=None,
+    progress=None,
+) -> dict[str, Any]:
     """Run the loop on flight logs (see the module docstring); returns the result document.
 
     ``thrust_stand``: Bitcraze load-cell records (:mod:`suite.flightlog.thrust_stand`); when
@@ -357,8 +389,9 @@ def identify(logs: list[FlightLog], params: str = params_lib.NOMINAL,
     p = params_lib.load(params_path)
     mass_known = all(log.meta.get("vehicle", {}).get("mass_kg") is not None for log in logs)
     if len(logs) < 2:
-        raise SysidError(f"need at least 2 flights for a flight-wise held-out split, got "
-                         f"{len(logs)}")
+        raise SysidError(
+            f"need at least 2 flights for a flight-wise held-out split, got {len(logs)}"
+        )
     kinds = {log.input_kind for log in logs}
     if len(kinds) > 1:
         raise SysidError("the logs mix rotor-speed (rpm) and PWM inputs; give one kind")
@@ -396,8 +429,10 @@ def identify(logs: list[FlightLog], params: str = params_lib.NOMINAL,
     before = scorer.rollout(spec, base_thetas)
     current_err = _rms(before)
     if not np.isfinite(current_err):
-        raise SysidError(f"no flight has {cfg.horizon_s} s of consecutive good airborne "
-                         "samples for the held-out rollout error")
+        raise SysidError(
+            f"no flight has {cfg.horizon_s} s of consecutive good airborne "
+            "samples for the held-out rollout error"
+        )
     say(f"declared model: held-out rollout error {1000 * current_err:.2f} mm")
 
     rounds, added = [], []
@@ -408,14 +443,18 @@ def identify(logs: list[FlightLog], params: str = params_lib.NOMINAL,
         ranking = []
         for cand in remaining:
             sc = scorer.score(spec, base, cand)
-            ranking.append({"name": cand.name, **sc,
-                            "expressible": CANDIDATES[cand.name][1],
-                            "description": CANDIDATES[cand.name][0]})
+            ranking.append(
+                {
+                    "name": cand.name,
+                    **sc,
+                    "expressible": CANDIDATES[cand.name][1],
+                    "description": CANDIDATES[cand.name][0],
+                }
+            )
         ranking.sort(key=lambda r: -r["explained_fraction_heldout"])
         rnd: dict[str, Any] = {"round": len(rounds) + 1, "ranking": ranking, "added": None}
         rounds.append(rnd)
-        top = ", ".join(f"{r['name']} {r['explained_fraction_heldout']:.3f}"
-                        for r in ranking[:4])
+        top = ", ".join(f"{r['name']} {r['explained_fraction_heldout']:.3f}" for r in ranking[:4])
         say(f"round {rnd['round']}: {top}")
         if len(added) >= cfg.max_effects:
             rnd["stop"] = f"at most {cfg.max_effects} effect(s) are added (max_effects)"
@@ -441,17 +480,21 @@ def identify(logs: list[FlightLog], params: str = params_lib.NOMINAL,
             err = _rms(scorer.rollout(new_spec, scorer.fold_thetas(new_spec)))
             row["heldout_error_with_m"] = err
             if not err < (1.0 - cfg.min_error_reduction) * current_err:
-                row["rejected"] = (f"held-out rollout error {1000 * current_err:.2f} -> "
-                                   f"{1000 * err:.2f} mm, not a {cfg.min_error_reduction:.0%} "
-                                   "cut")
+                row["rejected"] = (
+                    f"held-out rollout error {1000 * current_err:.2f} -> "
+                    f"{1000 * err:.2f} mm, not a {cfg.min_error_reduction:.0%} "
+                    "cut"
+                )
                 continue
             accepted = (cand, new_spec, err, taus)
             break
         if accepted is None:
-            rnd["stop"] = ("no candidate the simulator can express explains at least "
-                           f"{cfg.min_explained:.0%} of the held-out residual with plausible "
-                           f"parameters and cuts the held-out rollout error by "
-                           f"{cfg.min_error_reduction:.0%}")
+            rnd["stop"] = (
+                "no candidate the simulator can express explains at least "
+                f"{cfg.min_explained:.0%} of the held-out residual with plausible "
+                f"parameters and cuts the held-out rollout error by "
+                f"{cfg.min_error_reduction:.0%}"
+            )
             break
         cand, new_spec, err, taus = accepted
         rnd["added"] = cand.name
@@ -472,8 +515,9 @@ def identify(logs: list[FlightLog], params: str = params_lib.NOMINAL,
     everyone = list(range(len(flights)))
     theta, scales, X, r0 = scorer.fit(spec, everyone)
     blocks = fit_lib.block_ids(design, everyone)
-    draws = fit_lib.bootstrap(X, r0, scales, spec, blocks, cfg.bootstrap,
-                              np.random.default_rng(cfg.seed))
+    draws = fit_lib.bootstrap(
+        X, r0, scales, spec, blocks, cfg.bootstrap, np.random.default_rng(cfg.seed)
+    )
     res_after = fit_lib.residual(X, r0, theta)
     th_decl, _, Xd, r0d = scorer.fit(declared_spec, everyone)
     raw_theta = theta
@@ -487,22 +531,30 @@ def identify(logs: list[FlightLog], params: str = params_lib.NOMINAL,
         s = sl[term.name]
         fitted[term.name] = {
             "params": {n: float(v) for n, v in zip(term.params, theta[s], strict=True)},
-            "params_ci": {n: [float(a), float(b)] for n, a, b in
-                          zip(term.params, lo[s], hi[s], strict=True)},
+            "params_ci": {
+                n: [float(a), float(b)] for n, a, b in zip(term.params, lo[s], hi[s], strict=True)
+            },
             "units": dict(zip(term.params, term.units, strict=True)),
         }
     if spec.tau_s and lag_taus:
-        fitted["motor_lag"] = {"params": {"motor_tau_s": spec.tau_s},
-                               "params_ci": {"motor_tau_s": [min(lag_taus), max(lag_taus)]},
-                               "units": {"motor_tau_s": "s"},
-                               "ci_note": "range of the per-fold optima on the search grid"}
+        fitted["motor_lag"] = {
+            "params": {"motor_tau_s": spec.tau_s},
+            "params_ci": {"motor_tau_s": [min(lag_taus), max(lag_taus)]},
+            "units": {"motor_tau_s": "s"},
+            "ci_note": "range of the per-fold optima on the search grid",
+        }
     effects_added = []
     for cand in added:
         name = cand.name
         entry = fitted.get(name, {})
-        effects_added.append({"name": name, "params": entry.get("params", {}),
-                              "params_ci": entry.get("params_ci", {}),
-                              "units": entry.get("units", {})})
+        effects_added.append(
+            {
+                "name": name,
+                "params": entry.get("params", {}),
+                "params_ci": entry.get("params_ci", {}),
+                "units": entry.get("units", {}),
+            }
+        )
 
     excl_total: dict[str, int] = {}
     per_flight = {}
@@ -512,9 +564,9 @@ def identify(logs: list[FlightLog], params: str = params_lib.NOMINAL,
             excl_total[k] = excl_total.get(k, 0) + int(v)
     used = excl_total.pop("used", 0)
     total_excluded = excl_total.pop("total", 0)
+
     def per_flight_errors(errs):
-        return {k: (float(np.sqrt(np.mean(v**2))) if v.size else None)
-                for k, v in errs.items()}
+        return {k: (float(np.sqrt(np.mean(v**2))) if v.size else None) for k, v in errs.items()}
 
     result = {
         "format": "crazyland-sysid-v1",
@@ -531,49 +583,82 @@ def identify(logs: list[FlightLog], params: str = params_lib.NOMINAL,
             "reasons": {k: v for k, v in excl_total.items() if k != "used"},
             "per_flight": per_flight,
             "note": "'count' is the log quality checks' total; on_or_near_floor and "
-                    "floor_contact are samples the flight model does not cover",
+            "floor_contact are samples the flight model does not cover",
         },
-        "declared_fit": {t.name: {"params": {n: float(v) for n, v in zip(
-            t.params, physical(declared_spec, th_decl)[declared_spec.slices()[t.name]],
-            strict=True)}} for t in declared_spec.terms},
-        "effects_ranked": [{"name": r["name"],
-                            "explained_fraction_heldout": r["explained_fraction_heldout"],
-                            "expressible": r["expressible"]}
-                           for r in rounds[0]["ranking"]],
+        "declared_fit": {
+            t.name: {
+                "params": {
+                    n: float(v)
+                    for n, v in zip(
+                        t.params,
+                        physical(declared_spec, th_decl)[declared_spec.slices()[t.name]],
+                        strict=True,
+                    )
+                }
+            }
+            for t in declared_spec.terms
+        },
+        "effects_ranked": [
+            {
+                "name": r["name"],
+                "explained_fraction_heldout": r["explained_fraction_heldout"],
+                "expressible": r["expressible"],
+            }
+            for r in rounds[0]["ranking"]
+        ],
         "effects_skipped": skipped,
         "rounds": rounds,
         "effects_added": effects_added,
         "fitted": fitted,
         "motor_tau_s": spec.tau_s,
-        "heldout_metric": {"name": "rollout_position_error_rms",
-                           "unit": "m",
-                           "description": (
-                               f"RMS over start points (every {cfg.rollout_stride_s} s) of "
-                               f"held-out flights of the distance between logged and "
-                               f"predicted position after a {cfg.horizon_s} s open-loop "
-                               "rollout of the full rigid-body model from the logged state "
-                               "with the logged inputs; each flight predicted by the model "
-                               "fitted on the other folds")},
+        "heldout_metric": {
+            "name": "rollout_position_error_rms",
+            "unit": "m",
+            "description": (
+                f"RMS over start points (every {cfg.rollout_stride_s} s) of "
+                f"held-out flights of the distance between logged and "
+                f"predicted position after a {cfg.horizon_s} s open-loop "
+                "rollout of the full rigid-body model from the logged state "
+                "with the logged inputs; each flight predicted by the model "
+                "fitted on the other folds"
+            ),
+        },
         "heldout_error_before": _rms(before),
         "heldout_error_after": _rms(after),
         "heldout_error_per_flight": {
-            "before": per_flight_errors(before), "after": per_flight_errors(after)},
+            "before": per_flight_errors(before),
+            "after": per_flight_errors(after),
+        },
         "residual_rms": {
-            "before": _channel_rms(res_before), "after": _channel_rms(res_after),
-            "unit": "m/s^2 (world acceleration), rad/s^2 (body angular acceleration)"},
+            "before": _channel_rms(res_before),
+            "after": _channel_rms(res_after),
+            "unit": "m/s^2 (world acceleration), rad/s^2 (body angular acceleration)",
+        },
         "sindy_terms": scorer.sindy_terms(spec, has_vbat),
         "config": dataclasses.asdict(cfg),
         "run_time_s": None,
     }
-    ratio = (result["heldout_error_after"] / result["heldout_error_before"]
-             if result["heldout_error_before"] else None)
+    ratio = (
+        result["heldout_error_after"] / result["heldout_error_before"]
+        if result["heldout_error_before"]
+        else None
+    )
     result["heldout_error_ratio"] = ratio
     result["mass_known"] = mass_known
-    result["_internal"] = {"params_path": str(params_path), "spec": spec, "theta": raw_theta,
-                           "declared_spec": declared_spec,
-                           "declared_theta": th_decl, "design": design, "params": p,
-                           "motor_map": mm, "before": before, "after": after,
-                           "res_before": res_before, "res_after": res_after}
+    result["_internal"] = {
+        "params_path": str(params_path),
+        "spec": spec,
+        "theta": raw_theta,
+        "declared_spec": declared_spec,
+        "declared_theta": th_decl,
+        "design": design,
+        "params": p,
+        "motor_map": mm,
+        "before": before,
+        "after": after,
+        "res_before": res_before,
+        "res_after": res_after,
+    }
     result["run_time_s"] = time.perf_counter() - t_start
     return result
 

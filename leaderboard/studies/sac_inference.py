@@ -1,6 +1,6 @@
 """Inference cost of a SAC policy per control step (the paper's onboard-resources question).
 
-    python -m baselines.sac.bench [--checkpoint DIR] [--batch 1] [--json OUT]
+    python -m leaderboard.studies.sac_inference [--checkpoint DIR] [--batch 1] [--json OUT]
 
 Times, at the given batch size, one control step's policy computation (features, network,
 action map) on three paths: the numpy path that ``crazyland eval`` uses; the torch policy as
@@ -23,7 +23,7 @@ def measure(checkpoint=None, batch: int = 1, rounds: int = 15, calls: int = 400)
     import torch
     from tensordict import TensorDict
 
-    from baselines.sac.features import OBSERVATION_SHAPES, STEP_KEY, features
+    from baselines.features import OBSERVATION_SHAPES, STEP_KEY, features
     from baselines.sac.policy import NumpyPolicy
     from baselines.torchrl_policies import sac_policy
 
@@ -69,12 +69,17 @@ def measure(checkpoint=None, batch: int = 1, rounds: int = 15, calls: int = 400)
                 samples[k].append((time.perf_counter() - t0) / calls * 1e6)
     sizes = [npol.weights[0].shape[0]] + [w.shape[1] for w in npol.weights]
     macs = sum(a * b for a, b in zip(sizes[:-1], sizes[1:], strict=True))
-    return {"batch": batch, "threads": 1, "rounds": rounds, "calls_per_round": calls,
-            **{k: round(statistics.median(v), 2) for k, v in samples.items()},
-            "network_layers": sizes, "multiply_accumulates": macs,
-            "parameters": sum(w.size + b.size for w, b in zip(npol.weights, npol.biases,
-                                                              strict=True)),
-            "checkpoint": str(path)}
+    return {
+        "batch": batch,
+        "threads": 1,
+        "rounds": rounds,
+        "calls_per_round": calls,
+        **{k: round(statistics.median(v), 2) for k, v in samples.items()},
+        "network_layers": sizes,
+        "multiply_accumulates": macs,
+        "parameters": sum(w.size + b.size for w, b in zip(npol.weights, npol.biases, strict=True)),
+        "checkpoint": str(path),
+    }
 
 
 def main(argv=None) -> int:

@@ -59,9 +59,24 @@ OBSERVATION_SHAPES: dict[str, tuple[int, ...]] = {
 }
 
 FEATURE_NAMES: tuple[str, ...] = (
-    "rel_x_m", "rel_y_m", "rel_z_m", "vel_x_m_s", "vel_y_m_s", "vel_z_m_s", "roll_rad",
-    "pitch_rad", "sin_yaw", "cos_yaw", "rate_x_rad_s", "rate_y_rad_s", "rate_z_rad_s",
-    "rotor_0_rad_s", "rotor_1_rad_s", "rotor_2_rad_s", "rotor_3_rad_s", "time_frac",
+    "rel_x_m",
+    "rel_y_m",
+    "rel_z_m",
+    "vel_x_m_s",
+    "vel_y_m_s",
+    "vel_z_m_s",
+    "roll_rad",
+    "pitch_rad",
+    "sin_yaw",
+    "cos_yaw",
+    "rate_x_rad_s",
+    "rate_y_rad_s",
+    "rate_z_rad_s",
+    "rotor_0_rad_s",
+    "rotor_1_rad_s",
+    "rotor_2_rad_s",
+    "rotor_3_rad_s",
+    "time_frac",
 )
 #: the agent-side step counter the features read besides the observation
 STEP_KEY = "step_count"
@@ -86,18 +101,35 @@ class FeatureNorm:
             raise ValueError("max_steps must be at least 1")
 
     @classmethod
-    def for_landing(cls, hover_rotor_speed_rad_s: float, max_steps: int,
-                    position_scale_m: float = 1.0, velocity_scale_m_s: float = 1.0,
-                    angle_scale_rad: float = 0.3, rate_scale_rad_s: float = 3.0,
-                    rotor_scale_rad_s: float = 300.0):
+    def for_landing(
+        cls,
+        hover_rotor_speed_rad_s: float,
+        max_steps: int,
+        position_scale_m: float = 1.0,
+        velocity_scale_m_s: float = 1.0,
+        angle_scale_rad: float = 0.3,
+        rate_scale_rad_s: float = 3.0,
+        rotor_scale_rad_s: float = 300.0,
+    ):
         loc = [0.0] * 13 + [float(hover_rotor_speed_rad_s)] * 4 + [0.0]
-        scale = ([position_scale_m] * 3 + [velocity_scale_m_s] * 3 + [angle_scale_rad] * 2
-                 + [1.0, 1.0] + [rate_scale_rad_s] * 3 + [rotor_scale_rad_s] * 4 + [1.0])
+        scale = (
+            [position_scale_m] * 3
+            + [velocity_scale_m_s] * 3
+            + [angle_scale_rad] * 2
+            + [1.0, 1.0]
+            + [rate_scale_rad_s] * 3
+            + [rotor_scale_rad_s] * 4
+            + [1.0]
+        )
         return cls(tuple(loc), tuple(float(s) for s in scale), int(max_steps))
 
     def as_dict(self) -> dict:
-        return {"names": list(FEATURE_NAMES), "loc": list(self.loc), "scale": list(self.scale),
-                "max_steps": self.max_steps}
+        return {
+            "names": list(FEATURE_NAMES),
+            "loc": list(self.loc),
+            "scale": list(self.scale),
+            "max_steps": self.max_steps,
+        }
 
 
 @dataclass(frozen=True)
@@ -143,8 +175,19 @@ def features(obs, norm: FeatureNorm, xp=np):
     yaw = euler[..., 2:3]
     steps = obs[STEP_KEY]
     t = (steps.astype(rel.dtype) if xp is np else steps.to(rel.dtype)) / norm.max_steps
-    raw = _cat(xp, [rel, obs["velocity"], euler[..., 0:2], xp.sin(yaw), xp.cos(yaw),
-                    obs["angular_velocity"], obs["rotor_speeds"], t])
+    raw = _cat(
+        xp,
+        [
+            rel,
+            obs["velocity"],
+            euler[..., 0:2],
+            xp.sin(yaw),
+            xp.cos(yaw),
+            obs["angular_velocity"],
+            obs["rotor_speeds"],
+            t,
+        ],
+    )
     if xp is np:
         loc = np.asarray(norm.loc, dtype=raw.dtype)
         scale = np.asarray(norm.scale, dtype=raw.dtype)
