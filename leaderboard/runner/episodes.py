@@ -1,14 +1,13 @@
-"""Evaluating agents on protocol episodes, as independent chunks of work.
+"""The one episode runner: an agent on groups of seeded episodes, as independent chunks.
 
-The work is cut into :class:`leaderboard.runner.backends.EpisodeChunk` s: consecutive seeds (at most
-:data:`CHUNK_SEEDS`) of one agent on one task and airframe, each run by
-:func:`leaderboard.runner.backends.run_chunk` (its own environment and agent; every episode
-starts from ``RandomState(seed)``, :func:`suite.episode.run_episode`). A record therefore
-depends only
-on (agent, task, seed, airframe), never on the chunking or the number of workers: a single
-episode re-run in a fresh process reproduces its record exactly (``crazyland submit`` relies on
-this; ``tests/test_leaderboard.py`` checks it). ``workers > 1`` spreads the chunks over local
-processes (:func:`leaderboard.runner.backends.run_chunks`).
+:func:`run_groups` cuts :class:`SeedGroup` s into :class:`~leaderboard.runner.backends.EpisodeChunk`
+s of at most :data:`CHUNK_SEEDS` consecutive seeds, each run by a backend with its own environment
+and agent (every episode starts from ``RandomState(seed)``, :func:`suite.episode.run_episode`). A
+record therefore depends only on (agent, context, task, task arguments, seed), never on the
+chunking, the number of workers or the backend: a single episode re-run in a fresh process
+reproduces its record exactly (``crazyland submit`` relies on this; ``tests/test_leaderboard.py``
+checks it). ``crazyland eval`` (:mod:`leaderboard.runner.evaluate`) and the protocol's runs
+(:func:`run_episodes`, results-v1 records) both go through it.
 """
 
 from __future__ import annotations
@@ -18,6 +17,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from leaderboard.protocol import Episode, Protocol
+from leaderboard.runner.backends import EpisodeChunk, run_chunks
 
 #: the per-episode fields a results file records (results-v1), in order
 EPISODE_FIELDS = (
@@ -83,35 +83,74 @@ def record(task: str, airframe: int | None, rec: dict[str, Any]) -> dict[str, An
     return {k: full[k] for k in EPISODE_FIELDS}
 
 
-def chunks(protocol: Protocol, spec: AgentSpec, episodes: Iterable[Episode]) -> list:
-    """Consecutive episodes of one task and airframe, at most CHUNK_SEEDS seeds each."""
-    from leaderboard.runner.backends import EpisodeChunk
+@dataclass(frozen=True)
+class SeedGroup:
+    """Seeds of one agent context on one task with the same task arguments."""
 
-    groups: list[tuple[str, int | None, list[int]]] = []
+    task: str
+    seeds: tuple[int, ...]
+    context: Any = None  # baselines.AgentContext
+    task_kwargs: dict = field(default_factory=dict)
+
+
+def cut(agent: str, groups: Iterable[SeedGroup]) -> list[EpisodeChunk]:
+    """The chunks of work of ``groups``: consecutive seeds of a group, at most CHUNK_SEEDS each."""
+    out: list[EpisodeChunk] = []
+    for g in groups:
+        for k in range(0, len(g.seeds), CHUNK_SEEDS):
+            seeds = tuple(g.seeds[k : k + CHUNK_SEEDS])
+            out.append(EpisodeChunk(agent, g.task, seeds, g.context, dict(g.task_kwargs), len(out)))
+    return out
+
+
+def run_groups(
+    agent: str,
+    groups: Iterable[SeedGroup],
+    on_chunk: Callable[[EpisodeChunk, list[dict]], None] | None = None,
+    **backend: Any,
+) -> list[list[dict[str, Any]]]:
+    """Flies agent ``agent`` on every seed of ``groups``: the one episode runner.
+
+    Args:
+        agent: the registered agent's name (each worker builds it from its group's context).
+        groups: the episodes, as groups of seeds sharing a context and task arguments.
+        on_chunk: ``on_chunk(chunk, records)``, called as each chunk finishes.
+        **backend: :func:`leaderboard.runner.backends.run_chunks`'s ``workers``, ``backend``,
+            ``address``, ``worlds`` and ``threads`` (the records never depend on them).
+
+    Returns:
+        Per group, the :func:`suite.episode.run_episode` records in seed order.
+    """
+    groups = list(groups)
+    work = cut(agent, groups)
+    per_chunk = run_chunks(work, on_done=on_chunk, **backend)
+    out: list[list[dict[str, Any]]] = [[] for _ in groups]
+    k = 0
+    for gi, g in enumerate(groups):
+        while len(out[gi]) < len(g.seeds):
+            out[gi].extend(per_chunk[k])
+            k += 1
+    return out
+
+
+def protocol_groups(protocol: Protocol, spec: AgentSpec, episodes: Iterable[Episode]):
+    """Consecutive protocol episodes of one task and airframe, as :class:`SeedGroup` s."""
+    runs: list[tuple[str, int | None, list[int]]] = []
     for e in episodes:
-        if (
-            groups
-            and groups[-1][0] == e.task
-            and groups[-1][1] == e.airframe
-            and len(groups[-1][2]) < CHUNK_SEEDS
-        ):
-            groups[-1][2].append(e.seed)
+        if runs and runs[-1][0] == e.task and runs[-1][1] == e.airframe:
+            runs[-1][2].append(e.seed)
         else:
-            groups.append((e.task, e.airframe, [e.seed]))
+            runs.append((e.task, e.airframe, [e.seed]))
     return [
-        EpisodeChunk(
-            spec.name,
-            task,
-            tuple(seeds),
-            agent_context(protocol, spec, task, airframe),
-            task_kwargs(airframe),
-            i,
+        SeedGroup(
+            task, tuple(seeds), agent_context(protocol, spec, task, airframe), task_kwargs(airframe)
         )
-        for i, (task, airframe, seeds) in enumerate(groups)
+        for task, airframe, seeds in runs
     ]
 
 
 def chunk_airframe(chunk) -> int | None:
+    """The airframe a chunk flies (None: the task's perfect estimate)."""
     a = chunk.task_kwargs.get("airframe")
     return None if a is None else int(a)
 
@@ -127,31 +166,30 @@ def run_episodes(
     worlds: int | None = None,
     threads: int = 0,
 ) -> list[dict[str, Any]]:
-    """Evaluate ``spec`` on ``episodes``; returns results-v1 records in the episodes' order.
+    """Evaluates ``spec`` on protocol ``episodes``; returns results-v1 records in their order.
 
     ``on_chunk(chunk, records)`` is called as each chunk finishes (progress bars); the backend
     arguments are :func:`leaderboard.runner.backends.run_chunks`'s (the records do not depend
     on them).
     """
-    from leaderboard.runner.backends import run_chunks
-
-    work = chunks(protocol, spec, episodes)
+    groups = protocol_groups(protocol, spec, episodes)
 
     def done(chunk, recs):
         if on_chunk is not None:
             on_chunk(chunk, [record(chunk.task, chunk_airframe(chunk), r) for r in recs])
 
-    per_chunk = run_chunks(
-        work,
+    per_group = run_groups(
+        spec.name,
+        groups,
+        on_chunk=done,
         workers=workers,
-        on_done=done,
         backend=backend,
         address=address,
         worlds=worlds,
         threads=threads,
     )
     return [
-        record(c.task, chunk_airframe(c), r)
-        for c, recs in zip(work, per_chunk, strict=True)
+        record(g.task, g.task_kwargs.get("airframe"), r)
+        for g, recs in zip(groups, per_group, strict=True)
         for r in recs
     ]

@@ -10,6 +10,7 @@ from __future__ import annotations
 from typing import Any
 
 import suite
+from leaderboard.runner.episodes import SeedGroup, run_groups
 from suite import crazyflie
 from suite.episode import episode_seeds, run_episode
 from suite.metrics import summarize
@@ -77,38 +78,31 @@ def evaluate_named(
     worlds: int | None = None,
     threads: int = 0,
 ) -> dict[str, Any]:
-    """Evaluate a registered agent, its episodes spread over ``workers`` processes or a Ray
-    cluster (:mod:`leaderboard.runner.backends`); the result is the same for any workers and
-    backend."""
-    from leaderboard.runner import backends as parallel
+    """Evaluates a registered agent on ``episodes`` seeded episodes of one task.
+
+    The episodes go through :func:`leaderboard.runner.episodes.run_groups` on ``backend``
+    (this process, local processes, batched worlds or a Ray cluster); the result is the same
+    for any workers and backend.
+    """
+    import baselines
 
     if episodes < 1:
         raise ValueError(f"episodes must be at least 1, got {episodes}")
-    import baselines
-
     # what the agent is built from in this context (e.g. a +corr agent's error model)
     agent_info = {**(agent_info or {}), **baselines.agent_info(agent_name, context)}
-    seeds = list(episode_seeds(seed, episodes))
-    chunks = parallel.split(
-        agent_name,
-        task_name,
-        seeds,
-        parallel.chunk_count(episodes, workers if backend == "local" else max(workers, 2)),
-        context,
-        task_kwargs,
-    )
+    group = SeedGroup(task_name, tuple(episode_seeds(seed, episodes)), context, task_kwargs or {})
     bar = Progress(episodes, f"{agent_name} on {task_name}", enabled=progress)
-    parts = parallel.run_chunks(
-        chunks,
+    (records,) = run_groups(
+        agent_name,
+        [group],
+        on_chunk=lambda c, recs: bar.update(len(recs), _note(recs[-1])),
         workers=workers,
         backend=backend,
         address=address,
-        on_done=lambda c, recs: bar.update(len(recs), _note(recs[-1])),
         worlds=worlds,
         threads=threads,
     )
     bar.close()
-    records = [r for part in parts for r in part]
     env = suite.load("crazyflie", task_name, task_kwargs=dict(task_kwargs or {}))
     return result_document(env, agent_name, task_name, seed, records, task_kwargs, agent_info)
 
