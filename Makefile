@@ -13,8 +13,7 @@ export MUJOCO_GL ?= egl
 $(STAMP): pyproject.toml setup.py suite/csrc/quadrotor.c
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	# torch first, pinned: this machine kind keeps the 2.13.0 CPU wheel on disk, and any
-	# other torch would pull a multi-GB CUDA build
+	# torch first, pinned to its CPU build (docs/design.md: installing)
 	$(BIN)/python -m pip install --quiet torch==2.13.0
 	$(BIN)/python -m pip install --quiet -e '.[rl,viz,data,dev,cluster,bench]'
 	touch $(STAMP)

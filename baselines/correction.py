@@ -84,7 +84,7 @@ class _Corrector:
             self.live.update(np.asarray(velocity, dtype=float), euler_matrix(euler), dt_s)
 
 
-def _corrected(observation, error_m, rate_m_s) -> dict:
+def corrected_observation(observation, error_m, rate_m_s) -> dict:
     """The observation with the corrected belief: position + e, velocity + de/dt."""
     out = dict(observation)
     out["position"] = np.asarray(observation["position"]) + error_m
@@ -134,7 +134,7 @@ class CorrectedAgent:
     def reset(self, observation, world: int | None = None) -> None:
         c = self._corrector(world)
         c.start(observation, self.name)
-        one = _corrected(observation, c.live.error_m, c.live.rate_m_s)
+        one = corrected_observation(observation, c.live.error_m, c.live.rate_m_s)
         if world is None:
             self.base.reset(one)
         else:
@@ -151,7 +151,9 @@ class CorrectedAgent:
                 observation["euler"],
                 self.control_dt_s,
             )
-            return self.base.act(_corrected(observation, c.live.error_m, c.live.rate_m_s))
+            return self.base.act(
+                corrected_observation(observation, c.live.error_m, c.live.rate_m_s)
+            )
         worlds = np.asarray(worlds)
         pos = np.asarray(observation["position"])
         vel = np.asarray(observation["velocity"])
@@ -161,7 +163,7 @@ class CorrectedAgent:
             c = self._corrector(int(i))
             c.advance(pos[k], vel[k], eul[k], self.control_dt_s)
             err[k], rate[k] = c.live.error_m, c.live.rate_m_s
-        return self.base.act(_corrected(observation, err, rate), worlds=worlds)
+        return self.base.act(corrected_observation(observation, err, rate), worlds=worlds)
 
     def describe(self) -> dict:
         return {"error_model": self.model.describe()}

@@ -202,11 +202,8 @@ def run(
     out.update(physics_rates(p, steps=steps, repeats=repeats))
     out.update(env_rate(episodes=env_episodes, repeats=max(1, repeats // 2)))
     out.update(hover_check(p))
-    # the batched runs last: right after seconds of both cores at full load, one-thread code
-    # ran up to 35 % slower here for a few seconds (the DSLPID landing loop: 11.9k -> 7.0k
-    # control steps/s, back after about 6 s), which would charge the env figure for it.
-    # Runs of 5x the single-world substeps (about 1 s each at 1024 worlds): shorter runs on two
-    # threads of a shared machine measured the scheduler as much as the physics.
+    # the batched runs come last, after the one-thread figures (docs/design.md: why), and run
+    # 5x the single-world substeps
     out.update(
         batch_rates(
             p,
@@ -240,8 +237,7 @@ def batch_rates(
         mujoco.mj_getState(m, d, row, STATE_SPEC)
         batches[variant] = (BatchPhysics(p, nworlds, nthread=nthread, variant=variant), row)
     # bare and full alternate every tenth of a run, so that both see the same moments of a
-    # shared machine (two threads on two shared cores: the aggregate rate of either varied by
-    # 1.4x between consecutive whole runs)
+    # shared machine (docs/design.md)
     chunk = max(1, steps // 10)
     for _ in range(repeats):
         spent = dict.fromkeys(batches, 0.0)

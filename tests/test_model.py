@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+from pathlib import Path
 
 import mujoco
 import numpy as np
@@ -10,6 +11,8 @@ import pytest
 
 from suite import model as model_lib
 from suite import params as params_lib
+
+ROOT = Path(__file__).resolve().parents[1]
 
 
 @pytest.fixture(scope="module")
@@ -104,6 +107,10 @@ def test_resolved_xml_round_trips(nominal):
 
 
 def test_shipped_parameter_sets_all_build():
-    """Fails if a parameter set shipped in assets/ does not load and compile."""
-    for name in params_lib.available():
-        model_lib.build_model(params_lib.load(name))
+    """Fails if a parameter set shipped in assets/ is not listed, or does not load and compile."""
+    shipped = sorted(p.stem for p in (ROOT / "assets" / "crazyflie" / "params").glob("*.toml"))
+    assert shipped and {"cf2x_pybullet", "nanobench-fitted"} <= set(shipped)
+    assert sorted(params_lib.available()) == shipped
+    for name in shipped:
+        m = model_lib.build_model(params_lib.load(name))
+        assert m.nplugin == 1 and m.nu == 4

@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import sys
 import time
 from dataclasses import dataclass
 
@@ -38,6 +39,7 @@ from baselines.error_model.basis import Basis, IncrementalCorrection, LinearRate
 from baselines.error_model.fit import calibrate, required_flights
 from baselines.error_model.lattice import fibonacci_sphere
 from baselines.error_model.model_file import ErrorModel
+from leaderboard.studies.opcount import Counted, OpCount, counted, counting_math
 
 SEED_STRIDE = 100
 CURVE_TASK = "land_calm_drift"
@@ -607,21 +609,39 @@ class NaiveSphericalCorrection:
 
 
 def flops_per_step(kind: str, n_points: int = 500) -> dict:
-    """Floating-point operations of one live-correction step, counted from the code.
+    """Floating-point operations of one live-correction step, counted by running the code.
 
-    Every kind: the rotation from Euler angles (euler_matrix: 16 mul, 4 add, 1 neg, 6 sin/cos),
-    the speed (3 mul, 2 add, 1 sqrt) and the corrected observation (6 add).
-    ``spherical`` (collapsed to w): R (s w) 3 + 15, trapezoid 10. ``rich``: also R^T v (15),
-    G u (15) and their sum (3). ``naive_N`` (all N integrals, :class:`NaiveSphericalCorrection`):
-    s R b_i for every i (18 N), trapezoid (9 N), sum_i c_i I_i (6 N), times alpha (3).
+    One step is what a ``+corr`` agent computes per control step: the rotation from the
+    believed Euler angles (:func:`baselines.correction.euler_matrix`), the update of the
+    error's integrator (``spherical``: :class:`IncrementalCorrection` on the collapsed rate;
+    ``rich``: the same with the gain matrix and the yaw term; ``naive_N``: all N basis
+    integrals, :class:`NaiveSphericalCorrection`) and the corrected observation. They run on
+    counting numbers (:mod:`leaderboard.studies.opcount`), so the figures are what the code
+    does.
     """
-    common = 21 + 5 + 6
-    arithmetic = {
-        "spherical": common + 18 + 10,
-        "rich": common + 18 + 10 + 33,
-        "naive_N": common + 33 * n_points + 3,
-    }[kind]
-    return {"arithmetic": arithmetic, "sqrt": 1, "sin_cos": 6}
+    from baselines import correction
+    from baselines.error_model import basis as basis_lib
+
+    rng = np.random.default_rng(0)
+    count = OpCount()
+    with counting_math(count, correction, basis_lib, sys.modules[__name__]):
+        w = np.array([0.02, -0.01, 0.005])
+        if kind == "naive_N":
+            live = NaiveSphericalCorrection(rng.normal(size=n_points), 0.05, n_points)
+        else:
+            gain = 0.02 * rng.normal(size=(3, 3)) if kind == "rich" else np.zeros((3, 3))
+            live = IncrementalCorrection(LinearRate(w, gain, 0.001 if kind == "rich" else 0.0))
+        v0, e0 = rng.normal(0, 0.5, 3), rng.normal(0, 0.3, 3)
+        live.reset(v0, correction.euler_matrix(e0))
+        if kind == "naive_N":  # its in-place sum needs a state of counting numbers
+            live.integrals, live.prev = counted(live.integrals, count), counted(live.prev, count)
+        count.reset()  # one update only
+        v = counted(rng.normal(0, 0.5, 3), count)
+        R = correction.euler_matrix(counted(rng.normal(0, 0.3, 3), count))
+        live.update(v, R, Counted(0.02, count))
+        obs = {"position": counted(rng.normal(size=3), count), "velocity": v}
+        correction.corrected_observation(obs, live.error_m, getattr(live, "rate_m_s", np.zeros(3)))
+    return {"arithmetic": count.arithmetic, "sqrt": count.sqrt, "sin_cos": count.sin_cos}
 
 
 def onboard_cost(n_points: int = 500, steps: int = 20000, seed: int = 0) -> dict:
