@@ -34,6 +34,7 @@ lint: $(STAMP)
 	$(BIN)/ruff format --check .
 	$(BIN)/lint-imports --no-cache
 	$(BIN)/python .ci/archmetrics.py --check
+	$(BIN)/mypy
 
 perf: $(STAMP)
 	$(BIN)/crazyland perf --json bench-results/perf.json

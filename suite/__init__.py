@@ -36,7 +36,7 @@ _DOMAINS = {"crazyflie": crazyflie}
 
 
 def _tasks(tag: str | None = None) -> tuple[tuple[str, str], ...]:
-    out = []
+    out: list[tuple[str, str]] = []
     for domain_name, domain in _DOMAINS.items():
         names = domain.SUITE.tagged(tag) if tag else domain.SUITE
         out.extend((domain_name, t) for t in names)
