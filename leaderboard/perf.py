@@ -10,6 +10,8 @@
 * ``env_steps_per_s``: control steps per second of the ``dslpid`` agent landing through the
   dm_control environment (DSLPID inner loop, observations, reward, termination included), and
   ``realtime_factor`` = simulated seconds per wall-clock second.
+* ``step_share``, ``step_us``: where a control step of the env goes (physics, firmware, task,
+  agent, wrapper), from timers around each part (:func:`step_shares`).
 * ``hover``: DSLPID holding 1 m in calm air: RMS position error after 3 s, and the thrust at
   the hover rotor speed over the weight.
 * ``batch_bare_steps_per_s``, ``batch_full_steps_per_s``, ``batch_full_to_bare``: aggregate
@@ -135,6 +137,66 @@ def env_rate(task: str = "land_calm", episodes: int = 10, repeats: int = 3) -> d
     }
 
 
+def step_shares(task: str = "land_calm", episodes: int = 5) -> dict:
+    """Where a control step of the dm_control env goes: physics, firmware, task, agent, wrapper.
+
+    ``dslpid`` lands ``episodes`` seeded episodes with timers around the parts of a control
+    step: ``physics`` (:meth:`suite.physics.Physics.step`: ``mj_step`` with the plugin and the
+    step guards, less the firmware it calls), ``firmware`` (the inner loop: belief update,
+    motor cut-off, DSLPID), ``task`` (``before_step``, ``after_step``, observation, reward,
+    termination), ``agent`` (``act``) and ``wrapper`` (the rest: dm_control's Environment and
+    the episode loop). Shares of the instrumented wall time; the timers' own cost goes to
+    the parts they wrap.
+    """
+    from baselines import make_agent
+
+    env = suite.load("crazyflie", task)
+    agent = make_agent("dslpid")
+    spent = dict.fromkeys(("physics_step", "firmware", "task", "agent"), 0.0)
+    clock = time.perf_counter
+
+    def timed(fn, key):
+        def wrapper(*args, **kwargs):
+            t0 = clock()
+            try:
+                return fn(*args, **kwargs)
+            finally:
+                spent[key] += clock() - t0
+
+        return wrapper
+
+    physics, t = env.physics, env.task
+    physics.step = timed(physics.step, "physics_step")
+    for name in ("before_step", "after_step", "get_observation", "get_reward", "get_termination"):
+        setattr(t, name, timed(getattr(t, name), "task"))
+    agent.act = timed(agent.act, "agent")
+
+    def observe(env, timestep, action) -> None:  # noqa: ARG001
+        if action is None and not getattr(env.physics.inner_loop, "timed", False):
+            hook = timed(env.physics.inner_loop, "firmware")
+            hook.timed = True
+            env.physics.inner_loop = hook
+
+    steps = 0
+    t0 = clock()
+    for s in range(episodes):
+        steps += run_episode(env, agent, s, observer=observe)["steps"]
+    total = clock() - t0
+    parts = {
+        "physics": spent["physics_step"] - spent["firmware"],
+        "firmware": spent["firmware"],
+        "task": spent["task"],
+        "agent": spent["agent"],
+    }
+    parts["wrapper"] = total - sum(parts.values())
+    return {
+        "step_share": {k: v / total for k, v in parts.items()},
+        "step_us": {k: 1e6 * v / steps for k, v in parts.items()},
+        "step_share_steps": steps,
+        "step_share_instrumented_steps_per_s": steps / total,
+    }
+
+
 def hover_check(
     p: params_lib.ParameterSet,
     height_m: float = 1.0,
@@ -201,6 +263,7 @@ def run(
     out = {"params": p.summary(), "physics_rate_hz": 500.0}
     out.update(physics_rates(p, steps=steps, repeats=repeats))
     out.update(env_rate(episodes=env_episodes, repeats=max(1, repeats // 2)))
+    out.update(step_shares(episodes=max(1, env_episodes // 2)))
     out.update(hover_check(p))
     # the batched runs come last, after the one-thread figures (docs/design.md: why), and run
     # 5x the single-world substeps
