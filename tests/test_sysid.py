@@ -17,7 +17,7 @@ import suite
 from baselines.dslpid import StraightToTarget
 from suite import params as params_lib
 from suite.flightlog import simulated
-from suite.sysid import SysidConfig, SysidError, identify, paramset
+from suite.sysid import SysidConfig, SysidError, identify, paramset, trace
 from suite.sysid.trace import make_folds
 
 NOMINAL = Path(params_lib.PARAMS_DIR) / "cf2x_pybullet.toml"
@@ -63,7 +63,7 @@ def ground_effect_case(tmp_params, nominal_flights):
 def test_ground_effect_is_found_and_recovered(ground_effect_case):
     """Fails if the loop does not rank ground effect first, misses its coefficient (11.37,
     the simulator's) by more than 2 %, or cuts the held-out error by less than half."""
-    r, _ = ground_effect_case
+    r = ground_effect_case[0].report
     assert r["effects_ranked"][0]["name"] == "ground_effect"
     assert [e["name"] for e in r["effects_added"]] == ["ground_effect"]
     coeff = r["effects_added"][0]["params"]["coeff"]
@@ -85,7 +85,7 @@ def test_weak_motor_is_found_and_recovered(tmp_params):
     )
     logs = fly_many(truth)
     assert all(g.meta["outcome"] == "landed" for g in logs)
-    r = identify(logs, "cf2x_pybullet", CFG)
+    r = identify(logs, "cf2x_pybullet", CFG).report
     assert r["effects_ranked"][0]["name"] in ("motor_asymmetry", "sindy")
     assert r["effects_added"][0]["name"] == "motor_asymmetry"
     s = r["effects_added"][0]["params"]
@@ -101,7 +101,7 @@ def test_steady_side_wind_is_found_and_recovered(tmp_params):
     truth = variant(
         tmp_params, "side-wind", r"^steady_m_s = \[0.0, 0.0, 0.0\]", "steady_m_s = [0.8, 0.0, 0.0]"
     )
-    r = identify(fly_many(truth), "cf2x_pybullet", CFG)
+    r = identify(fly_many(truth), "cf2x_pybullet", CFG).report
     assert r["effects_ranked"][0]["name"] == "steady_wind"
     assert r["effects_added"][0]["name"] == "steady_wind"
     w = r["effects_added"][0]["params"]
@@ -113,7 +113,7 @@ def test_steady_side_wind_is_found_and_recovered(tmp_params):
 def test_nothing_undeclared_adds_nothing(nominal_flights):
     """Fails if the loop adds an effect to flights of the very model under test (the null
     case), or reports a different error after than before."""
-    r = identify(nominal_flights, "cf2x_pybullet", CFG)
+    r = identify(nominal_flights, "cf2x_pybullet", CFG).report
     assert r["effects_added"] == []
     assert r["heldout_error_after"] == r["heldout_error_before"]
     best = max(x["explained_fraction_heldout"] for x in r["effects_ranked"] if x["expressible"])
@@ -126,7 +126,7 @@ def test_nothing_undeclared_adds_nothing(nominal_flights):
 def test_fitted_parameter_set_loads_and_flies(ground_effect_case, tmp_path):
     """Fails if the new parameter set does not load, lacks the added effect, or the simulator
     cannot fly a landing task with it."""
-    r, _ = ground_effect_case
+    r = ground_effect_case[0]
     path = tmp_path / "ge-fitted.toml"
     paramset.write(r, path, command="test")
     p = params_lib.load(path)
@@ -160,10 +160,19 @@ def test_one_flight_is_refused(nominal_flights):
         identify(nominal_flights[:1], "cf2x_pybullet", CFG)
 
 
-def test_window_residual_of_the_true_model_is_small(nominal_flights):
+SMALL = SysidConfig(max_effects=0, bootstrap=10)
+
+
+@pytest.fixture(scope="module")
+def small_result(nominal_flights):
+    """Three nominal flights, nothing added: the quickest complete run."""
+    return identify(nominal_flights[:3], "cf2x_pybullet", SMALL)
+
+
+def test_window_residual_of_the_true_model_is_small(small_result):
     """Fails if the declared model, on flights of that very model, leaves window residuals
     above 1 % of g: the residual machinery (windows, trapezoid, frames) would be wrong."""
-    r = identify(nominal_flights[:3], "cf2x_pybullet", SysidConfig(max_effects=0, bootstrap=10))
+    r = small_result.report
     rms = r["residual_rms"]["before"]
     assert max(rms["ax_world"], rms["ay_world"], rms["az_world"]) < 0.098
     assert np.isfinite(r["heldout_error_before"]) and r["heldout_error_before"] < 0.002
@@ -178,7 +187,7 @@ def test_centre_of_mass_offset_is_found(tmp_params):
         r"^com_offset_m = \[0.0, 0.0, 0.0\]",
         "com_offset_m = [0.001, -0.0005, 0.0]",
     )
-    r = identify(fly_many(truth), "cf2x_pybullet", CFG)
+    r = identify(fly_many(truth), "cf2x_pybullet", CFG).report
     assert r["effects_added"][0]["name"] == "com_offset"
     c = r["effects_added"][0]["params"]
     assert c["com_x_m"] == pytest.approx(0.001, abs=1e-4)
@@ -191,7 +200,46 @@ def test_motor_lag_is_found(tmp_params):
     motor_lag, its time constant is off by more than 3 ms, or the held-out error does not
     fall (it falls by about half: what is left is not traced here)."""
     truth = variant(tmp_params, "motor-lag", r"^motor_tau_s = 0.0", "motor_tau_s = 0.03")
-    r = identify(fly_many(truth), "cf2x_pybullet", CFG)
+    r = identify(fly_many(truth), "cf2x_pybullet", CFG).report
     assert r["effects_added"][0]["name"] == "motor_lag"
     assert r["motor_tau_s"] == pytest.approx(0.03, abs=0.003)
     assert r["heldout_error_after"] < 0.7 * r["heldout_error_before"]
+
+
+def _live_objects(x, path="report") -> list[str]:
+    """Paths of the values in ``x`` that are not plain data (dict, list, str, number, bool,
+    None)."""
+    if isinstance(x, dict):
+        return [p for k, v in x.items() for p in _live_objects(v, f"{path}.{k}")] + [
+            f"{path} key {k!r}" for k in x if not isinstance(k, str)
+        ]
+    if isinstance(x, list):
+        return [p for i, v in enumerate(x) for p in _live_objects(v, f"{path}[{i}]")]
+    if x is None or type(x) in (str, int, float, bool):
+        return []
+    return [f"{path}: {type(x).__name__}"]
+
+
+def test_result_report_is_plain_data(small_result):
+    """Fails if the result document holds a live object (a numpy array or scalar, a model
+    spec, a parameter set, a tuple) or anything json cannot write, or if the fitted objects
+    the parameter-set writer and the plots need are not beside it."""
+    import json
+
+    assert _live_objects(small_result.report) == []
+    json.dumps(small_result.report)
+    assert not any(k.startswith("_") for k in small_result.report)
+    m = small_result.model
+    assert m.params.name == "cf2x_pybullet" and m.params_path.name == "cf2x_pybullet.toml"
+    assert m.res_before.shape == m.res_after.shape and m.res_before.shape[1] == 6
+    assert len(m.design.flights) == 3
+
+
+def test_steps_compose_to_identify(nominal_flights, small_result):
+    """Fails if running prepare, search, fit and document one by one gives another document
+    than :func:`identify` (the steps would have hidden state between them)."""
+    prep = trace.prepare(nominal_flights[:3], "cf2x_pybullet", SMALL)
+    found = trace.search(prep, SMALL)
+    doc = trace.document(prep, found, trace.fit(prep, found, SMALL), SMALL)
+    want = dict(small_result.report, run_time_s=None)
+    assert doc == want

@@ -9,10 +9,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from baselines.dslpid import StraightToTarget
 from leaderboard.cli import main
 from suite import flightlog
 from suite import params as params_lib
-from suite.flightlog import thrust_stand
+from suite.flightlog import files, simulated, thrust_stand
 from suite.sysid import SysidConfig, identify, paramset
 from suite.sysid.motor_map import fit_thrust_stand
 
@@ -47,7 +48,7 @@ def test_nanobench_subset_finds_the_battery(nanobench_result):
     held-out error, misses the battery sag (more thrust per volt at the same command: the
     thrust stand says +0.30 of thrust per volt at hover commands; the flights say more) or
     lets the corrupt tail of B6_linear_ramp_rep4 in."""
-    r = nanobench_result
+    r = nanobench_result.report
     added = {e["name"]: e for e in r["effects_added"]}
     assert "battery_voltage" in added
     beta = added["battery_voltage"]["params"]["thrust_per_volt"]
@@ -173,3 +174,60 @@ def test_sysid_bad_input_is_one_line(tmp_path, capsys):
         == 2
     )
     assert "x.txt" in capsys.readouterr().err
+
+
+@pytest.fixture(scope="module")
+def three_flights():
+    return [simulated.fly(StraightToTarget(), "land_calm", seed) for seed in range(3)]
+
+
+def test_log_in_millimetres_names_the_unit(three_flights, tmp_path, capsys):
+    """Fails if sysid on logs whose positions are in millimetres stops with "only 0 flight(s)
+    have usable samples" without the unit flag that says pz looks like mm."""
+    for log in three_flights:
+        mm = flightlog.FlightLog(
+            {k: (v * 1000.0 if k in ("px", "py", "pz") else v) for k, v in log.columns.items()},
+            log.meta,
+            log.extras,
+        )
+        files.write(mm, tmp_path / f"{log.flight_id}.csv")
+    assert main(["sysid", str(tmp_path), "--quiet"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "only 0 flight(s) have usable samples" in err and "\n" not in err
+    assert "pz: |values| up to" in err and "mm in a metre column?" in err
+
+
+def test_excluded_samples_line_says_the_parts_overlap(three_flights, tmp_path, capsys):
+    """Fails if the excluded-samples line gives the log checks' total (a sample failing several
+    checks counted once) beside per-check counts that add up to more without saying so, or
+    counts the not-flight samples (on or near the floor, motors off) among the checks."""
+    paths = []
+    for log in three_flights:
+        cols = dict(log.columns)
+        cols["px"] = cols["px"].copy()
+        cols["px"][100:104] += 5.0  # a jump away from the estimate: two checks per sample
+        paths.append(
+            files.write(
+                flightlog.FlightLog(cols, log.meta, log.extras),
+                tmp_path / f"{log.flight_id}.parquet",
+            )
+        )
+    logs = [flightlog.load(p) for p in paths]
+    union = sum(g.exclusion_counts()["total"] for g in logs)
+    per_check: dict[str, int] = {}
+    for g in logs:
+        for k, v in g.exclusion_counts().items():
+            if k != "total":
+                per_check[k] = per_check.get(k, 0) + v
+    assert len(per_check) >= 2 and sum(per_check.values()) > union  # the parts overlap
+    args = ["sysid", str(tmp_path), "--quiet", "--max-effects", "0", "--bootstrap", "10"]
+    assert main(args) == 0
+    out = capsys.readouterr().out
+    line = next(x for x in out.splitlines() if x.startswith("excluded samples"))
+    checks_part, _, rest = line.partition("); ")
+    assert f"excluded samples: {union} failed the log checks, each counted once" in checks_part
+    assert "a sample can fail several" in checks_part
+    for k, v in per_check.items():
+        assert f"{k} {v}" in checks_part
+    assert "on_or_near_floor" not in checks_part and "motors_off" not in checks_part
+    assert "not flight (on_or_near_floor" in rest

@@ -133,18 +133,19 @@ def run(args) -> int:
     command = (
         "crazyland sysid " + " ".join(sys.argv[2:]) if len(sys.argv) > 2 else "crazyland sysid"
     )
-    result["params_out"] = None
-    if out_params is not None and result["effects_added"]:
-        result["params_out"] = paramset.write(result, out_params, args.name, command=command)
-    result["run_time_s"] = time.perf_counter() - t0
-    result["command"] = command
+    doc = result.report
+    doc["params_out"] = None
+    if out_params is not None and doc["effects_added"]:
+        doc["params_out"] = paramset.write(result, out_params, args.name, command=command)
+    doc["run_time_s"] = time.perf_counter() - t0
+    doc["command"] = command
 
     rows = [
         [r["name"], f"{r['explained_fraction_heldout']:.4f}", "yes" if r["expressible"] else "no"]
-        for r in result["rounds"][0]["ranking"]
+        for r in doc["rounds"][0]["ranking"]
     ]
     print(table(rows, ["candidate (round 1)", "explained (held-out)", "expressible"]))
-    for eff in result["effects_added"]:
+    for eff in doc["effects_added"]:
         print(
             f"added {eff['name']}: "
             + ", ".join(
@@ -152,26 +153,23 @@ def run(args) -> int:
                 for k, v in eff["params"].items()
             )
         )
-    if not result["effects_added"]:
+    if not doc["effects_added"]:
         print("added nothing")
-    ratio = result["heldout_error_ratio"]
+    ratio = doc["heldout_error_ratio"]
     print(
-        f"held-out {result['heldout_metric']['name']}: before "
-        f"{1000 * result['heldout_error_before']:.2f} mm, after "
-        f"{1000 * result['heldout_error_after']:.2f} mm"
+        f"held-out {doc['heldout_metric']['name']}: before "
+        f"{1000 * doc['heldout_error_before']:.2f} mm, after "
+        f"{1000 * doc['heldout_error_after']:.2f} mm"
         + (f" (ratio {ratio:.3f})" if ratio is not None else "")
     )
-    print(
-        f"excluded samples: {result['excluded_samples']['count']} "
-        f"({', '.join(f'{k} {v}' for k, v in result['excluded_samples']['reasons'].items())})"
-    )
-    if result["params_out"]:
-        print(f"wrote parameter set {result['params_out']}")
+    print(report.exclusion_line(doc["excluded_samples"]))
+    if doc["params_out"]:
+        print(f"wrote parameter set {doc['params_out']}")
     if args.report:
         files = report.write_report(result, args.report)
         print(f"wrote {files['markdown']}")
     if args.json:
-        write_json(args.json, report.public(result))
+        write_json(args.json, report.public(doc))
         print(f"wrote {args.json}")
-    print(f"run time {result['run_time_s']:.1f} s ({len(result['flights'])} flights)")
+    print(f"run time {doc['run_time_s']:.1f} s ({len(doc['flights'])} flights)")
     return 0

@@ -23,13 +23,18 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from suite.dynamics.rotations import quat_to_mat
-from suite.flightlog import FlightLog
+from suite.flightlog import FlightLog, quality
 from suite.sysid.motor_map import MotorMap
 from suite.sysid.terms import State, Vehicle, make_state
 
 
 class SysidError(ValueError):
     """The logs cannot be used for identification; the message says which and why."""
+
+
+#: Reasons for leaving out samples that passed the log checks: not flight (the counts are
+#: disjoint from the checks' and from each other)
+NOT_FLIGHT = ("on_or_near_floor", "motors_off", "floor_contact")
 
 
 @dataclass
@@ -86,6 +91,21 @@ def _rest_pz(log: FlightLog) -> float:
     if first.sum() >= 5 and np.ptp(pz[first]) < 0.005:
         return float(np.median(pz[first]))
     return float(np.min(pz[np.isfinite(pz)]))
+
+
+def unit_hints(log: FlightLog) -> list[str]:
+    """The log's unit flags as text ("pz: |values| up to 1000: mm in a metre column?").
+
+    The loader looks at the samples that pass the checks only; when it flags nothing, all
+    finite samples are looked at (values in another unit often fail every check).
+    """
+    flags = log.unit_flags
+    if not flags:
+        numeric = {
+            k: v for k, v in log.extras.items() if np.issubdtype(np.asarray(v).dtype, np.number)
+        }
+        flags = quality.unit_flags({**numeric, **log.columns})
+    return [str(u) for u in flags]
 
 
 def body_rates_from_quaternions(t: np.ndarray, q: np.ndarray) -> np.ndarray:

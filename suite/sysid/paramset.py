@@ -88,27 +88,29 @@ def _fitted_tables(prefix: str, table: dict) -> list[str]:
     return out
 
 
-def _ci(result: dict, term: str, name: str) -> list[float] | None:
-    entry = result["fitted"].get(term, {})
+def _ci(report: dict, term: str, name: str) -> list[float] | None:
+    entry = report["fitted"].get(term, {})
     return entry.get("params_ci", {}).get(name)
 
 
 def build(
-    result: dict, name: str, description: str | None = None, command: str = "crazyland sysid"
+    result, name: str, description: str | None = None, command: str = "crazyland sysid"
 ) -> tuple[str, dict]:
-    """(TOML text, notes) of the new parameter set for a sysid result."""
+    """(TOML text, document) of the new parameter set for a
+    :class:`~suite.sysid.trace.SysidResult`."""
     import tomllib
     from pathlib import Path
 
-    p: params_lib.ParameterSet = result["_internal"]["params"]
-    src_path = Path(result["_internal"]["params_path"])
+    report = result.report
+    p: params_lib.ParameterSet = result.model.params
+    src_path = Path(result.model.params_path)
     raw = tomllib.loads(src_path.read_text())
     doc = {k: dict(v) for k, v in raw.items() if k != "fitted"}
     notes: dict[tuple[str, str], str] = {}
-    src_name = result["params_in"]["name"]
-    fitted = result["fitted"]
-    added = [e["name"] for e in result["effects_added"]]
-    nflights = len(result["flights"])
+    src_name = report["params_in"]["name"]
+    fitted = report["fitted"]
+    added = [e["name"] for e in report["effects_added"]]
+    nflights = len(report["flights"])
     tag = f"fitted by crazyland sysid to {nflights} flights"
 
     def setv(section, key, value, note):
@@ -116,13 +118,13 @@ def build(
         notes[(section, key)] = note
 
     def ci_note(term, pname, scale=1.0):
-        ci = _ci(result, term, pname)
+        ci = _ci(report, term, pname)
         if ci is None:
             return tag
         a, b = sorted((ci[0] * scale, ci[1] * scale))
         return f"{tag}; 95 % interval [{a:.6g}, {b:.6g}]"
 
-    mass_known = result.get("mass_known", False)
+    mass_known = report.get("mass_known", False)
     if "motor_asymmetry" in added:
         scales = np.array(
             [fitted["motor_asymmetry"]["params"][f"thrust_scale_{i}"] for i in range(1, 5)]
@@ -134,11 +136,11 @@ def build(
 
     rotor = doc["rotor"]
     body = doc["body"]
-    if result.get("thrust_stand"):
+    if report.get("thrust_stand"):
         setv(
             "rotor",
             "kf_n_per_rpm2",
-            float(result["thrust_stand"]["kf_n_per_rpm2"]),
+            float(report["thrust_stand"]["kf_n_per_rpm2"]),
             "Bitcraze thrust stand (assets/data/bitcraze-thrust-stand), kf rpm^2 fit",
         )
     if mass_known:
@@ -275,11 +277,11 @@ def build(
         setv(
             "rotor",
             "motor_tau_s",
-            float(result["motor_tau_s"]),
+            float(report["motor_tau_s"]),
             "motor_lag " + ci_note("motor_lag", "motor_tau_s"),
         )
         doc["effects"]["motor_lag"] = True
-    mm = result.get("motor_map")
+    mm = report.get("motor_map")
     if mm is not None:
         beta = 0.0
         if "battery_voltage" in added:
@@ -308,13 +310,13 @@ def build(
         "params_in": src_name,
         "flights": nflights,
         "effects_added": added,
-        "heldout_metric": result["heldout_metric"]["name"],
-        "heldout_error_before_m": float(result["heldout_error_before"]),
-        "heldout_error_after_m": float(result["heldout_error_after"]),
+        "heldout_metric": report["heldout_metric"]["name"],
+        "heldout_error_before_m": float(report["heldout_error_before"]),
+        "heldout_error_after_m": float(report["heldout_error_after"]),
         "thrust_scale": kappa,
         "mass_known": bool(mass_known),
     }
-    for eff in result["effects_added"]:
+    for eff in report["effects_added"]:
         table = {}
         for k, v in eff["params"].items():
             table[k] = float(v)
@@ -338,7 +340,7 @@ def build(
 
 
 def write(
-    result: dict,
+    result,
     path,
     name: str | None = None,
     description: str | None = None,

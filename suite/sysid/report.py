@@ -3,7 +3,8 @@
 ``write_report(result, folder)`` writes ``report.md`` (data used and excluded, the declared
 fit, the residual before, the ranking of every round, the effects added with their
 intervals, the residual after, the held-out error before and after per flight and overall),
-``sysid.json`` (the same numbers, :func:`public`) and PNG plots (matplotlib, when installed).
+``sysid.json`` (the result document, :func:`public`) and PNG plots (matplotlib, when
+installed).
 """
 
 from __future__ import annotations
@@ -15,6 +16,7 @@ from typing import Any
 import numpy as np
 
 from suite.io import atomic_write_bytes, atomic_write_text, write_json
+from suite.sysid.data import NOT_FLIGHT
 
 
 def _clean(x: Any) -> Any:
@@ -31,9 +33,34 @@ def _clean(x: Any) -> Any:
     return x
 
 
-def public(result: dict) -> dict:
-    """The JSON-safe part of a result (no internals, no NaN)."""
-    return _clean({k: v for k, v in result.items() if not k.startswith("_")})
+def public(report: dict) -> dict:
+    """The result document as JSON-safe data (NaN as null)."""
+    return _clean(report)
+
+
+def exclusion_parts(excluded: dict) -> tuple[dict[str, int], dict[str, int]]:
+    """(per log check, not flight) sample counts of a result's ``excluded_samples``."""
+    reasons = excluded["reasons"]
+    checks = {k: v for k, v in reasons.items() if k not in NOT_FLIGHT}
+    return checks, {k: v for k, v in reasons.items() if k in NOT_FLIGHT}
+
+
+def exclusion_line(excluded: dict) -> str:
+    """One line on the samples left out: the log checks' union (a sample failing several
+    checks counts once), the per-check counts (which overlap), the not-flight samples."""
+    checks, not_flight = exclusion_parts(excluded)
+    per_check = ", ".join(f"{k} {v}" for k, v in checks.items()) or "none"
+    line = (
+        f"excluded samples: {excluded['count']} failed the log checks, each counted once "
+        f"(per check, a sample can fail several: {per_check})"
+    )
+    if not_flight:
+        line += (
+            f"; {sum(not_flight.values())} more left out as not flight ("
+            + ", ".join(f"{k} {v}" for k, v in not_flight.items())
+            + ")"
+        )
+    return line
 
 
 def _mm(x) -> str:
@@ -57,12 +84,21 @@ def markdown(result: dict) -> str:
     lines += [
         "## Data",
         "",
-        f"Samples used: {r['samples_used']}. Excluded by the log quality checks: {ex['count']}.",
+        f"Samples used: {r['samples_used']}. Excluded by the log quality checks: {ex['count']} "
+        "(a sample counts once here however many checks it fails; the counts per check below "
+        "overlap).",
         "",
-        "| reason | samples |",
-        "|---|---|",
     ]
-    lines += [f"| {k} | {v} |" for k, v in sorted(ex["reasons"].items())]
+    checks, not_flight = exclusion_parts(ex)
+    if checks:
+        lines += ["| check | samples |", "|---|---|"]
+        lines += [f"| {k} | {v} |" for k, v in sorted(checks.items())] + [""]
+    lines.append(
+        f"Left out as not flight (samples that pass the checks): {sum(not_flight.values())}."
+    )
+    if not_flight:
+        lines += ["", "| reason | samples |", "|---|---|"]
+        lines += [f"| {k} | {v} |" for k, v in sorted(not_flight.items())]
     if r["flights_dropped"]:
         lines += [
             "",
@@ -169,7 +205,7 @@ def markdown(result: dict) -> str:
     return "\n".join(lines)
 
 
-def _plots(result: dict, folder: Path) -> list[str]:
+def _plots(result: dict, folder: Path, model=None) -> list[str]:
     try:
         import matplotlib
 
@@ -212,10 +248,9 @@ def _plots(result: dict, folder: Path) -> list[str]:
     ax.legend()
     save(fig, "heldout_error.png")
 
-    internal = result.get("_internal")
-    if internal is not None:
-        design = internal["design"]
-        rb, ra = internal["res_before"], internal["res_after"]
+    if model is not None:
+        design = model.design
+        rb, ra = model.res_before, model.res_after
         h = np.concatenate(
             [
                 fd.p[(fd.windows[:, 0] + fd.windows[:, 1]) // 2, 2]
@@ -234,15 +269,17 @@ def _plots(result: dict, folder: Path) -> list[str]:
     return out
 
 
-def write_report(result: dict, folder) -> dict[str, str]:
+def write_report(result, folder) -> dict[str, str]:
+    """Writes report.md, sysid.json and the plots of a :class:`~suite.sysid.trace.SysidResult`
+    into ``folder``; returns their paths."""
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
-    plots = _plots(result, folder)
-    text = markdown(result)
+    plots = _plots(result.report, folder, result.model)
+    text = markdown(result.report)
     if plots:
         text += "\n## Plots\n\n" + "\n".join(f"![{p}]({p})" for p in plots) + "\n"
     atomic_write_text(folder / "report.md", text)
-    write_json(folder / "sysid.json", public(result))
+    write_json(folder / "sysid.json", public(result.report))
     return {
         "markdown": str(folder / "report.md"),
         "json": str(folder / "sysid.json"),

@@ -1,7 +1,9 @@
 """Closing the loop: fit the declared model, rank candidate effects on held-out flights, add
 the best, repeat; report the held-out error before and after.
 
-The procedure (:func:`identify`):
+The procedure (:func:`identify`, in four steps: :func:`prepare` the data and the declared
+model, :func:`search` the candidates round by round, :func:`fit` the final model on every
+flight, :func:`document` the result as plain data):
 
 1. *Declared model.* The parameter set's own terms (rotor thrust and yaw torque with a common
    scale, which absorbs a mass or thrust-coefficient error; the rotors' roll and pitch
@@ -29,18 +31,20 @@ from __future__ import annotations
 import dataclasses
 import time
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from suite import params as params_lib
 from suite.flightlog import FlightLog
+from suite.sysid import data as data_lib
 from suite.sysid import fit as fit_lib
 from suite.sysid import rollout as rollout_lib
 from suite.sysid import sindy as sindy_lib
 from suite.sysid import terms as T
-from suite.sysid.data import FlightData, SysidError, prepare
-from suite.sysid.motor_map import MotorMap, declared, fit_thrust_stand
+from suite.sysid.data import FlightData, SysidError
+from suite.sysid.motor_map import MotorMap, ThrustStandFit, declared, fit_thrust_stand
 
 
 @dataclass(frozen=True)
@@ -366,7 +370,82 @@ def _rms(errors: dict[str, np.ndarray]) -> float:
     return float(np.sqrt(np.mean(allv**2)))
 
 
-# ---- the loop ---------------------------------------------------------------------------------
+# ---- the loop: prepare, search, fit, document -------------------------------------------------
+
+
+@dataclass
+class Prepared:
+    """What the loop runs on: the parameter set, the flights as regression data, the folds,
+    the declared model and the candidates."""
+
+    params: params_lib.ParameterSet
+    params_path: Path
+    pwm: bool  # inputs are PWM commands (else rotor speeds)
+    motor_map: MotorMap
+    stand: ThrustStandFit | None
+    mass_known: bool  # every log states the vehicle mass
+    flights: list[FlightData]
+    dropped: dict[str, str]  # flight id -> why it is not used
+    design: fit_lib.Design
+    folds: list[list[int]]
+    scorer: Scorer
+    declared_spec: fit_lib.ModelSpec
+    has_vbat: bool
+    candidates: list[Candidate]
+    skipped: dict[str, str]  # candidate -> why it is not searched
+
+
+@dataclass
+class Search:
+    """The model the search ends with and how it got there."""
+
+    spec: fit_lib.ModelSpec
+    rounds: list[dict[str, Any]]
+    added: list[Candidate]
+    lag_taus: list[float]  # per-fold motor time constants, s, when motor_lag was added
+    before: dict[str, np.ndarray]  # held-out rollout errors per flight, declared model, m
+
+
+@dataclass
+class Fit:
+    """The final and the declared model fitted on every flight."""
+
+    theta: np.ndarray  # final model, as fitted
+    theta_physical: np.ndarray  # thrust-relative terms divided by the thrust scale
+    ci_low: np.ndarray  # 95 % block-bootstrap interval of theta_physical
+    ci_high: np.ndarray
+    declared_theta: np.ndarray
+    res_before: np.ndarray  # (windows, 6) window residuals of the declared model
+    res_after: np.ndarray  # (windows, 6) of the final model
+    after: dict[str, np.ndarray]  # held-out rollout errors per flight, final model, m
+    sindy_terms: list[dict]
+
+
+@dataclass
+class FittedModel:
+    """The live objects behind a result: what the parameter-set writer and the plots need."""
+
+    params: params_lib.ParameterSet  # the set under test (kf from the thrust stand if given)
+    params_path: Path
+    spec: fit_lib.ModelSpec
+    theta: np.ndarray
+    declared_spec: fit_lib.ModelSpec
+    declared_theta: np.ndarray
+    design: fit_lib.Design
+    motor_map: MotorMap
+    before: dict[str, np.ndarray]
+    after: dict[str, np.ndarray]
+    res_before: np.ndarray
+    res_after: np.ndarray
+
+
+@dataclass
+class SysidResult:
+    """One run of the loop: ``report`` is plain data (the JSON document, see
+    :func:`document`), ``model`` the fitted objects."""
+
+    report: dict[str, Any]
+    model: FittedModel
 
 
 def identify(
@@ -375,8 +454,9 @@ def identify(
     config: SysidConfig = SysidConfig(),
     thrust_stand=None,
     progress=None,
-) -> dict[str, Any]:
-    """Run the loop on flight logs (see the module docstring); returns the result document.
+) -> SysidResult:
+    """Runs the loop on flight logs (see the module docstring): :func:`prepare`,
+    :func:`search`, :func:`fit`, :func:`document`.
 
     ``thrust_stand``: Bitcraze load-cell records (:mod:`suite.flightlog.thrust_stand`); when
     given and the logs are PWM logs, the declared motor map and kf come from them (the map
@@ -384,7 +464,37 @@ def identify(
     """
     t_start = time.perf_counter()
     say = progress or (lambda msg: None)
-    cfg = config
+    prep = prepare(logs, params, config, thrust_stand, say)
+    found = search(prep, config, say)
+    final = fit(prep, found, config)
+    report = document(prep, found, final, config)
+    model = FittedModel(
+        params=prep.params,
+        params_path=prep.params_path,
+        spec=found.spec,
+        theta=final.theta,
+        declared_spec=prep.declared_spec,
+        declared_theta=final.declared_theta,
+        design=prep.design,
+        motor_map=prep.motor_map,
+        before=found.before,
+        after=final.after,
+        res_before=final.res_before,
+        res_after=final.res_after,
+    )
+    report["run_time_s"] = time.perf_counter() - t_start
+    return SysidResult(report, model)
+
+
+def prepare(
+    logs: list[FlightLog],
+    params: str,
+    cfg: SysidConfig,
+    thrust_stand=None,
+    say=lambda msg: None,
+) -> Prepared:
+    """Checks the logs, sets up the declared model and turns the flights into regression
+    data, folds and candidates; raises :class:`SysidError` when the logs cannot be used."""
     params_path = params_lib.resolve_path(params).resolve()
     p = params_lib.load(params_path)
     mass_known = all(log.meta.get("vehicle", {}).get("mass_kg") is not None for log in logs)
@@ -408,25 +518,60 @@ def identify(
     flights: list[FlightData] = []
     dropped = {}
     for log in logs:
-        fd = prepare(log, veh, mm, rest, cfg.window_s, cfg.min_height_m)
+        fd = data_lib.prepare(log, veh, mm, rest, cfg.window_s, cfg.min_height_m)
         if fd.windows.shape[0] < 2:
-            dropped[fd.flight_id] = "fewer than 2 usable windows"
+            hints = data_lib.unit_hints(log)
+            dropped[fd.flight_id] = "fewer than 2 usable windows" + (
+                f" (unit flags: {'; '.join(hints)})" if hints else ""
+            )
             continue
         flights.append(fd)
     if len(flights) < 2:
-        raise SysidError(f"only {len(flights)} flight(s) have usable samples; need 2")
+        raise SysidError(
+            f"only {len(flights)} flight(s) have usable samples; need 2" + _dropped_note(dropped)
+        )
     say(f"{len(flights)} flights, {sum(f.windows.shape[0] for f in flights)} windows")
 
     design = fit_lib.Design(flights, veh)
     folds = make_folds([f.flight_id for f in flights], cfg.folds, cfg.seed)
-    scorer = Scorer(design, folds, cfg)
     spec, thrust = _declared_spec(veh, p, mm, pwm, cfg)
     has_vbat = all(f.vbat is not None for f in flights)
     candidates, skipped = _candidates(veh, p, thrust, pwm, has_vbat, mm, cfg)
-    declared_spec = spec
+    return Prepared(
+        params=p,
+        params_path=params_path,
+        pwm=pwm,
+        motor_map=mm,
+        stand=stand,
+        mass_known=mass_known,
+        flights=flights,
+        dropped=dropped,
+        design=design,
+        folds=folds,
+        scorer=Scorer(design, folds, cfg),
+        declared_spec=spec,
+        has_vbat=has_vbat,
+        candidates=candidates,
+        skipped=skipped,
+    )
 
-    base_thetas = scorer.fold_thetas(spec)
-    before = scorer.rollout(spec, base_thetas)
+
+def _dropped_note(dropped: dict[str, str], most: int = 3) -> str:
+    """' (dropped: id: why; ...)' for an error message, the first ``most`` flights named."""
+    if not dropped:
+        return ""
+    items = [f"{k}: {v}" for k, v in list(dropped.items())[:most]]
+    if len(dropped) > most:
+        items.append(f"and {len(dropped) - most} more")
+    return " (dropped: " + "; ".join(items) + ")"
+
+
+def search(prep: Prepared, cfg: SysidConfig, say=lambda msg: None) -> Search:
+    """Ranks the candidates on held-out flights and adds the best acceptable one, round after
+    round, until none qualifies or ``max_effects`` are added."""
+    scorer = prep.scorer
+    spec = prep.declared_spec
+    before = scorer.rollout(spec, scorer.fold_thetas(spec))
     current_err = _rms(before)
     if not np.isfinite(current_err):
         raise SysidError(
@@ -437,21 +582,9 @@ def identify(
 
     rounds, added = [], []
     lag_taus: list[float] = []
-    remaining = list(candidates)
+    remaining = list(prep.candidates)
     while True:
-        base = scorer.baseline(spec)
-        ranking = []
-        for cand in remaining:
-            sc = scorer.score(spec, base, cand)
-            ranking.append(
-                {
-                    "name": cand.name,
-                    **sc,
-                    "expressible": CANDIDATES[cand.name][1],
-                    "description": CANDIDATES[cand.name][0],
-                }
-            )
-        ranking.sort(key=lambda r: -r["explained_fraction_heldout"])
+        ranking = _rank(scorer, spec, remaining)
         rnd: dict[str, Any] = {"round": len(rounds) + 1, "ranking": ranking, "added": None}
         rounds.append(rnd)
         top = ", ".join(f"{r['name']} {r['explained_fraction_heldout']:.3f}" for r in ranking[:4])
@@ -459,35 +592,7 @@ def identify(
         if len(added) >= cfg.max_effects:
             rnd["stop"] = f"at most {cfg.max_effects} effect(s) are added (max_effects)"
             break
-        accepted = None
-        for row in ranking:
-            if not row["expressible"]:
-                continue
-            if row["explained_fraction_heldout"] < cfg.min_explained:
-                break
-            cand = next(c for c in remaining if c.name == row["name"])
-            tau = None
-            taus: list[float] = []
-            if cand.lag:
-                taus = [float(x) for x in row["motor_tau_s_per_fold"]]
-                tau = float(np.median(taus))
-            new_spec = _combine(spec, cand, tau)
-            theta_all = scorer.fit(new_spec, list(range(len(flights))))[0]
-            bad = _out_of_bounds(new_spec, theta_all, [t.name for t in cand.terms])
-            if bad:
-                row["rejected"] = "implausible fit: " + "; ".join(bad)
-                continue
-            err = _rms(scorer.rollout(new_spec, scorer.fold_thetas(new_spec)))
-            row["heldout_error_with_m"] = err
-            if not err < (1.0 - cfg.min_error_reduction) * current_err:
-                row["rejected"] = (
-                    f"held-out rollout error {1000 * current_err:.2f} -> "
-                    f"{1000 * err:.2f} mm, not a {cfg.min_error_reduction:.0%} "
-                    "cut"
-                )
-                continue
-            accepted = (cand, new_spec, err, taus)
-            break
+        accepted = _first_acceptable(scorer, spec, remaining, ranking, current_err, cfg)
         if accepted is None:
             rnd["stop"] = (
                 "no candidate the simulator can express explains at least "
@@ -507,25 +612,163 @@ def identify(
         remaining = [c for c in remaining if c.name != cand.name]
         if cand.name == "rotor_drag":
             remaining = [c for c in remaining if c.name != "drag_airspeed"]
+    return Search(spec, rounds, added, lag_taus, before)
 
-    after_thetas = scorer.fold_thetas(spec)
-    after = scorer.rollout(spec, after_thetas)
 
-    # the final model on every flight, with block-bootstrap intervals
-    everyone = list(range(len(flights)))
+def _rank(scorer: Scorer, spec, remaining: list[Candidate]) -> list[dict[str, Any]]:
+    """The remaining candidates on top of ``spec``, most of the held-out residual first."""
+    base = scorer.baseline(spec)
+    ranking = []
+    for cand in remaining:
+        sc = scorer.score(spec, base, cand)
+        ranking.append(
+            {
+                "name": cand.name,
+                **sc,
+                "expressible": CANDIDATES[cand.name][1],
+                "description": CANDIDATES[cand.name][0],
+            }
+        )
+    ranking.sort(key=lambda r: -r["explained_fraction_heldout"])
+    return ranking
+
+
+def _first_acceptable(scorer: Scorer, spec, remaining, ranking, current_err, cfg: SysidConfig):
+    """(candidate, spec, held-out error, per-fold lags) of the first expressible candidate in
+    rank order that explains enough, fits plausibly and cuts the rollout error; None if none.
+    The rows of candidates tried and rejected get a ``rejected`` reason."""
+    everyone = list(range(len(scorer.design.flights)))
+    for row in ranking:
+        if not row["expressible"]:
+            continue
+        if row["explained_fraction_heldout"] < cfg.min_explained:
+            break
+        cand = next(c for c in remaining if c.name == row["name"])
+        tau = None
+        taus: list[float] = []
+        if cand.lag:
+            taus = [float(x) for x in row["motor_tau_s_per_fold"]]
+            tau = float(np.median(taus))
+        new_spec = _combine(spec, cand, tau)
+        theta_all = scorer.fit(new_spec, everyone)[0]
+        bad = _out_of_bounds(new_spec, theta_all, [t.name for t in cand.terms])
+        if bad:
+            row["rejected"] = "implausible fit: " + "; ".join(bad)
+            continue
+        err = _rms(scorer.rollout(new_spec, scorer.fold_thetas(new_spec)))
+        row["heldout_error_with_m"] = err
+        if not err < (1.0 - cfg.min_error_reduction) * current_err:
+            row["rejected"] = (
+                f"held-out rollout error {1000 * current_err:.2f} -> "
+                f"{1000 * err:.2f} mm, not a {cfg.min_error_reduction:.0%} "
+                "cut"
+            )
+            continue
+        return cand, new_spec, err, taus
+    return None
+
+
+def fit(prep: Prepared, found: Search, cfg: SysidConfig) -> Fit:
+    """Fits the final and the declared model on every flight: parameters with block-bootstrap
+    intervals, window residuals, the held-out rollout errors after, the SINDy terms left."""
+    scorer, spec = prep.scorer, found.spec
+    after = scorer.rollout(spec, scorer.fold_thetas(spec))
+    everyone = list(range(len(prep.flights)))
     theta, scales, X, r0 = scorer.fit(spec, everyone)
-    blocks = fit_lib.block_ids(design, everyone)
+    blocks = fit_lib.block_ids(prep.design, everyone)
     draws = fit_lib.bootstrap(
         X, r0, scales, spec, blocks, cfg.bootstrap, np.random.default_rng(cfg.seed)
     )
     res_after = fit_lib.residual(X, r0, theta)
-    th_decl, _, Xd, r0d = scorer.fit(declared_spec, everyone)
-    raw_theta = theta
-    theta = physical(spec, raw_theta)
+    th_decl, _, Xd, r0d = scorer.fit(prep.declared_spec, everyone)
     lo, hi = np.percentile(np.array([physical(spec, d) for d in draws]), [2.5, 97.5], axis=0)
-    res_before = fit_lib.residual(Xd, r0d, th_decl)
+    return Fit(
+        theta=theta,
+        theta_physical=physical(spec, theta),
+        ci_low=lo,
+        ci_high=hi,
+        declared_theta=th_decl,
+        res_before=fit_lib.residual(Xd, r0d, th_decl),
+        res_after=res_after,
+        after=after,
+        sindy_terms=scorer.sindy_terms(spec, prep.has_vbat),
+    )
 
+
+def document(prep: Prepared, found: Search, final: Fit, cfg: SysidConfig) -> dict[str, Any]:
+    """The result document: plain data (numbers, strings, lists, dicts), written as the
+    ``--json`` output and read by the report and the parameter-set writer."""
+    p, spec = prep.params, found.spec
+    fitted = _fitted_terms(spec, final, found.lag_taus)
+    effects_added = [
+        {
+            "name": cand.name,
+            "params": fitted.get(cand.name, {}).get("params", {}),
+            "params_ci": fitted.get(cand.name, {}).get("params_ci", {}),
+            "units": fitted.get(cand.name, {}).get("units", {}),
+        }
+        for cand in found.added
+    ]
+    decl = prep.declared_spec
+    decl_phys = physical(decl, final.declared_theta)
+    before, after = _rms(found.before), _rms(final.after)
+    result = {
+        "format": "crazyland-sysid-v1",
+        "params_in": p.summary() | {"name": p.name},
+        "inputs": "pwm" if prep.pwm else "rpm",
+        "motor_map": prep.motor_map.as_dict() if prep.pwm else None,
+        "thrust_stand": prep.stand.as_dict() if prep.stand else None,
+        "flights": [fd.flight_id for fd in prep.flights],
+        "flights_dropped": prep.dropped,
+        "folds": [[prep.flights[i].flight_id for i in f] for f in prep.folds],
+        **_exclusions(prep.flights),
+        "declared_fit": {
+            t.name: {
+                "params": {
+                    n: float(v)
+                    for n, v in zip(t.params, decl_phys[decl.slices()[t.name]], strict=True)
+                }
+            }
+            for t in decl.terms
+        },
+        "effects_ranked": [
+            {
+                "name": r["name"],
+                "explained_fraction_heldout": r["explained_fraction_heldout"],
+                "expressible": r["expressible"],
+            }
+            for r in found.rounds[0]["ranking"]
+        ],
+        "effects_skipped": prep.skipped,
+        "rounds": found.rounds,
+        "effects_added": effects_added,
+        "fitted": fitted,
+        "motor_tau_s": spec.tau_s,
+        "heldout_metric": _heldout_metric(cfg),
+        "heldout_error_before": before,
+        "heldout_error_after": after,
+        "heldout_error_per_flight": {
+            "before": _per_flight_rms(found.before),
+            "after": _per_flight_rms(final.after),
+        },
+        "residual_rms": {
+            "before": _channel_rms(final.res_before),
+            "after": _channel_rms(final.res_after),
+            "unit": "m/s^2 (world acceleration), rad/s^2 (body angular acceleration)",
+        },
+        "sindy_terms": final.sindy_terms,
+        "config": dataclasses.asdict(cfg),
+        "run_time_s": None,
+        "heldout_error_ratio": after / before if before else None,
+        "mass_known": prep.mass_known,
+    }
+    return plain(result)
+
+
+def _fitted_terms(spec, final: Fit, lag_taus: list[float]) -> dict[str, dict]:
+    """Per term of the final model: physical parameters, 95 % intervals, units."""
     sl = spec.slices()
+    theta, lo, hi = final.theta_physical, final.ci_low, final.ci_high
     fitted = {}
     for term in spec.terms:
         s = sl[term.name]
@@ -543,19 +786,12 @@ def identify(
             "units": {"motor_tau_s": "s"},
             "ci_note": "range of the per-fold optima on the search grid",
         }
-    effects_added = []
-    for cand in added:
-        name = cand.name
-        entry = fitted.get(name, {})
-        effects_added.append(
-            {
-                "name": name,
-                "params": entry.get("params", {}),
-                "params_ci": entry.get("params_ci", {}),
-                "units": entry.get("units", {}),
-            }
-        )
+    return fitted
 
+
+def _exclusions(flights: list[FlightData]) -> dict[str, Any]:
+    """``samples_used`` and ``excluded_samples`` (the checks' total, the counts per reason
+    summed over flights, per flight) of the result document."""
     excl_total: dict[str, int] = {}
     per_flight = {}
     for fd in flights:
@@ -564,104 +800,50 @@ def identify(
             excl_total[k] = excl_total.get(k, 0) + int(v)
     used = excl_total.pop("used", 0)
     total_excluded = excl_total.pop("total", 0)
-
-    def per_flight_errors(errs):
-        return {k: (float(np.sqrt(np.mean(v**2))) if v.size else None) for k, v in errs.items()}
-
-    result = {
-        "format": "crazyland-sysid-v1",
-        "params_in": p.summary() | {"name": p.name},
-        "inputs": "pwm" if pwm else "rpm",
-        "motor_map": mm.as_dict() if pwm else None,
-        "thrust_stand": stand.as_dict() if stand else None,
-        "flights": [fd.flight_id for fd in flights],
-        "flights_dropped": dropped,
-        "folds": [[flights[i].flight_id for i in f] for f in folds],
+    return {
         "samples_used": used,
         "excluded_samples": {
             "count": total_excluded,
-            "reasons": {k: v for k, v in excl_total.items() if k != "used"},
+            "reasons": excl_total,
             "per_flight": per_flight,
             "note": "'count' is the log quality checks' total; on_or_near_floor and "
             "floor_contact are samples the flight model does not cover",
         },
-        "declared_fit": {
-            t.name: {
-                "params": {
-                    n: float(v)
-                    for n, v in zip(
-                        t.params,
-                        physical(declared_spec, th_decl)[declared_spec.slices()[t.name]],
-                        strict=True,
-                    )
-                }
-            }
-            for t in declared_spec.terms
-        },
-        "effects_ranked": [
-            {
-                "name": r["name"],
-                "explained_fraction_heldout": r["explained_fraction_heldout"],
-                "expressible": r["expressible"],
-            }
-            for r in rounds[0]["ranking"]
-        ],
-        "effects_skipped": skipped,
-        "rounds": rounds,
-        "effects_added": effects_added,
-        "fitted": fitted,
-        "motor_tau_s": spec.tau_s,
-        "heldout_metric": {
-            "name": "rollout_position_error_rms",
-            "unit": "m",
-            "description": (
-                f"RMS over start points (every {cfg.rollout_stride_s} s) of "
-                f"held-out flights of the distance between logged and "
-                f"predicted position after a {cfg.horizon_s} s open-loop "
-                "rollout of the full rigid-body model from the logged state "
-                "with the logged inputs; each flight predicted by the model "
-                "fitted on the other folds"
-            ),
-        },
-        "heldout_error_before": _rms(before),
-        "heldout_error_after": _rms(after),
-        "heldout_error_per_flight": {
-            "before": per_flight_errors(before),
-            "after": per_flight_errors(after),
-        },
-        "residual_rms": {
-            "before": _channel_rms(res_before),
-            "after": _channel_rms(res_after),
-            "unit": "m/s^2 (world acceleration), rad/s^2 (body angular acceleration)",
-        },
-        "sindy_terms": scorer.sindy_terms(spec, has_vbat),
-        "config": dataclasses.asdict(cfg),
-        "run_time_s": None,
     }
-    ratio = (
-        result["heldout_error_after"] / result["heldout_error_before"]
-        if result["heldout_error_before"]
-        else None
-    )
-    result["heldout_error_ratio"] = ratio
-    result["mass_known"] = mass_known
-    result["_internal"] = {
-        "params_path": str(params_path),
-        "spec": spec,
-        "theta": raw_theta,
-        "declared_spec": declared_spec,
-        "declared_theta": th_decl,
-        "design": design,
-        "params": p,
-        "motor_map": mm,
-        "before": before,
-        "after": after,
-        "res_before": res_before,
-        "res_after": res_after,
+
+
+def _heldout_metric(cfg: SysidConfig) -> dict[str, str]:
+    return {
+        "name": "rollout_position_error_rms",
+        "unit": "m",
+        "description": (
+            f"RMS over start points (every {cfg.rollout_stride_s} s) of "
+            f"held-out flights of the distance between logged and "
+            f"predicted position after a {cfg.horizon_s} s open-loop "
+            "rollout of the full rigid-body model from the logged state "
+            "with the logged inputs; each flight predicted by the model "
+            "fitted on the other folds"
+        ),
     }
-    result["run_time_s"] = time.perf_counter() - t_start
-    return result
+
+
+def _per_flight_rms(errors: dict[str, np.ndarray]) -> dict[str, float | None]:
+    return {k: (float(np.sqrt(np.mean(v**2))) if v.size else None) for k, v in errors.items()}
 
 
 def _channel_rms(res: np.ndarray) -> dict[str, float]:
     return {c: float(np.sqrt(np.mean(res[:, k] ** 2))) for k, c in enumerate(T.CHANNELS)}
+
+
+def plain(x: Any) -> Any:
+    """``x`` with numpy scalars and arrays as Python numbers and lists, tuples as lists and
+    keys as strings (NaN stays NaN)."""
+    if isinstance(x, dict):
+        return {str(k): plain(v) for k, v in x.items()}
+    if isinstance(x, list | tuple):
+        return [plain(v) for v in x]
+    if isinstance(x, np.ndarray):
+        return plain(x.tolist())
+    if isinstance(x, np.generic):
+        return x.item()
+    return x
