@@ -21,6 +21,7 @@ already divided by kappa.
 from __future__ import annotations
 
 import json
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -93,228 +94,296 @@ def _ci(report: dict, term: str, name: str) -> list[float] | None:
     return entry.get("params_ci", {}).get(name)
 
 
+class _Draft:
+    """The new parameter document being written: the input set's tables, the comments per
+    field, and what the fit says."""
+
+    def __init__(self, result):
+        import tomllib
+
+        self.report = result.report
+        self.p: params_lib.ParameterSet = result.model.params
+        self.src_path = Path(result.model.params_path)
+        raw = tomllib.loads(self.src_path.read_text())
+        self.doc = {k: dict(v) for k, v in raw.items() if k != "fitted"}
+        self.notes: dict[tuple[str, str], str] = {}
+        self.src_name = self.report["params_in"]["name"]
+        self.fitted = self.report["fitted"]
+        self.added = [e["name"] for e in self.report["effects_added"]]
+        self.tag = f"fitted by crazyland sysid to {len(self.report['flights'])} flights"
+        self.mass_known = self.report.get("mass_known", False)
+        self.scales = None  # per-rotor thrust scales when motor_asymmetry was added
+        if "motor_asymmetry" in self.added:
+            params = self.fitted["motor_asymmetry"]["params"]
+            self.scales = np.array([params[f"thrust_scale_{i}"] for i in range(1, 5)])
+            self.kappa = float(np.mean(self.scales))
+        else:
+            self.kappa = float(self.fitted["thrust"]["params"]["thrust_scale"])
+        self.mass_ratio = 1.0 if self.mass_known else 1.0 / self.kappa
+
+    def set(self, section: str, key: str, value, note: str) -> None:
+        self.doc.setdefault(section, {})[key] = value
+        self.notes[(section, key)] = note
+
+    def ci_note(self, term: str, pname: str, scale: float = 1.0) -> str:
+        ci = _ci(self.report, term, pname)
+        if ci is None:
+            return self.tag
+        a, b = sorted((ci[0] * scale, ci[1] * scale))
+        return f"{self.tag}; 95 % interval [{a:.6g}, {b:.6g}]"
+
+
 def build(
     result, name: str, description: str | None = None, command: str = "crazyland sysid"
 ) -> tuple[str, dict]:
     """(TOML text, document) of the new parameter set for a
-    :class:`~suite.sysid.trace.SysidResult`."""
-    import tomllib
-    from pathlib import Path
+    :class:`~suite.sysid.trace.SysidResult`: the input set's document, the identified values
+    written in (:func:`_write_fit`), the meta and ``[fitted]`` tables (:func:`_record`)."""
+    d = _Draft(result)
+    _write_fit(d)
+    header = _record(d, name, description, command)
+    return to_toml(d.doc, d.notes, header), d.doc
 
-    report = result.report
-    p: params_lib.ParameterSet = result.model.params
-    src_path = Path(result.model.params_path)
-    raw = tomllib.loads(src_path.read_text())
-    doc = {k: dict(v) for k, v in raw.items() if k != "fitted"}
-    notes: dict[tuple[str, str], str] = {}
-    src_name = report["params_in"]["name"]
-    fitted = report["fitted"]
-    added = [e["name"] for e in report["effects_added"]]
-    nflights = len(report["flights"])
-    tag = f"fitted by crazyland sysid to {nflights} flights"
 
-    def setv(section, key, value, note):
-        doc.setdefault(section, {})[key] = value
-        notes[(section, key)] = note
-
-    def ci_note(term, pname, scale=1.0):
-        ci = _ci(report, term, pname)
-        if ci is None:
-            return tag
-        a, b = sorted((ci[0] * scale, ci[1] * scale))
-        return f"{tag}; 95 % interval [{a:.6g}, {b:.6g}]"
-
-    mass_known = report.get("mass_known", False)
-    if "motor_asymmetry" in added:
-        scales = np.array(
-            [fitted["motor_asymmetry"]["params"][f"thrust_scale_{i}"] for i in range(1, 5)]
+def _write_fit(d: _Draft) -> None:
+    """Writes every identified value into the draft, section by section."""
+    _thrust_and_mass(d)
+    _yaw_torque(d)
+    torque = _roll_pitch_torque(d)
+    _drag(d)
+    _ground_effect(d)
+    _steady_wind(d)
+    _com_offset(d, torque)
+    if "motor_lag" in d.added:
+        d.set(
+            "rotor",
+            "motor_tau_s",
+            float(d.report["motor_tau_s"]),
+            "motor_lag " + d.ci_note("motor_lag", "motor_tau_s"),
         )
-        kappa = float(np.mean(scales))
-    else:
-        kappa = float(fitted["thrust"]["params"]["thrust_scale"])
-    mass_ratio = 1.0 if mass_known else 1.0 / kappa
+        d.doc["effects"]["motor_lag"] = True
+    _motor_map(d)
 
-    rotor = doc["rotor"]
-    body = doc["body"]
-    if report.get("thrust_stand"):
-        setv(
+
+def _thrust_and_mass(d: _Draft) -> None:
+    """kf (thrust stand, or times the thrust scale when the mass is known), else the mass and
+    inertia divided by the thrust scale; per-rotor scales from motor_asymmetry."""
+    rotor, body, kappa, tag = d.doc["rotor"], d.doc["body"], d.kappa, d.tag
+    if d.report.get("thrust_stand"):
+        d.set(
             "rotor",
             "kf_n_per_rpm2",
-            float(report["thrust_stand"]["kf_n_per_rpm2"]),
+            float(d.report["thrust_stand"]["kf_n_per_rpm2"]),
             "Bitcraze thrust stand (assets/data/bitcraze-thrust-stand), kf rpm^2 fit",
         )
-    if mass_known:
-        if "motor_asymmetry" in added:
-            setv(
+    if d.mass_known:
+        if d.scales is not None:
+            d.set(
                 "rotor",
                 "thrust_scale",
-                [float(x) for x in scales],
-                "motor_asymmetry " + ci_note("motor_asymmetry", "thrust_scale_1"),
+                [float(x) for x in d.scales],
+                "motor_asymmetry " + d.ci_note("motor_asymmetry", "thrust_scale_1"),
             )
         else:
-            setv(
+            d.set(
                 "rotor",
                 "kf_n_per_rpm2",
                 float(rotor["kf_n_per_rpm2"]) * kappa,
-                f"{src_name} kf times the fitted thrust scale {kappa:.5g} ({tag})",
+                f"{d.src_name} kf times the fitted thrust scale {kappa:.5g} ({tag})",
             )
-    else:
-        setv(
-            "body",
-            "mass_kg",
-            float(body["mass_kg"]) / kappa,
-            f"{src_name} mass / fitted thrust scale {kappa:.5g} ({tag}; relative to the "
-            "thrust map)",
+        return
+    d.set(
+        "body",
+        "mass_kg",
+        float(body["mass_kg"]) / kappa,
+        f"{d.src_name} mass / fitted thrust scale {kappa:.5g} ({tag}; relative to the thrust map)",
+    )
+    d.set(
+        "body",
+        "inertia_kg_m2",
+        [float(x) / kappa for x in body["inertia_kg_m2"]],
+        f"{d.src_name} inertia / fitted thrust scale {kappa:.5g}: the same torques turn "
+        f"a vehicle scaled with its mass ({tag})",
+    )
+    if d.scales is not None:
+        d.set(
+            "rotor",
+            "thrust_scale",
+            [float(x / kappa) for x in d.scales],
+            "motor_asymmetry, relative to their mean "
+            + d.ci_note("motor_asymmetry", "thrust_scale_1"),
         )
-        inertia = [float(x) / kappa for x in body["inertia_kg_m2"]]
-        setv(
+
+
+def _yaw_torque(d: _Draft) -> None:
+    """km times the fitted yaw factor, the reaction-torque sign flipped if it is negative."""
+    yaw_delta = d.fitted.get("yaw_torque", {}).get("params", {}).get("km_scale_delta")
+    if yaw_delta is None:
+        return
+    rotor = d.doc["rotor"]
+    gain = (1.0 + yaw_delta) * (d.kappa if d.mass_known else 1.0)
+    km = float(rotor["km_nm_per_rpm2"]) * abs(gain)
+    d.set("rotor", "km_nm_per_rpm2", km, f"yaw_torque, km times |{gain:.4g}| ({d.tag})")
+    if gain < 0:
+        d.set(
+            "rotor",
+            "yaw_torque_sign",
+            [-int(s) for s in rotor["yaw_torque_sign"]],
+            "yaw_torque: the fit gives the opposite reaction-torque sign",
+        )
+
+
+def _roll_pitch_torque(d: _Draft) -> float | None:
+    """I_xx, I_yy divided by the fitted roll-pitch torque scale when it is plausible (else a
+    comment says why not); returns the scale."""
+    torque = d.fitted.get("rotor_torque", {}).get("params", {}).get("torque_scale")
+    if torque is None:
+        return None
+    lo, hi = 1.0 / 3.0, 2.0
+    inertia = list(d.doc["body"]["inertia_kg_m2"])
+    if lo <= torque <= hi:
+        d.set(
             "body",
             "inertia_kg_m2",
-            inertia,
-            f"{src_name} inertia / fitted thrust scale {kappa:.5g}: the same torques turn "
-            f"a vehicle scaled with its mass ({tag})",
+            [inertia[0] / torque, inertia[1] / torque, inertia[2]],
+            f"I_xx, I_yy / fitted roll-pitch torque scale {torque:.4g} "
+            + d.ci_note("rotor_torque", "torque_scale"),
         )
-        if "motor_asymmetry" in added:
-            setv(
-                "rotor",
-                "thrust_scale",
-                [float(x / kappa) for x in scales],
-                "motor_asymmetry, relative to their mean "
-                + ci_note("motor_asymmetry", "thrust_scale_1"),
-            )
-    yaw_delta = fitted.get("yaw_torque", {}).get("params", {}).get("km_scale_delta")
-    if yaw_delta is not None:
-        gain = (1.0 + yaw_delta) * (kappa if mass_known else 1.0)
-        km = float(rotor["km_nm_per_rpm2"]) * abs(gain)
-        setv("rotor", "km_nm_per_rpm2", km, f"yaw_torque, km times |{gain:.4g}| ({tag})")
-        if gain < 0:
-            setv(
-                "rotor",
-                "yaw_torque_sign",
-                [-int(s) for s in rotor["yaw_torque_sign"]],
-                "yaw_torque: the fit gives the opposite reaction-torque sign",
-            )
-    torque = fitted.get("rotor_torque", {}).get("params", {}).get("torque_scale")
-    if torque is not None:
-        lo, hi = 1.0 / 3.0, 2.0
-        inertia = list(doc["body"]["inertia_kg_m2"])
-        if lo <= torque <= hi:
-            setv(
-                "body",
-                "inertia_kg_m2",
-                [inertia[0] / torque, inertia[1] / torque, inertia[2]],
-                f"I_xx, I_yy / fitted roll-pitch torque scale {torque:.4g} "
-                + ci_note("rotor_torque", "torque_scale"),
-            )
-        else:
-            notes[("body", "inertia_kg_m2")] = (
-                notes.get(("body", "inertia_kg_m2"), f"as in {src_name}")
-                + f"; the fitted roll-pitch torque scale {torque:.3g} is outside [{lo:.2f}, "
-                f"{hi:g}] (the logged commands do not predict the angular accelerations), "
-                "so it is not written"
-            )
-    if p.has("drag") or "rotor_drag" in added or "drag_airspeed" in added:
-        key = "drag" if p.has("drag") else "rotor_drag"
-        kxy = kz = 0.0
-        if key in fitted:
-            kxy = fitted[key]["params"]["k_xy_n_s_per_m_rad"] * mass_ratio
-            kz = fitted[key]["params"]["k_z_n_s_per_m_rad"] * mass_ratio
-        note_xy = ci_note(key, "k_xy_n_s_per_m_rad", mass_ratio)
-        note_z = ci_note(key, "k_z_n_s_per_m_rad", mass_ratio)
-        if "drag_airspeed" in added:
-            omega_hover = 4 * p.hover_rotor_speed_rad_s
-            d = fitted["drag_airspeed"]["params"]
-            kxy += d["d_xy_n_s_per_m"] * mass_ratio / omega_hover
-            kz += d["d_z_n_s_per_m"] * mass_ratio / omega_hover
-            note_xy = note_z = (
-                f"{tag}: Eq. 5 coefficient plus the constant airspeed drag "
-                "divided by the hover rotor-speed sum (an approximation)"
-            )
-        for k_name, value, note in (
-            ("k_xy_n_s_per_m_rad", kxy, note_xy),
-            ("k_z_n_s_per_m_rad", kz, note_z),
-        ):
-            if value < 0:
-                value = 0.0
-                note = f"{tag}: the fit gave a negative value, written as 0"
-            setv("drag", k_name, float(value), note)
-        doc["effects"]["drag"] = True
-    if "ground_effect" in fitted:
-        c = fitted["ground_effect"]["params"]["coeff"]
-        setv("ground_effect", "coeff", float(max(c, 0.0)), ci_note("ground_effect", "coeff"))
-        doc["effects"]["ground_effect"] = True
-        setv(
-            "ground_effect",
-            "h_clip_m",
-            float(p.ge_h_clip_m),
-            "the clip height the fit used (derived from the input set's coefficient)",
+    else:
+        d.notes[("body", "inertia_kg_m2")] = (
+            d.notes.get(("body", "inertia_kg_m2"), f"as in {d.src_name}")
+            + f"; the fitted roll-pitch torque scale {torque:.3g} is outside [{lo:.2f}, "
+            f"{hi:g}] (the logged commands do not predict the angular accelerations), "
+            "so it is not written"
         )
-    if "steady_wind" in added:
-        w = fitted["steady_wind"]["params"]
-        kxy_nom, kz_nom = p.drag_k_xy, p.drag_k_z
-        kfit = fitted.get("drag", {}).get("params", {})
-        fx = kxy_nom / kfit.get("k_xy_n_s_per_m_rad", kxy_nom) if kxy_nom else 1.0
-        fz = kz_nom / kfit.get("k_z_n_s_per_m_rad", kz_nom) if kz_nom else 1.0
-        setv(
-            "wind",
-            "steady_m_s",
-            [float(w["wind_x_m_s"] * fx), float(w["wind_y_m_s"] * fx), float(w["wind_z_m_s"] * fz)],
-            "steady_wind " + ci_note("steady_wind", "wind_x_m_s"),
-        )
-        doc["effects"]["wind"] = True
-    if "com_offset" in added:
-        c = fitted["com_offset"]["params"]
-        # alpha = c T / I: c_true = c_fit (T_0 / T_true) (I_true / I_0) = c_fit / (the
-        # roll-pitch torque scale), whether kappa is a thrust-coefficient or a mass error
-        factor = 1.0 / (kappa * torque) if torque else 1.0 / kappa
-        setv(
-            "body",
-            "com_offset_m",
-            [float(c["com_x_m"] * factor), float(c["com_y_m"] * factor), 0.0],
-            "com_offset " + ci_note("com_offset", "com_x_m", factor),
-        )
-    if "motor_lag" in added:
-        setv(
-            "rotor",
-            "motor_tau_s",
-            float(report["motor_tau_s"]),
-            "motor_lag " + ci_note("motor_lag", "motor_tau_s"),
-        )
-        doc["effects"]["motor_lag"] = True
-    mm = report.get("motor_map")
-    if mm is not None:
-        beta = 0.0
-        if "battery_voltage" in added:
-            beta = fitted["battery_voltage"]["params"]["thrust_per_volt"]
-        setv("motor_map", "rpm_const", float(mm["rpm_const"]), mm["source"])
-        setv("motor_map", "rpm_per_pwm", float(mm["rpm_per_pwm"]), mm["source"])
-        setv(
-            "motor_map",
-            "thrust_per_volt",
-            float(beta),
-            "battery_voltage " + ci_note("battery_voltage", "thrust_per_volt")
-            if "battery_voltage" in added
-            else "no battery effect identified",
-        )
-        setv("motor_map", "vbat_ref_v", float(mm["vbat_ref_v"]), mm["source"])
+    return torque
 
+
+def _drag(d: _Draft) -> None:
+    """The Eq. 5 drag coefficients (declared or rotor_drag, plus drag_airspeed over the hover
+    rotor-speed sum), scaled with the mass ratio; a negative one is written as 0."""
+    p, added, fitted, mass_ratio = d.p, d.added, d.fitted, d.mass_ratio
+    if not (p.has("drag") or "rotor_drag" in added or "drag_airspeed" in added):
+        return
+    key = "drag" if p.has("drag") else "rotor_drag"
+    kxy = kz = 0.0
+    if key in fitted:
+        kxy = fitted[key]["params"]["k_xy_n_s_per_m_rad"] * mass_ratio
+        kz = fitted[key]["params"]["k_z_n_s_per_m_rad"] * mass_ratio
+    note_xy = d.ci_note(key, "k_xy_n_s_per_m_rad", mass_ratio)
+    note_z = d.ci_note(key, "k_z_n_s_per_m_rad", mass_ratio)
+    if "drag_airspeed" in added:
+        omega_hover = 4 * p.hover_rotor_speed_rad_s
+        lin = fitted["drag_airspeed"]["params"]
+        kxy += lin["d_xy_n_s_per_m"] * mass_ratio / omega_hover
+        kz += lin["d_z_n_s_per_m"] * mass_ratio / omega_hover
+        note_xy = note_z = (
+            f"{d.tag}: Eq. 5 coefficient plus the constant airspeed drag "
+            "divided by the hover rotor-speed sum (an approximation)"
+        )
+    for k_name, value, note in (
+        ("k_xy_n_s_per_m_rad", kxy, note_xy),
+        ("k_z_n_s_per_m_rad", kz, note_z),
+    ):
+        if value < 0:
+            value = 0.0
+            note = f"{d.tag}: the fit gave a negative value, written as 0"
+        d.set("drag", k_name, float(value), note)
+    d.doc["effects"]["drag"] = True
+
+
+def _ground_effect(d: _Draft) -> None:
+    """The fitted ground-effect coefficient (at least 0) and the clip height it used."""
+    if "ground_effect" not in d.fitted:
+        return
+    c = d.fitted["ground_effect"]["params"]["coeff"]
+    d.set("ground_effect", "coeff", float(max(c, 0.0)), d.ci_note("ground_effect", "coeff"))
+    d.doc["effects"]["ground_effect"] = True
+    d.set(
+        "ground_effect",
+        "h_clip_m",
+        float(d.p.ge_h_clip_m),
+        "the clip height the fit used (derived from the input set's coefficient)",
+    )
+
+
+def _steady_wind(d: _Draft) -> None:
+    """The steady wind, read through the drag coefficients it was fitted with."""
+    if "steady_wind" not in d.added:
+        return
+    w = d.fitted["steady_wind"]["params"]
+    kxy_nom, kz_nom = d.p.drag_k_xy, d.p.drag_k_z
+    kfit = d.fitted.get("drag", {}).get("params", {})
+    fx = kxy_nom / kfit.get("k_xy_n_s_per_m_rad", kxy_nom) if kxy_nom else 1.0
+    fz = kz_nom / kfit.get("k_z_n_s_per_m_rad", kz_nom) if kz_nom else 1.0
+    d.set(
+        "wind",
+        "steady_m_s",
+        [float(w["wind_x_m_s"] * fx), float(w["wind_y_m_s"] * fx), float(w["wind_z_m_s"] * fz)],
+        "steady_wind " + d.ci_note("steady_wind", "wind_x_m_s"),
+    )
+    d.doc["effects"]["wind"] = True
+
+
+def _com_offset(d: _Draft, torque: float | None) -> None:
+    """The centre-of-mass offset, divided by the thrust and the roll-pitch torque scales."""
+    if "com_offset" not in d.added:
+        return
+    c = d.fitted["com_offset"]["params"]
+    # alpha = c T / I: c_true = c_fit (T_0 / T_true) (I_true / I_0) = c_fit / (the
+    # roll-pitch torque scale), whether kappa is a thrust-coefficient or a mass error
+    factor = 1.0 / (d.kappa * torque) if torque else 1.0 / d.kappa
+    d.set(
+        "body",
+        "com_offset_m",
+        [float(c["com_x_m"] * factor), float(c["com_y_m"] * factor), 0.0],
+        "com_offset " + d.ci_note("com_offset", "com_x_m", factor),
+    )
+
+
+def _motor_map(d: _Draft) -> None:
+    """The PWM -> rotor-speed map of PWM logs, with the battery term when it was added."""
+    mm = d.report.get("motor_map")
+    if mm is None:
+        return
+    beta = 0.0
+    battery = "battery_voltage" in d.added
+    if battery:
+        beta = d.fitted["battery_voltage"]["params"]["thrust_per_volt"]
+    d.set("motor_map", "rpm_const", float(mm["rpm_const"]), mm["source"])
+    d.set("motor_map", "rpm_per_pwm", float(mm["rpm_per_pwm"]), mm["source"])
+    d.set(
+        "motor_map",
+        "thrust_per_volt",
+        float(beta),
+        "battery_voltage " + d.ci_note("battery_voltage", "thrust_per_volt")
+        if battery
+        else "no battery effect identified",
+    )
+    d.set("motor_map", "vbat_ref_v", float(mm["vbat_ref_v"]), mm["source"])
+
+
+def _record(d: _Draft, name: str, description: str | None, command: str) -> str:
+    """Fills the meta and ``[fitted]`` tables and the remaining comments; returns the file
+    header."""
+    doc, report = d.doc, d.report
     doc["meta"]["name"] = name
     doc["meta"]["description"] = description or (
-        f"{src_name} with the model identified by crazyland sysid "
-        f"({', '.join(added) or 'no effect added'})"
+        f"{d.src_name} with the model identified by crazyland sysid "
+        f"({', '.join(d.added) or 'no effect added'})"
     )
     doc["meta"]["fitted_from"] = command
     for key in list(doc["meta"]):
-        notes.setdefault(("meta", key), "")
+        d.notes.setdefault(("meta", key), "")
     doc["fitted"] = {
-        "params_in": src_name,
-        "flights": nflights,
-        "effects_added": added,
+        "params_in": d.src_name,
+        "flights": len(report["flights"]),
+        "effects_added": d.added,
         "heldout_metric": report["heldout_metric"]["name"],
         "heldout_error_before_m": float(report["heldout_error_before"]),
         "heldout_error_after_m": float(report["heldout_error_after"]),
-        "thrust_scale": kappa,
-        "mass_known": bool(mass_known),
+        "thrust_scale": d.kappa,
+        "mass_known": bool(d.mass_known),
     }
     for eff in report["effects_added"]:
         table = {}
@@ -327,16 +396,15 @@ def build(
         if section == "fitted":
             continue
         for key in values:
-            notes.setdefault((section, key), f"as in {src_name} (see its sources)")
+            d.notes.setdefault((section, key), f"as in {d.src_name} (see its sources)")
     for key in ("name", "description", "version", "fitted_from"):
-        notes[("meta", key)] = ""
-    header = (
+        d.notes[("meta", key)] = ""
+    return (
         f"{name}: {doc['meta']['description']}\n\nWritten by `{command}`.\n"
         "Each value says where it comes from: fitted values carry their 95 % block-"
         "bootstrap interval;\nthe rest are the input set's, with the sources given "
-        f"there ({src_path.name})."
+        f"there ({d.src_path.name})."
     )
-    return to_toml(doc, notes, header), doc
 
 
 def write(
