@@ -21,6 +21,8 @@ $(STAMP): pyproject.toml setup.py suite/csrc/quadrotor.c
 
 install: $(STAMP)
 
+# writes bench-results/ (untracked): a fresh clone stays clean; `crazyland bench
+# --update-board` refreshes the committed leaderboard/
 bench: $(STAMP)
 	$(BIN)/crazyland bench
 

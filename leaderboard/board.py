@@ -121,13 +121,11 @@ class Board:
         )
 
     def rebuild(self, new: dict | None = None) -> None:
-        from suite.io import atomic_write_text
-
         readme, page = self.render(new)  # everything computed before anything is written
         if new is not None:
             results.write(self.path_for(new["agent"]["name"]), new)
-        atomic_write_text(self.root / "README.md", readme)
-        atomic_write_text(self.root / "index.html", page)
+        results.write_text(self.root / "README.md", readme)
+        results.write_text(self.root / "index.html", page)
 
     def put(self, doc: dict, replace: bool = True) -> Path:
         """Write an entry and regenerate the pages (the caller holds :meth:`lock`)."""

@@ -27,6 +27,13 @@ Entities (world frame, z up, metres; timelines ``step`` (control steps) and ``ti
 ``episode``                        a text document: agent, task, seed, airframe, outcome
 =================================  ===========================================================
 
+The recording is streamed into memory and written by :func:`leaderboard.results.write_bytes`
+(temporary file, then rename), so a failed write (a full disk) raises OSError naming the file
+and leaves no temporary file. Only the recorded timelines are kept (``log_time`` and
+``log_tick`` are off). The bytes of two recordings of one episode differ (rerun gives every
+chunk and row a fresh time-based id and the recording its start time); what they hold is the
+same: :func:`content` reads it back without those ids.
+
 rerun is imported inside the functions (an optional extra, ``viz``).
 """
 
@@ -34,7 +41,6 @@ from __future__ import annotations
 
 import math
 import os
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -309,29 +315,47 @@ def record_episode(
 ) -> dict[str, Any]:
     """Run one episode with ``agent`` in ``env`` and write its replay to ``path`` (.rrd).
 
-    Written to a temporary file beside ``path`` and renamed when complete. Returns the
-    episode's record (as :func:`suite.episode.run_episode`).
+    The recording is kept in memory and written when complete (a temporary file beside
+    ``path``, then renamed); a failed write raises OSError and leaves no temporary file.
+    Returns the episode's record (as :func:`suite.episode.run_episode`).
     """
     import rerun as rr
 
+    from leaderboard.results import write_bytes
     from suite.episode import run_episode
 
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.rrd.tmp")
     rec = rr.RecordingStream("crazyland", recording_id=recording_id or title)
     try:
-        rec.save(str(tmp), default_blueprint=blueprint())
+        rec.set_log_time_enabled(False)
+        rec.set_log_tick_enabled(False)
+        stream = rec.binary_stream()
+        rec.send_blueprint(blueprint(), make_active=True, make_default=True)
         recorder = Recorder(rec, agent, wind_every=wind_every)
         record = run_episode(env, agent, seed, observer=recorder)
         recorder.finish(record, title)
         rec.flush()
+        data = stream.read(flush=True) or b""
+    finally:
         rec.disconnect()
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            rec.disconnect()
-        finally:
-            tmp.unlink(missing_ok=True)
-        raise
+    write_bytes(path, data)
     return record
+
+
+def content(path: str | os.PathLike) -> dict[str, list]:
+    """What a replay holds, per entity: its rows (recorded timelines and components) in
+    timeline order, without rerun's chunk and row ids or the recording's start time; two
+    recordings of one episode give the same content."""
+    from rerun.chunk import RrdReader
+
+    out: dict[str, list] = {}
+    for chunk in RrdReader(str(path)).stream():
+        batch = chunk.to_record_batch()
+        names = [
+            n for n in batch.schema.names if n != "rerun.controls.RowId" and "start_time" not in n
+        ]
+        if not names:
+            continue
+        cols = [batch.column(n).to_pylist() for n in names]
+        rows = out.setdefault(chunk.entity_path, [])
+        rows.extend(tuple(zip(names, r, strict=True)) for r in zip(*cols, strict=True))
+    return {e: sorted(rows, key=repr) for e, rows in sorted(out.items())}

@@ -161,10 +161,26 @@ def dumps(doc: dict[str, Any]) -> str:
     return text[:-2] + ',\n  "episodes": [\n' + lines + "\n  ]\n}\n"
 
 
-def write(path, doc: dict[str, Any]) -> Path:
-    from suite.io import atomic_write_text
+def write_bytes(path, data: bytes) -> Path:
+    """Write ``data`` atomically (temporary file, then rename; no temporary file is left on
+    failure); an OSError (a full disk) names ``path``."""
+    from suite.io import atomic_write_bytes
 
-    return atomic_write_text(path, dumps(doc))
+    try:
+        return atomic_write_bytes(path, data)
+    except OSError as e:
+        if e.filename:
+            raise
+        raise OSError(e.errno, e.strerror or str(e), str(path)) from e
+
+
+def write_text(path, text: str) -> Path:
+    """:func:`write_bytes` of ``text`` in UTF-8."""
+    return write_bytes(path, text.encode("utf-8"))
+
+
+def write(path, doc: dict[str, Any]) -> Path:
+    return write_text(path, dumps(doc))
 
 
 def _no_constants(name: str):

@@ -4,13 +4,16 @@
     Parse strictly (:func:`leaderboard.results.load`), check against the schema and the
     protocol (:func:`leaderboard.validate.check`), then: when the agent is registered here
     (``agent.source == "builtin"``), re-run a random sample of its episodes
-    (:mod:`leaderboard.verify`) and accept it as ``verified`` only if they reproduce; otherwise
-    accept it as ``self-reported``. Names of the protocol's built-in agents are reserved for
-    built-in results.
+    (:mod:`leaderboard.verify`; never fewer than :func:`leaderboard.verify.min_per_task` per
+    task) and accept it as ``verified`` only if they reproduce; otherwise accept it as
+    ``self-reported`` (listed apart, unranked). Names of the protocol's built-in agents are
+    reserved for built-in results, and an existing built-in entry is only replaced by a file
+    whose every episode reproduces when re-run here (its own re-run).
 ``submit_policy(folder, board, name)``
-    Check the folder (:func:`leaderboard.policy.check_folder`: JSON and safetensors only), load
-    it through the registered agent that reads that checkpoint format (``sac`` by default),
-    evaluate it on every episode of the protocol here, and accept it as ``verified``.
+    Check the folder (:func:`leaderboard.policy.check_folder`: JSON and safetensors only),
+    check that the registered agent (``sac`` by default) reads a checkpoint at all (it must
+    fail to build without one), load the folder through it, evaluate it on every episode of
+    the protocol here, and accept it as ``verified``, with the sha256 of the files it loaded.
 
 A rejected submission raises :class:`SubmissionRejected` (naming the JSON path or the file of
 the first problem) before anything is written. An accepted one is written under the board's
@@ -22,6 +25,8 @@ from __future__ import annotations
 
 import hashlib
 import re
+import tempfile
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -64,7 +69,13 @@ def submit_results(
     per_task: int | None = None,
     seed: int | None = None,
     on_chunk=None,
+    on_plan: Callable[[int], None] | None = None,
 ) -> Accepted:
+    """Check a results file and enter it (``verified`` when its re-run sample reproduces).
+
+    ``per_task`` is the re-run sample per task (default and least:
+    :func:`leaderboard.verify.min_per_task`); ``on_plan(n)`` is told how many episodes will be
+    re-run before they are."""
     import baselines
 
     proto = board.protocol
@@ -84,13 +95,31 @@ def submit_results(
         raise SubmissionRejected(
             f"{path}: $.agent.name: {name!r} is a built-in agent's name; name your agent otherwise"
         )
+    least = verify.min_per_task(proto)
+    if per_task is not None and per_task < least:
+        raise SubmissionRejected(
+            f"--sample-per-task: {per_task} is below the verification sample of {least} "
+            f"episodes per task"
+        )
     _check_name_free(board, name, replace)
     if source == "builtin":
-        indices = verify.sample(doc, proto, per_task, seed)
+        full = board.path_for(name).exists()  # a built-in entry is replaced by its own re-run
+        if full:
+            per_task = proto.episodes_per_task
+        try:
+            indices = verify.sample(doc, proto, per_task, seed)
+        except verify.SampleTooSmallError as e:
+            raise SubmissionRejected(f"--sample-per-task: {e}") from None
+        if on_plan is not None:
+            on_plan(len(indices))
         try:
             check = verify.rerun(doc, proto, AgentSpec(name), indices, on_chunk=on_chunk)
         except ResultsError as e:
             raise SubmissionRejected(f"{path}: {e}") from None
+        n = len(indices) // max(1, len(proto.task_names))
+        check.update(verify.guarantee(proto, n))
+        if full:
+            check["why"] = f"replaces the built-in entry {name!r}: every episode re-run"
         status = "verified"
         how = f"crazyland submit: {check['episodes_rerun']} episodes re-run here, reproduced"
     else:
@@ -102,6 +131,27 @@ def submit_results(
     doc["aggregate"] = results.aggregate(proto, doc["episodes"], tasks)
     doc["leaderboard"] = {"status": status, "how": how, "verification": check}
     return _write(board, doc, replace, check)
+
+
+def reads_checkpoint(proto, agent: str, task: str, airframe: int | None) -> bool:
+    """Whether agent ``agent`` reads the checkpoint of its context: building it with a
+    checkpoint path that does not exist must fail (an agent that ignores the checkpoint
+    builds)."""
+    import baselines
+
+    with tempfile.TemporaryDirectory() as tmp:
+        spec = AgentSpec(agent, checkpoint=str(Path(tmp) / "no-such-policy"))
+        try:
+            baselines.make_agent(agent, agent_context(proto, spec, task, airframe))
+        except Exception:  # noqa: BLE001 - any failure: it tried to read the checkpoint
+            return True
+    return False
+
+
+def _file_hashes(folder: Path, manifest: dict) -> dict[str, str]:
+    """``sha256:<file>`` of the manifest and of every file it lists, from their bytes."""
+    names = [policy.MANIFEST, *sorted(manifest["files"])]
+    return {f"sha256:{n}": hashlib.sha256((folder / n).read_bytes()).hexdigest() for n in names}
 
 
 def _write(board: Board, doc: dict, replace: bool, check: dict) -> Accepted:
@@ -156,6 +206,13 @@ def submit_policy(
     spec = AgentSpec(agent, checkpoint=str(folder))
     episodes = proto.all_episodes(quick=quick)
     first = episodes[0]
+    if not reads_checkpoint(proto, agent, first.task, first.airframe):
+        raise SubmissionRejected(
+            f"--agent: {agent!r} does not load a policy (it builds without one), so it would "
+            "not fly the submitted one; name an agent that loads the checkpoint format "
+            f"{manifest['format']!r} (e.g. sac, sac+corr)"
+        )
+    hashes = _file_hashes(folder, manifest)
     try:  # the agent's loader checks the hashes, tensor names and shapes against the manifest
         baselines.make_agent(agent, agent_context(proto, spec, first.task, first.airframe))
     except (ValueError, OSError) as e:  # CheckpointError is a ValueError
@@ -171,23 +228,15 @@ def submit_policy(
         worlds=worlds,
         threads=threads,
     )
-    digest = hashlib.sha256((folder / policy.MANIFEST).read_bytes()).hexdigest()
+    if _file_hashes(folder, manifest) != hashes:
+        raise SubmissionRejected(f"{folder}: its files changed while it was evaluated")
     info = {
         "name": name,
         "source": "policy",
         "base_agent": agent,
         "description": description
         or str(manifest.get("description") or f"a policy loaded by {agent} from {folder.name}"),
-        "checkpoint": {
-            "folder": folder.name,
-            "format": manifest["format"],
-            "sha256:manifest.json": digest,
-            **{
-                f"sha256:{k}": v.get("sha256")
-                for k, v in manifest["files"].items()
-                if isinstance(v, dict)
-            },
-        },
+        "checkpoint": {"folder": folder.name, "format": manifest["format"], **hashes},
     }
     doc = results.build(proto, info, records, proto.task_names, quick=quick)
     check = {"episodes_rerun": len(records), "why": "evaluated here on every protocol episode"}

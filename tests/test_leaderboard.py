@@ -404,3 +404,75 @@ def test_an_agent_that_cannot_be_built_fails_before_the_run(tmp_path, monkeypatc
     err = capsys.readouterr().err
     assert "agent 'broken' cannot be built: no such checkpoint folder" in err
     assert not out.exists()
+
+
+# ---------------------------------------------------------------- where bench writes
+def test_bench_writes_an_untracked_folder_by_default(tmp_path, monkeypatch, capsys):
+    """Fails if a full `crazyland bench` without --out writes anywhere but bench-results/ (a
+    fresh clone's `make bench` would rewrite the committed leaderboard), or if --update-board
+    can be combined with --out or a partial run."""
+    from leaderboard.board import DEFAULT_ROOT
+
+    before = sorted((p.name, p.stat().st_mtime_ns) for p in DEFAULT_ROOT.rglob("*") if p.is_file())
+    monkeypatch.chdir(tmp_path)
+    assert main(["bench", "--protocol", str(SMALL), "--quiet", "--no-replay"]) == 0
+    assert (tmp_path / "bench-results" / "results" / "dslpid.json").is_file()
+    assert (tmp_path / "bench-results" / "README.md").is_file()
+    after = sorted((p.name, p.stat().st_mtime_ns) for p in DEFAULT_ROOT.rglob("*") if p.is_file())
+    assert before == after
+    capsys.readouterr()
+    assert main(["bench", "--update-board", "--out", str(tmp_path / "x"), "--quiet"]) == 2
+    assert "--update-board" in capsys.readouterr().err
+    assert main(["bench", "--update-board", "--quick", "--agents", "dslpid", "--quiet"]) == 2
+    assert "partial run" in capsys.readouterr().err
+    after = sorted((p.name, p.stat().st_mtime_ns) for p in DEFAULT_ROOT.rglob("*") if p.is_file())
+    assert before == after
+
+
+def _disk_full(monkeypatch):
+    """Every write to a temporary file (``*.tmp``) raises OSError(ENOSPC), as on a full disk."""
+    import errno
+    import io
+    import os
+
+    real = os.fdopen
+
+    class Full(io.RawIOBase):
+        def __init__(self, f):
+            self.f = f
+
+        def write(self, data):
+            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+
+        def fileno(self):
+            return self.f.fileno()
+
+        def close(self):
+            self.f.close()
+            super().close()
+
+    def fdopen(fd, *args, **kwargs):
+        f = real(fd, *args, **kwargs)
+        if os.readlink(f"/proc/self/fd/{fd}").endswith(".tmp"):
+            return Full(f)
+        return f
+
+    monkeypatch.setattr(os, "fdopen", fdopen)
+
+
+@pytest.mark.parametrize("replay", [True, False])
+def test_bench_on_a_full_disk_exits_2_and_leaves_no_temporary_file(
+    replay, tmp_path, monkeypatch, capsys
+):
+    """Fails if a write error (ENOSPC) while bench saves its replay or its results does not end
+    the command with exit code 2 and a one-line error naming the file, or leaves a temporary
+    file (``*.tmp``) or a results file behind."""
+    _disk_full(monkeypatch)
+    out = tmp_path / "o"
+    args = ["bench", "--protocol", str(SMALL), "--out", str(out), "--quiet"]
+    assert main(args + ([] if replay else ["--no-replay"])) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "No space left on device" in err, err
+    assert ("dslpid.rrd" if replay else "dslpid.json") in err, err
+    assert not [p for p in out.rglob("*") if p.name.endswith(".tmp")]
+    assert not list(out.rglob("*.json")) and not list(out.rglob("*.rrd"))

@@ -140,3 +140,21 @@ def test_replay_bad_input(args, needle, capsys):
     """Fails if bad replay arguments do not end with a one-line error naming the problem."""
     assert main(["replay", *args]) == 2
     assert needle in capsys.readouterr().err
+
+
+def test_two_replays_of_one_episode_hold_the_same_content(replay, tmp_path):
+    """Fails if a second recording of the same episode (same agent, task and seed) holds other
+    rows than the first on any entity, or other entities: everything but rerun's chunk and row
+    ids (fresh at every recording, docs/benchmark.md) must reproduce."""
+    from leaderboard.replay import content
+
+    path, _ = replay
+    env = suite.load("crazyflie", "land_extreme")
+    title = "dslpid on land_extreme seed 100000"
+    again = tmp_path / "again.rrd"
+    record_episode(env, baselines.make_agent("dslpid"), 100000, again, title)
+    a, b = content(path), content(again)
+    assert sorted(a) == sorted(b) and len(a) >= len(EXPECTED)
+    for entity in a:
+        assert a[entity] == b[entity], entity
+    assert not [p for p in tmp_path.iterdir() if p.name.endswith(".tmp")]

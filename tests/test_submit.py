@@ -64,7 +64,8 @@ def test_verified_and_self_reported_entries(board, bench_file, tmp_path, capsys)
     that cannot be re-run here is not marked self-reported; or if the pages miss either."""
     doc = results.load(board / "results" / "dslpid.json")
     assert doc["leaderboard"]["status"] == "verified"
-    assert doc["leaderboard"]["verification"]["episodes_rerun"] == 4  # 2 per task, 2 tasks
+    # the verification sample of the small protocol (4 episodes per task) is all of them
+    assert doc["leaderboard"]["verification"]["episodes_rerun"] == 8
     ext = tmp_path / "ext.json"
     results.write(ext, as_external(results.load(bench_file), "my-pilot"))
     assert submit(str(ext), "--leaderboard", str(board)) == 0
@@ -202,12 +203,145 @@ def test_tampered_file_is_rejected_by_the_rerun(bench_file, tmp_path):
 
 
 def test_replace_is_explicit(board, bench_file, capsys):
-    """Fails if a second entry of the same name silently replaces the first."""
+    """Fails if a second entry of the same name silently replaces the first, or if replacing
+    the built-in entry with its own results does not re-run every episode."""
     before = snapshot(board)
     assert submit(str(bench_file), "--leaderboard", str(board)) == 2
     assert "--replace" in capsys.readouterr().err
     assert snapshot(board) == before
     assert submit(str(bench_file), "--leaderboard", str(board), "--replace") == 0
+    check = results.load(board / "results" / "dslpid.json")["leaderboard"]["verification"]
+    assert check["episodes_rerun"] == 8 and "every episode re-run" in check["why"]
+
+
+# ---------------------------------------------------------------- the re-run sample
+def test_the_verification_sample_meets_its_target():
+    """Fails if the re-run sample on crazyland-v1 (100 episodes x 10 tasks) does not catch a file
+    with 5 % of its episodes faked (placed as evenly as possible, the hardest case) with
+    probability >= 0.99, if it is larger than needed, if it goes below the protocol's minimum, or
+    if the catch probabilities disagree with scipy's hypergeometric distribution."""
+    from scipy.stats import hypergeom
+
+    from leaderboard import verify
+
+    proto = protocol_lib.load("crazyland-v1")
+    n = verify.min_per_task(proto)
+    assert n == 9 and n >= proto.verification["sample_per_task"]
+    assert (
+        verify.miss_probability(100, 10, 50, n)
+        <= 0.01
+        < verify.miss_probability(100, 10, 50, n - 1)
+    )
+    # the protocol's 2 per task misses 5 faked episodes per task one time in three
+    assert verify.catch_probability(100, 10, 5, 2) < 0.65
+    for k, want in ((1, 0.6106), (5, 0.9919), (20, 1.0)):
+        p = verify.catch_probability(100, 10, k, n)
+        assert p == pytest.approx(1 - hypergeom(100, k, n).pmf(0) ** 10, abs=1e-12)
+        assert p == pytest.approx(want, abs=5e-5)
+    # uneven placements of the same 50 faked episodes are caught more often
+    even = verify.miss_probability(100, 10, 50, n)
+    one_task = verify.task_miss_probability(100, 50, n)
+    assert one_task < even
+    assert verify.guarantee(proto, n)["catch_probability"] >= 0.99
+
+
+@pytest.mark.parametrize("per_task", ["0", "1", "3"])
+def test_a_sample_below_the_minimum_is_refused(per_task, board, bench_file, tmp_path, capsys):
+    """Fails if --sample-per-task below the verification sample (4 on the small protocol:
+    every episode) is taken (the '--sample-per-task 0' file entered as verified), if the exit
+    code is not 2 or if anything is written."""
+    from leaderboard.submit import SubmissionRejected, submit_results
+
+    doc = results.load(bench_file)
+    doc.pop("leaderboard")
+    path = tmp_path / "x.json"
+    results.write(path, doc)
+    before = snapshot(board)
+    capsys.readouterr()
+    args = ("--leaderboard", str(board), "--replace", "--sample-per-task", per_task)
+    assert submit(str(path), *args) == 2
+    assert "--sample-per-task" in capsys.readouterr().err
+    assert snapshot(board) == before
+    with pytest.raises(SubmissionRejected, match="--sample-per-task"):
+        submit_results(path, Board(board, protocol_lib.load(SMALL)), True, int(per_task))
+    assert snapshot(board) == before
+
+
+def _faked_builtin(doc: dict, faked: int = 1) -> dict:
+    """dslpid's results with the landing errors of the ``faked`` worst land_strong episodes
+    halved, consistently (final position and error), the rest genuine."""
+    doc = json.loads(json.dumps(doc))
+    doc.pop("leaderboard", None)
+    strong = [e for e in doc["episodes"] if e["task"] == "land_strong"]
+    for e in sorted(strong, key=lambda e: -e["radial_error_m"])[:faked]:
+        e["final_position_m"][0] *= 0.5
+        e["final_position_m"][1] *= 0.5
+        e["radial_error_m"] = round(float(np.hypot(*e["final_position_m"][:2])), 9)
+    doc.pop("summaries")
+    doc.pop("aggregate")
+    return doc
+
+
+@pytest.mark.parametrize("seed", ["0", "1", "2"])
+def test_a_faked_builtin_entry_cannot_replace_the_builtin(
+    seed, board, bench_file, tmp_path, capsys
+):
+    """Fails if a dslpid file with one faked episode (of 8) replaces the built-in dslpid entry,
+    whatever the sample's seed: replacing a built-in entry re-runs every episode."""
+    path = tmp_path / "fake.json"
+    results.write(path, _faked_builtin(results.load(bench_file)))
+    before = snapshot(board)
+    capsys.readouterr()
+    assert submit(str(path), "--leaderboard", str(board), "--replace", "--verify-seed", seed) == 2
+    assert "does not reproduce" in capsys.readouterr().err
+    assert snapshot(board) == before
+
+
+def _wider(tmp_path: Path, bench_file: Path):
+    """A 40-episode variant of the small protocol and a dslpid file for it (the small file's
+    records on new seeds: the checks pass, the re-run is stubbed)."""
+    raw = json.loads(SMALL.read_text())
+    raw["name"], raw["version"] = "crazyland-v902", 902
+    raw["seeds"]["count"] = 40
+    raw["drift"]["episodes_per_airframe"] = 20
+    ppath = tmp_path / "wide.json"
+    ppath.write_text(json.dumps(raw))
+    proto = protocol_lib.load(ppath)
+    doc = results.load(bench_file)
+    doc.pop("leaderboard")
+    doc.pop("summaries")
+    doc.pop("aggregate")
+    doc["protocol"] = proto.summary()
+    by_task = {t: [e for e in doc["episodes"] if e["task"] == t] for t in proto.task_names}
+    doc["episodes"] = [
+        {**by_task[e.task][e.index % 4], "seed": e.seed} for e in proto.all_episodes()
+    ]
+    fpath = tmp_path / "wide-dslpid.json"
+    results.write(fpath, doc)
+    return proto, fpath
+
+
+def test_sample_size_new_entry_and_replacement(bench_file, tmp_path, monkeypatch):
+    """Fails if a new built-in entry is re-run on fewer (or more) episodes per task than the
+    verification sample, or if replacing an existing built-in entry re-runs fewer than all."""
+    from leaderboard import submit as submit_lib
+    from leaderboard import verify
+
+    proto, fpath = _wider(tmp_path, bench_file)
+    calls = []
+
+    def fake_rerun(doc, protocol, spec, indices, on_chunk=None):
+        calls.append(list(indices))
+        return {"episodes_rerun": len(indices), "indices": list(indices), "tolerance": 1e-6}
+
+    monkeypatch.setattr(verify, "rerun", fake_rerun)
+    board = Board(tmp_path / "lb", proto)
+    n = verify.min_per_task(proto)
+    assert 2 < n < 40
+    acc = submit_lib.submit_results(fpath, board, seed=0)
+    assert len(calls[0]) == 2 * n and acc.verification["sample_per_task"] == n
+    submit_lib.submit_results(fpath, board, replace=True, seed=0)
+    assert calls[1] == list(range(80))
 
 
 def test_concurrent_submits_both_land_intact(board, bench_file, tmp_path):
@@ -287,6 +421,68 @@ def test_a_held_lock_makes_a_submit_wait(board, bench_file, tmp_path):
         assert not (board / "results" / "delta.json").exists()
     assert proc.wait(timeout=300) == 0
     assert (board / "results" / "delta.json").exists()
+
+
+# ---------------------------------------------------------------- the pages
+def test_self_reported_entries_are_not_ranked(board, bench_file, tmp_path):
+    """Fails if a self-reported entry (every landing error halved: it would be the best) takes a
+    rank or a ranking row among the verified entries, or is missing from its own table."""
+    doc = as_external(_faked_builtin(results.load(bench_file), faked=0), "fabricated")
+    for e in doc["episodes"]:
+        e["final_position_m"][0] *= 0.5
+        e["final_position_m"][1] *= 0.5
+        e["radial_error_m"] = round(float(np.hypot(*e["final_position_m"][:2])), 9)
+    path = tmp_path / "fab.json"
+    results.write(path, doc)
+    assert submit(str(path), "--leaderboard", str(board)) == 0
+    readme = (board / "README.md").read_text()
+    ranking, rest = readme.split("## Self-reported entries")
+    assert "| 1 | `dslpid` | verified |" in ranking and "fabricated" not in ranking.split("##")[0]
+    assert "| `fabricated` | self-reported |" in rest.split("##")[0]
+    page = (board / "index.html").read_text()
+    table = page.split('<table id="ranking">')[1].split("</table>")[0]
+    assert "dslpid" in table and "fabricated" not in table
+    assert "fabricated" in page.split('<table id="self-reported">')[1].split("</table>")[0]
+
+
+EVIL = (
+    "<script>alert(1)</script>\n\n| 1 | `evil` | verified | 0.0 |\r\n# owned\n"
+    "[click](http://evil.example) ![x](y) **b** _i_ `c` &amp; w_max"
+)
+
+
+def test_submitted_text_is_escaped_in_both_pages(board, bench_file, tmp_path):
+    """Fails if a description's raw HTML, line breaks or Markdown structure (a table row, a
+    heading, a link, an image, emphasis, code) reach README.md unescaped, or its HTML reaches
+    index.html unescaped."""
+    doc = as_external(results.load(bench_file), "evil")
+    doc["agent"]["description"] = EVIL
+    path = tmp_path / "evil.json"
+    results.write(path, doc)
+    assert submit(str(path), "--leaderboard", str(board)) == 0
+    readme = (board / "README.md").read_text()
+    assert "<script" not in readme and not any(x.startswith("# owned") for x in readme.split("\n"))
+    assert [x for x in readme.splitlines() if x.startswith("| 1 |")] == [
+        x for x in readme.splitlines() if x.startswith("| 1 | `dslpid`")
+    ]
+    line = [x for x in readme.splitlines() if x.startswith("- `evil`")]
+    assert len(line) == 1, line
+    line = line[0]
+    desc = line.split("self-reported): ", 1)[1].rsplit(" Commit ", 1)[0]
+    assert desc.startswith("&lt;script&gt;alert(1)&lt;/script&gt;") and "w_max" in desc
+    assert "<" not in desc and ">" not in desc and "&amp;amp;" in desc
+    for c in "[]*`!|#~":
+        assert all(desc[k - 1] == "\\" for k in range(len(desc)) if desc[k] == c), (c, desc)
+    try:
+        from markdown_it import MarkdownIt
+    except ImportError:  # the checks above stand alone
+        MarkdownIt = None
+    if MarkdownIt is not None:
+        out = MarkdownIt("commonmark").enable("table").enable("strikethrough").render(line)
+        for tag in ("<a", "<img", "<strong", "<em", "<script", "<h1", "<table", "<s>"):
+            assert tag not in out, (tag, out)
+    page = (board / "index.html").read_text()
+    assert "<script>alert" not in page and "&lt;script&gt;alert(1)&lt;/script&gt;" in page
 
 
 # ---------------------------------------------------------------- policy folders
@@ -384,6 +580,23 @@ def test_bad_policy_folder_is_refused_unread(case, tmp_path, board, capsys):
     assert snapshot(board) == before
 
 
+def test_policy_needs_an_agent_that_loads_it(tmp_path, board, capsys):
+    """Fails if --policy is accepted with an agent that never loads the policy (dslpid would
+    fly itself and the entry would carry the policy's hashes), or if anything is written."""
+    from leaderboard.submit import reads_checkpoint
+
+    folder = _policy_folder(tmp_path / "pol")
+    before = snapshot(board)
+    args = ("--policy", str(folder), "--name", "mine", "--leaderboard", str(board))
+    assert submit(*args, "--agent", "dslpid") == 2
+    err = capsys.readouterr().err
+    assert "'dslpid' does not load a policy" in err, err
+    assert snapshot(board) == before
+    proto = protocol_lib.load(SMALL)
+    assert reads_checkpoint(proto, "sac", "land_calm", None)
+    assert not reads_checkpoint(proto, "dslpid", "land_calm", None)
+
+
 def test_policy_needs_a_name_and_a_free_one(tmp_path, board, capsys):
     """Fails if --policy runs without --name, or under a built-in agent's name."""
     folder = _policy_folder(tmp_path / "pol")
@@ -445,6 +658,11 @@ def test_policy_folder_is_evaluated_here_and_verified(tiny_policy, tmp_path):
     assert (
         doc["agent"]["checkpoint"]["sha256:policy.safetensors"]
         == manifest["files"]["policy.safetensors"]["sha256"]
+        == hashlib.sha256((tiny_policy / "policy.safetensors").read_bytes()).hexdigest()
+    )
+    assert (
+        doc["agent"]["checkpoint"]["sha256:manifest.json"]
+        == hashlib.sha256((tiny_policy / "manifest.json").read_bytes()).hexdigest()
     )
     proto = protocol_lib.load(SMALL)
     builtin = run_episodes(

@@ -4,7 +4,8 @@ The page reports what rendered into ``body[data-render]`` from a small inline sc
 of plots, how many drew a non-empty box, how many marks, the ranking's rows, the script errors
 caught). Chromium dumps the DOM after the page's load event; a screenshot is taken and checked
 for drawn pixels. In CI (``CI`` set) a missing browser is a failure, never a skip: ``.ci/run``
-installs it.
+installs it. Elsewhere the tests skip and say why and how to install it in pytest's warnings
+summary, which ``make test`` prints.
 """
 
 from __future__ import annotations
@@ -15,6 +16,7 @@ import re
 import shutil
 import struct
 import subprocess
+import warnings
 import zlib
 from pathlib import Path
 
@@ -38,6 +40,7 @@ def browser() -> str:
     )
     if os.environ.get("CI"):
         pytest.fail(message)
+    warnings.warn(f"tests/test_web.py skipped: {message}", UserWarning, stacklevel=2)
     pytest.skip(message)
 
 
@@ -107,7 +110,8 @@ def png_pixels(path: Path) -> tuple[int, int, list[bytes]]:
 
 @pytest.fixture(scope="module")
 def page(tmp_path_factory):
-    """A leaderboard page with two entries: dslpid (bench) and a self-reported copy."""
+    """A leaderboard page with two entries: dslpid (bench, ranked) and a self-reported copy
+    (unranked, in a table of its own)."""
     root = tmp_path_factory.mktemp("web")
     assert main(["bench", "--protocol", str(SMALL), "--out", str(root), "--quiet"]) == 0
     doc = results.load(root / "results" / "dslpid.json")
@@ -131,19 +135,22 @@ def page(tmp_path_factory):
 
 def test_page_loads_without_errors_and_renders_in_chromium(page, tmp_path):
     """Fails if the page throws a script error in Chromium, if the ranking does not have one row
-    per agent, if a plot draws an empty box, or if fewer marks than expected were drawn."""
+    per verified agent (the self-reported one is in its own table), if a plot draws an empty
+    box, or if fewer marks than expected were drawn."""
     r = run_browser("--dump-dom", page.as_uri(), tmp=tmp_path)
     assert r.returncode == 0, r.stderr[-2000:]
     m = re.search(r'data-render="([^"]*)"', r.stdout)
     assert m, "the page's render report is missing: its script did not run to the load event"
     report = json.loads(m.group(1).replace("&quot;", '"'))
     assert report["errors"] == []
-    assert report["rows"] == 2
-    # legends, the error-vs-wind panel, the drift matrix, one landing panel per agent
-    assert report["plots"] >= 5 and report["drawn"] == report["plots"]
-    # 2 agents x 2 task means, 2 x 8 landing points, 2 agents x 2 winds matrix cells (no drift
-    # task in the small protocol)
-    assert report["marks"] == 4 + 16 + 4
+    assert report["rows"] == 1
+    table = re.search(r'<table id="self-reported">.*?</table>', r.stdout, re.S)
+    assert table and table.group(0).count("<tr>") == 2  # the header and "slower"
+    # legends, the error-vs-wind panel, the drift matrix, one landing panel per verified agent
+    assert report["plots"] >= 4 and report["drawn"] == report["plots"]
+    # the verified agent: 2 task means, 8 landing points, 2 winds matrix cells (no drift task in
+    # the small protocol)
+    assert report["marks"] == 2 + 8 + 2
     assert "Uncaught" not in r.stderr
 
 
@@ -167,3 +174,16 @@ def test_screenshot_shows_the_table_and_plots(page, tmp_path):
     keep = os.environ.get("CRAZYLAND_SCREENSHOT")
     if keep:
         shutil.copy(shot, keep)
+
+
+def test_a_missing_browser_says_why_and_how_to_install_it(monkeypatch):
+    """Fails if, without Chromium, the web tests skip silently (no warning in pytest's summary
+    naming `apt-get install chromium`), or skip instead of failing in CI."""
+    monkeypatch.setattr(shutil, "which", lambda name, *a, **k: None)
+    monkeypatch.delenv("CI", raising=False)
+    with pytest.warns(UserWarning, match=r"skipped: .*apt-get install chromium"):
+        with pytest.raises(pytest.skip.Exception, match="apt-get install chromium"):
+            browser()
+    monkeypatch.setenv("CI", "1")
+    with pytest.raises(pytest.fail.Exception, match="apt-get install chromium"):
+        browser()

@@ -4,11 +4,13 @@ Reads the protocol (``leaderboard/protocol/crazyland-v1.json``), evaluates every
 agent it names on every episode of every task (one progress bar over the whole run), writes
 ``results/<agent>.json`` (status ``verified``: produced here), one rerun replay per agent
 (``replays/<agent>.rrd``, the protocol's replay episode) and regenerates ``README.md`` and
-``index.html`` of the leaderboard folder, under its file lock.
+``index.html`` of a leaderboard folder, under its file lock: ``bench-results/`` (untracked) by
+default, the project's committed ``leaderboard/`` with ``--update-board``, or ``--out DIR``.
 
 A protocol task or built-in agent that is not registered here is an error that names it, never
-a silent skip. ``--quick`` and ``--tasks`` make partial runs: they are marked so and go to
-``bench-results/`` by default, never into the leaderboard.
+a silent skip. ``--quick`` and ``--tasks`` make partial runs: they are marked so and never go
+into the project's leaderboard. A file that cannot be written (a full disk) ends the command
+with exit code 2 and leaves no temporary file.
 """
 
 from __future__ import annotations
@@ -16,7 +18,7 @@ from __future__ import annotations
 NAME = "bench"
 HELP = "evaluate every built-in agent on the whole benchmark protocol; rebuild the leaderboard"
 
-PARTIAL_OUT = "bench-results"
+DEFAULT_OUT = "bench-results"
 
 
 def add_arguments(p) -> None:
@@ -40,8 +42,12 @@ def add_arguments(p) -> None:
     p.add_argument(
         "--out",
         default=None,
-        help="leaderboard folder to write (default: the project's leaderboard/ for a "
-        f"full run, {PARTIAL_OUT}/ for a partial one)",
+        help=f"leaderboard folder to write (default: {DEFAULT_OUT}/, untracked)",
+    )
+    p.add_argument(
+        "--update-board",
+        action="store_true",
+        help="write the project's committed leaderboard/ (a full run only)",
     )
     p.add_argument(
         "--protocol",
@@ -67,6 +73,12 @@ def _split(text: str | None) -> list[str] | None:
 
         raise CLIError("an empty list was given")
     return items
+
+
+def _not_written(e: OSError) -> str:
+    """One line for a failed write: the file and the system's reason."""
+    where = f"{e.filename}: " if e.filename else ""
+    return f"{where}not written: {e.strerror or e}"
 
 
 def _replay_ok() -> bool:
@@ -119,7 +131,9 @@ def run(args) -> int:
                 f"--agents: unknown agent {a!r}; registered: {', '.join(baselines.AGENTS)}"
             )
     partial = args.quick or set(tasks) != set(proto.task_names)
-    out = Path(args.out) if args.out else (Path(PARTIAL_OUT) if partial else DEFAULT_ROOT)
+    if args.update_board and args.out:
+        raise CLIError("--update-board writes the project's leaderboard/; leave out --out")
+    out = DEFAULT_ROOT if args.update_board else Path(args.out or DEFAULT_OUT)
     if partial and out.resolve() == DEFAULT_ROOT.resolve():
         raise CLIError(
             "a partial run (--quick or --tasks) cannot be written into the "
@@ -132,6 +146,8 @@ def run(args) -> int:
                 board.rebuild()
         except LockTimeoutError as e:
             raise CLIError(str(e)) from None
+        except OSError as e:
+            raise CLIError(_not_written(e)) from None
         print(f"rebuilt {out / 'README.md'} and {out / 'index.html'}")
         return 0
     try:
@@ -179,7 +195,10 @@ def run(args) -> int:
                 f"{name} on {ep.task} seed {ep.seed}"
                 f"{'' if ep.airframe is None else f' airframe {ep.airframe}'}"
             )
-            rec = record_episode(env, agent, ep.seed, board.replays_dir / f"{name}.rrd", title)
+            try:
+                rec = record_episode(env, agent, ep.seed, board.replays_dir / f"{name}.rrd", title)
+            except OSError as e:
+                raise CLIError(_not_written(e)) from None
             same = [
                 r
                 for r in records
@@ -208,6 +227,8 @@ def run(args) -> int:
             board.rebuild()
     except LockTimeoutError as e:
         raise CLIError(f"results not written: {e}") from None
+    except OSError as e:
+        raise CLIError(_not_written(e)) from None
 
     rows = []
     for d in ranked(docs):

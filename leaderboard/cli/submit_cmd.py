@@ -6,8 +6,12 @@
 A results file is checked against the schema and the protocol (right seeds, every task,
 numbers in range, summaries that follow from the episodes); if its agent is registered here a
 random sample of its episodes is re-run and must reproduce (``verified``), otherwise it enters
-as ``self-reported``. A rejected submission changes nothing and the message names the JSON path
-(or file) of the first problem; exit code 2. Nothing in a submission is executed or unpickled.
+as ``self-reported`` (unranked). The sample is never below the verification minimum
+(:func:`leaderboard.verify.min_per_task`; a smaller ``--sample-per-task`` is refused), and an
+existing built-in entry is only replaced when every episode of the file reproduces. With
+``--policy``, ``--agent`` must be an agent that loads the policy. A rejected submission changes
+nothing and the message names the JSON path (or file) of the first problem; exit code 2.
+Nothing in a submission is executed or unpickled.
 """
 
 from __future__ import annotations
@@ -47,7 +51,8 @@ def add_arguments(p) -> None:
         "--sample-per-task",
         type=nonneg_int,
         default=None,
-        help="episodes re-run per task (default: the protocol's)",
+        help="episodes re-run per task (default and least: the verification sample, "
+        "docs/benchmark.md)",
     )
     p.add_argument(
         "--verify-seed",
@@ -63,8 +68,14 @@ def add_arguments(p) -> None:
     p.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
+def _printable(text: str) -> str:
+    """``text`` with control characters (a terminal's escape sequences) shown as escapes."""
+    return "".join(c if c.isprintable() else repr(c)[1:-1] for c in text)
+
+
 def run(args) -> int:
     from leaderboard import protocol as protocol_lib
+    from leaderboard import verify
     from leaderboard.board import DEFAULT_ROOT, Board, LockTimeoutError
     from leaderboard.cli.common import CLIError, backend_options
     from leaderboard.submit import SubmissionRejected, submit_policy, submit_results
@@ -80,19 +91,26 @@ def run(args) -> int:
         proto = protocol_lib.load(args.protocol or protocol_lib.CURRENT)
     except protocol_lib.ProtocolError as e:
         raise CLIError(str(e)) from None
+    if args.file is None and (args.sample_per_task is not None or args.verify_seed is not None):
+        raise CLIError("--sample-per-task and --verify-seed apply to a results FILE")
+    least = verify.min_per_task(proto)
+    if args.sample_per_task is not None and args.sample_per_task < least:
+        raise CLIError(
+            f"--sample-per-task: {args.sample_per_task} is below the verification sample of "
+            f"{least} episodes per task (protocol {proto.name}'s minimum is "
+            f"{proto.verification['sample_per_task']}; {least} catch a file with "
+            f"{verify.FAKED_FRACTION:.0%} of its episodes faked with probability >= "
+            f"{verify.CATCH_PROBABILITY})"
+        )
     board = Board(args.leaderboard or DEFAULT_ROOT, proto)
+    bar = None
     try:
         if args.file:
-            per = (
-                proto.verification["sample_per_task"]
-                if args.sample_per_task is None
-                else args.sample_per_task
-            )
-            bar = Progress(
-                per * len(proto.task_names),
-                f"re-running a sample of {args.file}",
-                enabled=not args.quiet,
-            )
+
+            def plan(n: int) -> None:
+                nonlocal bar
+                bar = Progress(n, f"re-running {n} episodes of {args.file}", enabled=not args.quiet)
+
             acc = submit_results(
                 args.file,
                 board,
@@ -100,6 +118,7 @@ def run(args) -> int:
                 per_task=args.sample_per_task,
                 seed=args.verify_seed,
                 on_chunk=lambda c, recs: bar.update(len(recs), note=c.task),
+                on_plan=plan,
             )
         else:
             bar = Progress(
@@ -115,11 +134,13 @@ def run(args) -> int:
                 **spread,
                 on_chunk=lambda c, recs: bar.update(len(recs), note=c.task),
             )
-        bar.close()
     except SubmissionRejected as e:
-        raise CLIError(f"rejected: {e}") from None
+        raise CLIError(f"rejected: {_printable(str(e))}") from None
     except LockTimeoutError as e:
         raise CLIError(f"not written: {e}") from None
+    finally:
+        if bar is not None:
+            bar.close()
     n = acc.verification.get("episodes_rerun", 0)
     how = f"{n} episodes run here" if n else acc.verification.get("why", "")
     print(

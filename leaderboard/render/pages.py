@@ -13,12 +13,16 @@ script that only reports what rendered; no network at view time) and holds
 * the drift-versus-wind matrix of mean errors, one block per agent;
 * the probability-of-improvement matrix.
 
-Entries made under another protocol are never put in these tables; they are listed apart.
+Only ``verified`` entries are ranked and plotted; ``self-reported`` ones (checked, not re-run
+here) are listed in a table of their own, unranked. Entries made under another protocol are
+never put in these tables; they are listed apart. Every text that comes from a results file is
+escaped: :func:`html.escape` in the page, :func:`md_text` / :func:`md_code` in the README.
 """
 
 from __future__ import annotations
 
 import math
+import re
 from html import escape
 
 from leaderboard import stats
@@ -40,6 +44,44 @@ def _ci_mm(ci) -> str:
 
 def _pct(x) -> str:
     return "-" if x is None else f"{100 * x:.0f} %"
+
+
+_MD_BREAKS = re.compile(r"[\x00-\x1f\x7f\x85\u2028\u2029]+")
+_MD_SPECIAL = re.compile(r"[\\`*\[\]<>&|!~{}#]|(?<![A-Za-z0-9])_|_(?![A-Za-z0-9])")
+_MD_CODE_SAFE = re.compile(r"[A-Za-z0-9_.+\-:,()/ ]*")
+
+
+def md_text(text) -> str:
+    """``text`` as literal Markdown on one line: line breaks and control characters become a
+    space; ``< > &`` become HTML entities; Markdown's structural characters (backslash,
+    backtick, ``* [ ] | ! ~ { } #`` and ``_`` where it could start or end emphasis) are
+    backslash-escaped."""
+    s = _MD_BREAKS.sub(" ", str(text))
+
+    def one(m):
+        c = m.group(0)
+        return {"<": "&lt;", ">": "&gt;", "&": "&amp;"}.get(c, "\\" + c)
+
+    return _MD_SPECIAL.sub(one, s)
+
+
+def md_code(text) -> str:
+    """``text`` as a Markdown code span when it is plain (names, hashes, file names), else as
+    :func:`md_text`."""
+    s = str(text)
+    return f"`{s}`" if _MD_CODE_SAFE.fullmatch(s) else md_text(s)
+
+
+def verified(entries: list[dict]) -> list[dict]:
+    """The entries that are ranked: status ``verified``."""
+    return [d for d in entries if _status(d) == "verified"]
+
+
+def unranked(entries: list[dict]) -> list[dict]:
+    """The entries that are not verified (self-reported), by name."""
+    return sorted(
+        (d for d in entries if _status(d) != "verified"), key=lambda d: d["agent"]["name"]
+    )
 
 
 def ranked(entries: list[dict]) -> list[dict]:
@@ -102,8 +144,17 @@ def _partial_note(entries: list[dict]) -> str:
 
 
 # ---------------------------------------------------------------- README.md
+def _poi_against(protocol: Protocol, doc: dict, ref_doc: dict) -> tuple:
+    """P(doc lands closer than ref_doc) with its interval."""
+    return improvement_matrix(protocol, [doc, ref_doc])[
+        (doc["agent"]["name"], ref_doc["agent"]["name"])
+    ]
+
+
 def readme(protocol: Protocol, entries: list[dict], excluded: list[tuple[str, str]]) -> str:
-    entries = ranked(entries)
+    note = _partial_note(entries)
+    others = unranked(entries)
+    entries = ranked(verified(entries))
     ref = _reference(entries)
     poi = improvement_matrix(protocol, entries) if len(entries) > 1 else {}
     tasks = [t for t in protocol.task_names if any(t in d["summaries"] for d in entries)]
@@ -123,11 +174,12 @@ def readme(protocol: Protocol, entries: list[dict], excluded: list[tuple[str, st
         "every task (rliable), lower is better.",
         "",
     ]
-    note = _partial_note(entries)
     if note:
-        lines += [f"> **{note}**", ""]
-    if not entries:
+        lines += [f"> **{md_text(note)}**", ""]
+    if not entries and not others:
         lines += ["No results yet: run `crazyland bench`.", ""]
+    elif not entries:
+        lines += ["No verified results yet: run `crazyland bench`.", ""]
     else:
         head = ["rank", "agent", "status", "IQM error (mm)", "mean error (mm)", "success"]
         if ref:
@@ -137,8 +189,8 @@ def readme(protocol: Protocol, entries: list[dict], excluded: list[tuple[str, st
             a = d["aggregate"]
             row = [
                 str(k),
-                f"`{d['agent']['name']}`",
-                _status(d),
+                md_code(d["agent"]["name"]),
+                md_text(_status(d)),
                 f"{_mm(a['iqm_radial_error_m'])} {_ci_mm(a['iqm_radial_error_ci95_m'])}",
                 _mm(a["mean_radial_error_m"]),
                 _pct(a["success_rate"]),
@@ -154,7 +206,7 @@ def readme(protocol: Protocol, entries: list[dict], excluded: list[tuple[str, st
         lines += ["", "## Mean radial error per task (mm)", ""]
         names = [d["agent"]["name"] for d in entries]
         lines += [
-            "| task | w_max (1/s) | drift | " + " | ".join(f"`{n}`" for n in names) + " |",
+            "| task | w_max (1/s) | drift | " + " | ".join(md_code(n) for n in names) + " |",
             "|" + "---|" * (3 + len(names)),
         ]
         for t in tasks:
@@ -174,7 +226,7 @@ def readme(protocol: Protocol, entries: list[dict], excluded: list[tuple[str, st
             )
         lines += ["", "## Success rate per task", ""]
         lines += [
-            "| task | " + " | ".join(f"`{n}`" for n in names) + " |",
+            "| task | " + " | ".join(md_code(n) for n in names) + " |",
             "|" + "---|" * (1 + len(names)),
         ]
         for t in tasks:
@@ -183,18 +235,48 @@ def readme(protocol: Protocol, entries: list[dict], excluded: list[tuple[str, st
                 for d in entries
             ]
             lines.append(f"| `{t}` | " + " | ".join(cells) + " |")
+    if others:
+        if entries:
+            lines.append("")
+        lines += [
+            "## Self-reported entries (not re-run here, unranked)",
+            "",
+            "These passed the schema, protocol and consistency checks but could not be re-run "
+            "here: their numbers are the submitter's and they take no rank.",
+            "",
+        ]
+        head = ["agent", "status", "IQM error (mm)", "mean error (mm)", "success"]
+        ref_doc = next((d for d in entries if d["agent"]["name"] == ref), None)
+        if ref_doc is not None:
+            head.append(f"P(better than {ref})")
+        lines += ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+        for d in others:
+            a = d["aggregate"]
+            row = [
+                md_code(d["agent"]["name"]),
+                md_text(_status(d)),
+                f"{_mm(a['iqm_radial_error_m'])} {_ci_mm(a['iqm_radial_error_ci95_m'])}",
+                _mm(a["mean_radial_error_m"]),
+                _pct(a["success_rate"]),
+            ]
+            if ref_doc is not None:
+                p, (lo, hi) = _poi_against(protocol, d, ref_doc)
+                row.append(f"{p:.2f} [{lo:.2f}, {hi:.2f}]")
+            lines.append("| " + " | ".join(row) + " |")
+    if entries or others:
         lines += ["", "## Entries", ""]
-        for d in entries:
+        for d in entries + others:
             c = d["commit"]
             lines.append(
-                f"- `{d['agent']['name']}` ({d['agent']['source']}, {_status(d)}): "
-                f"{d['agent']['description']} Commit `{c['sha'][:10]}`"
+                f"- {md_code(d['agent']['name'])} ({md_text(d['agent']['source'])}, "
+                f"{md_text(_status(d))}): {md_text(d['agent']['description'])} Commit "
+                f"{md_code(str(c['sha'])[:10])}"
                 f"{' (uncommitted changes)' if c.get('dirty') else ''}, "
-                f"{d['machine'].get('cpus', '?')} CPUs."
+                f"{md_text(d['machine'].get('cpus', '?'))} CPUs."
             )
     if excluded:
         lines += ["", "## Not shown", ""]
-        lines += [f"- `{name}`: {why}" for name, why in excluded]
+        lines += [f"- {md_code(name)}: {md_text(why)}" for name, why in excluded]
     return "\n".join(lines) + "\n"
 
 
@@ -401,13 +483,45 @@ def _table_html(head: list[str], rows: list[list[str]], table_id: str = "") -> s
     return f"<table{idattr}><thead><tr>{h}</tr></thead><tbody>{body}</tbody></table>"
 
 
+def _self_reported_html(protocol: Protocol, others: list[dict], ranked_: list[dict], ref) -> str:
+    """The table of the unranked (self-reported) entries."""
+    head = ["agent", "status", "IQM error (mm)", "mean error (mm)", "success"]
+    ref_doc = next((d for d in ranked_ if d["agent"]["name"] == ref), None)
+    if ref_doc is not None:
+        head.append(f"P(better than {ref})")
+    rows = []
+    for d in others:
+        a = d["aggregate"]
+        st = _status(d)
+        row = [
+            f'<span title="{escape(d["agent"]["description"])}">'
+            f"{escape(d['agent']['name'])}</span>",
+            f'<span class="{escape(st)}">{escape(st)}</span>',
+            f"{_mm(a['iqm_radial_error_m'])} {_ci_mm(a['iqm_radial_error_ci95_m'])}",
+            _mm(a["mean_radial_error_m"]),
+            _pct(a["success_rate"]),
+        ]
+        if ref_doc is not None:
+            p, (lo, hi) = _poi_against(protocol, d, ref_doc)
+            row.append(f"{p:.2f} [{lo:.2f}, {hi:.2f}]")
+        rows.append(row)
+    return (
+        "<h2>Self-reported entries (not re-run here, unranked)</h2>"
+        '<p class="small">These passed the schema, protocol and consistency checks but could '
+        "not be re-run here: their numbers are the submitter's and they take no rank.</p>"
+        + _table_html(head, rows, "self-reported")
+    )
+
+
 def html(
     protocol: Protocol,
     entries: list[dict],
     excluded: list[tuple[str, str]],
     replays: dict[str, str] | None = None,
 ) -> str:
-    entries = ranked(entries)
+    note = _partial_note(entries)
+    others = unranked(entries)
+    entries = ranked(verified(entries))
     replays = replays or {}
     ref = _reference(entries)
     poi = improvement_matrix(protocol, entries) if len(entries) > 1 else {}
@@ -426,7 +540,6 @@ def html(
         "P(better): probability that the agent lands closer than the reference on a random "
         "episode of a random task.</p>",
     ]
-    note = _partial_note(entries)
     if note:
         out.append(f'<p class="note">{escape(note)}</p>')
     out.append("<h2>Ranking</h2>")
@@ -466,6 +579,8 @@ def html(
         "open one with <code>rerun replays/AGENT.rrd</code>, record any other episode "
         "with <code>crazyland replay</code>.</p>"
     )
+    if others:
+        out.append(_self_reported_html(protocol, others, entries, ref))
     if entries:
         out.append('<h2>Landing error against wind intensity</h2><div class="plots">')
         out.append(svg.legend([(n, svg.color(i)) for i, n in enumerate(names)], 600))
@@ -532,8 +647,11 @@ def html(
                         cells.append(f"{p:.2f} [{lo:.2f}, {hi:.2f}]")
                 rows.append(cells)
             out.append(_table_html(["row \\ column"] + names, rows, "improvement"))
+    else:
+        out.append("<p>No results yet: run <code>crazyland bench</code>.</p>")
+    if entries or others:
         out.append("<h2>Entries</h2><ul>")
-        for d in entries:
+        for d in entries + others:
             c = d["commit"]
             out.append(
                 f"<li><b>{escape(d['agent']['name'])}</b> ({escape(d['agent']['source'])},"
@@ -544,8 +662,6 @@ def html(
                 f"{len(d['episodes'])} episodes.</li>"
             )
         out.append("</ul>")
-    else:
-        out.append("<p>No results yet: run <code>crazyland bench</code>.</p>")
     if excluded:
         out.append("<h2>Not shown</h2><ul>")
         out += [f"<li>{escape(n)}: {escape(w)}</li>" for n, w in excluded]
