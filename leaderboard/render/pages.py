@@ -648,7 +648,8 @@ def html(
                 rows.append(cells)
             out.append(_table_html(["row \\ column"] + names, rows, "improvement"))
     else:
-        out.append("<p>No results yet: run <code>crazyland bench</code>.</p>")
+        none = "No verified results yet" if others else "No results yet"
+        out.append(f"<p>{none}: run <code>crazyland bench</code>.</p>")
     if entries or others:
         out.append("<h2>Entries</h2><ul>")
         for d in entries + others:
