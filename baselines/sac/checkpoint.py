@@ -20,6 +20,11 @@ implies (else: mismatched). Only JSON and safetensors are parsed, never pickle.
 Writing is crash-safe: a checkpoint is written into a temporary folder, then renamed into
 place; in a run folder the file ``LATEST`` (rewritten atomically) names the newest complete
 checkpoint.
+
+:func:`training_state_tensors` and :func:`restore_training_state` turn the training objects
+(loss module, optimisers, replay buffer, generators) into the tensors of
+``training_state.safetensors`` and back; they import torch when called, so reading a policy
+needs numpy alone.
 """
 
 from __future__ import annotations
@@ -200,3 +205,115 @@ def write_latest(run_checkpoints: str | os.PathLike, name: str, keep: int = 2) -
     for p in done[:-keep]:
         if p.name != name:
             shutil.rmtree(p, ignore_errors=True)
+
+
+# ---- training state <-> tensors ----
+def _optimizer_tensors(name: str, opt) -> tuple[dict[str, np.ndarray], list]:
+    """One optimiser's per-parameter state as ``opt.NAME.IDX.KEY`` tensors, and its groups."""
+    import torch
+
+    sd = opt.state_dict()
+    tensors = {}
+    for idx, st in sd["state"].items():
+        for k, v in st.items():
+            tensors[f"opt.{name}.{idx}.{k}"] = torch.as_tensor(v).detach().cpu().numpy()
+    return tensors, sd["param_groups"]
+
+
+def _load_optimizer(name: str, opt, tensors: dict[str, np.ndarray], groups: list) -> None:
+    """Loads one optimiser's state from the tensors :func:`_optimizer_tensors` wrote."""
+    import torch
+
+    state: dict = {}
+    prefix = f"opt.{name}."
+    for key, v in tensors.items():
+        if key.startswith(prefix):
+            idx, k = key[len(prefix) :].split(".", 1)
+            state.setdefault(int(idx), {})[k] = torch.from_numpy(v.copy())
+    for g in groups:
+        if "betas" in g:
+            g["betas"] = tuple(g["betas"])
+    opt.load_state_dict({"state": state, "param_groups": groups})
+
+
+def training_state_tensors(loss, opts: dict, buffer, env_random) -> tuple[dict, dict]:
+    """The training state as (tensors, manifest metadata).
+
+    Args:
+        loss: the ``SACLoss`` (critics, target critics, temperature, actor).
+        opts: optimiser name -> optimiser.
+        buffer: the replay buffer (its filled part and write cursor are kept).
+        env_random: the training env's ``numpy.random.RandomState``, or None when the
+            environments' generators are not in this process.
+
+    Returns:
+        The tensors (``loss.*``, ``opt.*``, ``buffer.*``, ``rng.*``) and the JSON metadata
+        (optimiser groups, buffer length and cursor, the env generator's scalars).
+    """
+    import torch
+
+    tensors = {f"loss.{k}": v.detach().cpu().numpy() for k, v in loss.state_dict().items()}
+    groups = {}
+    for name, opt in opts.items():
+        t, g = _optimizer_tensors(name, opt)
+        tensors.update(t)
+        groups[name] = g
+    n = len(buffer)
+    if n:
+        stored = buffer.storage[:n].flatten_keys(".")
+        for k, v in stored.items():
+            tensors[f"buffer.{k}"] = v.cpu().numpy()
+    tensors["rng.torch"] = torch.get_rng_state().numpy()
+    meta = {
+        "optimizer_groups": groups,
+        "buffer_len": n,
+        "buffer_cursor": int(buffer._writer._cursor),  # noqa: SLF001
+        "rng_env": None,
+    }
+    if env_random is not None:
+        kind, keys, pos, has_gauss, cached = env_random.get_state()
+        tensors["rng.env.keys"] = np.asarray(keys)
+        meta["rng_env"] = {
+            "kind": kind,
+            "pos": int(pos),
+            "has_gauss": int(has_gauss),
+            "cached_gaussian": float(cached),
+        }
+    return tensors, meta
+
+
+def restore_training_state(
+    tensors: dict[str, np.ndarray], meta: dict, loss, opts: dict, buffer, env_random
+) -> None:
+    """Loads what :func:`training_state_tensors` wrote into the training objects.
+
+    Args:
+        tensors: the tensors of ``training_state.safetensors``.
+        meta: the manifest's ``training_state`` table.
+        loss: the ``SACLoss`` to load.
+        opts: optimiser name -> optimiser to load.
+        buffer: an empty replay buffer, refilled with the stored transitions.
+        env_random: the training env's generator to restore, or None to leave it.
+    """
+    import torch
+    from tensordict import TensorDict
+
+    loss.load_state_dict(
+        {k[5:]: torch.from_numpy(v.copy()) for k, v in tensors.items() if k.startswith("loss.")}
+    )
+    for name, opt in opts.items():
+        _load_optimizer(name, opt, tensors, meta["optimizer_groups"][name])
+    n = int(meta["buffer_len"])
+    if n:
+        flat = {
+            k[7:]: torch.from_numpy(v.copy()) for k, v in tensors.items() if k.startswith("buffer.")
+        }
+        buffer.extend(TensorDict(flat, batch_size=[n]).unflatten_keys("."))
+        buffer._writer._cursor = int(meta["buffer_cursor"])  # noqa: SLF001
+    torch.set_rng_state(torch.from_numpy(tensors["rng.torch"].copy()))
+    r = meta["rng_env"]
+    if env_random is None or r is None:
+        return
+    env_random.set_state(
+        (r["kind"], tensors["rng.env.keys"].copy(), r["pos"], r["has_gauss"], r["cached_gaussian"])
+    )
