@@ -3,6 +3,15 @@
     from baselines.sac import sac, utils
     summary = sac.train(utils.load_config(), "runs/sac0", episodes=1000, seed=0)
 
+:func:`train` is the recipe in a straight line: claim the run folder, build the parts with the
+``make_*`` functions of :mod:`baselines.sac.utils` (environment, agent, loss module, optimisers,
+replay buffer, collector), restore the newest checkpoint, then the loop. Each step of the loop
+is a module function: :func:`record_batch` (the batch into the buffer, finished episodes out),
+:func:`update` (the gradient updates and the actor's average), :func:`log_episode` (the logging
+step), :func:`evaluate` (the evaluation step) and :func:`save_checkpoint` (the checkpoint step).
+The objects they share travel in two records: :class:`Run` (what does not change during a run)
+and :class:`TrainState` (counters, logs, averaged actor, episode accumulators).
+
 The loop: a torchrl ``Collector`` steps the training task (w_max drawn per episode) with the
 stochastic actor (``collector.envs`` > 1: that many worlds in one batched torchrl env, or a
 torchrl ``ParallelEnv`` of that many worker processes, ``frames_per_batch`` split between
@@ -36,17 +45,17 @@ reseeds them with seed + frames. metrics.csv is cut back to the checkpoint.
 from __future__ import annotations
 
 import csv
-import importlib.util
 import io
 import json
 import math
 import os
 import time
+from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import torch
-from tensordict import TensorDict
 
 from baselines.features import OBSERVATION_SHAPES, ActionMap, FeatureNorm
 from baselines.sac import checkpoint as ckpt
@@ -85,6 +94,7 @@ class RunFolderError(ValueError):
 
 
 def _software() -> dict:
+    """The versions of the software the checkpoint was written with."""
     import tensordict
     import torchrl
 
@@ -99,7 +109,17 @@ def _software() -> dict:
 
 
 def policy_manifest(cfg: dict, norm: FeatureNorm, amap: ActionMap, training: dict) -> dict:
-    """The manifest of a policy checkpoint (``files`` is added when it is written)."""
+    """The manifest of a policy checkpoint (``files`` is added when it is written).
+
+    Args:
+        cfg: the training config.
+        norm: the observation features' normalisation.
+        amap: the u -> position difference map.
+        training: how the policy was made (see :func:`training_meta`).
+
+    Returns:
+        The manifest: observation, action, network, reward, training, source, software.
+    """
     return {
         "format": ckpt.POLICY_FORMAT,
         "algorithm": "SAC (torchrl SACLoss: twin Q, TanhNormal actor, learned temperature)",
@@ -135,6 +155,7 @@ def policy_manifest(cfg: dict, norm: FeatureNorm, amap: ActionMap, training: dic
 
 
 def _csv_text(rows: list[dict], fields) -> str:
+    """The rows as CSV text with these columns (missing cells empty)."""
     buf = io.StringIO()
     w = csv.DictWriter(buf, fieldnames=list(fields), lineterminator="\n")
     w.writeheader()
@@ -144,90 +165,11 @@ def _csv_text(rows: list[dict], fields) -> str:
 
 
 def _read_csv(path: Path) -> list[dict]:
+    """The rows of a CSV file as dicts of strings ([] if there is no file)."""
     if not path.exists():
         return []
     with open(path, newline="") as f:
         return list(csv.DictReader(f))
-
-
-# ---- training state <-> tensors ----
-def _optimizer_tensors(name: str, opt: torch.optim.Optimizer) -> tuple[dict, list]:
-    sd = opt.state_dict()
-    tensors = {}
-    for idx, st in sd["state"].items():
-        for k, v in st.items():
-            tensors[f"opt.{name}.{idx}.{k}"] = torch.as_tensor(v).detach().cpu().numpy()
-    return tensors, sd["param_groups"]
-
-
-def _load_optimizer(name: str, opt, tensors: dict, groups: list) -> None:
-    state: dict = {}
-    prefix = f"opt.{name}."
-    for key, v in tensors.items():
-        if key.startswith(prefix):
-            idx, k = key[len(prefix) :].split(".", 1)
-            state.setdefault(int(idx), {})[k] = torch.from_numpy(v.copy())
-    for g in groups:
-        if "betas" in g:
-            g["betas"] = tuple(g["betas"])
-    opt.load_state_dict({"state": state, "param_groups": groups})
-
-
-def _env_random(env):
-    return env.base_env._env.task._random  # noqa: SLF001 - the task's generator (torchrl seeds it)
-
-
-def _state_tensors(loss, opts, buffer, env) -> tuple[dict, dict]:
-    tensors = {f"loss.{k}": v.detach().cpu().numpy() for k, v in loss.state_dict().items()}
-    groups = {}
-    for name, opt in opts.items():
-        t, g = _optimizer_tensors(name, opt)
-        tensors.update(t)
-        groups[name] = g
-    n = len(buffer)
-    if n:
-        stored = buffer.storage[:n].flatten_keys(".")
-        for k, v in stored.items():
-            tensors[f"buffer.{k}"] = v.cpu().numpy()
-    tensors["rng.torch"] = torch.get_rng_state().numpy()
-    meta = {
-        "optimizer_groups": groups,
-        "buffer_len": n,
-        "buffer_cursor": int(buffer._writer._cursor),  # noqa: SLF001
-        "rng_env": None,
-    }
-    if env is not None:  # one environment in this process (ParallelEnv: see train)
-        kind, keys, pos, has_gauss, cached = _env_random(env).get_state()
-        tensors["rng.env.keys"] = np.asarray(keys)
-        meta["rng_env"] = {
-            "kind": kind,
-            "pos": int(pos),
-            "has_gauss": int(has_gauss),
-            "cached_gaussian": float(cached),
-        }
-    return tensors, meta
-
-
-def _restore_state(tensors: dict, meta: dict, loss, opts, buffer, env) -> None:
-    loss.load_state_dict(
-        {k[5:]: torch.from_numpy(v.copy()) for k, v in tensors.items() if k.startswith("loss.")}
-    )
-    for name, opt in opts.items():
-        _load_optimizer(name, opt, tensors, meta["optimizer_groups"][name])
-    n = int(meta["buffer_len"])
-    if n:
-        flat = {
-            k[7:]: torch.from_numpy(v.copy()) for k, v in tensors.items() if k.startswith("buffer.")
-        }
-        buffer.extend(TensorDict(flat, batch_size=[n]).unflatten_keys("."))
-        buffer._writer._cursor = int(meta["buffer_cursor"])  # noqa: SLF001
-    torch.set_rng_state(torch.from_numpy(tensors["rng.torch"].copy()))
-    r = meta["rng_env"]
-    if env is None or r is None:
-        return
-    _env_random(env).set_state(
-        (r["kind"], tensors["rng.env.keys"].copy(), r["pos"], r["has_gauss"], r["cached_gaussian"])
-    )
 
 
 # ---- evaluation ----
@@ -243,6 +185,7 @@ class PeriodicEval:
         self.envs = {t: suite.load("crazyflie", t) for t in self.tasks}
 
     def __call__(self, policy: NumpyPolicy) -> dict[str, dict]:
+        """Flies the policy on every eval task; returns task -> error, success and return."""
         from baselines.sac.policy import SACAgent
         from suite.episode import episode_seeds, run_episode
 
@@ -269,7 +212,448 @@ class PeriodicEval:
         )
 
 
-# ---- the loop ----
+# ---- what the steps share ----
+@dataclass(frozen=True)
+class Budget:
+    """The training budget: episodes or frames (None or 0: no limit of that kind)."""
+
+    episodes: int | None
+    frames: int | None
+
+    @property
+    def total(self) -> int:
+        """The progress bar's total: episodes if budgeted, else frames."""
+        return self.episodes or self.frames
+
+    def done(self, counters: dict) -> int:
+        """How much of :attr:`total` the counters have used."""
+        return counters["episodes"] if self.episodes else counters["frames"]
+
+    def left(self, counters: dict) -> bool:
+        """Whether the counters are still under the budget."""
+        return not (
+            (self.episodes and counters["episodes"] >= self.episodes)
+            or (self.frames and counters["frames"] >= self.frames)
+        )
+
+
+@dataclass
+class SACParts:
+    """The torchrl pieces of a run: training env, agent, loss module, optimisers, buffer."""
+
+    env: Any
+    n_envs: int
+    norm: FeatureNorm
+    amap: ActionMap
+    actor: Any
+    loss: Any
+    target_updater: Any
+    opts: dict[str, torch.optim.Optimizer]
+    buffer: Any
+    policy: Any
+
+    def env_random(self) -> np.random.RandomState | None:
+        """The training task's generator, or None when the envs' generators are elsewhere."""
+        if self.n_envs != 1:
+            return None
+        return self.env.base_env._env.task._random  # noqa: SLF001 - torchrl seeds it
+
+
+@dataclass(frozen=True)
+class Run:
+    """What stays fixed during a run: config, folder, seed, command, budget, loggers."""
+
+    cfg: dict
+    folder: Path
+    seed: int
+    command: str
+    budget: Budget
+    tb: Any
+    evaluator: PeriodicEval
+
+
+def _new_counters() -> dict:
+    """The counters of a fresh run (saved in every checkpoint's manifest)."""
+    return {
+        "episodes": 0,
+        "frames": 0,
+        "updates": 0,
+        "wall_s": 0.0,
+        "cpu_s": 0.0,
+        "owed_updates": 0.0,
+        "best_score": None,
+        "best_episode": None,
+    }
+
+
+@dataclass
+class TrainState:
+    """What the loop changes: counters, the logs, the averaged actor, episode accumulators."""
+
+    counters: dict
+    rows: list[dict]
+    eval_rows: list[dict]
+    ema: dict[str, np.ndarray]
+    ep_return: list[float]
+    ep_steps: list[int]
+    last: dict[str, float] = field(
+        default_factory=lambda: {"loss_qvalue": math.nan, "loss_actor": math.nan}
+    )
+    eval_note: str = ""
+    clock: tuple[float, float] = (0.0, 0.0)
+
+
+# ---- setting up ----
+def make_budget(cfg: dict, episodes: int | None, frames: int | None) -> Budget:
+    """The budget: the arguments, or with neither the config's ``collector`` budget.
+
+    Raises:
+        utils.ConfigError: when there is no budget at all.
+    """
+    if episodes is None and frames is None:
+        episodes = int(cfg["collector"]["episodes"]) or None
+        frames = int(cfg["collector"]["frames"]) or None
+    if not episodes and not frames:
+        raise utils.ConfigError("no budget: set collector.episodes or collector.frames")
+    return Budget(episodes, frames)
+
+
+def claim_run_folder(folder: Path, cfg: dict, seed: int, command: str) -> None:
+    """Writes ``config.json``, after checking that the folder holds no other run.
+
+    Raises:
+        RunFolderError: when ``config.json`` records another config or seed.
+    """
+    identity = {"config": cfg, "seed": int(seed)}
+    cfg_path = folder / "config.json"
+    if cfg_path.exists():
+        old = json.loads(cfg_path.read_text())
+        if {"config": old.get("config"), "seed": old.get("seed")} != identity:
+            raise RunFolderError(
+                f"{folder}: this run folder was started with another config or "
+                "seed; give another -o or the same arguments"
+            )
+    write_json(cfg_path, {**identity, "command": command})
+
+
+def make_sac_parts(cfg: dict, seed: int) -> SACParts:
+    """The training env (seeded), the agent, loss module, optimisers and replay buffer."""
+    env = utils.make_parallel_environment(cfg, seed=seed)
+    norm, amap = utils.make_norm_and_action_map(cfg, env)
+    actor, critic = utils.make_sac_agent(cfg)
+    loss, target_updater = utils.make_loss_module(cfg, actor, critic)
+    return SACParts(
+        env=env,
+        n_envs=int(cfg["collector"]["envs"]),
+        norm=norm,
+        amap=amap,
+        actor=actor,
+        loss=loss,
+        target_updater=target_updater,
+        opts=utils.make_sac_optimizer(cfg, loss),
+        buffer=utils.make_replay_buffer(cfg),
+        policy=utils.make_policy(actor, amap),
+    )
+
+
+def resume_or_start(folder: Path, seed: int, parts: SACParts, progress: bool) -> TrainState:
+    """The state of a fresh run, or of the newest checkpoint in ``folder`` (loaded into parts).
+
+    A resume restores networks, optimisers, temperature, buffer, counters and generators, and
+    cuts the logs back to the checkpoint's episode; with several envs it reseeds them with
+    seed + frames.
+    """
+    n = parts.n_envs
+    latest = folder / "checkpoints" / "LATEST"
+    if not latest.is_file():
+        ema = utils.actor_tensors(parts.actor)
+        return TrainState(_new_counters(), [], [], ema, [0.0] * n, [0] * n)
+    man = ckpt.read_manifest(folder / "checkpoints" / latest.read_text().strip())
+    st = man["training_state"]
+    tensors = ckpt.read_tensors(man, ckpt.STATE_FILE)
+    ckpt.restore_training_state(
+        tensors, st, parts.loss, parts.opts, parts.buffer, parts.env_random()
+    )
+    ema = {k[4:]: v for k, v in tensors.items() if k.startswith("ema.")}
+    counters = {**_new_counters(), **st["counters"]}
+    eps = counters["episodes"]
+    rows = [r for r in _read_csv(folder / "metrics.csv") if int(r["episode"]) <= eps]
+    eval_rows = [r for r in _read_csv(folder / "eval.csv") if int(r["episode"]) <= eps]
+    if n > 1:  # the workers' generators live in their processes: reseed them
+        parts.env.set_seed(int(seed) + int(counters["frames"]))
+    if progress:
+        note = f" (the {n} environments reseeded with seed + frames)" if n > 1 else ""
+        print(f"resuming {folder} from episode {eps}, frame {counters['frames']}{note}")
+    ema = ema or utils.actor_tensors(parts.actor)
+    return TrainState(counters, rows, eval_rows, ema, [0.0] * n, [0] * n)
+
+
+# ---- the checkpoint step ----
+def training_meta(run: Run, counters: dict) -> dict:
+    """The manifest's ``training`` table: how and how far the policy was trained."""
+    cfg = run.cfg
+    return {
+        "command": run.command,
+        "seed": int(run.seed),
+        "config": cfg,
+        "task": cfg["env"]["task"],
+        "task_kwargs": {k: list(v) for k, v in utils.task_kwargs(cfg).items()},
+        "episodes": counters["episodes"],
+        "frames": counters["frames"],
+        "updates": counters["updates"],
+        "wall_s": round(counters["wall_s"], 1),
+        "cpu_s": round(counters["cpu_s"], 1),
+    }
+
+
+def deployed(run: Run, parts: SACParts, state: TrainState) -> dict[str, np.ndarray]:
+    """The weights evaluated and shipped: the actor's average, or the actor (rate 0)."""
+    if float(run.cfg["optim"]["policy_ema"]) > 0:
+        return state.ema
+    return utils.actor_tensors(parts.actor)
+
+
+def save_policy(run: Run, parts: SACParts, state: TrainState, folder: Path) -> None:
+    """Writes a policy-only checkpoint of the deployed weights (``best/``, ``final/``)."""
+    ckpt.write_checkpoint(
+        folder,
+        policy_manifest(run.cfg, parts.norm, parts.amap, training_meta(run, state.counters)),
+        {ckpt.POLICY_FILE: deployed(run, parts, state)},
+    )
+
+
+def save_checkpoint(run: Run, parts: SACParts, state: TrainState) -> None:
+    """Writes a resumable checkpoint ``checkpoints/epNNNNNN``, points LATEST at it, and the logs."""
+    tensors, meta = ckpt.training_state_tensors(
+        parts.loss, parts.opts, parts.buffer, parts.env_random()
+    )
+    tensors.update({f"ema.{k}": v for k, v in state.ema.items()})
+    man = policy_manifest(run.cfg, parts.norm, parts.amap, training_meta(run, state.counters))
+    man["training_state"] = {**meta, "counters": dict(state.counters)}
+    name = f"ep{state.counters['episodes']:06d}"
+    root = run.folder / "checkpoints"
+    ckpt.write_checkpoint(
+        root / name, man, {ckpt.POLICY_FILE: deployed(run, parts, state), ckpt.STATE_FILE: tensors}
+    )
+    ckpt.write_latest(root, name, keep=int(run.cfg["checkpoint"]["keep"]))
+    write_logs(run, state)
+
+
+# ---- the logging step ----
+def write_logs(run: Run, state: TrainState) -> None:
+    """Rewrites ``metrics.csv`` and ``eval.csv`` from the state's rows."""
+    atomic_write_text(run.folder / "metrics.csv", _csv_text(state.rows, EPISODE_FIELDS))
+    atomic_write_text(run.folder / "eval.csv", _csv_text(state.eval_rows, EVAL_FIELDS))
+
+
+def log_episode(run: Run, parts: SACParts, state: TrainState, episode: tuple, bar) -> None:
+    """Counts a finished episode: its metrics row, TensorBoard scalars and the progress bar.
+
+    Args:
+        run: the run.
+        parts: the run's torchrl pieces (for the temperature).
+        state: the state to count the episode in.
+        episode: (return, radial error m, landed, w_max 1/s, steps) of the episode.
+        bar: the progress bar (advanced here when the budget is in episodes).
+    """
+    ret, err, ok, w, steps = episode
+    c = state.counters
+    c["episodes"] += 1
+    alpha = float(parts.loss.log_alpha.detach().exp())
+    state.rows.append(
+        {
+            "episode": c["episodes"],
+            "frames": c["frames"],
+            "updates": c["updates"],
+            "wall_s": round(c["wall_s"], 2),
+            "return": round(ret, 3),
+            "radial_error_m": round(err, 6),
+            "landed": int(ok),
+            "w_max_per_s": round(w, 4),
+            "steps": steps,
+            "alpha": round(alpha, 6),
+            **{k: round(v, 6) for k, v in state.last.items()},
+        }
+    )
+    if run.tb is not None:
+        run.tb.add_scalar("train/return", ret, c["frames"])
+        run.tb.add_scalar("train/radial_error_m", err, c["frames"])
+    if run.budget.episodes:
+        recent = state.rows[-20:]
+        mean_err = 1000 * np.nanmean([float(r["radial_error_m"]) for r in recent])
+        land = np.mean([float(r["landed"]) for r in recent])
+        bar.update(
+            1,
+            note=f"ret {ret:7.0f} err {1000 * err:6.1f} mm | last 20: "
+            f"{mean_err:5.1f} mm, {100 * land:3.0f} % landed"
+            f"{state.eval_note}",
+        )
+
+
+def tick(state: TrainState) -> None:
+    """Adds the wall and CPU seconds since the last tick to the counters."""
+    now_w, now_c = time.perf_counter(), time.process_time()
+    state.counters["wall_s"] += now_w - state.clock[0]
+    state.counters["cpu_s"] += now_c - state.clock[1]
+    state.clock = (now_w, now_c)
+
+
+# ---- the evaluation step ----
+def evaluate(run: Run, parts: SACParts, state: TrainState) -> dict[str, dict]:
+    """Flies the deployed policy on the eval tasks, logs it, and keeps it in ``best/`` if best.
+
+    Returns:
+        Task -> episodes, mean radial error (m), success rate and mean return.
+    """
+    c = state.counters
+    man = policy_manifest(run.cfg, parts.norm, parts.amap, training_meta(run, c))
+    man["_folder"] = "<training>"
+    result = run.evaluator(NumpyPolicy(man, deployed(run, parts, state)))
+    for t, r in result.items():
+        row = {"episode": c["episodes"], "frames": c["frames"], "wall_s": round(c["wall_s"], 1)}
+        state.eval_rows.append({**row, "task": t, **r})
+        if run.tb is not None:
+            run.tb.add_scalar(
+                f"eval/{t}/radial_error_mean_m", r["radial_error_mean_m"], c["frames"]
+            )
+    score = run.evaluator.score(result)
+    if c["best_score"] is None or score < c["best_score"]:
+        c["best_score"] = score
+        c["best_episode"] = c["episodes"]
+        save_policy(run, parts, state, run.folder / "best")
+    return result
+
+
+def periodic_steps(run: Run, parts: SACParts, state: TrainState) -> None:
+    """After an episode: the evaluation and checkpoint steps when their episode comes."""
+    eps = state.counters["episodes"]
+    if eps % int(run.cfg["eval"]["every_episodes"]) == 0:
+        res = evaluate(run, parts, state)
+        state.eval_note = " | eval " + " ".join(
+            f"{t}: {1000 * r['radial_error_mean_m']:.1f} mm" for t, r in res.items()
+        )
+    if eps % int(run.cfg["checkpoint"]["every_episodes"]) == 0:
+        save_checkpoint(run, parts, state)
+
+
+# ---- collecting and updating ----
+def _per_env(batch, n_envs: int, key: str) -> list[list]:
+    """The batch's ``("next", key)`` as one list per env, in time order."""
+    per_env = batch.reshape(n_envs, -1)  # (envs, time): each row is one env's stream
+    return per_env["next", key].reshape(n_envs, -1).tolist()
+
+
+def record_batch(run: Run, parts: SACParts, state: TrainState, batch) -> list[tuple]:
+    """Counts the batch's frames, puts it into the buffer and returns the episodes it ends.
+
+    Returns:
+        (return, radial error m, landed, w_max 1/s, steps) of each finished episode, env by env.
+    """
+    n_envs, scale = parts.n_envs, float(run.cfg["env"]["reward_scale"])
+    state.counters["frames"] += batch.numel()
+    parts.buffer.extend(batch.select(*utils.BUFFER_KEYS).reshape(-1))
+    keys = ("reward", "done", "radial_error_m", "landed", "episode_w_max_per_s")
+    rewards, dones, errs, landed, w_max = (_per_env(batch, n_envs, k) for k in keys)
+    finished = []
+    for e in range(n_envs):
+        for i in range(len(rewards[e])):
+            state.ep_return[e] += rewards[e][i] / scale
+            state.ep_steps[e] += 1
+            if dones[e][i]:
+                ep = (state.ep_return[e], errs[e][i], landed[e][i], w_max[e][i], state.ep_steps[e])
+                finished.append(ep)
+                state.ep_return[e], state.ep_steps[e] = 0.0, 0
+    return finished
+
+
+def sgd_step(parts: SACParts, actor_on: bool):
+    """One gradient update on a buffer sample (critics only until ``actor_on``); the loss out."""
+    out = parts.loss(parts.buffer.sample())
+    total_loss = out["loss_qvalue"] + (out["loss_actor"] + out["loss_alpha"] if actor_on else 0.0)
+    for opt in parts.opts.values():
+        opt.zero_grad(set_to_none=True)
+    total_loss.backward()
+    for name, opt in parts.opts.items():
+        if actor_on or name == "critic":
+            opt.step()
+    parts.target_updater.step()
+    return out
+
+
+def update(run: Run, parts: SACParts, state: TrainState, n: int) -> None:
+    """The gradient updates owed for ``n`` new frames (``optim.utd_ratio`` per frame).
+
+    With ``optim.policy_ema`` > 0 the actor's Polyak average follows once per batch, its rate
+    compounded over the batch's updates.
+    """
+    o, c = run.cfg["optim"], state.counters
+    c["owed_updates"] += float(o["utd_ratio"]) * n
+    k = int(c["owed_updates"])
+    c["owed_updates"] -= k
+    if not k:
+        return
+    actor_on = c["frames"] >= int(o["actor_start_frames"])
+    for _ in range(k):
+        out = sgd_step(parts, actor_on)
+        c["updates"] += 1
+    rate = float(o["policy_ema"])
+    if rate > 0 and actor_on:
+        keep = (1.0 - rate) ** k
+        for name, v in utils.actor_tensors(parts.actor).items():
+            state.ema[name] = (keep * state.ema[name] + (1.0 - keep) * v).astype(np.float32)
+    state.last = {
+        "loss_qvalue": float(out["loss_qvalue"].detach()),
+        "loss_actor": float(out["loss_actor"].detach()),
+    }
+
+
+def train_loop(run: Run, parts: SACParts, state: TrainState, collector, bar) -> None:
+    """Collects batches and trains on them until the budget is spent."""
+    budget, c = run.budget, state.counters
+    init_frames = int(run.cfg["collector"]["init_random_frames"])
+    state.clock = (time.perf_counter(), time.process_time())
+    for batch in collector:
+        if not budget.left(c):
+            break
+        finished = record_batch(run, parts, state, batch)
+        if c["frames"] >= init_frames:
+            update(run, parts, state, batch.numel())
+        tick(state)
+        for episode in finished:
+            log_episode(run, parts, state, episode, bar)
+            periodic_steps(run, parts, state)
+            if not budget.left(c):
+                break
+        if budget.frames and not budget.episodes:
+            bar.update(batch.numel(), note=f"{c['episodes']} episodes{state.eval_note}")
+        elif c["episodes"] % 10 == 0 and finished:
+            write_logs(run, state)
+
+
+def summarize(run: Run, parts: SACParts, state: TrainState) -> dict:
+    """Writes and returns ``summary.json``: budget used, times, best and last evaluation."""
+    c = state.counters
+    summary = {
+        "run_dir": str(run.folder),
+        "command": run.command,
+        "seed": int(run.seed),
+        "episodes": c["episodes"],
+        "frames": c["frames"],
+        "updates": c["updates"],
+        "wall_s": round(c["wall_s"], 1),
+        "cpu_s": round(c["cpu_s"], 1),
+        "envs": parts.n_envs,
+        "env_kind": run.cfg["collector"]["env_kind"] if parts.n_envs > 1 else "single",
+        "best_episode": c["best_episode"],
+        "best_score": c["best_score"],
+        "threads": torch.get_num_threads(),
+        "last_eval": [r for r in state.eval_rows if int(r["episode"]) == c["episodes"]],
+    }
+    write_json(run.folder / "summary.json", summary)
+    return summary
+
+
+# ---- the recipe ----
 def train(
     cfg: dict,
     run_dir: str | os.PathLike,
@@ -280,312 +664,55 @@ def train(
     progress: bool = True,
     threads: int | None = None,
 ) -> dict:
-    """Train (or resume) a SAC policy; returns the summary (also written to summary.json)."""
+    """Trains (or resumes) a SAC policy in ``run_dir``.
+
+    Args:
+        cfg: the training config (:func:`baselines.sac.utils.load_config`).
+        run_dir: the run folder; a checkpoint there is resumed.
+        episodes: the episode budget (with ``frames`` None too: the config's).
+        frames: the frame budget.
+        seed: the training seed (torch's generator and the training envs).
+        command: the command line recorded in the run folder and checkpoints.
+        progress: whether to show a progress bar and the resume message.
+        threads: torch CPU threads (None: torch's default).
+
+    Returns:
+        The summary (also written to ``summary.json``).
+
+    Raises:
+        utils.ConfigError: no budget.
+        RunFolderError: the folder holds a run with another config or seed.
+    """
     from suite.progress import Progress
 
-    run = Path(run_dir)
-    run.mkdir(parents=True, exist_ok=True)
-    if episodes is None and frames is None:
-        episodes = int(cfg["collector"]["episodes"]) or None
-        frames = int(cfg["collector"]["frames"]) or None
-    if not episodes and not frames:
-        raise utils.ConfigError("no budget: set collector.episodes or collector.frames")
-    identity = {"config": cfg, "seed": int(seed)}
-    cfg_path = run / "config.json"
-    if cfg_path.exists():
-        old = json.loads(cfg_path.read_text())
-        if {"config": old.get("config"), "seed": old.get("seed")} != identity:
-            raise RunFolderError(
-                f"{run}: this run folder was started with another config or "
-                "seed; give another -o or the same arguments"
-            )
-    write_json(cfg_path, {**identity, "command": command})
+    folder = Path(run_dir)
+    folder.mkdir(parents=True, exist_ok=True)
+    budget = make_budget(cfg, episodes, frames)
+    claim_run_folder(folder, cfg, seed, command)
     if threads:
         torch.set_num_threads(int(threads))
     torch.manual_seed(int(seed))
-
-    n_envs = int(cfg["collector"]["envs"])
-    env = utils.make_parallel_environment(cfg, seed=int(seed))
-    probe = env if n_envs == 1 else utils.make_environment(cfg)
-    norm = utils.feature_norm_of(probe)
-    amap = utils.action_map(cfg, float(probe.action_spec.space.high.max()))
-    actor = utils.make_actor(cfg)
-    critic = utils.make_critic(cfg)
-    loss, target_updater = utils.make_loss(cfg, actor, critic)
-    opts = utils.make_optimizers(cfg, loss)
-    buffer = utils.make_replay_buffer(cfg)
-    policy = utils.make_policy(actor, amap)
-    ema_rate = float(cfg["optim"]["policy_ema"])
-    ema = utils.actor_tensors(actor)  # what is evaluated and shipped (= the actor if rate 0)
-
-    counters = {
-        "episodes": 0,
-        "frames": 0,
-        "updates": 0,
-        "wall_s": 0.0,
-        "cpu_s": 0.0,
-        "owed_updates": 0.0,
-        "best_score": None,
-        "best_episode": None,
-    }
-    rows = _read_csv(run / "metrics.csv")
-    eval_rows = _read_csv(run / "eval.csv")
-    ck_root = run / "checkpoints"
-    latest = ck_root / "LATEST"
-    if latest.is_file():
-        man = ckpt.read_manifest(ck_root / latest.read_text().strip())
-        st = man["training_state"]
-        _restore_state(
-            ckpt.read_tensors(man, ckpt.STATE_FILE),
-            st,
-            loss,
-            opts,
-            buffer,
-            env if n_envs == 1 else None,
-        )
-        state = ckpt.read_tensors(man, ckpt.STATE_FILE)
-        ema = {k[4:]: v for k, v in state.items() if k.startswith("ema.")} or utils.actor_tensors(
-            actor
-        )
-        counters.update(st["counters"])
-        rows = [r for r in rows if int(r["episode"]) <= counters["episodes"]]
-        eval_rows = [r for r in eval_rows if int(r["episode"]) <= counters["episodes"]]
-        if n_envs > 1:  # the workers' generators live in their processes: reseed them
-            env.set_seed(int(seed) + int(counters["frames"]))
-        if progress:
-            print(
-                f"resuming {run} from episode {counters['episodes']}, frame "
-                f"{counters['frames']}"
-                + (
-                    f" (the {n_envs} environments reseeded with seed + frames)"
-                    if n_envs > 1
-                    else ""
-                )
-            )
-    else:
-        rows, eval_rows = [], []
-
-    tb = None
-    if importlib.util.find_spec("tensorboard") is not None:
-        from torch.utils.tensorboard import SummaryWriter
-
-        tb = SummaryWriter(str(run / "tb"))
-    evaluator = PeriodicEval(cfg)
-    scale = float(cfg["env"]["reward_scale"])
-    utd = float(cfg["optim"]["utd_ratio"])
-    init_frames = int(cfg["collector"]["init_random_frames"])
-    actor_start = int(cfg["optim"]["actor_start_frames"])
-    every_eval = int(cfg["eval"]["every_episodes"])
-    every_ck = int(cfg["checkpoint"]["every_episodes"])
-
-    def training_meta() -> dict:
-        return {
-            "command": command,
-            "seed": int(seed),
-            "config": cfg,
-            "task": cfg["env"]["task"],
-            "task_kwargs": {k: list(v) for k, v in utils.task_kwargs(cfg).items()},
-            "episodes": counters["episodes"],
-            "frames": counters["frames"],
-            "updates": counters["updates"],
-            "wall_s": round(counters["wall_s"], 1),
-            "cpu_s": round(counters["cpu_s"], 1),
-        }
-
-    def deployed() -> dict[str, np.ndarray]:
-        return ema if ema_rate > 0 else utils.actor_tensors(actor)
-
-    def save_policy(folder: Path) -> None:
-        ckpt.write_checkpoint(
-            folder,
-            policy_manifest(cfg, norm, amap, training_meta()),
-            {ckpt.POLICY_FILE: deployed()},
-        )
-
-    def save_checkpoint() -> None:
-        tensors, meta = _state_tensors(loss, opts, buffer, env if n_envs == 1 else None)
-        tensors.update({f"ema.{k}": v for k, v in ema.items()})
-        man = policy_manifest(cfg, norm, amap, training_meta())
-        man["training_state"] = {**meta, "counters": dict(counters)}
-        name = f"ep{counters['episodes']:06d}"
-        ckpt.write_checkpoint(
-            ck_root / name, man, {ckpt.POLICY_FILE: deployed(), ckpt.STATE_FILE: tensors}
-        )
-        ckpt.write_latest(ck_root, name, keep=int(cfg["checkpoint"]["keep"]))
-        write_logs()
-
-    def write_logs() -> None:
-        atomic_write_text(run / "metrics.csv", _csv_text(rows, EPISODE_FIELDS))
-        atomic_write_text(run / "eval.csv", _csv_text(eval_rows, EVAL_FIELDS))
-
-    def run_eval() -> None:
-        man = policy_manifest(cfg, norm, amap, training_meta())
-        man["_folder"] = "<training>"
-        result = evaluator(NumpyPolicy(man, deployed()))
-        for t, r in result.items():
-            eval_rows.append(
-                {
-                    "episode": counters["episodes"],
-                    "frames": counters["frames"],
-                    "wall_s": round(counters["wall_s"], 1),
-                    "task": t,
-                    **r,
-                }
-            )
-            if tb is not None:
-                tb.add_scalar(
-                    f"eval/{t}/radial_error_mean_m", r["radial_error_mean_m"], counters["frames"]
-                )
-        score = evaluator.score(result)
-        if counters["best_score"] is None or score < counters["best_score"]:
-            counters["best_score"] = score
-            counters["best_episode"] = counters["episodes"]
-            save_policy(run / "best")
-        return result
-
-    def budget_left() -> bool:
-        return not (
-            (episodes and counters["episodes"] >= episodes)
-            or (frames and counters["frames"] >= frames)
-        )
-
-    total = episodes or frames
-    bar = Progress(total, "sac", enabled=progress)
-    bar.done = min(counters["episodes"] if episodes else counters["frames"], total)
-    if counters["episodes"] == 0 and not eval_rows:
-        run_eval()  # the untrained policy (with a prior: the prior itself) is the first "best"
-    collector = utils.make_collector(cfg, env, policy)
-    ep_return, ep_steps = [0.0] * n_envs, [0] * n_envs
-    last = {"loss_qvalue": math.nan, "loss_actor": math.nan}
-    t_wall, t_cpu = time.perf_counter(), time.process_time()
-    eval_note = ""
+    parts = make_sac_parts(cfg, int(seed))
+    state = resume_or_start(folder, int(seed), parts, progress)
+    tb = utils.make_logger(folder)
+    run = Run(cfg, folder, int(seed), command, budget, tb, PeriodicEval(cfg))
+    bar = Progress(budget.total, "sac", enabled=progress)
+    bar.done = min(budget.done(state.counters), budget.total)
+    if state.counters["episodes"] == 0 and not state.eval_rows:
+        evaluate(run, parts, state)  # the untrained policy (with a prior: the prior) is best
+    collector = utils.make_collector(cfg, parts.env, parts.policy)
     try:
-        for batch in collector:
-            if not budget_left():
-                break
-            n = batch.numel()
-            counters["frames"] += n
-            buffer.extend(batch.select(*utils.BUFFER_KEYS).reshape(-1))
-            per_env = batch.reshape(n_envs, -1)  # (envs, time): each row is one env's stream
-
-            def column(key, per_env=per_env):
-                return per_env["next", key].reshape(n_envs, -1).tolist()
-
-            rewards, dones, errs = column("reward"), column("done"), column("radial_error_m")
-            landed, w_max = column("landed"), column("episode_w_max_per_s")
-            finished = []
-            for e in range(n_envs):
-                for i in range(len(rewards[e])):
-                    ep_return[e] += rewards[e][i] / scale
-                    ep_steps[e] += 1
-                    if dones[e][i]:
-                        finished.append(
-                            (ep_return[e], errs[e][i], landed[e][i], w_max[e][i], ep_steps[e])
-                        )
-                        ep_return[e], ep_steps[e] = 0.0, 0
-            if counters["frames"] >= init_frames:
-                counters["owed_updates"] += utd * n
-                k = int(counters["owed_updates"])
-                counters["owed_updates"] -= k
-                for _ in range(k):
-                    sample = buffer.sample()
-                    out = loss(sample)
-                    actor_on = counters["frames"] >= actor_start
-                    total_loss = out["loss_qvalue"] + (
-                        out["loss_actor"] + out["loss_alpha"] if actor_on else 0.0
-                    )
-                    for opt in opts.values():
-                        opt.zero_grad(set_to_none=True)
-                    total_loss.backward()
-                    for name, opt in opts.items():
-                        if actor_on or name == "critic":
-                            opt.step()
-                    target_updater.step()
-                    counters["updates"] += 1
-                if k and ema_rate > 0 and actor_on:
-                    # Polyak average of the actor, once per batch with the rate compounded
-                    keep = (1.0 - ema_rate) ** k
-                    for name, v in utils.actor_tensors(actor).items():
-                        ema[name] = (keep * ema[name] + (1.0 - keep) * v).astype(np.float32)
-                if k:
-                    last = {
-                        "loss_qvalue": float(out["loss_qvalue"].detach()),
-                        "loss_actor": float(out["loss_actor"].detach()),
-                    }
-            now_w, now_c = time.perf_counter(), time.process_time()
-            counters["wall_s"] += now_w - t_wall
-            counters["cpu_s"] += now_c - t_cpu
-            t_wall, t_cpu = now_w, now_c
-            for ret, err, ok, w, steps in finished:
-                counters["episodes"] += 1
-                alpha = float(loss.log_alpha.detach().exp())
-                rows.append(
-                    {
-                        "episode": counters["episodes"],
-                        "frames": counters["frames"],
-                        "updates": counters["updates"],
-                        "wall_s": round(counters["wall_s"], 2),
-                        "return": round(ret, 3),
-                        "radial_error_m": round(err, 6),
-                        "landed": int(ok),
-                        "w_max_per_s": round(w, 4),
-                        "steps": steps,
-                        "alpha": round(alpha, 6),
-                        **{k: round(v, 6) for k, v in last.items()},
-                    }
-                )
-                if tb is not None:
-                    tb.add_scalar("train/return", ret, counters["frames"])
-                    tb.add_scalar("train/radial_error_m", err, counters["frames"])
-                recent = rows[-20:]
-                mean_err = 1000 * np.nanmean([float(r["radial_error_m"]) for r in recent])
-                land = np.mean([float(r["landed"]) for r in recent])
-                if episodes:
-                    bar.update(
-                        1,
-                        note=f"ret {ret:7.0f} err {1000 * err:6.1f} mm | last 20: "
-                        f"{mean_err:5.1f} mm, {100 * land:3.0f} % landed"
-                        f"{eval_note}",
-                    )
-                if counters["episodes"] % every_eval == 0:
-                    res = run_eval()
-                    eval_note = " | eval " + " ".join(
-                        f"{t}: {1000 * r['radial_error_mean_m']:.1f} mm" for t, r in res.items()
-                    )
-                if counters["episodes"] % every_ck == 0:
-                    save_checkpoint()
-                if not budget_left():
-                    break
-            if frames and not episodes:
-                bar.update(n, note=f"{counters['episodes']} episodes{eval_note}")
-            elif counters["episodes"] % 10 == 0 and finished:
-                write_logs()
+        train_loop(run, parts, state, collector, bar)
     finally:
         collector.shutdown()
-        if n_envs > 1 and not env.is_closed:
-            env.close()
+        if parts.n_envs > 1 and not parts.env.is_closed:
+            parts.env.close()
         bar.close()
-    if eval_rows == [] or int(eval_rows[-1]["episode"]) != counters["episodes"]:
-        run_eval()
-    save_checkpoint()
-    save_policy(run / "final")
-    summary = {
-        "run_dir": str(run),
-        "command": command,
-        "seed": int(seed),
-        "episodes": counters["episodes"],
-        "frames": counters["frames"],
-        "updates": counters["updates"],
-        "wall_s": round(counters["wall_s"], 1),
-        "cpu_s": round(counters["cpu_s"], 1),
-        "envs": n_envs,
-        "env_kind": cfg["collector"]["env_kind"] if n_envs > 1 else "single",
-        "best_episode": counters["best_episode"],
-        "best_score": counters["best_score"],
-        "threads": torch.get_num_threads(),
-        "last_eval": [r for r in eval_rows if int(r["episode"]) == counters["episodes"]],
-    }
-    write_json(run / "summary.json", summary)
+    if not state.eval_rows or int(state.eval_rows[-1]["episode"]) != state.counters["episodes"]:
+        evaluate(run, parts, state)
+    save_checkpoint(run, parts, state)
+    save_policy(run, parts, state, folder / "final")
+    summary = summarize(run, parts, state)
     if tb is not None:
         tb.close()
     return summary

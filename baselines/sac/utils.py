@@ -1,13 +1,16 @@
 """The SAC recipe's parts as small ``make_*`` functions (torchrl's sota-implementations style).
 
 ``make_environment`` the torchrl-wrapped task (:mod:`baselines.torchrl_env`) with the config's
-one training override (per-episode w_max); ``make_actor`` the TanhNormal
-``ProbabilisticActor`` writing u in [-1, 1]^3; ``make_action_map`` the module u -> position
-difference (with the near-target rescaling); ``make_critic`` one Q network (``SACLoss`` makes
-the twin); ``make_loss`` ``SACLoss`` with its value estimator and the ``SoftUpdate`` of the
-target critics; ``make_replay_buffer`` uniform replay on tensordict storage (prioritized replay
-needs torchrl's compiled extension, which does not load with torch 2.13); ``make_collector``
-torchrl's ``Collector``; ``make_optimizers`` Adam for actor, critics and temperature.
+one training override (per-episode w_max), ``make_parallel_environment`` ``collector.envs`` of
+them; ``make_norm_and_action_map`` the feature normalisation and action map of the task;
+``make_sac_agent`` the actor and one critic: ``make_actor`` the TanhNormal
+``ProbabilisticActor`` writing u in [-1, 1]^3, ``make_critic`` one Q network (``SACLoss`` makes
+the twin); ``make_action_map`` the module u -> position difference (with the near-target
+rescaling), ``make_policy`` actor then action map; ``make_loss_module`` ``SACLoss`` with its
+value estimator and the ``SoftUpdate`` of the target critics; ``make_replay_buffer`` uniform
+replay on tensordict storage (prioritized replay needs torchrl's compiled extension, which does
+not load with torch 2.13); ``make_collector`` torchrl's ``Collector``; ``make_sac_optimizer``
+Adam for actor, critics and temperature; ``make_logger`` the TensorBoard writer.
 
 Configuration: :func:`load_config` reads ``config.toml`` next to this file and merges a user
 file over it (unknown keys and wrong types are errors that name the key and the file).
@@ -89,71 +92,81 @@ def load_config(path: str | os.PathLike | None = None, overrides: dict | None = 
     return cfg
 
 
-def check_config(cfg: dict, path: str) -> None:
+def _need(cond: bool, path: str, key: str, msg: str) -> None:
+    """Raises :class:`ConfigError` ``PATH: KEY MSG`` unless ``cond``."""
+    if not cond:
+        raise ConfigError(f"{path}: {key} {msg}")
+
+
+def _check_tasks_and_network(cfg: dict, path: str) -> None:
+    """Checks the ``env``, ``eval`` and ``network`` tables."""
     import suite
 
     tasks = [t for _, t in suite.ALL_TASKS]
-
-    def need(cond, key, msg):
-        if not cond:
-            raise ConfigError(f"{path}: {key} {msg}")
-
-    need(cfg["env"]["task"] in tasks, "env.task", f"must be one of {', '.join(tasks)}")
+    _need(cfg["env"]["task"] in tasks, path, "env.task", f"must be one of {', '.join(tasks)}")
     for t in cfg["eval"]["tasks"]:
-        need(t in tasks, "eval.tasks", f"has unknown task {t!r}")
+        _need(t in tasks, path, "eval.tasks", f"has unknown task {t!r}")
     rng = cfg["env"]["w_max_range_per_s"]
-    need(len(rng) in (0, 2), "env.w_max_range_per_s", "must be [] or [lo, hi]")
-    need(cfg["env"]["reward_scale"] > 0, "env.reward_scale", "must be positive")
-    need(
-        all(isinstance(h, int) and h > 0 for h in cfg["network"]["hidden"]),
+    _need(len(rng) in (0, 2), path, "env.w_max_range_per_s", "must be [] or [lo, hi]")
+    _need(cfg["env"]["reward_scale"] > 0, path, "env.reward_scale", "must be positive")
+    net = cfg["network"]
+    _need(
+        all(isinstance(h, int) and h > 0 for h in net["hidden"]),
+        path,
         "network.hidden",
         "must be positive integers",
     )
-    need(
-        all(isinstance(h, int) and h > 0 for h in cfg["network"]["actor_hidden"]),
+    _need(
+        all(isinstance(h, int) and h > 0 for h in net["actor_hidden"]),
+        path,
         "network.actor_hidden",
         "must be positive integers ([]: a linear actor)",
     )
-    need(cfg["network"]["init_scale"] > 0, "network.init_scale", "must be positive")
-    need(
-        cfg["network"]["activation"] in ACTIVATIONS,
+    _need(net["init_scale"] > 0, path, "network.init_scale", "must be positive")
+    _need(
+        net["activation"] in ACTIVATIONS,
+        path,
         "network.activation",
         f"must be one of {', '.join(ACTIVATIONS)}",
     )
+
+
+def _check_collector_and_optim(cfg: dict, path: str) -> None:
+    """Checks the ``collector``, ``optim``, ``replay`` and ``checkpoint`` tables."""
+    col, o = cfg["collector"], cfg["optim"]
     for key in ("frames_per_batch", "envs"):
-        need(
-            isinstance(cfg["collector"][key], int) and cfg["collector"][key] > 0,
-            f"collector.{key}",
-            "must be a positive integer",
-        )
-    need(
-        cfg["collector"]["env_kind"] in ("batched", "parallel"),
-        "collector.env_kind",
-        "must be 'batched' or 'parallel'",
-    )
-    need(
-        cfg["collector"]["frames_per_batch"] % cfg["collector"]["envs"] == 0,
+        ok = isinstance(col[key], int) and col[key] > 0
+        _need(ok, path, f"collector.{key}", "must be a positive integer")
+    kinds = ("batched", "parallel")
+    _need(col["env_kind"] in kinds, path, "collector.env_kind", "must be 'batched' or 'parallel'")
+    _need(
+        col["frames_per_batch"] % col["envs"] == 0,
+        path,
         "collector.frames_per_batch",
         "must be a multiple of collector.envs",
     )
     for key in ("batch_size", "lr", "utd_ratio"):
-        need(cfg["optim"][key] > 0, f"optim.{key}", "must be positive")
-    need(0 < cfg["optim"]["gamma"] <= 1, "optim.gamma", "must be in (0, 1]")
-    need(0 <= cfg["optim"]["policy_ema"] < 1, "optim.policy_ema", "must be in [0, 1)")
-    need(cfg["optim"]["actor_lr"] >= 0, "optim.actor_lr", "must be >= 0 (0: optim.lr)")
-    need(
-        cfg["optim"]["loss_function"] in ("l2", "smooth_l1", "l1"),
-        "optim.loss_function",
-        "must be l2, smooth_l1 or l1",
-    )
-    need(0 < cfg["optim"]["tau"] <= 1, "optim.tau", "must be in (0, 1]")
-    need(
-        cfg["replay"]["size"] >= cfg["optim"]["batch_size"],
+        _need(o[key] > 0, path, f"optim.{key}", "must be positive")
+    _need(0 < o["gamma"] <= 1, path, "optim.gamma", "must be in (0, 1]")
+    _need(0 <= o["policy_ema"] < 1, path, "optim.policy_ema", "must be in [0, 1)")
+    _need(o["actor_lr"] >= 0, path, "optim.actor_lr", "must be >= 0 (0: optim.lr)")
+    losses = ("l2", "smooth_l1", "l1")
+    _need(o["loss_function"] in losses, path, "optim.loss_function", "must be l2, smooth_l1 or l1")
+    _need(0 < o["tau"] <= 1, path, "optim.tau", "must be in (0, 1]")
+    _need(
+        cfg["replay"]["size"] >= o["batch_size"],
+        path,
         "replay.size",
         "must be at least optim.batch_size",
     )
     for key in ("every_episodes", "keep"):
-        need(cfg["checkpoint"][key] > 0, f"checkpoint.{key}", "must be positive")
+        _need(cfg["checkpoint"][key] > 0, path, f"checkpoint.{key}", "must be positive")
+
+
+def check_config(cfg: dict, path: str) -> None:
+    """Raises :class:`ConfigError` naming ``path`` and the key of the first impossible value."""
+    _check_tasks_and_network(cfg, path)
+    _check_collector_and_optim(cfg, path)
     try:
         action_map(cfg, 1.0)
     except ValueError as e:
@@ -298,7 +311,48 @@ def make_critic(cfg: dict) -> ValueOperator:
     )
 
 
-def make_loss(cfg: dict, actor, critic) -> tuple[SACLoss, SoftUpdate]:
+def make_sac_agent(cfg: dict) -> tuple[ProbabilisticActor, ValueOperator]:
+    """The actor and one critic, initialised from torch's generator (actor first).
+
+    Args:
+        cfg: the training config (``network`` table).
+
+    Returns:
+        (actor, critic): the stochastic actor writing ``u`` and the Q network.
+    """
+    actor = make_actor(cfg)
+    critic = make_critic(cfg)
+    return actor, critic
+
+
+def make_norm_and_action_map(cfg: dict, env) -> tuple[FeatureNorm, ActionMap]:
+    """The feature normalisation and action map of the training task.
+
+    Args:
+        cfg: the training config.
+        env: the training env; with ``collector.envs`` > 1 a single env of the task is made
+            to read them from.
+
+    Returns:
+        (norm, amap): the observation features' normalisation and the u -> action map.
+    """
+    probe = env if int(cfg["collector"]["envs"]) == 1 else make_environment(cfg)
+    norm = feature_norm_of(probe)
+    amap = action_map(cfg, float(probe.action_spec.space.high.max()))
+    return norm, amap
+
+
+def make_loss_module(cfg: dict, actor, critic) -> tuple[SACLoss, SoftUpdate]:
+    """``SACLoss`` (twin Q, learned temperature) on the actor and critic, and its target update.
+
+    Args:
+        cfg: the training config (``optim`` table).
+        actor: the actor of :func:`make_actor`.
+        critic: the critic of :func:`make_critic` (copied twice by the loss).
+
+    Returns:
+        (loss, target_updater): the loss module and the ``SoftUpdate`` of its target critics.
+    """
     o = cfg["optim"]
     target_entropy = o["target_entropy"]
     if target_entropy != "auto":
@@ -320,6 +374,7 @@ def make_loss(cfg: dict, actor, critic) -> tuple[SACLoss, SoftUpdate]:
 
 
 def make_replay_buffer(cfg: dict) -> TensorDictReplayBuffer:
+    """Uniform replay of ``replay.size`` transitions, sampled ``optim.batch_size`` at a time."""
     return TensorDictReplayBuffer(
         storage=LazyTensorStorage(int(cfg["replay"]["size"])),
         sampler=RandomSampler(),
@@ -338,7 +393,12 @@ def make_collector(cfg: dict, env, policy) -> Collector:
     )
 
 
-def make_optimizers(cfg: dict, loss: SACLoss) -> dict[str, torch.optim.Optimizer]:
+def make_sac_optimizer(cfg: dict, loss: SACLoss) -> dict[str, torch.optim.Optimizer]:
+    """Adam for the actor (``optim.actor_lr``), the critics and the temperature (``optim.lr``).
+
+    Returns:
+        Name (``actor``, ``critic``, ``alpha``) -> optimiser, in that order.
+    """
     lr = float(cfg["optim"]["lr"])
     actor_lr = float(cfg["optim"]["actor_lr"]) or lr
     return {
@@ -350,8 +410,20 @@ def make_optimizers(cfg: dict, loss: SACLoss) -> dict[str, torch.optim.Optimizer
     }
 
 
+def make_logger(run_dir: Path):
+    """A TensorBoard ``SummaryWriter`` on ``RUN_DIR/tb``, or None without tensorboard."""
+    import importlib.util
+
+    if importlib.util.find_spec("tensorboard") is None:
+        return None
+    from torch.utils.tensorboard import SummaryWriter
+
+    return SummaryWriter(str(Path(run_dir) / "tb"))
+
+
 # ---- weights <-> numpy ----
 def actor_linears(actor: ProbabilisticActor) -> list[nn.Linear]:
+    """The actor network's linear layers, input first."""
     mlp = actor.module[0].module[0]
     return [m for m in mlp.modules() if isinstance(m, nn.Linear)]
 
@@ -366,6 +438,7 @@ def actor_tensors(actor: ProbabilisticActor) -> dict[str, np.ndarray]:
 
 
 def load_actor_tensors(actor: ProbabilisticActor, tensors: dict[str, np.ndarray]) -> None:
+    """Copies policy-file tensors (:func:`actor_tensors` names) into the actor's layers."""
     with torch.no_grad():
         for i, lin in enumerate(actor_linears(actor)):
             lin.weight.copy_(torch.from_numpy(tensors[f"layer{i}.weight"]))
@@ -373,6 +446,7 @@ def load_actor_tensors(actor: ProbabilisticActor, tensors: dict[str, np.ndarray]
 
 
 def feature_norm_of(env) -> FeatureNorm:
+    """The feature normalisation of a torchrl-wrapped task."""
     from baselines.torchrl_env import feature_norm
 
     return feature_norm(env)
