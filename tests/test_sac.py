@@ -1,5 +1,6 @@
-"""SAC: a tiny training run, checkpoints (round trip, resume, corruption), the numpy and torch
-inference paths, and the agent ``sac`` in ``crazyland eval``. No test trains for real."""
+"""SAC: a tiny training run, checkpoints (round trip, resume, training state, corruption), the
+budget, the numpy and torch inference paths, and the agent ``sac`` in ``crazyland eval``. No
+test trains for real."""
 
 from __future__ import annotations
 
@@ -243,6 +244,57 @@ def test_resume_continues_from_the_last_checkpoint(tiny_run, tmp_path, capsys):
         "--quiet",
     )
     assert code == 2 and "another config or seed" in err
+
+
+def test_training_state_round_trips(tiny_run):
+    """Fails if restoring a checkpoint's training state (loss module, optimisers, replay buffer,
+    torch and env generators) into parts built with another seed and saving it again changes a
+    tensor or the metadata: a resume would not continue from the state that was saved."""
+    import torch
+
+    from baselines.sac import sac
+
+    _, run = tiny_run
+    man = ckpt.read_manifest(run)
+    meta = man["training_state"]
+    saved = ckpt.read_tensors(man, ckpt.STATE_FILE)
+    cfg = json.loads((run / "config.json").read_text())["config"]
+    torch_state = torch.get_rng_state()
+    try:
+        parts = sac.make_sac_parts(cfg, seed=99)
+        ckpt.restore_training_state(
+            saved, meta, parts.loss, parts.opts, parts.buffer, parts.env_random()
+        )
+        again, meta_again = ckpt.training_state_tensors(
+            parts.loss, parts.opts, parts.buffer, parts.env_random()
+        )
+    finally:
+        torch.set_rng_state(torch_state)
+    state = {k: v for k, v in saved.items() if not k.startswith("ema.")}
+    assert sorted(again) == sorted(state)
+    assert any(k.startswith("buffer.") for k in state) and "rng.env.keys" in state
+    for k, v in state.items():
+        np.testing.assert_array_equal(again[k], v, err_msg=k)
+    as_json = json.loads(json.dumps({k: meta[k] for k in meta_again}))
+    assert json.loads(json.dumps(meta_again)) == as_json
+
+
+def test_budget_stops_at_the_first_limit():
+    """Fails if the budget does not fall back to the config's, does not stop at the episode or
+    frame limit, or accepts no budget at all."""
+    from baselines.sac import sac, utils
+
+    cfg = utils.load_config()
+    assert sac.make_budget(cfg, None, None) == sac.Budget(cfg["collector"]["episodes"], None)
+    frames = sac.make_budget(cfg, None, 300)
+    assert frames.left({"episodes": 10**6, "frames": 299})
+    assert not frames.left({"episodes": 0, "frames": 300})
+    episodes = sac.make_budget(cfg, 3, None)
+    assert episodes.left({"episodes": 2, "frames": 10**6})
+    assert not episodes.left({"episodes": 3, "frames": 0})
+    none = utils.load_config(overrides={"collector": {"episodes": 0, "frames": 0}})
+    with pytest.raises(utils.ConfigError, match="no budget"):
+        sac.make_budget(none, None, None)
 
 
 def _broken_copy(run, tmp_path, how):
