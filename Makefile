@@ -10,7 +10,7 @@ export MUJOCO_GL ?= egl
 
 .PHONY: install bench test test-slow lint perf clean
 
-$(STAMP): pyproject.toml setup.py suite/csrc/quadrotor.c
+$(STAMP): pyproject.toml setup.py $(wildcard suite/csrc/*)
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	# torch first, pinned: this machine kind keeps the 2.13.0 CPU wheel on disk, and any

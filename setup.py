@@ -1,4 +1,6 @@
-"""Builds the crazyland.quadrotor MuJoCo engine plugin as the extension suite._quadrotor.
+"""Builds the extension suite._quadrotor: the crazyland.quadrotor MuJoCo engine plugin
+(suite/csrc/quadrotor.c), the firmware's DSLPID controller (firmware.c) and the CPython
+module around them (module.c), sharing suite/csrc/quadrotor.h.
 
 Everything else about the package is declared in pyproject.toml. The plugin is compiled
 against the C headers and libmujoco shipped in the `mujoco` wheel (a build requirement);
@@ -27,7 +29,12 @@ setup(
     ext_modules=[
         Extension(
             "suite._quadrotor",
-            sources=["suite/csrc/quadrotor.c"],
+            sources=[
+                "suite/csrc/quadrotor.c",
+                "suite/csrc/firmware.c",
+                "suite/csrc/module.c",
+            ],
+            depends=["suite/csrc/quadrotor.h"],
             include_dirs=[os.path.join(mj, "include")],
             library_dirs=[mj],
             libraries=[":" + libs[-1]],

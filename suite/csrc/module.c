@@ -1,0 +1,233 @@
+// The CPython extension module suite._quadrotor: importing it registers the
+// crazyland.quadrotor MuJoCo engine plugin (quadrotor.c) and exports the plugin_state and
+// DSLPID constants layouts (quadrotor.h). Its functions check their float64 buffers and call
+// the firmware (firmware.c), take the batched rigid-body snapshot, and run the per-step guards
+// of suite.physics.Physics.step.
+
+#define PY_SSIZE_T_CLEAN
+#include <Python.h>
+
+#include <math.h>
+#include <stdint.h>
+#include <string.h>
+
+#include <mujoco/mujoco.h>
+
+#include "quadrotor.h"
+
+// ---- DSLPID inner loop (control rate), batched: argument checking ------------------
+
+// Acquire a writable (or read-only) C-contiguous float64 buffer of exactly `n` doubles.
+static int get_f64(PyObject* obj, Py_buffer* view, Py_ssize_t n, int writable, const char* name) {
+  int flags = PyBUF_C_CONTIGUOUS | PyBUF_FORMAT | (writable ? PyBUF_WRITABLE : 0);
+  if (PyObject_GetBuffer(obj, view, flags) < 0) {
+    PyErr_Format(PyExc_TypeError, "dslpid_step: '%s' must be a C-contiguous%s float64 array",
+                 name, writable ? " writable" : "");
+    return -1;
+  }
+  if (!view->format || strcmp(view->format, "d") || view->len != n * (Py_ssize_t)sizeof(double)) {
+    PyErr_Format(PyExc_ValueError, "dslpid_step: '%s' must hold %zd float64 values", name, n);
+    PyBuffer_Release(view);
+    return -1;
+  }
+  return 0;
+}
+
+static PyObject* py_dslpid_step(PyObject* self, PyObject* args) {
+  (void)self;
+  PyObject* o[11];
+  Py_ssize_t n;
+  if (!PyArg_ParseTuple(args, "nOOOOOOOOOOO", &n, &o[0], &o[1], &o[2], &o[3], &o[4], &o[5],
+                        &o[6], &o[7], &o[8], &o[9], &o[10]))
+    return NULL;
+  static const char* names[11] = {"constants", "pos", "quat", "vel", "target", "yaw",
+                                  "integral_pos", "integral_att", "last_rpy", "has_last", "out"};
+  const Py_ssize_t sizes[11] = {DC_SIZE, 3 * n, 4 * n, 3 * n, 3 * n, n, 3 * n, 3 * n, 3 * n, n,
+                                4 * n};
+  const int writable[11] = {0, 0, 0, 0, 0, 0, 1, 1, 1, 1, 1};
+  Py_buffer v[11];
+  int got = 0;
+  for (; got < 11; got++) {
+    if (get_f64(o[got], &v[got], sizes[got], writable[got], names[got]) < 0) break;
+  }
+  if (got == 11) {
+    const double* c = (const double*)v[0].buf;
+    firmware_dslpid_step(n, c, (const double*)v[1].buf, (const double*)v[2].buf,
+                         (const double*)v[3].buf, (const double*)v[4].buf,
+                         (const double*)v[5].buf, (double*)v[6].buf, (double*)v[7].buf,
+                         (double*)v[8].buf, (double*)v[9].buf, (double*)v[10].buf);
+  }
+  for (int k = 0; k < got; k++) PyBuffer_Release(&v[k]);
+  if (got != 11) return NULL;
+  Py_RETURN_NONE;
+}
+
+// ---- rigid-body snapshot, batched -------------------------------------------------
+//
+// For n free bodies: centre-of-mass position and velocity (world), rotation matrix (body to
+// world, row-major), roll/pitch/yaw (R = Rz Ry Rx) and tilt (angle between body z and world
+// z) from qpos (n x 7, position of the body origin and quaternion wxyz) and qvel (n x 6, world
+// linear velocity of the origin, body angular velocity). One implementation for the single
+// environment and for batches, so that both see the same numbers bit for bit.
+
+static void kinematics_one(const double* q, const double* v, const double* com,
+                           double* pos, double* vel, double* R, double* eul, double* tilt) {
+  double nq = sqrt(q[3] * q[3] + q[4] * q[4] + q[5] * q[5] + q[6] * q[6]);
+  double qn[4] = {1, 0, 0, 0};
+  if (nq > 0) { qn[0] = q[3] / nq; qn[1] = q[4] / nq; qn[2] = q[5] / nq; qn[3] = q[6] / nq; }
+  quat2mat(qn, R);
+  double arm[3] = {R[0] * com[0] + R[1] * com[1] + R[2] * com[2],
+                   R[3] * com[0] + R[4] * com[1] + R[5] * com[2],
+                   R[6] * com[0] + R[7] * com[1] + R[8] * com[2]};
+  double w[3] = {R[0] * v[3] + R[1] * v[4] + R[2] * v[5],
+                 R[3] * v[3] + R[4] * v[4] + R[5] * v[5],
+                 R[6] * v[3] + R[7] * v[4] + R[8] * v[5]};
+  pos[0] = q[0] + arm[0]; pos[1] = q[1] + arm[1]; pos[2] = q[2] + arm[2];
+  vel[0] = v[0] + (w[1] * arm[2] - w[2] * arm[1]);
+  vel[1] = v[1] + (w[2] * arm[0] - w[0] * arm[2]);
+  vel[2] = v[2] + (w[0] * arm[1] - w[1] * arm[0]);
+  eul[0] = atan2(R[7], R[8]);
+  eul[1] = asin(clampd(-R[6], -1, 1));
+  eul[2] = atan2(R[3], R[0]);
+  *tilt = acos(clampd(R[8], -1, 1));
+}
+
+static PyObject* py_kinematics(PyObject* self, PyObject* args) {
+  (void)self;
+  PyObject* o[8];
+  Py_ssize_t n;
+  if (!PyArg_ParseTuple(args, "nOOOOOOOO", &n, &o[0], &o[1], &o[2], &o[3], &o[4], &o[5], &o[6],
+                        &o[7]))
+    return NULL;
+  static const char* names[8] = {"qpos", "qvel", "com_body", "pos", "vel", "rot", "euler",
+                                 "tilt"};
+  const Py_ssize_t sizes[8] = {7 * n, 6 * n, 3, 3 * n, 3 * n, 9 * n, 3 * n, n};
+  const int writable[8] = {0, 0, 0, 1, 1, 1, 1, 1};
+  Py_buffer b[8];
+  int got = 0;
+  for (; got < 8; got++) {
+    if (get_f64(o[got], &b[got], sizes[got], writable[got], names[got]) < 0) break;
+  }
+  if (got == 8) {
+    const double* com = (const double*)b[2].buf;
+    for (Py_ssize_t i = 0; i < n; i++) {
+      kinematics_one((const double*)b[0].buf + 7 * i, (const double*)b[1].buf + 6 * i, com,
+                     (double*)b[3].buf + 3 * i, (double*)b[4].buf + 3 * i,
+                     (double*)b[5].buf + 9 * i, (double*)b[6].buf + 3 * i,
+                     (double*)b[7].buf + i);
+    }
+  }
+  for (int k = 0; k < got; k++) PyBuffer_Release(&b[k]);
+  if (got != 8) return NULL;
+  Py_RETURN_NONE;
+}
+
+// ---- per-step guards of suite.physics.Physics.step (one world) -------------------
+// The single-environment step's bookkeeping around mj_step, in C. The model and data come as
+// the addresses of the mjModel / mjData that `MjModel._address` / `MjData._address` give
+// (suite.physics only).
+
+static int bad_warning_count(const mjData* d) {
+  return d->warning[mjWARN_BADQPOS].number + d->warning[mjWARN_BADQVEL].number +
+         d->warning[mjWARN_BADQACC].number;
+}
+
+static PyObject* py_bad_warnings(PyObject* self, PyObject* args) {
+  (void)self;
+  unsigned long long da;
+  if (!PyArg_ParseTuple(args, "K", &da)) return NULL;
+  return PyLong_FromLong(bad_warning_count((const mjData*)(uintptr_t)da));
+}
+
+// 0: fine; 1: MuJoCo flagged a bad position, velocity or acceleration since `before`;
+// 2: qpos, qvel or act is not finite.
+static PyObject* py_state_check(PyObject* self, PyObject* args) {
+  (void)self;
+  unsigned long long ma, da;
+  int before;
+  if (!PyArg_ParseTuple(args, "KKi", &ma, &da, &before)) return NULL;
+  const mjModel* m = (const mjModel*)(uintptr_t)ma;
+  const mjData* d = (const mjData*)(uintptr_t)da;
+  if (bad_warning_count(d) != before) return PyLong_FromLong(1);
+  double sum = 0.0;
+  for (int i = 0; i < m->nq; i++) sum += d->qpos[i] * d->qpos[i];
+  for (int i = 0; i < m->nv; i++) sum += d->qvel[i] * d->qvel[i];
+  for (int i = 0; i < m->na; i++) sum += d->act[i] * d->act[i];
+  return PyLong_FromLong(isfinite(sum) ? 0 : 2);
+}
+
+// Collision detection off for the next nstep substeps when no drone geom can reach the floor
+// in that time (exact: there would be no contact to find), on otherwise:
+// CoM height - floor - collision radius - |v| T - a_max T^2 / 2 > 1 cm (and |v| < 50 m/s).
+static PyObject* py_contacts_for(PyObject* self, PyObject* args) {
+  (void)self;
+  unsigned long long ma, da;
+  int nstep;
+  double floor_z, radius, amax;
+  if (!PyArg_ParseTuple(args, "KKiddd", &ma, &da, &nstep, &floor_z, &radius, &amax))
+    return NULL;
+  mjModel* m = (mjModel*)(uintptr_t)ma;
+  const mjData* d = (const mjData*)(uintptr_t)da;
+  const double T = nstep * m->opt.timestep;
+  const double* v = d->qvel;
+  const double speed = sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+  const double clearance = d->qpos[2] - floor_z - radius - speed * T - 0.5 * amax * T * T;
+  if (clearance > 0.01 && speed < 50.0) {
+    m->opt.disableflags |= mjDSBL_CONTACT;
+  } else {
+    m->opt.disableflags &= ~mjDSBL_CONTACT;
+  }
+  Py_RETURN_NONE;
+}
+
+static PyMethodDef module_methods[] = {
+    {"dslpid_step", py_dslpid_step, METH_VARARGS,
+     "dslpid_step(n, constants, pos, quat, vel, target, yaw, integral_pos, integral_att, "
+     "last_rpy, has_last, out): one DSLPID control step for n controllers (float64 arrays; "
+     "the integrators, last_rpy and has_last are updated in place, out receives rad/s)."},
+    {"kinematics", py_kinematics, METH_VARARGS,
+     "kinematics(n, qpos, qvel, com_body, pos, vel, rot, euler, tilt): rigid-body snapshot of "
+     "n free bodies (float64 arrays; outputs written in place)."},
+    {"bad_warnings", py_bad_warnings, METH_VARARGS,
+     "bad_warnings(data_address): MuJoCo's bad qpos + qvel + qacc warning count."},
+    {"state_check", py_state_check, METH_VARARGS,
+     "state_check(model_address, data_address, before): 0 fine, 1 a new bad-state warning, "
+     "2 a non-finite qpos, qvel or act."},
+    {"contacts_for", py_contacts_for, METH_VARARGS,
+     "contacts_for(model_address, data_address, nstep, floor_z, radius, max_accel): collision "
+     "detection off for the next nstep substeps when the drone cannot reach the floor."},
+    {NULL, NULL, 0, NULL},
+};
+
+// ---- Python module: importing it registers the plugin --------------------------
+
+static struct PyModuleDef module_def = {
+    PyModuleDef_HEAD_INIT, "_quadrotor",
+    "Registers the crazyland.quadrotor MuJoCo engine plugin (C) on import and "
+    "exports its plugin_state layout.",
+    -1, module_methods,
+};
+
+PyMODINIT_FUNC PyInit__quadrotor(void) {
+  PyObject* mod = PyModule_Create(&module_def);
+  if (!mod) return NULL;
+  int slot = quadrotor_register_plugin();
+  if (slot < 0) {
+    Py_DECREF(mod);
+    PyErr_SetString(PyExc_RuntimeError, "could not register the crazyland.quadrotor plugin");
+    return NULL;
+  }
+  PyModule_AddStringConstant(mod, "PLUGIN_NAME", "crazyland.quadrotor");
+  PyModule_AddIntConstant(mod, "SLOT", slot);
+  PyModule_AddIntConstant(mod, "QS_DRAG", QS_DRAG);
+  PyModule_AddIntConstant(mod, "QS_WIND", QS_WIND);
+  PyModule_AddIntConstant(mod, "QS_GROUND", QS_GROUND);
+  PyModule_AddIntConstant(mod, "QS_POWER", QS_POWER);
+  PyModule_AddIntConstant(mod, "QS_ENERGY", QS_ENERGY);
+  PyModule_AddIntConstant(mod, "QS_STEADY", QS_STEADY);
+  PyModule_AddIntConstant(mod, "QS_NVORTEX", QS_NVORTEX);
+  PyModule_AddIntConstant(mod, "QS_VORTEX", QS_VORTEX);
+  PyModule_AddIntConstant(mod, "QS_VORTEX_SIZE", QS_VORTEX_SIZE);
+  PyModule_AddIntConstant(mod, "DSLPID_CONSTANTS", DC_SIZE);
+  return mod;
+}
