@@ -2,9 +2,10 @@
 
 A parameter set is a TOML file (``assets/crazyflie/params/<name>.toml``) with the units in
 every field name and the source beside every number. :func:`load` reads one by name or path,
-checks every field (unknown fields, wrong types and out-of-range values are errors that name
-the field and the file) and returns a frozen :class:`ParameterSet` in SI units (rotor speeds
-in rad/s). :mod:`suite.model` writes it into the MuJoCo model; nothing copies its numbers.
+checks every field (unknown fields, wrong types and values outside a field's physical
+plausibility bounds are errors that name the field, the file and the bound) and returns a
+frozen :class:`ParameterSet` in SI units (rotor speeds in rad/s). :mod:`suite.model` writes it
+into the MuJoCo model; nothing copies its numbers.
 """
 
 from __future__ import annotations
@@ -101,11 +102,9 @@ def _integer(v: Any) -> int:
     return v
 
 
-_ANY = _number()
-_POS = _number(0.0, lo_open=True)
-_NONNEG = _number(0.0)
-
-# section -> field -> (check, required)
+# section -> field -> (check, required). Every number has physical plausibility bounds, generous
+# enough for any Crazyflie-class airframe (grams to a few kilograms, props of centimetres): a
+# value outside them is a typo or a unit error, and the message states the bound.
 _SCHEMA: dict[str, dict[str, tuple[Callable[[Any], Any], bool]]] = {
     "meta": {
         "name": (_string, True),
@@ -114,38 +113,47 @@ _SCHEMA: dict[str, dict[str, tuple[Callable[[Any], Any], bool]]] = {
         "fitted_from": (_string, False),
     },
     "effects": {name: (_boolean, name in REQUIRED_EFFECTS) for name in KNOWN_EFFECTS},
-    "environment": {"gravity_m_s2": (_POS, True), "floor_height_m": (_ANY, True)},
+    "environment": {
+        "gravity_m_s2": (_number(0.1, 100.0), True),
+        "floor_height_m": (_number(-100.0, 100.0), True),
+    },
     "body": {
-        "mass_kg": (_POS, True),
-        "inertia_kg_m2": (_vector(3, _POS), True),
+        "mass_kg": (_number(1e-3, 10.0), True),
+        "inertia_kg_m2": (_vector(3, _number(1e-8, 1.0)), True),
         "com_offset_m": (_vector(3, _number(-0.05, 0.05)), True),
-        "arm_m": (_POS, True),
+        "arm_m": (_number(5e-3, 1.0), True),
     },
     "rotor": {
         "positions_m": (_matrix(4, 3, _number(-0.5, 0.5)), True),
         "yaw_torque_sign": (_vector(4, _sign), True),
-        "kf_n_per_rpm2": (_POS, True),
-        "km_nm_per_rpm2": (_POS, True),
+        "kf_n_per_rpm2": (_number(1e-14, 1e-6), True),
+        "km_nm_per_rpm2": (_number(1e-16, 1e-7), True),
         "thrust_scale": (_vector(4, _number(0.0, 2.0, lo_open=True)), True),
-        "thrust_to_weight": (_number(1.0, lo_open=True), True),
-        "prop_radius_m": (_POS, True),
+        "thrust_to_weight": (_number(1.0, 20.0, lo_open=True), True),
+        "prop_radius_m": (_number(1e-3, 0.5), True),
         "motor_tau_s": (_number(0.0, 1.0), True),
     },
-    "drag": {"k_xy_n_s_per_m_rad": (_NONNEG, True), "k_z_n_s_per_m_rad": (_NONNEG, True)},
+    "drag": {
+        "k_xy_n_s_per_m_rad": (_number(0.0, 1e-3), True),
+        "k_z_n_s_per_m_rad": (_number(0.0, 1e-3), True),
+    },
     "ground_effect": {
-        "coeff": (_NONNEG, True),
-        "h_clip_m": (_POS, False),
+        "coeff": (_number(0.0, 100.0), True),
+        "h_clip_m": (_number(0.0, 1.0, lo_open=True), False),
         "max_tilt_rad": (_number(0.0, math.pi, lo_open=True), True),
     },
     "wind": {"steady_m_s": (_vector(3, _number(-20.0, 20.0)), True)},
-    "mujoco_fluid": {"density_kg_m3": (_NONNEG, True), "viscosity_pa_s": (_NONNEG, True)},
+    "mujoco_fluid": {
+        "density_kg_m3": (_number(0.0, 10.0), True),
+        "viscosity_pa_s": (_number(0.0, 1e-3), True),
+    },
     # How a logged motor command (PWM, 0-65535) and the battery voltage map to rotor speed and
     # thrust (suite.sysid.motor_map): rpm = rpm_const + rpm_per_pwm * pwm, thrust multiplied by
     # 1 + thrust_per_volt * (vbat - vbat_ref_v). Optional; read by `crazyland sysid` to
     # interpret PWM logs. The simulator commands rotor speeds and does not use it.
     "motor_map": {
-        "rpm_const": (_ANY, True),
-        "rpm_per_pwm": (_POS, True),
+        "rpm_const": (_number(-1e5, 1e5), True),
+        "rpm_per_pwm": (_number(0.0, 10.0, lo_open=True), True),
         "thrust_per_volt": (_number(-2.0, 2.0), False),
         "vbat_ref_v": (_number(1.0, 10.0), False),
     },
@@ -254,9 +262,24 @@ def resolve_path(name_or_path: str | Path) -> Path:
     return candidate
 
 
+#: sets already read, by (path as given, resolved path, mtime, size, inode)
+_LOADED: dict[tuple, ParameterSet] = {}
+
+
 def load(name_or_path: str | Path = NOMINAL) -> ParameterSet:
-    """Read, validate and convert a parameter set (by name in the params folder, or by path)."""
+    """Read, validate and convert a parameter set (by name in the params folder, or by path).
+
+    A file is read and checked once per process: loading it again while it is unchanged on
+    disk (same modification time, size and inode) returns the same frozen object.
+    """
     path = resolve_path(name_or_path)
+    try:
+        st = path.stat()
+        key = (str(path), str(path.resolve()), st.st_mtime_ns, st.st_size, st.st_ino)
+    except OSError:
+        key = None
+    if key in _LOADED:
+        return _LOADED[key]
     try:
         text = path.read_text()
         raw = tomllib.loads(text)
@@ -264,13 +287,18 @@ def load(name_or_path: str | Path = NOMINAL) -> ParameterSet:
         raise ParameterError(f"{path}: no such parameter file") from None
     except tomllib.TOMLDecodeError as e:
         raise ParameterError(f"{path}: not valid TOML: {e}") from None
+    except RecursionError:
+        raise ParameterError(f"{path}: not valid TOML: nested too deeply") from None
     except (OSError, UnicodeDecodeError) as e:
         raise ParameterError(f"{path}: cannot read: {e}") from None
     try:
         shown = str(path.resolve().relative_to(PARAMS_DIR.parent.parent.parent))
     except ValueError:
         shown = str(path)
-    return from_dict(raw, source=shown, sha256=hashlib.sha256(text.encode()).hexdigest())
+    p = from_dict(raw, source=shown, sha256=hashlib.sha256(text.encode()).hexdigest())
+    if key is not None:
+        _LOADED[key] = p
+    return p
 
 
 def from_dict(raw: dict[str, Any], source: str = "<dict>", sha256: str = "") -> ParameterSet:
@@ -343,6 +371,13 @@ def from_dict(raw: dict[str, Any], source: str = "<dict>", sha256: str = "") -> 
         h_clip = max(h_clip, 1e-4)
 
     body = values["body"]
+    ixx, iyy, izz = body["inertia_kg_m2"]
+    if ixx + iyy < izz or iyy + izz < ixx or izz + ixx < iyy:
+        # principal moments of any rigid body obey the triangle inequality
+        raise ParameterError(
+            f"{source}: field 'body.inertia_kg_m2': principal moments must satisfy "
+            f"Ixx + Iyy >= Izz (and each permutation), got {list(body['inertia_kg_m2'])}"
+        )
     return ParameterSet(
         name=values["meta"]["name"],
         description=values["meta"]["description"],

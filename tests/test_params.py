@@ -100,3 +100,82 @@ def test_file_name_must_match_meta_name(tmp_path):
     p = _write(tmp_path, NOMINAL_FILE.read_text(), name="copy.toml")
     with pytest.raises(ParameterError, match="meta.name"):
         params_lib.load(p)
+
+
+def _numeric_fields(raw: dict):
+    """(section, key) of every numeric field (number or list of numbers) of a parsed set."""
+    for section, table in raw.items():
+        if section in ("meta", "fitted") or not isinstance(table, dict):
+            continue
+        for key, v in table.items():
+            if isinstance(v, bool) or key == "yaw_torque_sign":
+                continue
+            if isinstance(v, int | float | list):
+                yield section, key
+
+
+def _with(raw: dict, section: str, key: str, value) -> dict:
+    doc = {s: dict(t) if isinstance(t, dict) else t for s, t in raw.items()}
+    old = doc[section][key]
+    if isinstance(old, list):
+        value = [[value] * len(r) for r in old] if isinstance(old[0], list) else [value] * len(old)
+    doc[section][key] = value
+    return doc
+
+
+@pytest.mark.parametrize("name", params_lib.available())
+def test_shipped_sets_are_within_the_plausibility_bounds(name):
+    """Fails if a shipped parameter set is refused by the plausibility bounds."""
+    assert params_lib.load(name).name == name
+
+
+@pytest.mark.parametrize("value", [1e300, -1e300])
+def test_every_numeric_field_has_plausibility_bounds(value):
+    """Fails if any numeric field of a parameter set accepts an absurd value (1e300 kg of mass
+    is accepted and the episodes diverge), or if the error does not name the field and state
+    the bound."""
+    import tomllib
+
+    raw = tomllib.loads(params_lib.PARAMS_DIR.joinpath("nanobench-fitted.toml").read_text())
+    fields = list(_numeric_fields(raw))
+    assert ("body", "mass_kg") in fields and ("motor_map", "rpm_per_pwm") in fields
+    for section, key in fields:
+        with pytest.raises(ParameterError) as e:
+            params_lib.from_dict(_with(raw, section, key, value), source="x")
+        msg = str(e.value)
+        assert f"{section}.{key}" in msg and ("must be <=" in msg or "must be >" in msg), msg
+
+
+def test_mass_and_inertia_bounds_name_the_bound(tmp_path):
+    """Fails if a mass of 1e300 kg or an inertia too small for MuJoCo is accepted, if the
+    message lacks the field or the bound, or if inertia that breaks the triangle inequality
+    (which MuJoCo refuses later, as an internal error) passes."""
+    p = _write(tmp_path, _variant("mass_kg = 0.027", "mass_kg = 1e300"))
+    with pytest.raises(ParameterError, match=r"body\.mass_kg': must be <= 10\.0"):
+        params_lib.load(p)
+    nominal = "inertia_kg_m2 = [1.4e-5, 1.4e-5, 2.17e-5]"
+    for i, (inertia, match) in enumerate(
+        [
+            ("[1e-20, 1e-20, 1e-20]", r"body\.inertia_kg_m2': must be >= 1e-08"),
+            ("[1.4e-5, 1.4e-5, 5e-5]", r"body\.inertia_kg_m2': .*Ixx \+ Iyy >= Izz"),
+        ]
+    ):
+        (tmp_path / str(i)).mkdir()
+        p = _write(tmp_path / str(i), _variant(nominal, f"inertia_kg_m2 = {inertia}"))
+        with pytest.raises(ParameterError, match=match):
+            params_lib.load(p)
+
+
+def test_a_set_is_parsed_once_until_its_file_changes(tmp_path, monkeypatch):
+    """Fails if loading an unchanged set parses it again (a command loaded it three times),
+    or if a changed file is not read again."""
+    monkeypatch.setattr(params_lib, "_LOADED", {})
+    calls = []
+    real = params_lib.from_dict
+    monkeypatch.setattr(params_lib, "from_dict", lambda *a, **k: calls.append(1) or real(*a, **k))
+    path = _write(tmp_path, NOMINAL_FILE.read_text(), name="cf2x_pybullet.toml")
+    first = params_lib.load(path)
+    assert params_lib.load(path) is first and params_lib.load(str(path)) is first
+    assert len(calls) == 1
+    path.write_text(NOMINAL_FILE.read_text().replace("mass_kg = 0.027", "mass_kg = 0.0300"))
+    assert params_lib.load(path).mass_kg == 0.03 and len(calls) == 2
