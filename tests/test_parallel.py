@@ -99,3 +99,35 @@ def test_ray_backend_with_batched_worlds_gives_the_same_result():
     finally:
         ray.shutdown()
     assert remote == local
+
+
+def _free_loopback_port() -> int:
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def test_unreachable_ray_address_fails_within_the_timeout():
+    """Fails if a Ray address with nothing listening (a loopback port, 2 s timeout) is not a
+    BackendError naming the address, raised by the ray backend before ray.init (which retries
+    such an address for over a minute)."""
+    import ray
+
+    address = f"127.0.0.1:{_free_loopback_port()}"
+    with pytest.raises(parallel.BackendError, match=f"{address}: cannot connect"):
+        parallel.check_ray_address(address, timeout_s=2.0)
+    assert not ray.is_initialized()
+    chunks = parallel.split("dslpid", "land_calm", [0], 1)
+    with pytest.raises(parallel.BackendError, match=address):
+        parallel.run_chunks(chunks, backend="ray", address=address)
+    assert not ray.is_initialized()
+
+
+@pytest.mark.parametrize("address", ["head", "head:", "head:port", ":6379", "1.2.3.4:70000"])
+def test_malformed_ray_address_is_refused(address):
+    """Fails if an address without a usable HOST:PORT reaches ray.init (nothing is contacted:
+    the address is refused before any connection)."""
+    with pytest.raises(parallel.BackendError, match="expected HOST:PORT"):
+        parallel.check_ray_address(address, timeout_s=0.1)

@@ -31,6 +31,14 @@ from typing import Any
 
 BACKENDS = ("local", "ray", "vector")
 
+#: seconds to wait for a Ray cluster's address to answer before giving up
+RAY_CONNECT_TIMEOUT_S = 5.0
+
+
+class BackendError(RuntimeError):
+    """A backend that cannot run here: Ray is not installed, or the cluster does not answer."""
+
+
 #: worlds and threads of the vector backend unless given
 VECTOR_WORLDS = 64
 VECTOR_THREADS = 0  # 0: one per CPU
@@ -228,13 +236,47 @@ def _worker_init() -> None:
     os.environ.setdefault("MKL_NUM_THREADS", "1")
 
 
+def check_ray_address(address: str, timeout_s: float = RAY_CONNECT_TIMEOUT_S) -> None:
+    """Checks that a Ray cluster address (``HOST:PORT`` or ``ray://HOST:PORT``; ``auto`` and
+    ``local`` are left to Ray) accepts a TCP connection within ``timeout_s`` seconds, since
+    ``ray.init`` retries an address with nothing there for over a minute. Raises
+    :class:`BackendError` naming the address."""
+    if address in ("auto", "local"):
+        return
+    hostport = address.removeprefix("ray://")
+    host, sep, port_text = hostport.rpartition(":")
+    host = host.removeprefix("[").removesuffix("]")  # [IPv6]:PORT
+    if not sep or not host or not port_text.isdigit() or not 0 < int(port_text) < 65536:
+        raise BackendError(
+            f"Ray address {address!r}: expected HOST:PORT (the head node's GCS port, 6379 by "
+            "default), ray://HOST:PORT or auto"
+        )
+    import socket
+
+    try:
+        with socket.create_connection((host, int(port_text)), timeout=timeout_s):
+            pass
+    except TimeoutError:
+        raise BackendError(
+            f"Ray address {address}: no answer within {timeout_s:g} s (is the cluster up? "
+            "`ray start --head` prints its address)"
+        ) from None
+    except OSError as e:
+        raise BackendError(
+            f"Ray address {address}: cannot connect ({e.strerror or e}; is the cluster up? "
+            "`ray start --head` prints its address)"
+        ) from None
+
+
 def _run_ray(chunks, address, done, worlds: int = 1, threads: int = 0) -> None:
     try:
         import ray
     except ImportError:
-        raise RuntimeError("the ray backend needs Ray: pip install 'crazyland[cluster]'") from None
+        raise BackendError("the ray backend needs Ray: pip install 'crazyland[cluster]'") from None
     started = False
     if not ray.is_initialized():
+        if address:
+            check_ray_address(address)
         kwargs = {"address": address} if address else {}
         # no runtime_env: Ray already sets OMP_NUM_THREADS to a task's num_cpus (1), and a
         # runtime_env costs a second worker start-up (measured: init 3.3 s instead of 2.1 s)
