@@ -15,6 +15,36 @@ from pathlib import Path
 from typing import Any
 
 
+class OutputPathError(ValueError):
+    """An output path that cannot be written; the message says why."""
+
+
+def check_writable(path: str | os.PathLike, folder: bool = False) -> Path:
+    """Checks, before any work, that ``path`` can be written: as a file (``folder=False``, what
+    :func:`atomic_write_bytes` writes) or as a folder to write files into. Nothing is left
+    behind: missing parent folders are not made, a probe file in the nearest existing folder
+    is made and removed. Returns the path; raises :class:`OutputPathError` saying why not."""
+    path = Path(path)
+    if path.exists() or path.is_symlink():
+        if folder and not path.is_dir():
+            raise OutputPathError(f"{path} exists and is not a folder")
+        if not folder and path.is_dir():
+            raise OutputPathError(f"{path} is a folder, not a file")
+    base = path if folder else path.parent
+    base = Path(os.path.abspath(base))
+    while not base.exists() and base != base.parent:
+        base = base.parent
+    if not base.is_dir():
+        raise OutputPathError(f"{base} is not a folder")
+    try:
+        fd, probe = tempfile.mkstemp(prefix=".crazyland-probe.", suffix=".tmp", dir=base)
+    except OSError as e:
+        raise OutputPathError(f"cannot write in {base} ({e.strerror or e})") from None
+    os.close(fd)
+    os.unlink(probe)
+    return path
+
+
 def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> Path:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)

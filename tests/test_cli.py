@@ -158,3 +158,289 @@ def test_perf_quick_reports_every_figure(tmp_path):
     ):
         assert r[k] > 0
     assert r["batch_worlds"] >= 1 and r["batch_threads"] >= 1
+
+
+# ---- early, clean errors ----------------------------------------------------------------------
+
+
+def _free_port() -> int:
+    """A loopback TCP port with nothing listening (bound, read and closed again)."""
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def _no_work(monkeypatch, target: str) -> None:
+    """Makes ``target`` (module:attribute, the command's long work) fail the test if called."""
+    import importlib
+
+    mod, attr = target.split(":")
+    obj = importlib.import_module(mod)
+    *path, last = attr.split(".")
+    for p in path:
+        obj = getattr(obj, p)
+
+    def started(*a, **k):
+        raise AssertionError(f"{target} ran: the error was not found before the work")
+
+    monkeypatch.setattr(obj, last, started)
+
+
+def _one_line_exit_2(capsys, argv, *needles) -> str:
+    """Runs ``crazyland ARGV`` in this process; returns stderr after checking that it is one
+    ``crazyland: error:`` line naming every needle, with exit code 2."""
+    try:
+        code = main(argv)
+    except SystemExit as e:  # argparse
+        code = e.code
+    err = capsys.readouterr().err
+    assert code == 2, err
+    lines = [ln for ln in err.splitlines() if ln.strip()]
+    assert len(lines) == 1 and lines[0].startswith("crazyland: error:"), err
+    for n in needles:
+        assert n in lines[0], (n, err)
+    return err
+
+
+EVAL = ["eval", "--agent", "dslpid", "--task", "land_calm", "--quiet"]
+
+
+@pytest.mark.parametrize(
+    "argv,needles",
+    [
+        ([*EVAL, "--episodes", "1000000000"], ["--episodes", "at most 1000000"]),
+        ([*EVAL, "--seed", "4294967296"], ["--seed", "at most 4294967295"]),
+        ([*EVAL, "--episodes", "2", "--seed", "4294967295"], ["4294967296", "2^32 - 1"]),
+        ([*EVAL, "--airframe", str(2**40)], ["--airframe", "at most 4294967295"]),
+        (
+            ["fly", "--agent", "dslpid", "--task", "land_calm", "--log", "d", "--episodes", "9"]
+            + ["--seed", "4294967290"],
+            ["4294967298", "--seed at most 4294967287"],
+        ),
+        (["calibrate", "--airframe", "1", "--flights", "1000000000", "-o", "m.json"], ["10000"]),
+        (["perf", "--batch-worlds", "100000000"], ["--batch-worlds", "at most 65536"]),
+        ([*EVAL, "--workers", "100000000"], ["--workers", "at most 4096"]),
+    ],
+)
+def test_counts_and_seed_ranges_are_checked_up_front(capsys, monkeypatch, argv, needles):
+    """Fails if a count or a seed range past its limit (--episodes 1000000000 built the whole
+    seed list, 5 GB; seeds past 2^32 failed after the run with exit 1) starts the work or is
+    not refused on one line with exit 2 naming the limit."""
+    for target in (
+        "leaderboard.runner.evaluate:evaluate_named",
+        "suite.flightlog.simulated:fly",
+        "baselines.error_model.protocol:calibration_flights",
+        "leaderboard.perf:run",
+    ):
+        _no_work(monkeypatch, target)
+    _one_line_exit_2(capsys, argv, *needles)
+
+
+WORK = {
+    "eval": "leaderboard.runner.evaluate:evaluate_named",
+    "model": "suite.model:resolved_xml",
+    "fly": "suite.flightlog.simulated:fly",
+    "replay": "leaderboard.replay:record_episode",
+    "calibrate": "baselines.error_model.protocol:calibration_flights",
+    "perf": "leaderboard.perf:run",
+    "train": "baselines.sac.sac:train",
+    "intrinsic": "leaderboard.studies.intrinsic:Study.run",
+}
+
+
+@pytest.mark.parametrize(
+    "argv,out",
+    [
+        ([*EVAL, "--json", "{blocker}/r.json"], "{blocker}/r.json"),
+        (["model", "-o", "{blocker}/m.xml"], "{blocker}/m.xml"),
+        (["fly", "--agent", "dslpid", "--task", "land_calm", "--log", "{blocker}/a.csv"], None),
+        (
+            ["fly", "--agent", "dslpid", "--task", "land_calm", "--log", "{blocker}", "--episodes"],
+            2,
+        ),
+        (["replay", "--agent", "dslpid", "--task", "land_calm", "--seed", "0"], "{blocker}/r.rrd"),
+        (["calibrate", "--airframe", "1", "--quiet", "-o", "{blocker}/m.json"], None),
+        (["perf", "--quick", "--json", "{blocker}/p.json"], None),
+        (["perf", "--scaling", "--quick", "--plot", "{blocker}/p.svg"], None),
+        (["train", "sac", "--episodes", "1", "--quiet", "-o", "{blocker}/run"], None),
+        (["train", "sac", "--episodes", "1", "--quiet", "-o", "{blocker}"], None),
+        (["intrinsic", "--quick", "--quiet", "--json", "{blocker}/i.json"], None),
+        (["intrinsic", "--quick", "--quiet", "--json", "i.json", "--out", "{blocker}/d"], None),
+    ],
+)
+def test_an_unwritable_output_is_refused_before_the_work(tmp_path, capsys, monkeypatch, argv, out):
+    """Fails if an output that cannot be written (here: under a plain file, so it would be
+    'internal error: FileExistsError' after the whole run, exit 1) is not refused before the
+    work with exit 2 and its path, or if the file in the way is touched."""
+    blocker = tmp_path / "blocker"
+    blocker.write_text("keep\n")
+    argv = [a.replace("{blocker}", str(blocker)) for a in argv]
+    if argv[0] == "replay":
+        argv += ["-o", out.replace("{blocker}", str(blocker))]
+    elif argv[-1] == "--episodes":
+        argv.append(str(out))
+    monkeypatch.chdir(tmp_path)
+    _no_work(monkeypatch, WORK[argv[0]])
+    path = next(a for a in argv if str(blocker) in a)
+    _one_line_exit_2(capsys, argv, path, "cannot write")
+    assert blocker.read_text() == "keep\n"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["blocker"]
+
+
+def test_unreachable_ray_address_is_an_error_within_seconds(capsys, monkeypatch):
+    """Fails if --backend ray --address with nothing listening (a loopback port) is not a
+    one-line exit 2 naming the address before the work (ray.init retried it for over a
+    minute)."""
+    address = f"127.0.0.1:{_free_port()}"
+    _no_work(monkeypatch, WORK["eval"])
+    _one_line_exit_2(
+        capsys, [*EVAL, "--backend", "ray", "--address", address], address, "cannot connect"
+    )
+    _one_line_exit_2(capsys, [*EVAL, "--backend", "ray", "--address", "head"], "HOST:PORT")
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        [*EVAL, "--params", "{p}"],
+        ["model", "--params", "{p}"],
+        ["fly", "--agent", "dslpid", "--task", "land_calm", "--log", "a.csv", "--params", "{p}"],
+        ["perf", "--quick", "--params", "{p}"],
+    ],
+)
+@pytest.mark.parametrize(
+    "old,new,needle",
+    [
+        ("mass_kg = 0.027", "mass_kg = 1e300", "body.mass_kg': must be <= 10.0"),
+        (
+            "inertia_kg_m2 = [1.4e-5, 1.4e-5, 2.17e-5]",
+            "inertia_kg_m2 = [1e-20, 1e-20, 1e-20]",
+            "body.inertia_kg_m2': must be >= 1e-08",
+        ),
+    ],
+)
+def test_implausible_parameters_are_the_same_error_on_every_command(
+    tmp_path, capsys, monkeypatch, argv, old, new, needle
+):
+    """Fails if an implausible parameter set (a mass of 1e300 kg, accepted before; an inertia
+    MuJoCo refuses, 'internal error' exit 1 on model) is not refused with the field and the
+    bound, exit 2, by every command that takes --params."""
+    from suite.params import PARAMS_DIR
+
+    text = (PARAMS_DIR / "cf2x_pybullet.toml").read_text()
+    bad = tmp_path / "bad.toml"
+    bad.write_text(text.replace('name = "cf2x_pybullet"', 'name = "bad"').replace(old, new))
+    monkeypatch.chdir(tmp_path)
+    _no_work(monkeypatch, WORK[argv[0]])
+    _one_line_exit_2(capsys, [a.replace("{p}", str(bad)) for a in argv], needle, str(bad))
+
+
+def test_deeply_nested_json_is_an_input_error(tmp_path, capsys, monkeypatch):
+    """Fails if a JSON input nested deeper than Python's recursion limit is an 'internal
+    error: RecursionError' (exit 1) rather than one line with exit 2."""
+    deep = tmp_path / "deep.json"
+    deep.write_text("[" * 100_000 + "]" * 100_000)
+    _no_work(monkeypatch, WORK["eval"])
+    argv = ["eval", "--agent", "dslpid+corr", "--task", "land_calm", "--correction", str(deep)]
+    _one_line_exit_2(capsys, argv, "nested too deeply")
+
+
+def test_a_closed_pipe_exits_quietly():
+    """Fails if `crazyland list --json` into a pipe whose reader has gone prints a traceback or
+    an internal error (BrokenPipeError) instead of ending quietly with 141 (128 + SIGPIPE)."""
+    p = subprocess.Popen(
+        [sys.executable, "-m", "leaderboard.cli", "list", "--json"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+    )
+    p.stdout.close()  # the reader goes before the first write (start-up takes a second)
+    err = p.stderr.read().decode()
+    assert p.wait(timeout=120) == 141 and err == "", err
+
+
+def test_train_into_an_existing_file_is_refused(tmp_path, capsys, monkeypatch):
+    """Fails if `train -o FILE` is an 'internal error: FileExistsError' after the set-up, or if
+    the file is changed."""
+    f = tmp_path / "notes.txt"
+    f.write_text("keep\n")
+    _no_work(monkeypatch, WORK["train"])
+    _one_line_exit_2(capsys, ["train", "sac", "-o", str(f)], str(f), "not a folder")
+    assert f.read_text() == "keep\n"
+
+
+@pytest.mark.parametrize(
+    "argv,needle",
+    [
+        ([*EVAL, "--correction", "m.json"], "--correction applies to the +corr agents"),
+        ([*EVAL, "--checkpoint", "ckpt"], "--checkpoint applies to the learned agents"),
+        (
+            [*EVAL[:2], "dslpid+corr", *EVAL[3:], "--checkpoint", "ckpt"],
+            "--checkpoint applies to the learned agents",
+        ),
+        (
+            ["replay", "--agent", "dslpid", "--task", "land_calm", "--seed", "0", "-o", "r.rrd"]
+            + ["--correction", "m.json"],
+            "--correction applies",
+        ),
+        (["perf", "--quick", "--plot", "p.svg"], "--plot applies to --scaling"),
+    ],
+)
+def test_an_option_the_agent_ignores_is_refused(tmp_path, capsys, monkeypatch, argv, needle):
+    """Fails if an option the agent would silently drop (--correction on dslpid, --checkpoint
+    on a non-learned agent, --plot without --scaling) is accepted."""
+    monkeypatch.chdir(tmp_path)
+    for w in ("eval", "replay", "perf"):
+        _no_work(monkeypatch, WORK[w])
+    _one_line_exit_2(capsys, argv, needle)
+
+
+def test_options_an_agent_uses_are_accepted():
+    """Fails if the option check refuses what an agent does read."""
+    from leaderboard.cli.common import check_agent_options
+
+    check_agent_options("sac", checkpoint="ckpt")
+    check_agent_options("sac+corr", checkpoint="ckpt", correction="m.json")
+    check_agent_options("dslpid+corr", correction="m.json")
+
+
+def test_version(capsys):
+    """Fails if `crazyland --version` is not the installed package's version."""
+    from importlib.metadata import version
+
+    with pytest.raises(SystemExit) as e:
+        main(["--version"])
+    assert e.value.code == 0
+    assert capsys.readouterr().out.strip() == f"crazyland {version('crazyland')}"
+
+
+def test_calibrate_progress_names_the_seed_as_a_seed(tmp_path, capsys):
+    """Fails if the calibration progress bar shows a flight's seed as if it were a count
+    ('landed 1000000029')."""
+    out = tmp_path / "m.json"
+    assert (
+        main(
+            ["calibrate", "--airframe", "1", "--flights", "1", "--model", "body3"]
+            + [
+                "-o",
+                str(out),
+            ]
+        )
+        == 0
+    )
+    err = capsys.readouterr().err
+    assert "seed 1000000000" in err and "landed 1000000000" not in err, err
+
+
+def test_eval_parses_the_parameter_set_once(monkeypatch, capsys):
+    """Fails if one `crazyland eval --params` parses and checks the set more than once (it was
+    three times: the CLI's check, the worker's environment, the result's environment)."""
+    from suite import params as params_lib
+
+    monkeypatch.setattr(params_lib, "_LOADED", {})
+    calls = []
+    real = params_lib.from_dict
+    monkeypatch.setattr(params_lib, "from_dict", lambda *a, **k: calls.append(1) or real(*a, **k))
+    assert main([*EVAL, "--episodes", "1", "--params", "cf2x_pybullet"]) == 0
+    assert len(calls) == 1

@@ -16,6 +16,10 @@ from __future__ import annotations
 NAME = "calibrate"
 HELP = "fly M calibration flights of an airframe and fit its error model (writes MODEL.json)"
 
+#: upper limits of --flights and --basis: the design matrix (3 M x N doubles) stays under 1 GB
+MAX_FLIGHTS = 10_000
+MAX_BASIS = 4_000
+
 
 def _positive_float(text: str) -> float:
     import argparse
@@ -32,20 +36,20 @@ def _positive_float(text: str) -> float:
 
 def add_arguments(p) -> None:
     from baselines.error_model import protocol
-    from leaderboard.cli.common import nonneg_int, positive_int
+    from leaderboard.cli.common import int_in, seed_int
 
-    p.add_argument("--airframe", type=nonneg_int, required=True, help="airframe id (seed)")
+    p.add_argument("--airframe", type=seed_int, required=True, help="airframe id (seed)")
     p.add_argument(
         "--flights",
-        type=positive_int,
+        type=int_in(1, MAX_FLIGHTS, "the design matrix has 3 rows a flight"),
         default=protocol.DEFAULT_FLIGHTS,
-        help=f"calibration flights M (default {protocol.DEFAULT_FLIGHTS})",
+        help=f"calibration flights M (default {protocol.DEFAULT_FLIGHTS}, at most {MAX_FLIGHTS})",
     )
     p.add_argument(
         "--basis",
-        type=positive_int,
+        type=int_in(1, MAX_BASIS, "the design matrix has a column a point"),
         default=protocol.DEFAULT_N,
-        help=f"Fibonacci lattice points N (default {protocol.DEFAULT_N})",
+        help=f"Fibonacci lattice points N (default {protocol.DEFAULT_N}, at most {MAX_BASIS})",
     )
     p.add_argument(
         "--alpha",
@@ -70,8 +74,10 @@ def run(args) -> int:
     import numpy as np
 
     from baselines.error_model import Basis, protocol, required_flights, save
-    from leaderboard.cli.common import CLIError
+    from leaderboard.cli.common import CLIError, writable_file
     from suite.progress import Progress
+
+    writable_file(args.output, "-o")
 
     n = 3 if args.model == "body3" else args.basis
     basis = Basis(args.model, n, args.alpha)
@@ -84,7 +90,7 @@ def run(args) -> int:
     bar = Progress(args.flights, f"calibrating airframe {args.airframe}", enabled=not args.quiet)
 
     def progress(rec):
-        bar.update(note=f"landed {rec['seed']}")
+        bar.update(note=f"last landed: seed {rec['seed']}")
 
     flights, discarded = protocol.calibration_flights(
         args.airframe, args.flights, progress=progress

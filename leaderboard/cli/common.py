@@ -5,8 +5,10 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from pathlib import Path
 
 from suite import TaskArgumentError, UnknownTaskError
+from suite.io import OutputPathError, check_writable
 from suite.params import ParameterError
 
 
@@ -32,8 +34,16 @@ def _checkpoint_error():
     return CheckpointError
 
 
+def _backend_error():
+    from leaderboard.runner.backends import BackendError
+
+    return BackendError
+
+
 USER_ERRORS = (
     CLIError,
+    OutputPathError,
+    _backend_error(),
     ParameterError,
     UnknownTaskError,
     TaskArgumentError,
@@ -52,8 +62,22 @@ def error(message: str, code: int = 2) -> int:
     return code
 
 
-def int_at_least(lo: int):
-    """An argparse type: a whole number >= lo, with a message that says what was wrong."""
+#: The largest task or airframe seed: numpy's RandomState, which seeds every episode, takes
+#: seeds 0 .. 2^32 - 1.
+SEED_MAX = 2**32 - 1
+#: The most episodes one command runs: every record is held in memory until the run ends.
+MAX_EPISODES = 1_000_000
+#: A bound for counts that size work (steps, frames), far above any use.
+MAX_COUNT = 1_000_000_000
+#: The most worker processes, batched worlds and MuJoCo threads a command starts.
+MAX_WORKERS = 4096
+MAX_WORLDS = 65_536
+MAX_THREADS = 1024
+
+
+def int_in(lo: int, hi: int, why: str = ""):
+    """An argparse type: a whole number in [lo, hi], with a message that says what was wrong
+    and, for the upper limit, ``why`` it is there."""
 
     def parse(text: str) -> int:
         try:
@@ -62,13 +86,83 @@ def int_at_least(lo: int):
             raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
         if v < lo:
             raise argparse.ArgumentTypeError(f"must be at least {lo}, got {v}")
+        if v > hi:
+            raise argparse.ArgumentTypeError(
+                f"must be at most {hi}{f' ({why})' if why else ''}, got {v}"
+            )
         return v
 
     return parse
 
 
+def int_at_least(lo: int, hi: int = MAX_COUNT):
+    """An argparse type: a whole number >= lo (and at most ``hi``)."""
+    return int_in(lo, hi)
+
+
 positive_int = int_at_least(1)
 nonneg_int = int_at_least(0)
+#: a task or airframe seed
+seed_int = int_in(0, SEED_MAX, "2^32 - 1, the largest seed")
+#: a number of episodes
+episodes_int = int_in(1, MAX_EPISODES, "the records of a run are held in memory")
+
+
+def check_seed_range(first: int, count: int, seed_flag: str, count_flag: str) -> None:
+    """Refuses seeds ``first .. first + count - 1`` that run past :data:`SEED_MAX`."""
+    last = first + count - 1
+    if last > SEED_MAX:
+        raise CLIError(
+            f"{seed_flag} {first} {count_flag} {count}: the last seed, {last}, is past "
+            f"{SEED_MAX} (2^32 - 1, the largest seed); give {seed_flag} at most "
+            f"{SEED_MAX - count + 1}"
+        )
+
+
+def writable_file(path, flag: str) -> Path:
+    """Checks, before the work, that output file ``path`` (given as ``flag``) can be written;
+    a CLIError naming the flag and the path if not."""
+    try:
+        return check_writable(path)
+    except OutputPathError as e:
+        raise CLIError(f"{flag} {path}: cannot write the output: {e}") from None
+
+
+def writable_folder(path, flag: str) -> Path:
+    """Checks, before the work, that output folder ``path`` (given as ``flag``) can be made or
+    written into; a CLIError naming the flag and the path if not."""
+    try:
+        return check_writable(path, folder=True)
+    except OutputPathError as e:
+        raise CLIError(f"{flag} {path}: cannot write the output folder: {e}") from None
+
+
+def check_agent_options(agent: str, checkpoint=None, correction=None) -> None:
+    """Refuses ``--checkpoint`` / ``--correction`` for an agent that would ignore them: a
+    checkpoint is read by the learned agents (sac and its +corr twin), an error model by the
+    +corr agents only. An unknown agent name is left to :func:`baselines.make_agent`."""
+    import baselines
+    from baselines.correction import SUFFIX
+
+    if agent not in baselines.AGENTS:
+        return
+    base = agent.removesuffix(SUFFIX)
+    if correction is not None and not agent.endswith(SUFFIX):
+        twins = ", ".join(a for a in baselines.AGENTS if a.endswith(SUFFIX))
+        raise CLIError(
+            f"--correction applies to the +corr agents ({twins}); agent {agent!r} does not "
+            "use an error model"
+        )
+    if checkpoint is not None and base not in LEARNED_AGENTS:
+        learned = ", ".join(a for a in baselines.AGENTS if a.removesuffix(SUFFIX) in LEARNED_AGENTS)
+        raise CLIError(
+            f"--checkpoint applies to the learned agents ({learned}); agent {agent!r} has no "
+            "policy to load"
+        )
+
+
+#: agents (without the +corr suffix) whose factory loads ``AgentContext.checkpoint``
+LEARNED_AGENTS = ("sac",)
 
 
 def table(rows: list[list[str]], header: list[str]) -> str:
@@ -90,7 +184,7 @@ def add_backend_arguments(p, default_backend: str, what: str = "") -> None:
 
     p.add_argument(
         "--workers",
-        type=positive_int,
+        type=int_in(1, MAX_WORKERS),
         default=1,
         help=f"worker processes{what} (default 1: this process; with the vector "
         "backend they share out the (agent, task, airframe) groups)",
@@ -109,7 +203,7 @@ def add_backend_arguments(p, default_backend: str, what: str = "") -> None:
     )
     p.add_argument(
         "--worlds",
-        type=positive_int,
+        type=int_in(1, MAX_WORLDS, "each world holds its own MuJoCo data"),
         default=None,
         help=f"worlds stepped together: with --backend vector (default "
         f"{VECTOR_WORLDS}); with --backend ray, each Ray task then flies a "
@@ -117,7 +211,7 @@ def add_backend_arguments(p, default_backend: str, what: str = "") -> None:
     )
     p.add_argument(
         "--threads",
-        type=positive_int,
+        type=int_in(1, MAX_THREADS),
         default=None,
         help="with --backend vector: MuJoCo threads (default: one per CPU, or one "
         "per worker with --workers)",
@@ -133,6 +227,10 @@ def backend_options(args) -> dict:
         )
     if args.address is not None and args.backend != "ray":
         raise CLIError("--address applies to --backend ray")
+    if args.backend == "ray" and args.address is not None:
+        from leaderboard.runner.backends import check_ray_address
+
+        check_ray_address(args.address)  # seconds, not Ray's minute of retries
     return {
         "workers": args.workers,
         "backend": args.backend,

@@ -7,13 +7,27 @@ HELP = "evaluate an agent on a task over seeded episodes (summary table, optiona
 
 
 def add_arguments(p) -> None:
-    from leaderboard.cli.common import add_backend_arguments, nonneg_int, positive_int
+    from leaderboard.cli.common import (
+        MAX_EPISODES,
+        SEED_MAX,
+        add_backend_arguments,
+        episodes_int,
+        seed_int,
+    )
 
     p.add_argument("--agent", required=True, help="agent name (crazyland list)")
     p.add_argument("--task", required=True, help="task name (crazyland list)")
-    p.add_argument("--episodes", type=positive_int, default=50, help="episodes (default 50)")
     p.add_argument(
-        "--seed", type=nonneg_int, default=0, help="episode i uses task seed SEED + i (default 0)"
+        "--episodes",
+        type=episodes_int,
+        default=50,
+        help=f"episodes (default 50, at most {MAX_EPISODES})",
+    )
+    p.add_argument(
+        "--seed",
+        type=seed_int,
+        default=0,
+        help=f"episode i uses task seed SEED + i (default 0; seeds at most {SEED_MAX})",
     )
     p.add_argument("--json", metavar="OUT", help="write the results JSON here")
     p.add_argument(
@@ -24,7 +38,7 @@ def add_arguments(p) -> None:
     )
     p.add_argument(
         "--airframe",
-        type=nonneg_int,
+        type=seed_int,
         default=None,
         help="airframe seed of a drifting task (the *_drift tasks)",
     )
@@ -77,20 +91,26 @@ def summary_table(result: dict) -> str:
 def run(args) -> int:
     import baselines
     import suite
-    from leaderboard.cli.common import CLIError, backend_options
+    from leaderboard.cli.common import (
+        backend_options,
+        check_agent_options,
+        check_seed_range,
+        writable_file,
+    )
     from leaderboard.runner.evaluate import evaluate_named
     from suite.io import write_json
 
-    spread = backend_options(args)
-
-    if ("crazyflie", args.task) not in suite.ALL_TASKS:
-        raise suite.UnknownTaskError(
-            f"unknown task {args.task!r}; valid: {', '.join(t for _, t in suite.ALL_TASKS)}"
-        )
-    if args.agent not in baselines.AGENTS:
-        raise baselines.UnknownAgentError(
-            f"unknown agent {args.agent!r}; valid: {', '.join(baselines.AGENTS)}"
-        )
+    # every check before the first episode: flags, output, task, parameters, agent, cluster
+    check_seed_range(args.seed, args.episodes, "--seed", "--episodes")
+    if args.json:
+        writable_file(args.json, "--json")
+    check_agent_options(args.agent, checkpoint=args.checkpoint, correction=args.correction)
+    kwargs = {}
+    if args.airframe is not None:
+        kwargs["airframe"] = args.airframe
+    if args.params is not None:
+        kwargs["params"] = args.params
+    suite.load("crazyflie", args.task, task_kwargs=dict(kwargs))  # task, airframe, parameters
     ctx = baselines.AgentContext(
         task=args.task,
         airframe=args.airframe,
@@ -98,16 +118,8 @@ def run(args) -> int:
         correction=args.correction,
         seed=args.seed,
     )
-    kwargs = {}
-    if args.airframe is not None:
-        kwargs["airframe"] = args.airframe
-    if args.params is not None:
-        from suite import params
-
-        params.load(args.params)  # fail early, naming the file and field
-        kwargs["params"] = args.params
-    if args.address and args.backend != "ray":
-        raise CLIError("--address needs --backend ray")
+    baselines.make_agent(args.agent, ctx)  # the agent's name, checkpoint and error model
+    spread = backend_options(args)
     result = evaluate_named(
         args.agent,
         args.task,

@@ -9,11 +9,11 @@ HELP = (
 
 
 def add_arguments(p) -> None:
-    from leaderboard.cli.common import nonneg_int, positive_int
+    from leaderboard.cli.common import episodes_int, seed_int
 
     p.add_argument("--agent", required=True, help="agent name (crazyland list)")
     p.add_argument("--task", required=True, help="task name (crazyland list)")
-    p.add_argument("--seed", type=nonneg_int, default=0, help="episode seed (default 0)")
+    p.add_argument("--seed", type=seed_int, default=0, help="episode seed (default 0)")
     p.add_argument(
         "--log",
         required=True,
@@ -22,7 +22,7 @@ def add_arguments(p) -> None:
     )
     p.add_argument(
         "--episodes",
-        type=positive_int,
+        type=episodes_int,
         default=1,
         help="fly seeds SEED .. SEED+N-1, one log each (default 1)",
     )
@@ -44,32 +44,31 @@ def run(args) -> int:
 
     import baselines
     import suite
-    from leaderboard.cli.common import CLIError
+    from leaderboard.cli.common import CLIError, check_seed_range, writable_file, writable_folder
     from suite import flightlog
     from suite.flightlog import simulated
 
-    if ("crazyflie", args.task) not in suite.ALL_TASKS:
-        raise suite.UnknownTaskError(
-            f"unknown task {args.task!r}; valid: {', '.join(t for _, t in suite.ALL_TASKS)}"
-        )
-    baselines.make_agent(args.agent, baselines.AgentContext(task=args.task))  # fail early
-    if args.params is not None:
-        from suite import params
-
-        params.load(args.params)
+    check_seed_range(args.seed, args.episodes, "--seed", "--episodes")
     out = Path(args.log)
     if args.episodes == 1:
         if out.suffix.lower() not in (".parquet", ".csv"):
             raise CLIError(f"--log {out}: give a .parquet or .csv file name")
-        targets = [(args.seed, out)]
+        writable_file(out, "--log")
     else:
         if out.suffix:
             raise CLIError(f"--log {out}: with --episodes > 1, give a folder")
-        targets = [
-            (s, out / f"{args.agent}-{args.task}-seed{s}.{args.format}")
-            for s in range(args.seed, args.seed + args.episodes)
-        ]
-    for seed, path in targets:
+        writable_folder(out, "--log")
+    kwargs = {} if args.params is None else {"params": args.params}
+    suite.load("crazyflie", args.task, task_kwargs=kwargs)  # the task and parameters, early
+    baselines.make_agent(args.agent, baselines.AgentContext(task=args.task))  # the agent, early
+
+    def target(seed: int) -> Path:
+        if args.episodes == 1:
+            return out
+        return out / f"{args.agent}-{args.task}-seed{seed}.{args.format}"
+
+    for seed in range(args.seed, args.seed + args.episodes):
+        path = target(seed)
         ctx = baselines.AgentContext(task=args.task, seed=seed)
         agent = baselines.make_agent(args.agent, ctx)
         log = simulated.fly(agent, args.task, seed, agent_name=args.agent, params=args.params)

@@ -24,7 +24,7 @@ HELP = (
 
 
 def add_arguments(p) -> None:
-    from leaderboard.cli.common import positive_int
+    from leaderboard.cli.common import int_in, positive_int
 
     p.add_argument("--json", required=True, metavar="OUT", help="results JSON")
     p.add_argument(
@@ -35,7 +35,7 @@ def add_arguments(p) -> None:
     )
     p.add_argument(
         "--airframes",
-        type=positive_int,
+        type=int_in(1, 10_000, "each airframe is calibrated and flown on every drift task"),
         default=None,
         help="evaluation airframes 0..K-1 (default 10; --quick 2)",
     )
@@ -290,10 +290,14 @@ def write_outputs(result: dict, landings: list[dict], out_dir) -> list[str]:
 def run(args) -> int:
     from pathlib import Path
 
-    from leaderboard.cli.common import CLIError
+    from leaderboard.cli.common import CLIError, writable_file, writable_folder
     from leaderboard.studies import intrinsic as study
     from suite.io import write_json
     from suite.progress import Progress
+
+    writable_file(args.json, "--json")
+    if args.out:
+        writable_folder(args.out, "--out")
 
     real = args.real_data
     if real is None:

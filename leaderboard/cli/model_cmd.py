@@ -13,10 +13,14 @@ def add_arguments(p) -> None:
 
 
 def run(args) -> int:
+    from leaderboard.cli.common import writable_file
     from suite import model, params
     from suite.io import atomic_write_text
 
+    if args.out:
+        writable_file(args.out, "-o")
     p = params.load(args.params)
+    model.build_model(p, variant=args.variant)  # what MuJoCo refuses is a ParameterError
     xml = model.resolved_xml(p, variant=args.variant)
     if args.out:
         atomic_write_text(args.out, xml)

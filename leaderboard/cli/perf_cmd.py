@@ -10,7 +10,7 @@ HELP = (
 
 
 def add_arguments(p) -> None:
-    from leaderboard.cli.common import positive_int
+    from leaderboard.cli.common import MAX_THREADS, MAX_WORLDS, int_in, positive_int
 
     p.add_argument("--json", metavar="OUT", help="write the measurements as JSON")
     p.add_argument("--params", default="cf2x_pybullet", help="parameter set (default nominal)")
@@ -29,12 +29,15 @@ def add_arguments(p) -> None:
     p.add_argument("--quick", action="store_true", help="short runs (for a smoke test)")
     p.add_argument(
         "--batch-worlds",
-        type=positive_int,
+        type=int_in(1, MAX_WORLDS, "each world holds its own MuJoCo data"),
         default=1024,
         help="worlds of the batched-physics measurement (default 1024)",
     )
     p.add_argument(
-        "--threads", type=positive_int, default=2, help="threads of mujoco.batch (default 2)"
+        "--threads",
+        type=int_in(1, MAX_THREADS),
+        default=2,
+        help="threads of mujoco.batch (default 2)",
     )
     p.add_argument(
         "--scaling",
@@ -47,9 +50,17 @@ def add_arguments(p) -> None:
 
 def run(args) -> int:
     from leaderboard import perf
-    from leaderboard.cli.common import table
+    from leaderboard.cli.common import CLIError, table, writable_file
     from suite import params as params_lib
     from suite.io import atomic_write_text, write_json
+
+    if args.json:
+        writable_file(args.json, "--json")
+    if args.plot:
+        if not args.scaling:
+            raise CLIError("--plot applies to --scaling")
+        writable_file(args.plot, "--plot")
+    p = params_lib.load(args.params)  # fail early, naming the file and field
 
     if args.scaling:
         worlds = (1, 4, 16) if args.quick else (1, 4, 16, 64, 256, 1024, 4096)
@@ -58,7 +69,7 @@ def run(args) -> int:
             workers=(1, 2),
             nthread=args.threads,
             worker_episodes=8 if args.quick else 400,
-            p=params_lib.load(args.params),
+            p=p,
         )
         rows = [
             [

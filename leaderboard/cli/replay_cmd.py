@@ -15,14 +15,14 @@ HELP = "record one episode as a rerun replay (.rrd): pose, trajectories, wind, t
 
 
 def add_arguments(p) -> None:
-    from leaderboard.cli.common import nonneg_int
+    from leaderboard.cli.common import positive_int, seed_int
 
     p.add_argument("--agent", required=True, help="agent name (crazyland list)")
     p.add_argument("--task", required=True, help="task name (crazyland list)")
-    p.add_argument("--seed", type=nonneg_int, required=True, help="the episode's task seed")
+    p.add_argument("--seed", type=seed_int, required=True, help="the episode's task seed")
     p.add_argument(
         "--airframe",
-        type=nonneg_int,
+        type=seed_int,
         default=None,
         help="airframe of a drifting task (default: the task's)",
     )
@@ -31,7 +31,7 @@ def add_arguments(p) -> None:
     p.add_argument("-o", "--out", required=True, metavar="OUT.rrd", help="the replay file")
     p.add_argument(
         "--wind-every",
-        type=nonneg_int,
+        type=positive_int,
         default=5,
         help="draw the wind grid every N control steps (default 5)",
     )
@@ -46,23 +46,25 @@ def run(args) -> int:
     from pathlib import Path
 
     import baselines
-    import suite
     from leaderboard import protocol as protocol_lib
-    from leaderboard.cli.common import CLIError
+    from leaderboard.cli.common import CLIError, check_agent_options, writable_file
     from leaderboard.runner.episodes import AgentSpec, agent_context, make_environment
 
-    tasks = [t for _, t in suite.ALL_TASKS]
-    if args.task not in tasks:
-        raise suite.UnknownTaskError(f"unknown task {args.task!r}; valid: {', '.join(tasks)}")
-    if args.agent not in baselines.AGENTS:
-        raise baselines.UnknownAgentError(
-            f"unknown agent {args.agent!r}; valid: {', '.join(baselines.AGENTS)}"
-        )
-    if args.wind_every < 1:
-        raise CLIError("--wind-every: must be at least 1")
     out = Path(args.out)
     if out.suffix != ".rrd":
         raise CLIError(f"-o: {out} must end in .rrd")
+    writable_file(out, "-o")
+    check_agent_options(args.agent, checkpoint=args.checkpoint, correction=args.correction)
+    viewer = None
+    if args.spawn:
+        viewer = shutil.which("rerun") or shutil.which(
+            "rerun", path=os.path.dirname(sys.executable)
+        )
+        if viewer is None:
+            raise CLIError(
+                "--spawn: no rerun viewer found (the rerun-sdk package installs "
+                f"`rerun`); leave out --spawn and open {out} with it yourself"
+            )
     try:
         import rerun  # noqa: F401
     except ImportError:
@@ -83,15 +85,7 @@ def run(args) -> int:
         f"{title}: {rec['outcome']}, radial error "
         f"{'-' if err is None else f'{1000 * err:.1f} mm'}, {rec['steps']} steps; wrote {out}"
     )
-    if args.spawn:
-        viewer = shutil.which("rerun") or shutil.which(
-            "rerun", path=os.path.dirname(sys.executable)
-        )
-        if viewer is None:
-            raise CLIError(
-                "--spawn: no rerun viewer found (the rerun-sdk package installs "
-                f"`rerun`); open {out} with it yourself"
-            )
+    if viewer is not None:
         subprocess.Popen([viewer, str(out)], start_new_session=True)  # noqa: S603
         print(f"opened {out} in {viewer}")
     return 0

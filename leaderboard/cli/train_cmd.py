@@ -6,10 +6,12 @@ NAME = "train"
 HELP = "train a learned agent (sac) with torchrl; resumes from RUN_DIR's last checkpoint"
 
 ALGORITHMS = ("sac",)
+#: the most training environments (--envs)
+MAX_ENVS = 1024
 
 
 def add_arguments(p) -> None:
-    from leaderboard.cli.common import nonneg_int, positive_int
+    from leaderboard.cli.common import MAX_THREADS, int_in, positive_int, seed_int
 
     p.add_argument("algorithm", choices=ALGORITHMS, help="what to train")
     p.add_argument(
@@ -30,13 +32,16 @@ def add_arguments(p) -> None:
         default=None,
         help="stop after this many environment steps (frames)",
     )
-    p.add_argument("--seed", type=nonneg_int, default=0, help="training seed (default 0)")
+    p.add_argument("--seed", type=seed_int, default=0, help="training seed (default 0)")
     p.add_argument(
-        "--threads", type=positive_int, default=None, help="torch CPU threads (default: torch's)"
+        "--threads",
+        type=int_in(1, MAX_THREADS),
+        default=None,
+        help="torch CPU threads (default: torch's)",
     )
     p.add_argument(
         "--envs",
-        type=positive_int,
+        type=int_in(1, MAX_ENVS, "one environment or process each"),
         default=None,
         help="training environments (collector.envs; >1: batched worlds in one "
         "torchrl env, or with --env-kind parallel a torchrl ParallelEnv)",
@@ -61,8 +66,9 @@ def run(args) -> int:
     import shlex
     import warnings
 
-    from leaderboard.cli.common import CLIError
+    from leaderboard.cli.common import CLIError, writable_folder
 
+    writable_folder(args.out, "-o")
     try:
         import torch  # noqa: F401
         import torchrl  # noqa: F401
