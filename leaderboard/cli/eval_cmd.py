@@ -100,8 +100,9 @@ def run(args) -> int:
     from leaderboard.runner.evaluate import evaluate_named
     from suite.io import write_json
 
-    # every check before the first episode: flags, output, task, parameters, agent, cluster
+    # every check before the first episode: flags, cluster, output, task, parameters, agent
     check_seed_range(args.seed, args.episodes, "--seed", "--episodes")
+    spread = backend_options(args)  # flag combinations; a Ray address must answer
     if args.json:
         writable_file(args.json, "--json")
     check_agent_options(args.agent, checkpoint=args.checkpoint, correction=args.correction)
@@ -119,7 +120,6 @@ def run(args) -> int:
         seed=args.seed,
     )
     baselines.make_agent(args.agent, ctx)  # the agent's name, checkpoint and error model
-    spread = backend_options(args)
     result = evaluate_named(
         args.agent,
         args.task,
