@@ -137,6 +137,10 @@ def writable_folder(path, flag: str) -> Path:
         raise CLIError(f"{flag} {path}: cannot write the output folder: {e}") from None
 
 
+#: agents (without the +corr suffix) whose factory loads ``AgentContext.checkpoint``
+LEARNED_AGENTS = ("sac",)
+
+
 def check_agent_options(agent: str, checkpoint=None, correction=None) -> None:
     """Refuses ``--checkpoint`` / ``--correction`` for an agent that would ignore them: a
     checkpoint is read by the learned agents (sac and its +corr twin), an error model by the
@@ -159,10 +163,6 @@ def check_agent_options(agent: str, checkpoint=None, correction=None) -> None:
             f"--checkpoint applies to the learned agents ({learned}); agent {agent!r} has no "
             "policy to load"
         )
-
-
-#: agents (without the +corr suffix) whose factory loads ``AgentContext.checkpoint``
-LEARNED_AGENTS = ("sac",)
 
 
 def table(rows: list[list[str]], header: list[str]) -> str:
