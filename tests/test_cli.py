@@ -438,7 +438,7 @@ def test_eval_parses_the_parameter_set_once(monkeypatch, capsys):
     three times: the CLI's check, the worker's environment, the result's environment)."""
     from suite import params as params_lib
 
-    monkeypatch.setattr(params_lib, "_LOADED", {})
+    monkeypatch.setattr(params_lib, "_LOADED", {}, raising=False)
     calls = []
     real = params_lib.from_dict
     monkeypatch.setattr(params_lib, "from_dict", lambda *a, **k: calls.append(1) or real(*a, **k))

@@ -169,7 +169,7 @@ def test_mass_and_inertia_bounds_name_the_bound(tmp_path):
 def test_a_set_is_parsed_once_until_its_file_changes(tmp_path, monkeypatch):
     """Fails if loading an unchanged set parses it again (a command loaded it three times),
     or if a changed file is not read again."""
-    monkeypatch.setattr(params_lib, "_LOADED", {})
+    monkeypatch.setattr(params_lib, "_LOADED", {}, raising=False)
     calls = []
     real = params_lib.from_dict
     monkeypatch.setattr(params_lib, "from_dict", lambda *a, **k: calls.append(1) or real(*a, **k))
