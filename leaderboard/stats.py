@@ -14,7 +14,8 @@ episode without a finite error (diverged) scores the protocol's ``max_radial_err
                    over the tasks (rliable's probability of improvement, "improvement" meaning
                    a smaller error). 0.5 means no difference.
 Intervals          percentile bootstrap, resampling episodes with replacement within each task
-                   (stratified), each agent independently, from ``numpy.random.default_rng(seed)``.
+                   (stratified), each agent independently, from ``numpy.random.default_rng(seed)``
+                   (:func:`suite.stats.bootstrap`; the draws are listed there).
 """
 
 from __future__ import annotations
@@ -22,6 +23,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
+
+from suite.stats import bootstrap
 
 
 def scores_by_task(records: list[dict], tasks, worst_m: float) -> dict[str, np.ndarray]:
@@ -53,26 +56,28 @@ def _iqm_rows(m: np.ndarray) -> np.ndarray:
     return a[:, cut : n - cut].mean(axis=1)
 
 
-def _resample(rng, by_task: dict[str, np.ndarray], resamples: int) -> np.ndarray:
-    """(resamples, n_total) pooled scores, each task resampled within itself."""
-    cols = []
-    for t in sorted(by_task):
-        x = by_task[t]
-        cols.append(x[rng.integers(0, len(x), size=(resamples, len(x)))])
-    return np.concatenate(cols, axis=1)
+def _draw(x: np.ndarray) -> tuple[int, tuple[int]]:
+    """The bootstrap draw that resamples one task's scores within themselves."""
+    return (len(x), (len(x),))
 
 
 def iqm_with_ci(
     by_task: dict[str, np.ndarray], resamples: int = 2000, seed: int = 0, level: float = 0.95
 ) -> tuple[float, tuple[float, float]]:
     """IQM of the pooled scores and its stratified-bootstrap interval."""
-    pooled = np.concatenate([by_task[t] for t in sorted(by_task)])
+    tasks = sorted(by_task)
+    pooled = np.concatenate([by_task[t] for t in tasks])
     point = iqm(pooled)
     if len(pooled) < 2:
         return point, (point, point)
-    boot = _iqm_rows(_resample(np.random.default_rng(seed), by_task, resamples))
-    lo, hi = np.quantile(boot, [(1 - level) / 2, (1 + level) / 2])
-    return point, (float(lo), float(hi))
+
+    def iqm_of_resamples(*idx: np.ndarray) -> np.ndarray:
+        return _iqm_rows(
+            np.concatenate([by_task[t][i] for t, i in zip(tasks, idx, strict=True)], axis=1)
+        )
+
+    draws = [_draw(by_task[t]) for t in tasks]
+    return point, bootstrap(iqm_of_resamples, draws, resamples, seed, level)
 
 
 def _less_prob(x: np.ndarray, y: np.ndarray) -> np.ndarray:
@@ -94,17 +99,17 @@ def probability_of_improvement(
     if not tasks:
         raise ValueError("the two agents share no task")
     point = float(np.mean([_less_prob(x_by_task[t], y_by_task[t]) for t in tasks]))
-    rng = np.random.default_rng(seed)
-    per_task = []
-    for t in tasks:
-        x, y = x_by_task[t], y_by_task[t]
-        bx = x[rng.integers(0, len(x), size=(resamples, len(x)))]
-        by = y[rng.integers(0, len(y), size=(resamples, len(y)))]
-        per_task.append(
-            np.concatenate(
-                [_less_prob(bx[i : i + 250], by[i : i + 250]) for i in range(0, resamples, 250)]
+    draws = [d for t in tasks for d in (_draw(x_by_task[t]), _draw(y_by_task[t]))]
+
+    def mean_of_resamples(*idx: np.ndarray) -> np.ndarray:
+        per_task = []
+        for k, t in enumerate(tasks):
+            bx, by = x_by_task[t][idx[2 * k]], y_by_task[t][idx[2 * k + 1]]
+            per_task.append(
+                np.concatenate(
+                    [_less_prob(bx[i : i + 250], by[i : i + 250]) for i in range(0, resamples, 250)]
+                )
             )
-        )
-    boot = np.mean(per_task, axis=0)
-    lo, hi = np.quantile(boot, [(1 - level) / 2, (1 + level) / 2])
-    return point, (float(lo), float(hi))
+        return np.mean(per_task, axis=0)
+
+    return point, bootstrap(mean_of_resamples, draws, resamples, seed, level)

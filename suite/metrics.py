@@ -25,6 +25,8 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
+from suite.stats import bootstrap
+
 OUTCOMES = ("landed", "crashed", "timeout", "diverged")
 
 
@@ -67,7 +69,8 @@ def bootstrap_ci(
     level: float = 0.95,
     vectorized: bool = False,
 ) -> tuple[float, float]:
-    """Percentile-bootstrap interval of ``stat`` over ``values`` (seeded, deterministic).
+    """Percentile-bootstrap interval of ``stat`` over the finite ``values`` (seeded,
+    deterministic; :func:`suite.stats.bootstrap` with one draw of all values).
 
     ``vectorized``: ``stat(matrix, axis=1)`` computes all resamples in one call (same numbers,
     about 20x faster than one call per resample)."""
@@ -76,11 +79,11 @@ def bootstrap_ci(
         return (math.nan, math.nan)
     if len(x) == 1:
         return (float(x[0]), float(x[0]))
-    rng = np.random.default_rng(seed)
-    idx = rng.integers(0, len(x), size=(n_boot, len(x)))
-    stats = stat(x[idx], axis=1) if vectorized else np.apply_along_axis(stat, 1, x[idx])
-    lo, hi = np.quantile(stats, [(1 - level) / 2, (1 + level) / 2])
-    return (float(lo), float(hi))
+
+    def of_resamples(idx: np.ndarray) -> np.ndarray:
+        return stat(x[idx], axis=1) if vectorized else np.apply_along_axis(stat, 1, x[idx])
+
+    return bootstrap(of_resamples, [(len(x), (len(x),))], n_boot, seed, level)
 
 
 def _stats(prefix: str, values, seed: int) -> dict:

@@ -38,6 +38,7 @@ from baselines.error_model.basis import Basis, IncrementalCorrection, LinearRate
 from baselines.error_model.fit import calibrate, required_flights
 from baselines.error_model.lattice import fibonacci_sphere
 from baselines.error_model.model_file import ErrorModel
+from suite.stats import bootstrap
 
 SEED_STRIDE = 100
 CURVE_TASK = "land_calm_drift"
@@ -110,21 +111,26 @@ class StudyConfig:
 
 
 # ---------------------------------------------------------------- statistics
-def _boot_indices(shape, boot: int, seed: int):
+def _two_level(stat, shape, boot: int, seed: int) -> list[float]:
+    """The 95 % interval of ``stat(ia, il)`` over two-level resamples of an (airframes,
+    landings) array: airframes drawn with replacement, then landings within each (the
+    :func:`suite.stats.bootstrap` draws ``(A, (A,))`` then ``(L, (A, L))``)."""
     A, L = shape
-    rng = np.random.default_rng(seed)
-    ia = rng.integers(0, A, size=(boot, A))
-    il = rng.integers(0, L, size=(boot, A, L))
-    return ia[:, :, None], il
+    lo, hi = bootstrap(
+        lambda ia, il: stat(ia[:, :, None], il),
+        [(A, (A,)), (L, (A, L))],
+        boot,
+        seed,
+        quantiles=(0.025, 0.975),
+    )
+    return [lo, hi]
 
 
 def mean_ci(values, boot: int = 2000, seed: int = 0) -> dict:
     """Mean of an (airframes, landings) array and its two-level bootstrap 95 % interval."""
     x = np.asarray(values, dtype=float)
-    ia, il = _boot_indices(x.shape, boot, seed)
-    m = np.nanmean(x[ia, il], axis=(1, 2))
-    lo, hi = np.quantile(m, [0.025, 0.975])
-    return {"mean_m": float(np.nanmean(x)), "ci95_m": [float(lo), float(hi)]}
+    ci = _two_level(lambda ia, il: np.nanmean(x[ia, il], axis=(1, 2)), x.shape, boot, seed)
+    return {"mean_m": float(np.nanmean(x)), "ci95_m": ci}
 
 
 def reduction_ci(base, corrected, boot: int = 2000, seed: int = 0) -> dict:
@@ -132,10 +138,12 @@ def reduction_ci(base, corrected, boot: int = 2000, seed: int = 0) -> dict:
     b, c = np.asarray(base, dtype=float), np.asarray(corrected, dtype=float)
     if b.shape != c.shape:
         raise ValueError(f"paired arrays differ in shape: {b.shape} and {c.shape}")
-    ia, il = _boot_indices(b.shape, boot, seed)
-    r = 1.0 - np.nanmean(c[ia, il], axis=(1, 2)) / np.nanmean(b[ia, il], axis=(1, 2))
-    lo, hi = np.quantile(r, [0.025, 0.975])
-    return {"reduction": float(1.0 - np.nanmean(c) / np.nanmean(b)), "ci95": [float(lo), float(hi)]}
+
+    def reduction(ia, il):
+        return 1.0 - np.nanmean(c[ia, il], axis=(1, 2)) / np.nanmean(b[ia, il], axis=(1, 2))
+
+    ci = _two_level(reduction, b.shape, boot, seed)
+    return {"reduction": float(1.0 - np.nanmean(c) / np.nanmean(b)), "ci95": ci}
 
 
 # ---------------------------------------------------------------- landings
