@@ -34,7 +34,7 @@ Reward
   the parameter set's rotor-speed limit); a terminating step also carries its reward for every
   control step left (:func:`suite.rewards.terminal_reward`).
 
-Termination (discount 0) and truncation
+Termination (discount 0) and truncation (the rules: :mod:`suite.termination`)
   ``landed``   first floor contact at no more than ``touchdown_speed_max_m_s`` (1.5 m/s) and
                tilt no more than ``touchdown_tilt_max_rad`` (0.5 rad);
   ``crashed``  floor contact faster or more tilted than that, a tilt past ``tilt_max_rad``
@@ -53,7 +53,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 from dm_control.suite import base
 
-from suite import rewards
+from suite import rewards, termination
 from suite.dslpid import DSLPIDControl
 from suite.dynamics import wind
 from suite.dynamics.rotations import euler_to_quat
@@ -172,6 +172,8 @@ class Landing(base.Task):
         self._p_max = 1.0
         self._step = 0
         self._outcome: str | None = None
+        self._terminal = False  # the episode ended with discount 0
+        self._reward = 0.0  # the last control step's reward
         self.episode_w_max_per_s = config.w_max_per_s  # this episode's w_max (1/s)
 
     # ---- episode ----
@@ -203,6 +205,8 @@ class Landing(base.Task):
         self._motors_cut = False
         self._step = 0
         self._outcome = None
+        self._terminal = False
+        self._reward = 0.0
         self._touchdown_speed = None
         self.metrics = EpisodeMetrics()
         # the snapshot reads qpos/qvel directly, so the belief can start before mj_forward
@@ -212,8 +216,8 @@ class Landing(base.Task):
 
     def before_step(self, action, physics) -> None:
         a = np.asarray(action, dtype=float).reshape(-1)
-        if a.shape != (3,) or not math.isfinite(a[0] + a[1] + a[2]):
-            physics.mark_diverged("the action was not a finite 3-vector", restore=False)
+        if a.shape != (3,) or not termination.finite_actions(a):
+            physics.mark_diverged(termination.reason(termination.BAD_ACTION), restore=False)
             physics.set_rotor_commands(0.0)
             return
         b = self.config.action_bound_m
@@ -238,52 +242,61 @@ class Landing(base.Task):
         physics.set_rotor_commands(cmd[0])
 
     def after_step(self, physics) -> None:
+        """Reads the step's true state, applies the end rules (:mod:`suite.termination`) and
+        books the step's reward and metrics."""
         cfg = self.config
         self._step += 1
         m = self.metrics
         m.steps = self._step
         if physics.diverged:
-            self._finish(physics, "diverged", physics.divergence_reason)
-            return
-        truth = self._truth = physics.kinematics()
-        self.estimator.update(truth, cfg.inner_dt_s)
-        tilt = truth.tilt_rad
-        if tilt > m.max_tilt_rad:
-            m.max_tilt_rad = tilt
-        pos = truth.position_m
-        if pos[2] < self._contact_check_height and physics.floor_contact():
-            v = truth.velocity_m_s
-            speed = math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
-            self._touchdown_speed = speed
-            if speed > cfg.touchdown_speed_max_m_s:
-                self._finish(physics, "crashed", f"touchdown at {speed:.2f} m/s")
-            elif tilt > cfg.touchdown_tilt_max_rad:
-                self._finish(physics, "crashed", f"touchdown tilted {tilt:.2f} rad")
-            else:
-                self._finish(physics, "landed", "")
-        elif tilt > cfg.tilt_max_rad:
-            self._finish(physics, "crashed", f"tilt {tilt:.2f} rad in flight")
-        elif (
-            abs(pos[0]) > cfg.domain_half_width_m
-            or abs(pos[1]) > cfg.domain_half_width_m
-            or pos[2] > cfg.domain_height_m
-        ):
-            self._finish(physics, "crashed", "left the flight domain")
-        elif self._step >= cfg.max_steps:
-            self._finish(physics, "timeout", "")
+            self._finish(physics, termination.DIVERGED, physics.divergence_reason)
+        else:
+            truth = self._truth = physics.kinematics()
+            self.estimator.update(truth, cfg.inner_dt_s)
+            tilt = truth.tilt_rad
+            if tilt > m.max_tilt_rad:
+                m.max_tilt_rad = tilt
+            pos = truth.position_m
+            touching = pos[2] < self._contact_check_height and physics.floor_contact()
+            speed = math.nan
+            if touching:
+                speed = self._touchdown_speed = termination.speed_m_s(truth.velocity_m_s)
+            cause = termination.end_cause(touching, speed, tilt, pos, self._step, cfg)
+            if cause != termination.RUNNING:
+                outcome = termination.CAUSE_OUTCOME[cause]
+                self._finish(physics, outcome, termination.reason(cause, speed, tilt))
+        self._reward = self._step_reward(physics)
+        self.metrics.episode_return += self._reward
 
-    def _finish(self, physics, outcome: str, reason: str) -> None:
-        self._outcome = outcome
-        m = self.metrics
-        m.outcome = outcome
-        m.reason = reason
-        pos = physics.position()
-        m.final_position_m = [float(x) for x in pos]
-        dx, dy = pos[0] - TARGET_M[0], pos[1] - TARGET_M[1]
-        m.radial_error_m = float(math.sqrt(dx * dx + dy * dy))
-        m.landing_time_s = physics.time()
-        m.touchdown_speed_m_s = self._touchdown_speed
-        m.energy_j = physics.energy()
+    def _finish(self, physics, outcome: int, reason: str) -> None:
+        self._outcome = termination.OUTCOME_NAMES[outcome]
+        self._terminal = bool(termination.terminates(outcome))
+        self.metrics = termination.at_end(
+            self.metrics,
+            outcome,
+            reason,
+            physics.position(),
+            TARGET_M,
+            physics.time(),
+            self._touchdown_speed,
+            physics.energy(),
+        )
+
+    def _step_reward(self, physics) -> float:
+        """Eq. 8 on the true state after the step, with the terminal completion."""
+        truth = self._truth
+        r = rewards.landing_reward(
+            truth.position_m,
+            TARGET_M,
+            truth.euler_rad[0],
+            truth.euler_rad[1],
+            physics.rotor_speeds(),
+            self.config.reward_c_m,
+            self._p_max,
+        )
+        if self._terminal:
+            r = rewards.terminal_reward(r, self.config.max_steps - self._step)
+        return r
 
     # ---- dm_control interface ----
     def get_observation(self, physics):
@@ -297,26 +310,13 @@ class Landing(base.Task):
         obs["target"] = TARGET_M.copy()
         return obs
 
-    def get_reward(self, physics) -> float:
-        truth = self._truth
-        r = rewards.landing_reward(
-            truth.position_m,
-            TARGET_M,
-            truth.euler_rad[0],
-            truth.euler_rad[1],
-            physics.rotor_speeds(),
-            self.config.reward_c_m,
-            self._p_max,
-        )
-        if self._outcome is not None and self._outcome != "timeout":
-            r = rewards.terminal_reward(r, self.config.max_steps - self._step)
-        self.metrics.episode_return += r
-        return r
+    def get_reward(self, physics) -> float:  # noqa: ARG002 - booked in after_step
+        """Returns the last control step's reward (computed and booked by :meth:`after_step`;
+        calling this changes nothing)."""
+        return self._reward
 
-    def get_termination(self, physics):
-        if self._outcome is not None and self._outcome != "timeout":
-            return 0.0
-        return None
+    def get_termination(self, physics):  # noqa: ARG002 - decided in after_step
+        return 0.0 if self._terminal else None
 
     def action_spec(self, physics):
         from dm_env import specs

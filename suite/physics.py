@@ -20,7 +20,7 @@ import mujoco
 import numpy as np
 from dm_control import mujoco as dm_mujoco
 
-from suite import _quadrotor
+from suite import _quadrotor, termination
 from suite import model as model_lib
 from suite import plugin as qs
 from suite.dynamics import wind as wind_lib
@@ -28,9 +28,10 @@ from suite.dynamics.rotations import quat_to_mat
 from suite.params import ParameterSet
 
 _STATE_SPEC = mujoco.mjtState.mjSTATE_INTEGRATION
+# _quadrotor.state_check's codes
 _DIVERGENCE_REASONS = {
-    1: "MuJoCo found the state unstable (bad position, velocity or acceleration)",
-    2: "the state became non-finite",
+    1: termination.reason(termination.UNSTABLE),
+    2: termination.reason(termination.NON_FINITE),
 }
 _BAD_WARNINGS = (
     int(mujoco.mjtWarning.mjWARN_BADQPOS),

@@ -155,3 +155,23 @@ def test_episode_results_do_not_depend_on_history():
     after = run_episode(env, agent, 5)
     fresh = run_episode(suite.load("crazyflie", "land_strong"), agent, 5)
     assert after == fresh
+
+
+def test_get_reward_is_pure():
+    """Fails if calling get_reward or get_termination changes the metrics (a second call
+    counting the return twice, say), or the return is not the sum of the step rewards."""
+    env = suite.load("crazyflie", "land_calm")
+    agent = make_agent("dslpid")
+    seed_environment(env, 0)
+    ts = env.reset()
+    total = 0.0
+    while not ts.last():
+        ts = env.step(agent.act(ts.observation))
+        total += ts.reward
+        before = env.task.metrics.as_dict()
+        for _ in range(2):
+            assert env.task.get_reward(env.physics) == ts.reward
+            env.task.get_termination(env.physics)
+        assert env.task.metrics.as_dict() == before
+    assert env.task.metrics.outcome == "landed"
+    assert env.task.metrics.episode_return == total

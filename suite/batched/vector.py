@@ -9,7 +9,8 @@ episode ends, the next seed starts in it, so the batch stays full.
 
 It is the same task as :class:`suite.landing.Landing`, step for step: the same start draws
 (:func:`suite.landing.sample_start`), the same C rigid-body snapshot and DSLPID, the same
-arithmetic in the same order for rewards and metrics, and ``mujoco.batch`` steps equal
+end rules (:mod:`suite.termination`), the same arithmetic in the same order for rewards and
+metrics, and ``mujoco.batch`` steps equal
 ``mj_step`` bit for bit. ``tests/test_vector.py`` compares every record with the dm_control
 path, episode by episode.
 
@@ -30,7 +31,7 @@ import mujoco
 import numpy as np
 
 import suite
-from suite import _quadrotor, rewards
+from suite import _quadrotor, rewards, termination
 from suite import plugin as qs
 from suite.batched.batch import BatchPhysics
 from suite.dslpid import DSLPIDControl
@@ -38,9 +39,7 @@ from suite.dynamics.rotations import euler_to_quat
 from suite.landing import TARGET_M, sample_start
 from suite.metrics import EpisodeMetrics
 from suite.physics import _BAD_WARNINGS
-
-_NONE, _LANDED, _CRASHED, _TIMEOUT, _DIVERGED = range(5)
-_OUTCOME = {_LANDED: "landed", _CRASHED: "crashed", _TIMEOUT: "timeout", _DIVERGED: "diverged"}
+from suite.termination import DIVERGED, RUNNING
 
 
 class Truth:
@@ -221,7 +220,7 @@ class VectorLanding:
         self.yaw[i] = start.yaw_rad
         self.cut[i] = False
         self.step_count[i] = 0
-        self.outcome[i] = _NONE
+        self.outcome[i] = RUNNING
         self.reason[i] = ""
         self.max_tilt[i] = 0.0
         self.ret[i] = 0.0
@@ -254,14 +253,14 @@ class VectorLanding:
             bad[:] = True
             a = np.zeros((len(rows), 3))
         else:
-            bad = ~np.isfinite(a[:, 0] + a[:, 1] + a[:, 2])
+            bad = ~termination.finite_actions(a)
         bound = cfg.action_bound_m
         belief_pos = self.estimators.belief(rows)[0]
         self.setpoint[rows] = belief_pos + np.minimum(np.maximum(a, -bound), bound)
         for k in np.nonzero(bad)[0]:
             i = rows[k]
-            self.outcome[i] = _DIVERGED
-            self.reason[i] = "the action was not a finite 3-vector"
+            self.outcome[i] = DIVERGED
+            self.reason[i] = termination.reason(termination.BAD_ACTION)
             b.ctrl[i, self._ctrl] = 0.0
         live = rows[~bad]
         before = b.warning_counts(_BAD_WARNINGS)[live]
@@ -279,11 +278,9 @@ class VectorLanding:
             for k, i in enumerate(live):
                 if after[k] != before[k] or not math.isfinite(energy[k]):
                     b.state[i] = self.saved[i]
-                    self.outcome[i] = _DIVERGED
-                    self.reason[i] = (
-                        "MuJoCo found the state unstable (bad position, velocity or acceleration)"
-                        if after[k] != before[k]
-                        else "the state became non-finite"
+                    self.outcome[i] = DIVERGED
+                    self.reason[i] = termination.reason(
+                        termination.UNSTABLE if after[k] != before[k] else termination.NON_FINITE
                     )
                 else:
                     self.saved[i] = b.state[i]
@@ -315,37 +312,22 @@ class VectorLanding:
         cfg = self.cfg
         b = self.batch
         self.step_count[rows] += 1
-        live = rows[self.outcome[rows] != _DIVERGED]
+        live = rows[self.outcome[rows] != DIVERGED]
         if len(live):
             truth = Truth(b.qpos[live], b.qvel[live], self._com)
             self.estimators.update(live, truth, cfg.inner_dt_s)
             tilt = truth.tilt_rad
             self.max_tilt[live] = np.where(tilt > self.max_tilt[live], tilt, self.max_tilt[live])
-            pos, vel = truth.position_m, truth.velocity_m_s
-            ncon = b.ncon[live]
-            for k, i in enumerate(live):
-                if pos[k, 2] < self.contact_check_height and ncon[k] > 0:
-                    speed = math.sqrt(
-                        vel[k, 0] * vel[k, 0] + vel[k, 1] * vel[k, 1] + vel[k, 2] * vel[k, 2]
-                    )
-                    self.touch_speed[i] = speed
-                    if speed > cfg.touchdown_speed_max_m_s:
-                        self.outcome[i], self.reason[i] = _CRASHED, f"touchdown at {speed:.2f} m/s"
-                    elif tilt[k] > cfg.touchdown_tilt_max_rad:
-                        self.outcome[i] = _CRASHED
-                        self.reason[i] = f"touchdown tilted {tilt[k]:.2f} rad"
-                    else:
-                        self.outcome[i] = _LANDED
-                elif tilt[k] > cfg.tilt_max_rad:
-                    self.outcome[i], self.reason[i] = _CRASHED, f"tilt {tilt[k]:.2f} rad in flight"
-                elif (
-                    abs(pos[k, 0]) > cfg.domain_half_width_m
-                    or abs(pos[k, 1]) > cfg.domain_half_width_m
-                    or pos[k, 2] > cfg.domain_height_m
-                ):
-                    self.outcome[i], self.reason[i] = _CRASHED, "left the flight domain"
-                elif self.step_count[i] >= cfg.max_steps:
-                    self.outcome[i] = _TIMEOUT
+            pos = truth.position_m
+            touching = (pos[:, 2] < self.contact_check_height) & (b.ncon[live] > 0)
+            speed = termination.speed_m_s(truth.velocity_m_s)
+            self.touch_speed[live[touching]] = speed[touching]
+            steps = self.step_count[live]
+            cause = termination.end_causes(touching, speed, tilt, pos, steps, cfg)
+            for k in np.flatnonzero(cause):
+                i = live[k]
+                self.outcome[i] = termination.CAUSE_OUTCOME[cause[k]]
+                self.reason[i] = termination.reason(cause[k], speed[k], tilt[k])
         # reward of every world that stepped (Eq. 8 with the terminal completion)
         truth = Truth(b.qpos[rows], b.qvel[rows], self._com)
         omega = b.act[rows][:, self._act]
@@ -359,31 +341,32 @@ class VectorLanding:
             self.p_max,
         )
         oc = self.outcome[rows]
-        term = (oc != _NONE) & (oc != _TIMEOUT)
+        term = termination.terminates(oc)
         steps_left = np.maximum(0, cfg.max_steps - self.step_count[rows])
         r = np.where(term, r * (1 + steps_left), r)
         self.last_reward[rows] = r
         self.ret[rows] += r
         for k, i in enumerate(rows):
-            if oc[k] != _NONE:
+            if oc[k] != RUNNING:
                 self._finish(i, truth.position_m[k])
 
     def _finish(self, i: int, pos: np.ndarray) -> None:
         b = self.batch
-        m = EpisodeMetrics()
-        m.outcome = _OUTCOME[int(self.outcome[i])]
-        m.reason = self.reason[i]
-        m.steps = int(self.step_count[i])
-        m.final_position_m = [float(x) for x in pos]
-        dx, dy = pos[0] - TARGET_M[0], pos[1] - TARGET_M[1]
-        m.radial_error_m = float(math.sqrt(dx * dx + dy * dy))
-        m.landing_time_s = float(b.time[i])
-        ts = self.touch_speed[i]
-        m.touchdown_speed_m_s = None if math.isnan(ts) else float(ts)
-        m.max_tilt_rad = float(self.max_tilt[i])
-        m.energy_j = float(b.plugin_state[i, self._qs + qs.QS_ENERGY])
-        m.episode_return = float(self.ret[i])
-        self.metrics[i] = m
+        running = EpisodeMetrics(
+            max_tilt_rad=float(self.max_tilt[i]),
+            episode_return=float(self.ret[i]),
+            steps=int(self.step_count[i]),
+        )
+        self.metrics[i] = termination.at_end(
+            running,
+            self.outcome[i],
+            self.reason[i],
+            pos,
+            TARGET_M,
+            b.time[i],
+            self.touch_speed[i],
+            b.plugin_state[i, self._qs + qs.QS_ENERGY],
+        )
 
     # ---- running a seed list ----
     def run(
