@@ -2,7 +2,8 @@
 
 Pure functions, no MuJoCo. The dm_control task (:class:`suite.landing.Landing`, one world:
 numpy scalars and (3,) arrays) and the batched one (:class:`suite.batched.vector.VectorLanding`,
-n worlds: (n,) and (n, 3) arrays) call the same functions, so the arithmetic is the same
+n worlds: (n,) and (n, 3) arrays) call the same functions: one world computes on Python
+floats, n worlds on numpy arrays, with the same operations in the same order, so the two agree
 bit for bit; :func:`end_cause` and :func:`end_causes` share one list of conditions.
 
 After a control step, before the state is read: ``diverged`` when the action was not a finite
@@ -79,22 +80,30 @@ def reason(cause: int, speed_m_s: float = math.nan, tilt_rad: float = math.nan) 
     return _REASONS[int(cause)].format(speed=float(speed_m_s), tilt=float(tilt_rad))
 
 
-def finite_actions(actions: np.ndarray) -> np.ndarray | np.bool_:
-    """Whether each action ((3,) for one world, (n, 3) for n) is finite: the sum of its three
-    components is (an infinite or NaN component makes it NaN or infinite)."""
-    a = actions
-    return np.isfinite(a[..., 0] + a[..., 1] + a[..., 2])
+def finite_actions(actions: np.ndarray):
+    """Whether each action ((3,) for one world: a bool; (n, 3) for n: an (n,) array) is
+    finite: the sum of its three components is (an infinite or NaN component makes it NaN or
+    infinite). Raises ValueError unless there are three components."""
+    if actions.ndim == 1:
+        a0, a1, a2 = actions.tolist()
+        return math.isfinite(a0 + a1 + a2)
+    a0, a1, a2 = actions.T
+    return np.isfinite(a0 + a1 + a2)
 
 
 def speed_m_s(velocity_m_s: np.ndarray):
-    """Returns the norm of each velocity ((3,) or (n, 3), m/s), summed x, y, z in that order."""
-    v = velocity_m_s
-    return np.sqrt(v[..., 0] * v[..., 0] + v[..., 1] * v[..., 1] + v[..., 2] * v[..., 2])
+    """Returns the norm of each velocity ((3,): a float; (n, 3): an (n,) array; m/s), the
+    squares summed x, y, z in that order."""
+    if velocity_m_s.ndim == 1:
+        vx, vy, vz = velocity_m_s.tolist()
+        return math.sqrt(vx * vx + vy * vy + vz * vz)
+    vx, vy, vz = velocity_m_s.T
+    return np.sqrt(vx * vx + vy * vy + vz * vz)
 
 
-def _conditions(touching, speed, tilt, position_m, steps, cfg) -> tuple:
-    """The after-step rules, in priority order (the causes of :data:`_AFTER_STEP_CAUSES`)."""
-    x, y, z = position_m[..., 0], position_m[..., 1], position_m[..., 2]
+def _conditions(touching, speed, tilt, x, y, z, steps, cfg) -> tuple:
+    """The after-step rules, in priority order (the causes of :data:`_AFTER_STEP_CAUSES`), on
+    Python scalars (one world) or (n,) arrays (n worlds)."""
     w = cfg.domain_half_width_m
     return (
         touching & (speed > cfg.touchdown_speed_max_m_s),
@@ -112,19 +121,17 @@ def end_cause(touching: bool, speed, tilt, position_m, steps: int, cfg) -> int:
     ``touching``: floor contact; ``speed`` (m/s, NaN without contact) and ``tilt`` (rad) of
     the true state; ``position_m`` (3,) its centre of mass (world frame); ``steps`` the control
     steps taken; ``cfg`` the :class:`suite.landing.LandingConfig`."""
-    for cause, hit in zip(
-        _AFTER_STEP_CAUSES, _conditions(touching, speed, tilt, position_m, steps, cfg), strict=True
-    ):
-        if hit:
-            return cause
-    return RUNNING
+    x, y, z = position_m.tolist()
+    hits = _conditions(bool(touching), float(speed), float(tilt), x, y, z, int(steps), cfg)
+    return _AFTER_STEP_CAUSES[hits.index(True)] if True in hits else RUNNING
 
 
 def end_causes(touching, speed, tilt, position_m, steps, cfg) -> np.ndarray:
     """:func:`end_cause` for n worlds at once: (n,) arrays and (n, 3) positions in, (n,) causes
     out."""
+    x, y, z = position_m.T
     return np.select(
-        _conditions(touching, speed, tilt, position_m, steps, cfg), _AFTER_STEP_CAUSES, RUNNING
+        _conditions(touching, speed, tilt, x, y, z, steps, cfg), _AFTER_STEP_CAUSES, RUNNING
     )
 
 
