@@ -31,6 +31,7 @@ from torchrl.envs import EnvBase, TransformedEnv
 
 from baselines.features import OBSERVATION_SHAPES, FeatureNorm
 from baselines.torchrl_env import INFO_KEYS, default_norm, make_transform
+from suite import termination
 from suite.batched import vector as vec_lib
 
 _SEED_HIGH = 2**31 - 1
@@ -91,7 +92,7 @@ class VectorLandingEnv(EnvBase):
         v = self.vec
         n = len(self.rows)
         err, landed = np.full(n, np.nan), np.zeros(n)
-        for i in np.nonzero(v.outcome != vec_lib._NONE)[0]:  # noqa: SLF001 - finished worlds
+        for i in np.nonzero(v.outcome != termination.RUNNING)[0]:  # finished worlds
             m = v.metrics[i]
             err[i] = m.radial_error_m
             landed[i] = float(m.outcome == "landed")
@@ -123,8 +124,8 @@ class VectorLandingEnv(EnvBase):
         action = tensordict.get("action").detach().to(torch.float64).numpy()
         v.step(self.rows, action)
         oc = v.outcome
-        done = oc != vec_lib._NONE  # noqa: SLF001
-        truncated = oc == vec_lib._TIMEOUT  # noqa: SLF001
+        done = oc != termination.RUNNING
+        truncated = oc == termination.TIMEOUT
         out = {**self._observation(), **self._info()}
         out["reward"] = torch.from_numpy(v.last_reward.copy()).reshape(-1, 1)
         out["done"] = torch.from_numpy(done).reshape(-1, 1)
