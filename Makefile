@@ -15,7 +15,7 @@ $(STAMP): pyproject.toml setup.py $(wildcard suite/csrc/*)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	# torch first, pinned to its CPU build (docs/design.md: installing)
 	$(BIN)/python -m pip install --quiet torch==2.13.0
-	$(BIN)/python -m pip install --quiet -e '.[rl,viz,data,dev,cluster,bench]'
+	$(BIN)/python -m pip install --quiet -e '.[rl,gym,viz,data,dev,cluster,bench]'
 	touch $(STAMP)
 
 install: $(STAMP)

@@ -109,7 +109,7 @@ class VectorLandingEnv(EnvBase):
         for i in worlds:
             seed = int(self._rng.integers(_SEED_HIGH))
             self.episode_seeds[i] = seed
-            self.vec._start(int(i), seed)  # noqa: SLF001 - the vector task's episode start
+            self.vec.start(int(i), seed)
             self.vec.metrics[i] = None
         n = len(self.rows)
         out = {**self._observation(), **self._info()}

@@ -202,7 +202,7 @@ class VectorLanding:
         self.metrics: list[EpisodeMetrics | None] = [None] * n
 
     # ---- episodes ----
-    def _start(self, i: int, seed: int) -> None:
+    def start(self, i: int, seed: int) -> None:
         """Start world i's episode with task seed ``seed`` (the task's draws, in its order)."""
         cfg = self.cfg
         rng = np.random.RandomState(int(seed))
@@ -406,7 +406,7 @@ class VectorLanding:
                 return
             job, seed = queue.pop(0)
             slot_job[i] = job
-            self._start(i, seed)
+            self.start(i, seed)
             self.metrics[i] = None
             active[i] = True
             obs = self.observation(np.array([i]))
