@@ -48,7 +48,7 @@ def iqm(x) -> float:
     return float(a[cut : n - cut].mean())
 
 
-def _iqm_rows(m: np.ndarray) -> np.ndarray:
+def iqm_rows(m: np.ndarray) -> np.ndarray:
     """IQM of every row of an (r, n) matrix."""
     a = np.sort(m, axis=1)
     n = a.shape[1]
@@ -72,7 +72,7 @@ def iqm_with_ci(
         return point, (point, point)
 
     def iqm_of_resamples(*idx: np.ndarray) -> np.ndarray:
-        return _iqm_rows(
+        return iqm_rows(
             np.concatenate([by_task[t][i] for t, i in zip(tasks, idx, strict=True)], axis=1)
         )
 
@@ -80,7 +80,7 @@ def iqm_with_ci(
     return point, bootstrap(iqm_of_resamples, draws, resamples, seed, level)
 
 
-def _less_prob(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+def less_prob(x: np.ndarray, y: np.ndarray) -> np.ndarray:
     """P(x < y) + 1/2 P(x = y) over the last axis pairs; x (..., n), y (..., m)."""
     less = (x[..., :, None] < y[..., None, :]).mean(axis=(-1, -2))
     ties = (x[..., :, None] == y[..., None, :]).mean(axis=(-1, -2))
@@ -98,7 +98,7 @@ def probability_of_improvement(
     tasks = sorted(set(x_by_task) & set(y_by_task))
     if not tasks:
         raise ValueError("the two agents share no task")
-    point = float(np.mean([_less_prob(x_by_task[t], y_by_task[t]) for t in tasks]))
+    point = float(np.mean([less_prob(x_by_task[t], y_by_task[t]) for t in tasks]))
     draws = [d for t in tasks for d in (_draw(x_by_task[t]), _draw(y_by_task[t]))]
 
     def mean_of_resamples(*idx: np.ndarray) -> np.ndarray:
@@ -107,7 +107,7 @@ def probability_of_improvement(
             bx, by = x_by_task[t][idx[2 * k]], y_by_task[t][idx[2 * k + 1]]
             per_task.append(
                 np.concatenate(
-                    [_less_prob(bx[i : i + 250], by[i : i + 250]) for i in range(0, resamples, 250)]
+                    [less_prob(bx[i : i + 250], by[i : i + 250]) for i in range(0, resamples, 250)]
                 )
             )
         return np.mean(per_task, axis=0)

@@ -6,8 +6,7 @@ Episode
   the floor, (0, 0, 0). The task's wind intensity ``w_max`` (1/s) sets the vortices, drawn anew
   every episode (:mod:`suite.dynamics.wind`). Physics at 500 Hz; the agent acts at 50 Hz (10
   substeps); the inner loop (the firmware: estimator and DSLPID) runs at 100 Hz, because the
-  DSLPID attitude loop at 50 Hz falls into a limit cycle (0.47 rad/s RMS body-rate chatter in
-  hover, measured), while at 100 Hz and above it settles.
+  DSLPID attitude loop at 50 Hz falls into a limit cycle (docs/design.md).
 
 Action (3,), metres, world frame
   A position difference (dx, dy, dz), clipped to +-``action_bound_m`` (0.5 m) per axis. The
@@ -177,6 +176,11 @@ class Landing(base.Task):
         self.episode_w_max_per_s = config.w_max_per_s  # this episode's w_max (1/s)
 
     # ---- episode ----
+    @property
+    def controller(self) -> DSLPIDControl | None:
+        """The firmware's DSLPID controller (built at the first episode)."""
+        return self._controller
+
     def initialize_episode(self, physics) -> None:
         cfg = self.config
         rng = self.random

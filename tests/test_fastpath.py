@@ -20,7 +20,7 @@ def _trajectory(variant: str, task: str, seed: int, reference_controller: bool):
     seed_environment(env, seed)
     ts = env.reset()
     if reference_controller:
-        ctrl = env.task._controller
+        ctrl = env.task.controller
         ctrl.compute = lambda *a: ctrl.compute_reference(*a)  # noqa: E731
     xs, energies, drags = [], [], []
     while not ts.last():

@@ -91,7 +91,7 @@ def test_ray_backend_with_batched_worlds_gives_the_same_result():
             task_kwargs={"airframe": 2} if "drift" in t else None,
         )
     ]
-    assert len(parallel._task_parts(chunks, 3)) > 2  # noqa: SLF001 - the split under test
+    assert len(parallel.task_parts(chunks, 3)) > 2
     local = parallel.run_chunks(chunks)
     ray.init(num_cpus=2, include_dashboard=False, logging_level="WARNING", log_to_driver=False)
     try:

@@ -55,7 +55,7 @@ def test_leaderboard_bootstraps_keep_their_draws():
     other = {"b": _sample(3, 7), "a": _sample(4, 11)}
     rng = np.random.default_rng(5)
     cols = [by[t][rng.integers(0, len(by[t]), size=(400, len(by[t])))] for t in ("a", "b")]
-    boot = board_stats._iqm_rows(np.concatenate(cols, axis=1))
+    boot = board_stats.iqm_rows(np.concatenate(cols, axis=1))
     want = tuple(float(v) for v in np.quantile(boot, [(1 - 0.95) / 2, (1 + 0.95) / 2]))
     assert board_stats.iqm_with_ci(by, 400, 5)[1] == want
 
@@ -64,7 +64,7 @@ def test_leaderboard_bootstraps_keep_their_draws():
     for t in ("a", "b"):
         bx = by[t][rng.integers(0, len(by[t]), size=(600, len(by[t])))]
         bo = other[t][rng.integers(0, len(other[t]), size=(600, len(other[t])))]
-        per_task.append(board_stats._less_prob(bx, bo))
+        per_task.append(board_stats.less_prob(bx, bo))
     boot = np.mean(per_task, axis=0)
     want = tuple(float(v) for v in np.quantile(boot, [(1 - 0.8) / 2, (1 + 0.8) / 2]))
     assert board_stats.probability_of_improvement(by, other, 600, 6, 0.8)[1] == want

@@ -211,7 +211,7 @@ def _run_vector(chunks, worlds: int, threads: int, done, workers: int = 1) -> No
                 done(i, recs)
 
 
-def _task_parts(chunks, worlds: int) -> list[list[int]]:
+def task_parts(chunks, worlds: int) -> list[list[int]]:
     """The batched groups cut into parts of consecutive chunks of at least ``worlds`` seeds
     (the last part of a group may be smaller): one Ray task each, so a big job still spreads
     over the cluster while each task fills its worlds."""
@@ -287,7 +287,7 @@ def _run_ray(chunks, address, done, worlds: int = 1, threads: int = 0) -> None:
             remote = ray.remote(num_cpus=max(1, threads))(run_group)
             refs = {
                 remote.remote([chunks[i] for i in members], worlds, threads or 1): members
-                for members in _task_parts(chunks, worlds)
+                for members in task_parts(chunks, worlds)
             }
         else:  # one chunk per task, on one environment
             remote = ray.remote(num_cpus=1)(_run_one_env)
@@ -301,9 +301,3 @@ def _run_ray(chunks, address, done, worlds: int = 1, threads: int = 0) -> None:
     finally:
         if started:
             ray.shutdown()
-
-
-def chunk_count(n_seeds: int, workers: int) -> int:
-    """How many chunks to cut a job into: one per worker (agents may have a set-up cost, such
-    as a calibration, that is paid once per chunk)."""
-    return max(1, min(n_seeds, workers))
