@@ -247,6 +247,7 @@ WORK = {
     "perf": "leaderboard.perf:run",
     "train": "baselines.sac.sac:train",
     "intrinsic": "leaderboard.studies.intrinsic:Study.run",
+    "submit": "leaderboard.submit:submit_results",
 }
 
 
@@ -268,6 +269,7 @@ WORK = {
         (["train", "sac", "--episodes", "1", "--quiet", "-o", "{blocker}"], None),
         (["intrinsic", "--quick", "--quiet", "--json", "{blocker}/i.json"], None),
         (["intrinsic", "--quick", "--quiet", "--json", "i.json", "--out", "{blocker}/d"], None),
+        (["submit", "results.json", "--leaderboard", "{blocker}/board"], None),
     ],
 )
 def test_an_unwritable_output_is_refused_before_the_work(tmp_path, capsys, monkeypatch, argv, out):

@@ -77,7 +77,7 @@ def run(args) -> int:
     from leaderboard import protocol as protocol_lib
     from leaderboard import verify
     from leaderboard.board import DEFAULT_ROOT, Board, LockTimeoutError
-    from leaderboard.cli.common import CLIError, backend_options
+    from leaderboard.cli.common import CLIError, backend_options, writable_folder
     from leaderboard.submit import SubmissionRejected, submit_policy, submit_results
     from suite.progress import Progress
 
@@ -102,6 +102,7 @@ def run(args) -> int:
             f"{verify.FAKED_FRACTION:.0%} of its episodes faked with probability >= "
             f"{verify.CATCH_PROBABILITY})"
         )
+    writable_folder(args.leaderboard or DEFAULT_ROOT, "--leaderboard")
     board = Board(args.leaderboard or DEFAULT_ROOT, proto)
     bar = None
     try:
