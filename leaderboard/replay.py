@@ -45,6 +45,10 @@ from typing import Any
 
 import numpy as np
 
+from leaderboard.results import write_bytes
+from suite.episode import run_episode
+from suite.landing import TARGET_M
+
 TRUE_COLOR = (30, 110, 230)
 BELIEVED_COLOR = (230, 120, 20)
 CORRECTED_COLOR = (30, 170, 80)
@@ -166,7 +170,6 @@ class Recorder:
             rr.LineStrips3D([ring], colors=[(90, 150, 90)]),
             static=True,
         )
-        from suite.landing import TARGET_M
 
         rec.log(
             "world/target",
@@ -320,9 +323,6 @@ def record_episode(
     Returns the episode's record (as :func:`suite.episode.run_episode`).
     """
     import rerun as rr
-
-    from leaderboard.results import write_bytes
-    from suite.episode import run_episode
 
     rec = rr.RecordingStream("crazyland", recording_id=recording_id or title)
     try:

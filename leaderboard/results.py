@@ -21,6 +21,9 @@ from typing import Any
 
 from leaderboard import stats
 from leaderboard.protocol import Protocol
+from suite.io import atomic_write_bytes
+from suite.metrics import summarize
+from suite.versions import software_versions
 
 FORMAT = "crazyland-results-v1"
 SCHEMA_PATH = Path(__file__).resolve().parent / "schema" / "results-v1.json"
@@ -84,7 +87,6 @@ def machine() -> dict[str, Any]:
 
 
 def software() -> dict[str, str]:
-    from suite.versions import software_versions
 
     out = software_versions()
     try:
@@ -98,7 +100,6 @@ def software() -> dict[str, str]:
 
 # ---- building ----
 def summaries(protocol: Protocol, episodes: list[dict], tasks) -> dict[str, dict]:
-    from suite.metrics import summarize
 
     seed = int(protocol.bootstrap["seed"])
     return {t: summarize([e for e in episodes if e["task"] == t], seed=seed) for t in tasks}
@@ -164,7 +165,6 @@ def dumps(doc: dict[str, Any]) -> str:
 def write_bytes(path, data: bytes) -> Path:
     """Write ``data`` atomically (temporary file, then rename; no temporary file is left on
     failure); an OSError (a full disk) names ``path``."""
-    from suite.io import atomic_write_bytes
 
     try:
         return atomic_write_bytes(path, data)

@@ -31,6 +31,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import baselines
 from leaderboard import policy, results, validate, verify
 from leaderboard.board import Board, EntryExistsError
 from leaderboard.results import ResultsError
@@ -50,7 +51,6 @@ class Accepted:
 
 
 def _reserved(board: Board) -> set[str]:
-    import baselines
 
     return set(board.protocol.agents) | set(baselines.AGENTS)
 
@@ -76,7 +76,6 @@ def submit_results(
     ``per_task`` is the re-run sample per task (default and least:
     :func:`leaderboard.verify.min_per_task`); ``on_plan(n)`` is told how many episodes will be
     re-run before they are."""
-    import baselines
 
     proto = board.protocol
     try:
@@ -137,7 +136,6 @@ def reads_checkpoint(proto, agent: str, task: str, airframe: int | None) -> bool
     """Whether agent ``agent`` reads the checkpoint of its context: building it with a
     checkpoint path that does not exist must fail (an agent that ignores the checkpoint
     builds)."""
-    import baselines
 
     with tempfile.TemporaryDirectory() as tmp:
         spec = AgentSpec(agent, checkpoint=str(Path(tmp) / "no-such-policy"))
@@ -181,7 +179,6 @@ def submit_policy(
     """Evaluate a safetensors + manifest policy on the whole protocol here (``verified``);
     ``backend`` and the rest as :func:`leaderboard.runner.backends.run_chunks` (the records do
     not depend on them)."""
-    import baselines
 
     proto = board.protocol
     folder = Path(folder)

@@ -33,6 +33,7 @@ import numpy as np
 
 from baselines.error_model.basis import BASES, Basis, ErrorModelError, LinearRate
 from baselines.error_model.fit import Fit
+from suite.io import dumps_json, write_json
 
 FORMAT = "crazyland-error-model-v1"
 FIELDS = (
@@ -135,7 +136,6 @@ class ErrorModel:
 
     def digest(self) -> str:
         """sha256 of the canonical JSON (what an eval result records)."""
-        from suite.io import dumps_json
 
         return hashlib.sha256(dumps_json(self.to_json()).encode()).hexdigest()
 
@@ -155,7 +155,6 @@ class ErrorModel:
 
 
 def save(model: ErrorModel, path) -> Path:
-    from suite.io import write_json
 
     return write_json(path, model.to_json())
 

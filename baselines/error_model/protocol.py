@@ -27,6 +27,8 @@ import numpy as np
 from baselines.error_model.basis import Basis, ErrorModelError, Flight
 from baselines.error_model.fit import DEFAULT_RCOND, calibrate
 from baselines.error_model.model_file import ErrorModel
+from suite.batched.vector import VectorLanding
+from suite.episode import seed_environment
 
 CALIBRATION_SEED_BASE = 1_000_000_000
 CALIBRATION_TASK = "land_calm_drift"
@@ -82,7 +84,6 @@ def _flight(flight_id: str, dt_s: float, obs: list, truth: list, outcome: str, s
 def record_flight(env, agent, seed: int, flight_id: str) -> tuple[Flight, dict]:
     """Fly one episode and return the drone's log as a :class:`Flight` (true landing point
     included; the true path too, for analysis only) and the episode record."""
-    from suite.episode import seed_environment
 
     seed_environment(env, seed)
     ts = env.reset()
@@ -118,7 +119,6 @@ def calibration_flights(
     Seeds are flown in order, as many at a time as are still missing (on batched worlds), and
     the first ``flights`` that land are kept: the same flights as flying one seed after the
     other and stopping at the ``flights``-th landing."""
-    from suite.batched.vector import VectorLanding
 
     if isinstance(flights, bool) or not isinstance(flights, (int, np.integer)) or flights < 1:
         raise ErrorModelError(f"the number of calibration flights must be >= 1, got {flights!r}")

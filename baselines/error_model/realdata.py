@@ -40,6 +40,8 @@ from baselines.error_model.basis import (
     elementary_path,
 )
 from baselines.error_model.fit import calibrate, required_flights, single_threaded_blas
+from suite import flightlog
+from suite.dynamics.rotations import quat_to_mat
 
 LANDED_HEIGHT_M = 0.03
 LANDED_SPEED_M_S = 0.1
@@ -82,7 +84,6 @@ def from_log(log) -> RealFlight:
     truth = log.position_m[idx]
     q = log.stack("eqw", "eqx", "eqy", "eqz")[idx]
     q = q / np.linalg.norm(q, axis=1, keepdims=True)
-    from suite.dynamics.rotations import quat_to_mat
 
     floor = float(log.meta.get("floor_marker_height_m", 0.0) or 0.0)
     vicon_v = log.velocity_m_s
@@ -107,7 +108,6 @@ def from_log(log) -> RealFlight:
 
 def load_flights(paths) -> list[RealFlight]:
     """Every flight under ``paths`` (files or folders), through suite.flightlog."""
-    from suite import flightlog
 
     return [from_log(log) for log in flightlog.load_many(paths)]
 

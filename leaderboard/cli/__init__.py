@@ -20,6 +20,8 @@ import os
 import sys
 from pathlib import Path
 
+from leaderboard.cli.common import USER_ERRORS, error
+
 ORDER = ("list", "eval", "bench", "perf", "model")
 
 
@@ -93,7 +95,6 @@ def _closed_pipe() -> int:
 
 
 def main(argv=None) -> int:
-    from leaderboard.cli.common import USER_ERRORS, error
 
     parser, modules = build_parser()
     try:
@@ -117,7 +118,6 @@ def main(argv=None) -> int:
 
 def _internal(e: Exception) -> int:
     """An internal error: one line, exit code 1, unless debugging (CRAZYLAND_DEBUG=1)."""
-    from leaderboard.cli.common import error
 
     if os.environ.get("CRAZYLAND_DEBUG"):
         raise e

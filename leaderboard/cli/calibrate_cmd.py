@@ -13,6 +13,10 @@ singular values (the rank note) and the fit residual.
 
 from __future__ import annotations
 
+from baselines.error_model import Basis, protocol, required_flights, save
+from leaderboard.cli.common import CLIError, int_in, seed_int, writable_file
+from suite.progress import Progress
+
 NAME = "calibrate"
 HELP = "fly M calibration flights of an airframe and fit its error model (writes MODEL.json)"
 
@@ -35,8 +39,6 @@ def _positive_float(text: str) -> float:
 
 
 def add_arguments(p) -> None:
-    from baselines.error_model import protocol
-    from leaderboard.cli.common import int_in, seed_int
 
     p.add_argument("--airframe", type=seed_int, required=True, help="airframe id (seed)")
     p.add_argument(
@@ -72,10 +74,6 @@ def add_arguments(p) -> None:
 
 def run(args) -> int:
     import numpy as np
-
-    from baselines.error_model import Basis, protocol, required_flights, save
-    from leaderboard.cli.common import CLIError, writable_file
-    from suite.progress import Progress
 
     writable_file(args.output, "-o")
 

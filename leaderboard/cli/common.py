@@ -7,6 +7,12 @@ import json
 import sys
 from pathlib import Path
 
+import baselines
+from baselines import UnknownAgentError
+from baselines.correction import SUFFIX
+from baselines.error_model import ErrorModelError
+from baselines.sac.checkpoint import CheckpointError
+from leaderboard.runner.backends import BACKENDS, VECTOR_WORLDS, BackendError
 from suite import TaskArgumentError, UnknownTaskError
 from suite.io import OutputPathError, check_writable
 from suite.params import ParameterError
@@ -17,25 +23,21 @@ class CLIError(Exception):
 
 
 def _agent_error():
-    from baselines import UnknownAgentError
 
     return UnknownAgentError
 
 
 def _error_model_error():
-    from baselines.error_model import ErrorModelError
 
     return ErrorModelError
 
 
 def _checkpoint_error():
-    from baselines.sac.checkpoint import CheckpointError
 
     return CheckpointError
 
 
 def _backend_error():
-    from leaderboard.runner.backends import BackendError
 
     return BackendError
 
@@ -145,8 +147,6 @@ def check_agent_options(agent: str, checkpoint=None, correction=None) -> None:
     """Refuses ``--checkpoint`` / ``--correction`` for an agent that would ignore them: a
     checkpoint is read by the learned agents (sac and its +corr twin), an error model by the
     +corr agents only. An unknown agent name is left to :func:`baselines.make_agent`."""
-    import baselines
-    from baselines.correction import SUFFIX
 
     if agent not in baselines.AGENTS:
         return
@@ -180,7 +180,6 @@ def fmt_m(x, scale=1000.0, unit="mm", digits=1) -> str:
 def add_backend_arguments(p, default_backend: str, what: str = "") -> None:
     """--workers, --backend, --address, --worlds, --threads: how episodes are spread
     (:func:`leaderboard.runner.backends.run_chunks`; the records never depend on them)."""
-    from leaderboard.runner.backends import BACKENDS, VECTOR_WORLDS
 
     p.add_argument(
         "--workers",

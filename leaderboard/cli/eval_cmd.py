@@ -2,18 +2,29 @@
 
 from __future__ import annotations
 
+import baselines
+import suite
+from leaderboard.cli.common import (
+    MAX_EPISODES,
+    SEED_MAX,
+    add_backend_arguments,
+    backend_options,
+    check_agent_options,
+    check_seed_range,
+    episodes_int,
+    fmt_m,
+    seed_int,
+    table,
+    writable_file,
+)
+from leaderboard.runner.evaluate import evaluate_named
+from suite.io import write_json
+
 NAME = "eval"
 HELP = "evaluate an agent on a task over seeded episodes (summary table, optional JSON)"
 
 
 def add_arguments(p) -> None:
-    from leaderboard.cli.common import (
-        MAX_EPISODES,
-        SEED_MAX,
-        add_backend_arguments,
-        episodes_int,
-        seed_int,
-    )
 
     p.add_argument("--agent", required=True, help="agent name (crazyland list)")
     p.add_argument("--task", required=True, help="task name (crazyland list)")
@@ -49,7 +60,6 @@ def add_arguments(p) -> None:
 
 
 def summary_table(result: dict) -> str:
-    from leaderboard.cli.common import fmt_m, table
 
     s = result["summary"]
     rows = [
@@ -89,16 +99,6 @@ def summary_table(result: dict) -> str:
 
 
 def run(args) -> int:
-    import baselines
-    import suite
-    from leaderboard.cli.common import (
-        backend_options,
-        check_agent_options,
-        check_seed_range,
-        writable_file,
-    )
-    from leaderboard.runner.evaluate import evaluate_named
-    from suite.io import write_json
 
     # every check before the first episode: flags, cluster, output, task, parameters, agent
     check_seed_range(args.seed, args.episodes, "--seed", "--episodes")

@@ -2,6 +2,19 @@
 
 from __future__ import annotations
 
+import baselines
+import suite
+from leaderboard.cli.common import (
+    CLIError,
+    check_seed_range,
+    episodes_int,
+    seed_int,
+    writable_file,
+    writable_folder,
+)
+from suite import flightlog
+from suite.flightlog import simulated
+
 NAME = "fly"
 HELP = (
     "fly an agent on a task and write the flight log (Parquet or CSV, the same schema as real logs)"
@@ -9,7 +22,6 @@ HELP = (
 
 
 def add_arguments(p) -> None:
-    from leaderboard.cli.common import episodes_int, seed_int
 
     p.add_argument("--agent", required=True, help="agent name (crazyland list)")
     p.add_argument("--task", required=True, help="task name (crazyland list)")
@@ -41,12 +53,6 @@ def add_arguments(p) -> None:
 
 def run(args) -> int:
     from pathlib import Path
-
-    import baselines
-    import suite
-    from leaderboard.cli.common import CLIError, check_seed_range, writable_file, writable_folder
-    from suite import flightlog
-    from suite.flightlog import simulated
 
     check_seed_range(args.seed, args.episodes, "--seed", "--episodes")
     out = Path(args.log)

@@ -16,6 +16,11 @@ plots ``intrinsic_curve_M.png``, ``intrinsic_curve_N.png``, ``intrinsic_main.png
 
 from __future__ import annotations
 
+from leaderboard.cli.common import CLIError, int_in, positive_int, writable_file, writable_folder
+from leaderboard.studies import intrinsic as study
+from suite.io import atomic_write_bytes, atomic_write_text, write_json
+from suite.progress import Progress
+
 NAME = "intrinsic"
 HELP = (
     "measure the intrinsic module: error-model reduction, curves in M and N, rank, "
@@ -24,7 +29,6 @@ HELP = (
 
 
 def add_arguments(p) -> None:
-    from leaderboard.cli.common import int_in, positive_int
 
     p.add_argument("--json", required=True, metavar="OUT", help="results JSON")
     p.add_argument(
@@ -69,8 +73,6 @@ def _csv(path, rows: list[dict]) -> None:
     import csv
     import io
 
-    from suite.io import atomic_write_text
-
     buf = io.StringIO()
     if rows:
         w = csv.DictWriter(buf, fieldnames=list(rows[0]), lineterminator="\n")
@@ -81,8 +83,6 @@ def _csv(path, rows: list[dict]) -> None:
 
 def _png(fig, path) -> None:
     import io
-
-    from suite.io import atomic_write_bytes
 
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=110, bbox_inches="tight")
@@ -289,11 +289,6 @@ def write_outputs(result: dict, landings: list[dict], out_dir) -> list[str]:
 
 def run(args) -> int:
     from pathlib import Path
-
-    from leaderboard.cli.common import CLIError, writable_file, writable_folder
-    from leaderboard.studies import intrinsic as study
-    from suite.io import write_json
-    from suite.progress import Progress
 
     writable_file(args.json, "--json")
     if args.out:

@@ -2,6 +2,10 @@
 
 from __future__ import annotations
 
+from leaderboard.cli.common import writable_file
+from suite import model, params
+from suite.io import atomic_write_text
+
 NAME = "model"
 HELP = "write the resolved MJCF (every constant written in) of a parameter set"
 
@@ -13,9 +17,6 @@ def add_arguments(p) -> None:
 
 
 def run(args) -> int:
-    from leaderboard.cli.common import writable_file
-    from suite import model, params
-    from suite.io import atomic_write_text
 
     if args.out:
         writable_file(args.out, "-o")

@@ -10,12 +10,23 @@ opens the file in the rerun viewer when one is installed (``rerun`` on PATH).
 
 from __future__ import annotations
 
+import baselines
+from leaderboard import protocol as protocol_lib
+from leaderboard.cli.common import (
+    CLIError,
+    check_agent_options,
+    positive_int,
+    seed_int,
+    writable_file,
+)
+from leaderboard.replay import record_episode
+from leaderboard.runner.episodes import AgentSpec, agent_context, make_environment
+
 NAME = "replay"
 HELP = "record one episode as a rerun replay (.rrd): pose, trajectories, wind, time series"
 
 
 def add_arguments(p) -> None:
-    from leaderboard.cli.common import positive_int, seed_int
 
     p.add_argument("--agent", required=True, help="agent name (crazyland list)")
     p.add_argument("--task", required=True, help="task name (crazyland list)")
@@ -45,11 +56,6 @@ def run(args) -> int:
     import sys
     from pathlib import Path
 
-    import baselines
-    from leaderboard import protocol as protocol_lib
-    from leaderboard.cli.common import CLIError, check_agent_options, writable_file
-    from leaderboard.runner.episodes import AgentSpec, agent_context, make_environment
-
     out = Path(args.out)
     if out.suffix != ".rrd":
         raise CLIError(f"-o: {out} must end in .rrd")
@@ -69,7 +75,6 @@ def run(args) -> int:
         import rerun  # noqa: F401
     except ImportError:
         raise CLIError("rerun-sdk is not installed: pip install -e '.[viz]'") from None
-    from leaderboard.replay import record_episode
 
     proto = protocol_lib.load()
     spec = AgentSpec(args.agent, checkpoint=args.checkpoint, correction=args.correction)

@@ -16,12 +16,24 @@ Nothing in a submission is executed or unpickled.
 
 from __future__ import annotations
 
+from leaderboard import protocol as protocol_lib
+from leaderboard import verify
+from leaderboard.board import DEFAULT_ROOT, Board, LockTimeoutError
+from leaderboard.cli.common import (
+    CLIError,
+    add_backend_arguments,
+    backend_options,
+    nonneg_int,
+    writable_folder,
+)
+from leaderboard.submit import SubmissionRejected, submit_policy, submit_results
+from suite.progress import Progress
+
 NAME = "submit"
 HELP = "submit a results file or a policy folder to the leaderboard (validated, re-run)"
 
 
 def add_arguments(p) -> None:
-    from leaderboard.cli.common import add_backend_arguments, nonneg_int
 
     p.add_argument("file", nargs="?", help="a results JSON (crazyland-results-v1)")
     p.add_argument(
@@ -74,12 +86,6 @@ def _printable(text: str) -> str:
 
 
 def run(args) -> int:
-    from leaderboard import protocol as protocol_lib
-    from leaderboard import verify
-    from leaderboard.board import DEFAULT_ROOT, Board, LockTimeoutError
-    from leaderboard.cli.common import CLIError, backend_options, writable_folder
-    from leaderboard.submit import SubmissionRejected, submit_policy, submit_results
-    from suite.progress import Progress
 
     spread = backend_options(args)
 

@@ -29,6 +29,11 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
+import baselines
+import suite
+from suite.batched.vector import VectorLanding
+from suite.episode import run_episode
+
 BACKENDS = ("local", "ray", "vector")
 
 #: seconds to wait for a Ray cluster's address to answer before giving up
@@ -58,9 +63,6 @@ class EpisodeChunk:
 
 def run_chunk(chunk: EpisodeChunk) -> list[dict]:
     """Run a chunk's episodes in this process (what every worker executes)."""
-    import baselines
-    import suite
-    from suite.episode import run_episode
 
     env = suite.load("crazyflie", chunk.task, task_kwargs=dict(chunk.task_kwargs))
     agent = baselines.make_agent(chunk.agent, chunk.context)
@@ -167,8 +169,6 @@ def _run_one_env(chunks: Sequence[EpisodeChunk]) -> list[list[dict]]:
 def run_group(chunks: Sequence[EpisodeChunk], worlds: int, threads: int) -> list[list[dict]]:
     """The chunks of one :func:`vector_groups` group on one VectorLanding of up to ``worlds``
     worlds (``threads`` MuJoCo threads, 0: one per CPU); records per chunk."""
-    import baselines
-    from suite.batched.vector import VectorLanding
 
     first = chunks[0]
     seeds = [s for c in chunks for s in c.seeds]

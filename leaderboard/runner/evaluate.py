@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from typing import Any
 
+import baselines
 import suite
 from leaderboard.runner.episodes import SeedGroup, run_groups
 from suite import crazyflie
@@ -84,7 +85,6 @@ def evaluate_named(
     (this process, local processes, batched worlds or a Ray cluster); the result is the same
     for any workers and backend.
     """
-    import baselines
 
     if episodes < 1:
         raise ValueError(f"episodes must be at least 1, got {episodes}")

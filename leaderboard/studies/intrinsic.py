@@ -34,12 +34,19 @@ from dataclasses import dataclass
 
 import numpy as np
 
+import baselines
+import suite
+from baselines import AgentContext, correction, make_agent
+from baselines.correction import CorrectedAgent, euler_matrix
+from baselines.error_model import basis as basis_lib
 from baselines.error_model import protocol, realdata, residuals
 from baselines.error_model.basis import Basis, IncrementalCorrection, LinearRate
 from baselines.error_model.fit import calibrate, required_flights
 from baselines.error_model.lattice import fibonacci_sphere
 from baselines.error_model.model_file import ErrorModel
 from leaderboard.studies.opcount import Counted, OpCount, counted, counting_math
+from suite import crazyflie, drift
+from suite.episode import run_episode
 from suite.stats import bootstrap
 
 SEED_STRIDE = 100
@@ -158,7 +165,6 @@ def _final_belief(env, agent) -> np.ndarray:
 def land(env, agent, seed: int) -> dict:
     """One evaluation landing: the episode record plus the horizontal error of the agent's
     final belief (true minus believed, corrected where the agent corrects)."""
-    from suite.episode import run_episode
 
     rec = run_episode(env, agent, seed)
     d = env.physics.position() - _final_belief(env, agent)
@@ -203,7 +209,6 @@ class Study:
 
     # ---- shared pieces ----
     def env(self, task: str, airframe):
-        import suite
 
         key = (task, airframe)
         if key not in self._envs:
@@ -234,8 +239,6 @@ class Study:
         return self._models[key]
 
     def corrected(self, base_name: str, model: ErrorModel, airframe: int, task: str):
-        from baselines import AgentContext, make_agent
-        from baselines.correction import CorrectedAgent
 
         ctx = AgentContext(task=task, airframe=airframe)
         return CorrectedAgent(make_agent(base_name, ctx), model, name=f"{base_name}+corr")
@@ -315,8 +318,6 @@ class Study:
 
     # ---- sections ----
     def effects(self) -> dict:
-        from baselines import make_agent
-        from suite import drift
 
         eye = tuple(map(tuple, np.eye(3)))
         variants = {
@@ -337,7 +338,6 @@ class Study:
                 f, drift_per_m_body=(0.0, 0.0, 0.0), velocity_gain_body=eye, yaw_drift_rad_s=0.0
             ),
         }
-        import suite
 
         agent = make_agent("dslpid")
         out = {}
@@ -404,9 +404,6 @@ class Study:
         }
 
     def main(self) -> dict:
-        import baselines
-        from baselines import AgentContext, make_agent
-        from suite import crazyflie
 
         out = {}
         pooled: dict[str, list] = {}
@@ -452,7 +449,6 @@ class Study:
         return out
 
     def curve_m(self) -> dict:
-        from baselines import make_agent
 
         base = self.fly(CURVE_TASK, lambda a: make_agent("dslpid"), "dslpid")
         rows = []
@@ -478,7 +474,6 @@ class Study:
         }
 
     def curve_n(self) -> dict:
-        from baselines import make_agent
 
         base = self.fly(CURVE_TASK, lambda a: make_agent("dslpid"), "dslpid")
         rows = []
@@ -627,8 +622,6 @@ def flops_per_step(kind: str, n_points: int = 500) -> dict:
     counting numbers (:mod:`leaderboard.studies.opcount`), so the figures are what the code
     does.
     """
-    from baselines import correction
-    from baselines.error_model import basis as basis_lib
 
     rng = np.random.default_rng(0)
     count = OpCount()
@@ -655,7 +648,6 @@ def flops_per_step(kind: str, n_points: int = 500) -> dict:
 def onboard_cost(n_points: int = 500, steps: int = 20000, seed: int = 0) -> dict:
     """Measured time per control step of the live update (this machine, Python/numpy), its
     counted operations and its state's size; against the naive O(N) update."""
-    from baselines.correction import euler_matrix
 
     rng = np.random.default_rng(seed)
     v = rng.normal(0, 0.5, (steps, 3))
