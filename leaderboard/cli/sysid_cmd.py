@@ -78,7 +78,28 @@ def add_arguments(p) -> None:
         default=200,
         help="bootstrap draws for the intervals (default 200)",
     )
+    p.add_argument(
+        "--validate",
+        action="store_true",
+        help="hold out flights (by flight), identify on the rest and replay the held-out ones "
+        "through the MuJoCo simulator with the given and the identified set",
+    )
+    p.add_argument(
+        "--holdout",
+        type=_fraction,
+        default=0.2,
+        help="with --validate: fraction of the flights held out (default 0.2)",
+    )
     p.add_argument("--quiet", action="store_true", help="no progress lines")
+
+
+def _fraction(text: str) -> float:
+    import argparse
+
+    v = _positive_float(text)
+    if not v < 1:
+        raise argparse.ArgumentTypeError(f"must be below 1, got {v}")
+    return v
 
 
 def run(args) -> int:
@@ -126,8 +147,17 @@ def run(args) -> int:
         if not args.quiet:
             print(msg, file=sys.stderr, flush=True)
 
+    validation = None
     try:
-        result = identify(logs, args.params, cfg, thrust_stand=stand, progress=say)
+        if args.validate:
+            from suite.sysid import validate
+
+            validation = validate.validate(
+                logs, args.params, cfg, stand, args.holdout, args.name, progress=say
+            )
+            result = validation.result
+        else:
+            result = identify(logs, args.params, cfg, thrust_stand=stand, progress=say)
     except SysidError as e:
         raise CLIError(str(e)) from None
     command = (
@@ -155,18 +185,35 @@ def run(args) -> int:
         )
     if not doc["effects_added"]:
         print("added nothing")
-    ratio = doc["heldout_error_ratio"]
+    ratio = doc["regression_heldout_error_ratio"]
     print(
-        f"held-out {doc['heldout_metric']['name']}: before "
-        f"{1000 * doc['heldout_error_before']:.2f} mm, after "
-        f"{1000 * doc['heldout_error_after']:.2f} mm"
+        f"regression {doc['heldout_metric']['name']} (held-out folds): declared model "
+        f"refitted {1000 * doc['regression_heldout_error_declared_refit']:.2f} mm, "
+        f"identified model {1000 * doc['regression_heldout_error_identified']:.2f} mm"
         + (f" (ratio {ratio:.3f})" if ratio is not None else "")
     )
+    if validation is None:
+        print(
+            f"simulator replay, the set as given ({doc['params_in']['name']}), every flight: "
+            f"{1000 * doc['heldout_error_before']:.2f} mm (--validate: the identified set "
+            "on held-out flights)"
+        )
+    else:
+        v = doc["validation"]
+        print(
+            f"simulator replay of {len(v['heldout_flights'])} held-out flights "
+            f"({v['metric']['name']}): given set {v['given_set']} "
+            f"{1000 * v['simulator_given']:.2f} mm, identified set "
+            f"{1000 * v['simulator_identified']:.2f} mm (ratio {v['simulator_ratio']:.3f}); "
+            f"the regression on the same flights: declared refit "
+            f"{1000 * v['regression_declared_refit']:.2f} mm, identified "
+            f"{1000 * v['regression_identified']:.2f} mm"
+        )
     print(report.exclusion_line(doc["excluded_samples"]))
     if doc["params_out"]:
         print(f"wrote parameter set {doc['params_out']}")
     if args.report:
-        files = report.write_report(result, args.report)
+        files = report.write_report(result, args.report, validation)
         print(f"wrote {files['markdown']}")
     if args.json:
         write_json(args.json, report.public(doc))

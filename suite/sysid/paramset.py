@@ -380,11 +380,18 @@ def _record(d: _Draft, name: str, description: str | None, command: str) -> str:
         "flights": len(report["flights"]),
         "effects_added": d.added,
         "heldout_metric": report["heldout_metric"]["name"],
-        "heldout_error_before_m": float(report["heldout_error_before"]),
-        "heldout_error_after_m": float(report["heldout_error_after"]),
+        "regression_heldout_error_declared_refit_m": float(
+            report["regression_heldout_error_declared_refit"]
+        ),
+        "regression_heldout_error_identified_m": float(
+            report["regression_heldout_error_identified"]
+        ),
         "thrust_scale": d.kappa,
         "mass_known": bool(d.mass_known),
     }
+    for key in ("heldout_error_before", "heldout_error_after"):
+        if report.get(key) is not None and np.isfinite(report[key]):
+            doc["fitted"][f"simulator_{key}_m"] = float(report[key])
     for eff in report["effects_added"]:
         table = {}
         for k, v in eff["params"].items():

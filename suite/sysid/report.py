@@ -184,28 +184,101 @@ def markdown(result: dict) -> str:
             ),
             "",
         ]
+    lines += _validation_lines(r)
     m = r["heldout_metric"]
     lines += [
-        "## Held-out error",
+        "## The regression's own held-out error",
         "",
-        f"Metric: `{m['name']}` ({m['unit']}): {m['description']}.",
+        f"Metric: `{m['name']}` ({m['unit']}): {m['description']}. Declared model refitted: "
+        f"{_mm(r['regression_heldout_error_declared_refit'])}; identified model: "
+        f"{_mm(r['regression_heldout_error_identified'])}"
+        + (
+            f", ratio {r['regression_heldout_error_ratio']:.3f}."
+            if r.get("regression_heldout_error_ratio") is not None
+            else "."
+        ),
         "",
-        f"Overall: before {_mm(r['heldout_error_before'])}, after "
-        f"{_mm(r['heldout_error_after'])}, ratio "
-        f"{r['heldout_error_ratio']:.3f}."
-        if r["heldout_error_ratio"] is not None
-        else "",
-        "",
-        "| flight | before | after |",
+        "| flight | declared, refitted | identified |",
         "|---|---|---|",
     ]
-    for fid, b in r["heldout_error_per_flight"]["before"].items():
-        lines.append(f"| {fid} | {_mm(b)} | {_mm(r['heldout_error_per_flight']['after'][fid])} |")
+    per = r["regression_heldout_error_per_flight"]
+    for fid, b in per["declared_refit"].items():
+        lines.append(f"| {fid} | {_mm(b)} | {_mm(per['identified'][fid])} |")
     lines += ["", f"New parameter set: {r.get('params_out') or 'none written'}.", ""]
     return "\n".join(lines)
 
 
-def _plots(result: dict, folder: Path, model=None) -> list[str]:
+def _validation_lines(r: dict) -> list[str]:
+    """The simulator's error: the validation's table, or the given set's replay alone."""
+    v = r.get("validation")
+    if v is None:
+        return [
+            "## The simulator's error",
+            "",
+            f"The set as given (`{r['params_in']['name']}`) replayed through the MuJoCo "
+            f"simulator on every flight: {_mm(r['heldout_error_before'])} "
+            f"(`heldout_error_before`; {r['heldout_error_kind']}).",
+            "",
+        ]
+    lines = [
+        "## The simulator's error on held-out flights",
+        "",
+        f"Metric: `{v['metric']['name']}` ({v['metric']['unit']}): "
+        f"{v['metric']['description']}. Split: {v['split']}; identified on "
+        f"{v['training_flights']} flights.",
+        "",
+        f"Simulator, the set as given (`{v['given_set']}`): {_mm(v['simulator_given'])}; "
+        f"simulator, the identified set (`{v['identified_set']}`): "
+        f"{_mm(v['simulator_identified'])}; ratio {v['simulator_ratio']:.3f}. "
+        f"The regression on the same flights and start points: declared model refitted "
+        f"{_mm(v['regression_declared_refit'])}, identified model "
+        f"{_mm(v['regression_identified'])}.",
+        "",
+        f"Hover margin (maximum thrust / weight): given {v['hover_margin_given']:.3f}, "
+        f"identified {v['hover_margin_identified']:.3f}.",
+        "",
+        "| flight | starts | simulator, given set | simulator, identified set | "
+        "regression, declared refit | regression, identified | commands above the rotor "
+        "limit (given / identified) |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for fid, f in v["per_flight"].items():
+        lines.append(
+            f"| {fid} | {f['starts']} | {_mm(f['simulator_given'])} | "
+            f"{_mm(f['simulator_identified'])} | {_mm(f['regression_declared_refit'])} | "
+            f"{_mm(f['regression_identified'])} | {100 * f['commands_above_limit_given']:.1f} % "
+            f"/ {100 * f['commands_above_limit_identified']:.1f} % |"
+        )
+    return lines + [""]
+
+
+def _replay_plots(validation, save, plt) -> None:
+    """Simulated against measured centre-of-mass paths for the kept held-out flights."""
+    for fid, rep in validation.replays.items():
+        fd = validation.flights[fid]
+        fig, axes = plt.subplots(3, 1, figsize=(9, 6.5), sharex=True)
+        for c, ax in enumerate(axes):
+            ax.plot(fd.t - fd.t[0], fd.p[:, c], "k-", lw=0.8, label="measured")
+            for key, color in (("given", "tab:red"), ("identified", "tab:blue")):
+                r = rep[key]
+                for i, k in enumerate(r.starts):
+                    tt = fd.t[k : k + r.steps + 1] - fd.t[0]
+                    ax.plot(
+                        tt,
+                        r.paths_m[i, :, c],
+                        "-",
+                        color=color,
+                        lw=1.0,
+                        label=f"simulator, {key} set" if (i == 0 and c == 0) else None,
+                    )
+            ax.set_ylabel(f"{'xyz'[c]} (m)")
+        axes[0].legend(fontsize=7, loc="best")
+        axes[0].set_title(f"{fid}: {r.steps}-sample open-loop replays from logged states")
+        axes[-1].set_xlabel("time (s)")
+        save(fig, f"replay_{fid}.png")
+
+
+def _plots(result: dict, folder: Path, model=None, validation=None) -> list[str]:
     try:
         import matplotlib
 
@@ -235,18 +308,20 @@ def _plots(result: dict, folder: Path, model=None) -> list[str]:
     ax.set_xlabel("explained fraction of the held-out residual (round 1; clipped at -0.1)")
     save(fig, "ranking.png")
 
-    per = result["heldout_error_per_flight"]
-    ids = list(per["before"])
-    b = [1000 * (per["before"][i] or 0) for i in ids]
-    a = [1000 * (per["after"][i] or 0) for i in ids]
+    per = result["regression_heldout_error_per_flight"]
+    ids = list(per["declared_refit"])
+    b = [1000 * (per["declared_refit"][i] or 0) for i in ids]
+    a = [1000 * (per["identified"][i] or 0) for i in ids]
     fig, ax = plt.subplots(figsize=(max(6, 0.18 * len(ids) + 2), 3.5))
     x = np.arange(len(ids))
-    ax.bar(x - 0.2, b, 0.4, label="before")
-    ax.bar(x + 0.2, a, 0.4, label="after")
+    ax.bar(x - 0.2, b, 0.4, label="regression, declared model refitted")
+    ax.bar(x + 0.2, a, 0.4, label="regression, identified model")
     ax.set_xticks(x, ids, rotation=90, fontsize=6)
     ax.set_ylabel(f"held-out rollout error after {result['config']['horizon_s']} s (mm)")
     ax.legend()
-    save(fig, "heldout_error.png")
+    save(fig, "regression_heldout_error.png")
+    if validation is not None:
+        _replay_plots(validation, save, plt)
 
     if model is not None:
         design = model.design
@@ -269,12 +344,13 @@ def _plots(result: dict, folder: Path, model=None) -> list[str]:
     return out
 
 
-def write_report(result, folder) -> dict[str, str]:
+def write_report(result, folder, validation=None) -> dict[str, str]:
     """Writes report.md, sysid.json and the plots of a :class:`~suite.sysid.trace.SysidResult`
-    into ``folder``; returns their paths."""
+    (with the simulator replays of a :class:`~suite.sysid.validate.Validation`) into
+    ``folder``; returns their paths."""
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
-    plots = _plots(result.report, folder, result.model)
+    plots = _plots(result.report, folder, result.model, validation)
     text = markdown(result.report)
     if plots:
         text += "\n## Plots\n\n" + "\n".join(f"![{p}]({p})" for p in plots) + "\n"

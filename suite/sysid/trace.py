@@ -482,8 +482,31 @@ def identify(
         res_before=final.res_before,
         res_after=final.res_after,
     )
+    report.update(_given_set_replay(logs, prep, config))
     report["run_time_s"] = time.perf_counter() - t_start
     return SysidResult(report, model)
+
+
+def _given_set_replay(logs: list[FlightLog], prep: Prepared, cfg: SysidConfig) -> dict:
+    """The set as given, replayed through the simulator on every used flight (it was fitted
+    to none of them, so every flight is held out from it): ``heldout_error_before``."""
+    from suite.sysid import simreplay
+
+    given = params_lib.load(prep.params_path)
+    by_id = {log.flight_id: log for log in logs}
+    errors, sims = {}, {}
+    for fd in prep.flights:
+        dt = float(np.median(np.diff(fd.t)))
+        sim = sims.get(dt) or simreplay.Simulator(given, dt)
+        sims[dt] = sim
+        rep = simreplay.replay_flight(
+            given, by_id[fd.flight_id], fd, cfg.horizon_s, cfg.rollout_stride_s, sim=sim
+        )
+        errors[fd.flight_id] = rep.errors_m
+    return {
+        "heldout_error_before": _rms(errors),
+        "heldout_error_per_flight": {"before": _per_flight_rms(errors), "after": {}},
+    }
 
 
 def prepare(
@@ -745,12 +768,22 @@ def document(prep: Prepared, found: Search, final: Fit, cfg: SysidConfig) -> dic
         "fitted": fitted,
         "motor_tau_s": spec.tau_s,
         "heldout_metric": _heldout_metric(cfg),
-        "heldout_error_before": before,
-        "heldout_error_after": after,
-        "heldout_error_per_flight": {
-            "before": _per_flight_rms(found.before),
-            "after": _per_flight_rms(final.after),
+        "regression_heldout_error_declared_refit": before,
+        "regression_heldout_error_identified": after,
+        "regression_heldout_error_ratio": after / before if before else None,
+        "regression_heldout_error_per_flight": {
+            "declared_refit": _per_flight_rms(found.before),
+            "identified": _per_flight_rms(final.after),
         },
+        "heldout_error_kind": (
+            "before = the set as given, replayed through the simulator on every flight (it "
+            "was fitted to none); after: only with --validate (the identified set replayed "
+            "through the simulator on held-out flights)"
+        ),
+        "heldout_error_before": None,
+        "heldout_error_after": None,
+        "heldout_error_ratio": None,
+        "heldout_error_per_flight": {"before": {}, "after": {}},
         "residual_rms": {
             "before": _channel_rms(final.res_before),
             "after": _channel_rms(final.res_after),
@@ -759,7 +792,6 @@ def document(prep: Prepared, found: Search, final: Fit, cfg: SysidConfig) -> dic
         "sindy_terms": final.sindy_terms,
         "config": dataclasses.asdict(cfg),
         "run_time_s": None,
-        "heldout_error_ratio": after / before if before else None,
         "mass_known": prep.mass_known,
     }
     return plain(result)
