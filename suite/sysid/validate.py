@@ -21,9 +21,8 @@ import numpy as np
 from suite import params as params_lib
 from suite.flightlog import FlightLog
 from suite.sysid import data as data_lib
-from suite.sysid import paramset
+from suite.sysid import paramset, simreplay
 from suite.sysid import rollout as rollout_lib
-from suite.sysid import simreplay
 from suite.sysid.data import SysidError
 from suite.sysid.trace import SysidConfig, SysidResult, identify, plain
 
@@ -65,7 +64,7 @@ def identified_set(result: SysidResult, name: str) -> tuple[str, params_lib.Para
 def validate(
     logs: list[FlightLog],
     params: str,
-    config: SysidConfig = SysidConfig(),
+    config: SysidConfig | None = None,
     thrust_stand=None,
     holdout_fraction: float = 0.2,
     name: str | None = None,
@@ -73,6 +72,7 @@ def validate(
 ) -> Validation:
     """Identifies on the training flights and replays the held-out ones through the simulator
     with the given and the identified set (see the module docstring)."""
+    config = config or SysidConfig()
     say = progress or (lambda msg: None)
     train, held = split_flights(len(logs), holdout_fraction, config.seed)
     say(f"validation: {len(train)} flights to identify on, {len(held)} held out")
