@@ -70,7 +70,10 @@ def test_ground_effect_is_found_and_recovered(ground_effect_case):
     assert coeff == pytest.approx(11.36859, rel=0.02)
     lo, hi = r["effects_added"][0]["params_ci"]["coeff"]
     assert lo <= coeff <= hi
-    assert r["heldout_error_after"] <= 0.5 * r["heldout_error_before"]
+    assert (
+        r["regression_heldout_error_identified"]
+        <= 0.5 * r["regression_heldout_error_declared_refit"]
+    )
     assert r["params_in"]["name"] == "no-ground-effect"
 
 
@@ -92,7 +95,10 @@ def test_weak_motor_is_found_and_recovered(tmp_params):
     assert s["thrust_scale_1"] == pytest.approx(0.9, abs=0.02)
     for k in (2, 3, 4):
         assert s[f"thrust_scale_{k}"] == pytest.approx(1.0, abs=0.02)
-    assert r["heldout_error_after"] <= 0.5 * r["heldout_error_before"]
+    assert (
+        r["regression_heldout_error_identified"]
+        <= 0.5 * r["regression_heldout_error_declared_refit"]
+    )
 
 
 def test_steady_side_wind_is_found_and_recovered(tmp_params):
@@ -107,7 +113,10 @@ def test_steady_side_wind_is_found_and_recovered(tmp_params):
     w = r["effects_added"][0]["params"]
     assert w["wind_x_m_s"] == pytest.approx(0.8, abs=0.05)
     assert abs(w["wind_y_m_s"]) < 0.05 and abs(w["wind_z_m_s"]) < 0.05
-    assert r["heldout_error_after"] <= 0.5 * r["heldout_error_before"]
+    assert (
+        r["regression_heldout_error_identified"]
+        <= 0.5 * r["regression_heldout_error_declared_refit"]
+    )
 
 
 def test_nothing_undeclared_adds_nothing(nominal_flights):
@@ -115,7 +124,9 @@ def test_nothing_undeclared_adds_nothing(nominal_flights):
     case), or reports a different error after than before."""
     r = identify(nominal_flights, "cf2x_pybullet", CFG).report
     assert r["effects_added"] == []
-    assert r["heldout_error_after"] == r["heldout_error_before"]
+    assert r["regression_heldout_error_identified"] == r["regression_heldout_error_declared_refit"]
+    # the set as given, replayed through the simulator, reproduces its own flights exactly
+    assert r["heldout_error_before"] < 1e-9
     best = max(x["explained_fraction_heldout"] for x in r["effects_ranked"] if x["expressible"])
     assert best < CFG.min_explained
     # the declared fit recovers the simulator's own constants
@@ -175,7 +186,8 @@ def test_window_residual_of_the_true_model_is_small(small_result):
     r = small_result.report
     rms = r["residual_rms"]["before"]
     assert max(rms["ax_world"], rms["ay_world"], rms["az_world"]) < 0.098
-    assert np.isfinite(r["heldout_error_before"]) and r["heldout_error_before"] < 0.002
+    err = r["regression_heldout_error_declared_refit"]
+    assert np.isfinite(err) and err < 0.002
 
 
 def test_centre_of_mass_offset_is_found(tmp_params):
@@ -192,7 +204,10 @@ def test_centre_of_mass_offset_is_found(tmp_params):
     c = r["effects_added"][0]["params"]
     assert c["com_x_m"] == pytest.approx(0.001, abs=1e-4)
     assert c["com_y_m"] == pytest.approx(-0.0005, abs=1e-4)
-    assert r["heldout_error_after"] <= 0.5 * r["heldout_error_before"]
+    assert (
+        r["regression_heldout_error_identified"]
+        <= 0.5 * r["regression_heldout_error_declared_refit"]
+    )
 
 
 def test_motor_lag_is_found(tmp_params):
@@ -203,7 +218,10 @@ def test_motor_lag_is_found(tmp_params):
     r = identify(fly_many(truth), "cf2x_pybullet", CFG).report
     assert r["effects_added"][0]["name"] == "motor_lag"
     assert r["motor_tau_s"] == pytest.approx(0.03, abs=0.003)
-    assert r["heldout_error_after"] < 0.7 * r["heldout_error_before"]
+    assert (
+        r["regression_heldout_error_identified"]
+        < 0.7 * r["regression_heldout_error_declared_refit"]
+    )
 
 
 def _live_objects(x, path="report") -> list[str]:
@@ -243,3 +261,62 @@ def test_steps_compose_to_identify(nominal_flights, small_result):
     doc = trace.document(prep, found, trace.fit(prep, found, SMALL), SMALL)
     want = dict(small_result.report, run_time_s=None)
     assert doc == want
+
+
+def test_replay_of_the_true_set_reproduces_its_flights(tmp_params):
+    """Fails if the simulator replay (logged state, logged rotor commands, the set's MuJoCo
+    model) of flights flown by a set with a weak motor and a 30 ms motor lag does not land
+    on the logged positions to within a micrometre with that set: the state setting, the
+    centre of mass, the command hold or the lag would be wrong."""
+    from suite.crazyflie import make_physics
+    from suite.sysid import data as data_lib
+    from suite.sysid import simreplay
+    from suite.sysid.motor_map import declared
+    from suite.sysid.terms import Vehicle
+
+    truth = variant(tmp_params, "weak-lagged", r"^motor_tau_s = 0.0", "motor_tau_s = 0.03")
+    text = Path(truth).read_text()
+    text = re.sub(r"^thrust_scale = .*$", "thrust_scale = [0.9, 1.0, 1.0, 1.0]", text, flags=re.M)
+    Path(truth).write_text(text)
+    p = params_lib.load(truth)
+    rest = make_physics(p).rest_height()
+    for log in fly_many(truth, 2):
+        fd = data_lib.prepare(log, Vehicle.from_params(p), declared(p), rest, 0.05, 0.01)
+        rep = simreplay.replay_flight(p, log, fd, 0.2, 0.2)
+        assert rep.starts.size >= 5
+        assert np.max(rep.errors_m) < 1e-6
+
+
+def test_validation_replays_held_out_flights_through_the_simulator(tmp_params):
+    """Fails if --validate's held-out flights are among those identified on, or if on flights
+    of a weak motor the identified set's simulator replay error is not below a tenth of the
+    given set's, or the regression's figure is missing beside it."""
+    from suite.sysid import validate
+
+    truth = variant(
+        tmp_params,
+        "weak-motor-v",
+        r"^thrust_scale = \[1.0, 1.0, 1.0, 1.0\]",
+        "thrust_scale = [0.9, 1.0, 1.0, 1.0]",
+    )
+    v = validate.validate(fly_many(truth, 6), "cf2x_pybullet", CFG, holdout_fraction=0.34)
+    r = v.result.report
+    val = r["validation"]
+    assert len(val["heldout_flights"]) == 2
+    assert not set(val["heldout_flights"]) & set(r["flights"])
+    assert val["simulator_identified"] < 0.1 * val["simulator_given"]
+    assert r["heldout_error_before"] == val["simulator_given"]
+    assert r["heldout_error_after"] == val["simulator_identified"]
+    assert np.isfinite(val["regression_declared_refit"]) and np.isfinite(
+        val["regression_identified"]
+    )
+    assert v.identified.thrust_scale[0] == pytest.approx(0.9, abs=0.01)
+    assert set(val["per_flight"]) == set(val["heldout_flights"])
+
+
+def test_validation_needs_three_flights(nominal_flights):
+    """Fails if --validate on two flights (none left to hold out) does not say so."""
+    from suite.sysid import validate
+
+    with pytest.raises(SysidError, match="at least 3 flights"):
+        validate.validate(nominal_flights[:2], "cf2x_pybullet", CFG)

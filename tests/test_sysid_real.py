@@ -53,7 +53,7 @@ def test_nanobench_subset_finds_the_battery(nanobench_result):
     assert "battery_voltage" in added
     beta = added["battery_voltage"]["params"]["thrust_per_volt"]
     assert 0.15 < beta < 1.0
-    assert r["heldout_error_after"] < r["heldout_error_before"]
+    assert r["regression_heldout_error_identified"] < r["regression_heldout_error_declared_refit"]
     ex = r["excluded_samples"]
     assert ex["reasons"]["pwm_out_of_range"] == 910
     assert ex["per_flight"]["B6_linear_ramp_rep4"]["onboard_extrapolated"] >= 910
@@ -133,7 +133,8 @@ def test_fly_and_sysid_commands(tmp_path, capsys):
         "## Residual",
         "## Candidate",
         "## Effects added",
-        "## Held-out error",
+        "## The simulator's error",
+        "## The regression's own held-out error",
     ):
         assert section in md
     assert (rep / "ranking.png").stat().st_size > 1000
@@ -144,7 +145,8 @@ def test_fly_and_sysid_commands(tmp_path, capsys):
         "effects_ranked",
         "effects_added",
         "heldout_error_before",
-        "heldout_error_after",
+        "regression_heldout_error_declared_refit",
+        "regression_heldout_error_identified",
         "heldout_metric",
         "params_out",
     ):

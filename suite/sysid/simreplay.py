@@ -128,8 +128,7 @@ def replay_flight(
     dt = float(np.median(np.diff(fd.t)))
     sim = sim or Simulator(p, dt)
     cmd = command_rad_s(p, log)
-    lag = p.motor_tau_s if p.has("motor_lag") else 0.0
-    start_omega = _lagged(fd.t, cmd, lag)
+    start_omega = start_rotor_speeds(p, log, fd.t, cmd)
     errors = np.empty(starts.size)
     paths = np.empty((starts.size, steps + 1, 3)) if keep_paths else None
     for i, k in enumerate(starts):
@@ -146,6 +145,18 @@ def replay_flight(
         used[k : k + steps] = True
     clipped = float(np.mean(cmd[used] > sim.omega_max)) if used.any() else 0.0
     return Replay(fd.flight_id, np.asarray(starts), steps, errors, paths, clipped)
+
+
+def start_rotor_speeds(p: params_lib.ParameterSet, log: FlightLog, t, cmd) -> np.ndarray:
+    """(n, 4) rotor speeds (rad/s) to start a replay from: measured ones where the log has
+    them (``rpm_actual1..4``), else the commands through the set's motor lag from a settled
+    start (the commands themselves without a lag)."""
+    names = [f"rpm_actual{i}" for i in range(1, 5)]
+    if all(n in log.extras for n in names):
+        return np.stack([np.asarray(log.extras[n], float) for n in names], axis=1) * (
+            2.0 * np.pi / 60.0
+        )
+    return _lagged(t, cmd, p.motor_tau_s if p.has("motor_lag") else 0.0)
 
 
 def _lagged(t: np.ndarray, cmd: np.ndarray, tau_s: float) -> np.ndarray:
