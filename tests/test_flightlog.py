@@ -312,3 +312,80 @@ def test_thrust_stand_missing_column(tmp_path):
     p.write_text("weight[g],pwm,rpm1,rpm2,rpm3,rpm4,v[V],i[A],p[W]\n1,2,3,4,5,6,7,8,9\n")
     with pytest.raises(FlightLogError, match=r"missing column\(s\) 'vbat\[V\]'"):
         thrust_stand.read(p)
+
+
+def test_smooth_clean_commands_are_not_called_a_fill():
+    """Fails if a clean, noise-free log whose four motor commands ramp smoothly together
+    (one mixer: one source, not four) has any sample excluded as onboard_extrapolated or
+    onboard_gap while its gyro does not ramp; a fill of every onboard channel at once is
+    still found (the corrupt tail of B6_linear_ramp_rep4 elsewhere in this file)."""
+    from suite.flightlog.log import make
+
+    t = np.arange(0.0, 10.0, 0.01)
+    cols = {
+        "t": t,
+        "px": 0.1 * t,
+        "py": np.zeros_like(t),
+        "pz": 1.0 + 0.0 * t,
+        "qw": np.ones_like(t),
+        "qx": np.zeros_like(t),
+        "qy": np.zeros_like(t),
+        "qz": np.zeros_like(t),
+        "wx": 0.2 * np.sin(3.0 * t),
+        "wy": 0.1 * np.cos(2.0 * t),
+        "wz": np.zeros_like(t),
+        "vbat": 4.0 - 0.01 * t,
+    }
+    for i in range(1, 5):
+        cols[f"pwm{i}"] = 40000.0 + 300.0 * t + 10.0 * i
+    log = make(cols, {"flight_id": "smooth", "origin": "real"})
+    counts = log.exclusion_counts()
+    assert counts.get("onboard_extrapolated", 0) == 0
+    assert counts.get("onboard_gap", 0) == 0
+    assert log.valid.all()
+
+
+def test_sidecar_vehicle_of_a_wrong_type_is_one_line_naming_file_and_field(tmp_path):
+    """Fails if a CSV log whose sidecar gives ``vehicle`` as a string (or a mass as a word)
+    is not refused with a FlightLogError naming the sidecar and the field."""
+    import json
+
+    t = np.arange(0.0, 1.0, 0.01)
+    cols = {
+        "t": t,
+        "px": 0 * t,
+        "py": 0 * t,
+        "pz": 0 * t + 1,
+        "qw": 1 + 0 * t,
+        "qx": 0 * t,
+        "qy": 0 * t,
+        "qz": 0 * t,
+    }
+    cols.update({f"rpm{i}": 0 * t + 15000 for i in range(1, 5)})
+    p = _write_csv(tmp_path / "f.csv", cols)
+    for vehicle, field in (("cf2", "'vehicle'"), ({"mass_kg": "heavy"}, "'vehicle.mass_kg'")):
+        (tmp_path / "f.json").write_text(json.dumps({"vehicle": vehicle}))
+        with pytest.raises(flightlog.FlightLogError) as e:
+            flightlog.load(p)
+        msg = str(e.value)
+        assert "f.json" in msg and field in msg and "\n" not in msg
+
+
+def test_published_nanobench_csv_is_read_like_the_parquet(tmp_path):
+    """Fails if a NanoBench flight written as the dataset publishes it (CSV, quaternion
+    scalar last, the upstream column names, metadata YAML beside it) is not read, or reads
+    differently from the same flight's Parquet file."""
+    import pyarrow.csv as pacsv
+    import pyarrow.parquet as pq
+
+    src = NANOBENCH / "B2_circle_slow_rep2.parquet"
+    dst = tmp_path / src.with_suffix(".csv").name
+    pacsv.write_csv(pq.read_table(src), dst)
+    meta = src.with_name(src.stem + "_metadata.yaml")
+    (tmp_path / meta.name).write_text(meta.read_text())
+    a, b = flightlog.load(dst), flightlog.load(src)
+    assert a.input_kind == "pwm" and a.flight_id == b.flight_id
+    assert a.meta["nanobench"] == b.meta["nanobench"]
+    np.testing.assert_allclose(a["pz"], b["pz"], atol=1e-6)
+    np.testing.assert_allclose(a.pwm, b.pwm, atol=1e-3)
+    assert (a.valid == b.valid).all()

@@ -44,6 +44,8 @@ __all__ = [
 
 
 def _columns_of(path: Path) -> list[str]:
+    if path.suffix.lower() == ".csv":
+        return nanobench.csv_columns(path)
     if path.suffix.lower() != ".parquet":
         return []
     try:

@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from suite.flightlog import quality, schema
-from suite.flightlog.log import FlightLog, FlightLogError, make
+from suite.flightlog.log import FlightLog, FlightLogError, check_vehicle, make
 
 SUFFIXES = (".parquet", ".csv")
 
@@ -37,6 +37,7 @@ def _read_sidecar(path: Path) -> dict[str, Any]:
         raise FlightLogError(f"{side}: cannot read the metadata sidecar: {e}") from None
     if not isinstance(meta, dict):
         raise FlightLogError(f"{side}: the metadata sidecar must be a JSON object")
+    check_vehicle(meta, str(side))
     return meta
 
 

@@ -239,6 +239,26 @@ def validate_columns(columns: Mapping[str, Any], where: str) -> dict[str, np.nda
     return out
 
 
+def check_vehicle(meta: dict[str, Any], where: str) -> None:
+    """Raises FlightLogError naming ``where`` and the field when the metadata's ``vehicle``
+    is not an object or its numbers are not numbers."""
+    veh = meta.get("vehicle")
+    if veh is None:
+        return
+    if not isinstance(veh, dict):
+        raise FlightLogError(
+            f"{where}: metadata field 'vehicle' must be an object (JSON table), got "
+            f"{type(veh).__name__} {veh!r:.40}"
+        )
+    for key in ("mass_kg", "arm_m"):
+        v = veh.get(key)
+        if v is not None and (isinstance(v, bool) or not isinstance(v, int | float) or v <= 0):
+            raise FlightLogError(
+                f"{where}: metadata field 'vehicle.{key}' must be a positive number or null, "
+                f"got {v!r:.40}"
+            )
+
+
 def make(
     columns: Mapping[str, Any],
     meta: Mapping[str, Any] | None = None,
@@ -254,6 +274,7 @@ def make(
     time looks like Unix time (after 2001), else in ``meta['t_offset_s']``.
     """
     cols = validate_columns(columns, where)
+    check_vehicle(dict(meta or {}), where)
     full_meta = schema.default_metadata(str((meta or {}).get("flight_id", where)))
     for k, v in (meta or {}).items():
         if k == "vehicle":

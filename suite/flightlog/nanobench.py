@@ -197,7 +197,7 @@ def read(
     path = Path(path)
     if not path.exists():
         raise FlightLogError(f"{path}: no such NanoBench flight file")
-    table = parquet_table(path)
+    table = csv_table(path) if path.suffix.lower() == ".csv" else parquet_table(path)
     names = table.column_names
     missing = [c for c in REQUIRED_SOURCE if c not in names]
     if missing:
@@ -235,6 +235,31 @@ def read(
         "floor_marker_height_m": FLOOR_MARKER_HEIGHT_M,
     }
     return make(cols, meta, where=str(path), extras=extras, config=config)
+
+
+def csv_table(path: Path):
+    """A NanoBench flight as the dataset publishes it (``<name>.csv``, a header row, then
+    numbers) as a pyarrow table, every column float64."""
+    import pyarrow as pa
+    import pyarrow.csv as pacsv
+
+    try:
+        table = pacsv.read_csv(path)
+    except (OSError, pa.ArrowInvalid) as e:
+        raise FlightLogError(f"{path}: cannot read the NanoBench CSV file: {e}") from None
+    try:
+        return table.cast(pa.schema([(n, pa.float64()) for n in table.column_names]))
+    except (pa.ArrowInvalid, pa.ArrowNotImplementedError) as e:
+        raise FlightLogError(f"{path}: a column is not numbers: {e}") from None
+
+
+def csv_columns(path: Path) -> list[str]:
+    """The header of a CSV file (empty when it cannot be read)."""
+    try:
+        with open(path, encoding="utf-8", errors="replace") as f:
+            return [c.strip().strip('"') for c in f.readline().split(",")]
+    except OSError:
+        return []
 
 
 def find_flights(folder: str | Path) -> list[Path]:

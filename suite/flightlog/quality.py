@@ -184,24 +184,23 @@ def detect(
         with np.errstate(invalid="ignore"):
             flags["vbat_out_of_range"] = (v < lo) | (v > hi)
 
-    channels = {
-        c: columns[c]
-        for c in (
-            *schema.names(schema.PWM),
-            *schema.names(schema.ACCEL),
-            *schema.names(schema.RATES),
-        )
-        if c in columns
-    }
-    channels.update(onboard or {})
-    if channels and config.ramp_min_samples > 0:
+    groups = [
+        [columns[c] for c in schema.names(g) if c in columns]
+        for g in (schema.PWM, schema.ACCEL, schema.RATES)
+    ]
+    groups = [g for g in groups if g] + [[x] for x in (onboard or {}).values()]
+    if len(groups) >= 2 and config.ramp_min_samples > 0:
+        # the channels of one sensor are not independent (four motor commands of one mixer
+        # ramp together when the flight is smooth): a group votes when most of its channels
+        # are straight, and a fill needs two independent groups at once
         votes = np.zeros(n, dtype=np.int32)
-        for x in channels.values():
-            votes += straight_runs(x, config.ramp_min_samples, config.ramp_rtol)
-        # one channel may ramp for real (a motor command sweeping steadily); all of several
-        # independent onboard channels together cannot
-        need = len(channels) if len(channels) < 3 else max(2, len(channels) // 2)
-        filled = votes >= need
+        for g in groups:
+            straight = sum(
+                straight_runs(x, config.ramp_min_samples, config.ramp_rtol).astype(np.int32)
+                for x in g
+            )
+            votes += straight * 2 > len(g)
+        filled = votes >= 2
         period = nominal_period_s(t)
         for s, e in _runs(filled):
             tail = s == 0 or e == n
