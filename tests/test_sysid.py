@@ -259,6 +259,7 @@ def test_steps_compose_to_identify(nominal_flights, small_result):
     prep = trace.prepare(nominal_flights[:3], "cf2x_pybullet", SMALL)
     found = trace.search(prep, SMALL)
     doc = trace.document(prep, found, trace.fit(prep, found, SMALL), SMALL)
+    doc.update(trace.given_set_replay(nominal_flights[:3], prep, SMALL))
     want = dict(small_result.report, run_time_s=None)
     assert doc == want
 

@@ -165,7 +165,7 @@ def run(args) -> int:
     )
     doc = result.report
     doc["params_out"] = None
-    if out_params is not None and doc["effects_added"]:
+    if out_params is not None and (doc["effects_added"] or doc["declared_moved"]):
         doc["params_out"] = paramset.write(result, out_params, args.name, command=command)
     doc["run_time_s"] = time.perf_counter() - t0
     doc["command"] = command
@@ -184,7 +184,15 @@ def run(args) -> int:
             )
         )
     if not doc["effects_added"]:
-        print("added nothing")
+        print("added no undeclared effect")
+    for m in doc["declared_moved"]:
+        print(
+            f"declared parameter moved: {m['finding']} ({m['term']}.{m['param']} "
+            f"{m['declared']:.5g} -> {m['fitted']:.5g} [{m['ci95'][0]:.5g}, "
+            f"{m['ci95'][1]:.5g}]); written into the new set"
+        )
+    if doc["too_few_flights"]:
+        print(f"too few flights: {doc['rounds'][-1].get('stop', '')}")
     ratio = doc["regression_heldout_error_ratio"]
     print(
         f"regression {doc['heldout_metric']['name']} (held-out folds): declared model "

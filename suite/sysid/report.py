@@ -158,6 +158,22 @@ def markdown(result: dict) -> str:
             "Not searched: " + "; ".join(f"{k} ({v})" for k, v in r["effects_skipped"].items()),
             "",
         ]
+    if r.get("declared_moved"):
+        lines += ["## Declared parameters the fit moves (findings, written into the new set)", ""]
+        lines += ["| finding | parameter | declared | fitted | 95 % interval (by flight) |"]
+        lines += ["|---|---|---|---|---|"]
+        for m in r["declared_moved"]:
+            lines.append(
+                f"| {m['finding']} | {m['term']}.{m['param']} | {m['declared']:.6g} | "
+                f"{m['fitted']:.6g} | [{m['ci95'][0]:.6g}, {m['ci95'][1]:.6g}] |"
+            )
+        lines.append("")
+    if r.get("indoor_mocap"):
+        lines += [
+            "Indoor flights under motion capture: a steady wind (or constant force) is only "
+            "added on overwhelming evidence.",
+            "",
+        ]
     lines += ["## Effects added", ""]
     if not r["effects_added"]:
         lines += [
@@ -173,7 +189,7 @@ def markdown(result: dict) -> str:
                 for k, v in eff["params"].items()
             )
         )
-    lines += ["", "Intervals: 95 % block bootstrap (1 s blocks within flights).", ""]
+    lines += ["", "Intervals: 95 % bootstrap over flights (whole flights resampled).", ""]
     if r.get("sindy_terms"):
         lines += [
             "Sparse regression (SINDy) of the final residual keeps "

@@ -62,6 +62,9 @@ class SysidConfig:
     prior_rel: float = 1.0  # prior std of declared parameters, relative to their value
     lag_grid_s: tuple[float, ...] = (0.0, 0.01, 0.02, 0.03, 0.045, 0.06, 0.08, 0.1, 0.13)
     sindy_threshold: float = 0.05
+    min_flights: int = 4  # fewer cannot separate candidates on held-out flights
+    indoor_wind_explained: float = 0.8  # what a steady wind must explain on mocap flights
+    moved_rel: float = 0.05  # a declared parameter moved by more (interval excluding the prior)
 
 
 #: Candidate effects: name -> (what it is, whether the simulator can express it)
@@ -153,7 +156,7 @@ def _candidates(
         Candidate(
             "motor_asymmetry",
             [asym],
-            replaces=("thrust",),
+            replaces=("thrust", "rotor_torque"),
             priors={"motor_asymmetry": (np.ones(4), np.full(4, cfg.prior_rel))},
         )
     )
@@ -202,6 +205,7 @@ class Scorer:
         self.cfg = cfg
         n = len(design.flights)
         self.train = [sorted(set(range(n)) - set(f)) for f in folds]
+        self.indoor = False  # real flights under motion capture (no wind indoors)
 
     def fit(self, spec: fit_lib.ModelSpec, flights, scales=None, cache=True):
         X, r0, _ = self.design.stack(spec, flights, cache)
@@ -482,12 +486,12 @@ def identify(
         res_before=final.res_before,
         res_after=final.res_after,
     )
-    report.update(_given_set_replay(logs, prep, config))
+    report.update(given_set_replay(logs, prep, config))
     report["run_time_s"] = time.perf_counter() - t_start
     return SysidResult(report, model)
 
 
-def _given_set_replay(logs: list[FlightLog], prep: Prepared, cfg: SysidConfig) -> dict:
+def given_set_replay(logs: list[FlightLog], prep: Prepared, cfg: SysidConfig) -> dict:
     """The set as given, replayed through the simulator on every used flight (it was fitted
     to none of them, so every flight is held out from it): ``heldout_error_before``."""
     from suite.sysid import simreplay
@@ -560,6 +564,10 @@ def prepare(
     spec, thrust = _declared_spec(veh, p, mm, pwm, cfg)
     has_vbat = all(f.vbat is not None for f in flights)
     candidates, skipped = _candidates(veh, p, thrust, pwm, has_vbat, mm, cfg)
+    scorer = Scorer(design, folds, cfg)
+    scorer.indoor = all(
+        log.meta.get("origin") == "real" and log.meta.get("dataset") == "nanobench" for log in logs
+    )
     return Prepared(
         params=p,
         params_path=params_path,
@@ -571,7 +579,7 @@ def prepare(
         dropped=dropped,
         design=design,
         folds=folds,
-        scorer=Scorer(design, folds, cfg),
+        scorer=scorer,
         declared_spec=spec,
         has_vbat=has_vbat,
         candidates=candidates,
@@ -616,6 +624,15 @@ def search(prep: Prepared, cfg: SysidConfig, say=lambda msg: None) -> Search:
             rnd["stop"] = f"at most {cfg.max_effects} effect(s) are added (max_effects)"
             break
         accepted = _first_acceptable(scorer, spec, remaining, ranking, current_err, cfg)
+        if accepted is None and len(prep.flights) < cfg.min_flights:
+            expr = [r for r in ranking if r["expressible"]][:2]
+            rnd["stop"] = (
+                f"too few flights ({len(prep.flights)}; at least {cfg.min_flights} needed) to "
+                "separate candidates on held-out flights: "
+                + ", ".join(f"{r['name']} {r['explained_fraction_heldout']:.3f}" for r in expr)
+                + " cannot be told apart; add flights"
+            )
+            break
         if accepted is None:
             rnd["stop"] = (
                 "no candidate the simulator can express explains at least "
@@ -667,6 +684,22 @@ def _first_acceptable(scorer: Scorer, spec, remaining, ranking, current_err, cfg
         if row["explained_fraction_heldout"] < cfg.min_explained:
             break
         cand = next(c for c in remaining if c.name == row["name"])
+        if (
+            cand.name in ("steady_wind", "external_force")
+            and scorer.indoor
+            and row["explained_fraction_heldout"] < cfg.indoor_wind_explained
+        ):
+            row["rejected"] = (
+                "indoor flights with motion capture: a steady wind needs overwhelming "
+                f"evidence (>= {cfg.indoor_wind_explained:.0%} of the held-out residual)"
+            )
+            continue
+        if len(scorer.design.flights) < cfg.min_flights:
+            row["rejected"] = (
+                f"too few flights ({len(scorer.design.flights)} < {cfg.min_flights}) to "
+                "separate candidates on held-out flights"
+            )
+            continue
         tau = None
         taus: list[float] = []
         if cand.lag:
@@ -698,7 +731,7 @@ def fit(prep: Prepared, found: Search, cfg: SysidConfig) -> Fit:
     after = scorer.rollout(spec, scorer.fold_thetas(spec))
     everyone = list(range(len(prep.flights)))
     theta, scales, X, r0 = scorer.fit(spec, everyone)
-    blocks = fit_lib.block_ids(prep.design, everyone)
+    blocks = fit_lib.block_ids(prep.design, everyone, block_s=np.inf)  # one per flight
     draws = fit_lib.bootstrap(
         X, r0, scales, spec, blocks, cfg.bootstrap, np.random.default_rng(cfg.seed)
     )
@@ -762,6 +795,10 @@ def document(prep: Prepared, found: Search, final: Fit, cfg: SysidConfig) -> dic
             }
             for r in found.rounds[0]["ranking"]
         ],
+        "declared_moved": _declared_moved(decl, fitted, cfg),
+        "too_few_flights": len(prep.flights) < cfg.min_flights,
+        "indoor_mocap": prep.scorer.indoor,
+        "interval_method": "95 % bootstrap over flights (whole flights resampled)",
         "effects_skipped": prep.skipped,
         "rounds": found.rounds,
         "effects_added": effects_added,
@@ -795,6 +832,46 @@ def document(prep: Prepared, found: Search, final: Fit, cfg: SysidConfig) -> dic
         "mass_known": prep.mass_known,
     }
     return plain(result)
+
+
+_MEANING = {
+    ("thrust", "thrust_scale"): "mass or thrust",
+    ("rotor_torque", "torque_scale"): "roll-pitch torque / inertia",
+    ("ground_effect", "coeff"): "ground-effect coefficient",
+    ("drag", "k_xy_n_s_per_m_rad"): "horizontal rotor drag",
+    ("drag", "k_z_n_s_per_m_rad"): "vertical rotor drag",
+}
+
+
+def _declared_moved(decl, fitted: dict, cfg: SysidConfig) -> list[dict]:
+    """Declared parameters the fit moves from the set's value: by more than ``moved_rel``
+    with the interval over flights excluding the set's value. Each is a finding, written into
+    the new set."""
+    out = []
+    for term in decl.terms:
+        entry = fitted.get(term.name)
+        if entry is None:
+            continue
+        for pname, prior in zip(term.params, np.atleast_1d(term.nominal), strict=True):
+            value = entry["params"][pname]
+            lo, hi = entry["params_ci"][pname]
+            if prior == 0 or not np.isfinite(value):
+                continue
+            change = value / prior - 1.0
+            if abs(change) > cfg.moved_rel and not lo <= prior <= hi:
+                what = _MEANING.get((term.name, pname), f"{term.name}.{pname}")
+                out.append(
+                    {
+                        "term": term.name,
+                        "param": pname,
+                        "declared": float(prior),
+                        "fitted": float(value),
+                        "ci95": [float(lo), float(hi)],
+                        "change_rel": float(change),
+                        "finding": f"{what}: {100 * change:+.0f} %",
+                    }
+                )
+    return out
 
 
 def _fitted_terms(spec, final: Fit, lag_taus: list[float]) -> dict[str, dict]:
