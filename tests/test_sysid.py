@@ -321,3 +321,39 @@ def test_validation_needs_three_flights(nominal_flights):
 
     with pytest.raises(SysidError, match="at least 3 flights"):
         validate.validate(nominal_flights[:2], "cf2x_pybullet", CFG)
+
+
+def test_payload_is_a_moved_declared_parameter_reported_and_written(tmp_params, tmp_path):
+    """Fails if a 4 g payload (flights of a 31 g drone identified with the 27 g set) is not
+    reported as a moved declared parameter ("mass or thrust: -13 %"), is not written into
+    the new set, or the identified set's simulator replay of held-out flights is not far
+    closer to the logs than the set as given."""
+    from suite.sysid import validate
+
+    truth = variant(tmp_params, "payload", r"^mass_kg = 0.027", "mass_kg = 0.031")
+    v = validate.validate(fly_many(truth, 6), "cf2x_pybullet", CFG, holdout_fraction=0.34)
+    r = v.result.report
+    moved = {(m["term"], m["param"]): m for m in r["declared_moved"]}
+    m = moved[("thrust", "thrust_scale")]
+    assert m["change_rel"] == pytest.approx(27 / 31 - 1, abs=0.01)
+    assert m["finding"].startswith("mass or thrust: -13 %")
+    # the set carries it: kf times the thrust scale (the logs state the mass)
+    nominal = params_lib.load("cf2x_pybullet")
+    assert v.identified.kf_n_per_rpm2 == pytest.approx(nominal.kf_n_per_rpm2 * 27 / 31, rel=0.01)
+    val = r["validation"]
+    assert val["simulator_identified"] < 0.1 * val["simulator_given"]
+
+
+def test_two_flights_are_too_few_to_name_an_effect(tmp_params):
+    """Fails if the loop names an effect from two flights of a weak motor (one per fold:
+    candidates cannot be separated) instead of saying that the flights are too few."""
+    truth = variant(
+        tmp_params,
+        "weak-motor-2",
+        r"^thrust_scale = \[1.0, 1.0, 1.0, 1.0\]",
+        "thrust_scale = [0.9, 1.0, 1.0, 1.0]",
+    )
+    r = identify(fly_many(truth, 2), "cf2x_pybullet", CFG).report
+    assert r["effects_added"] == []
+    assert r["too_few_flights"]
+    assert "too few flights" in r["rounds"][-1]["stop"]
