@@ -233,3 +233,57 @@ def test_excluded_samples_line_says_the_parts_overlap(three_flights, tmp_path, c
         assert f"{k} {v}" in checks_part
     assert "on_or_near_floor" not in checks_part and "motors_off" not in checks_part
     assert "not flight (on_or_near_floor" in rest
+
+
+def test_sidecar_vehicle_string_is_exit_2_naming_file_and_field(three_flights, tmp_path, capsys):
+    """Fails if `crazyland sysid` on a CSV log whose sidecar's ``vehicle`` is a string ends
+    in an internal error (exit 1) instead of one line naming the sidecar and the field, exit
+    2."""
+    path = files.write(three_flights[0], tmp_path / "a.csv")
+    side = files.sidecar_path(path)
+    meta = json.loads(side.read_text())
+    meta["vehicle"] = "cf2"
+    side.write_text(json.dumps(meta))
+    assert main(["sysid", str(path), str(path), "--quiet"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "a.json" in err and "'vehicle'" in err and "\n" not in err
+    assert "internal error" not in err
+
+
+def test_sysid_validate_on_the_shipped_flights(tmp_path, capsys):
+    """Fails if `crazyland sysid --validate` on the five shipped NanoBench flights does not
+    hold out a flight, replay it through the simulator with the given and the identified set
+    (the identified set nearer the logs: the given 27 g set with DSLPID's PWM line climbs
+    away), print both beside the regression's figure, and plot simulated against measured
+    paths in the report."""
+    rep = tmp_path / "rep"
+    js = tmp_path / "v.json"
+    args = ["sysid", str(NANOBENCH), "--thrust-stand", str(STAND), "--validate", "--quiet"]
+    args += ["--bootstrap", "20", "--report", str(rep), "--json", str(js)]
+    assert main(args) == 0
+    out = capsys.readouterr().out
+    assert "simulator replay of 1 held-out flights" in out and "the regression on" in out
+    v = json.loads(js.read_text())["validation"]
+    (held,) = v["heldout_flights"]
+    assert held not in json.loads(js.read_text())["flights"]
+    assert v["simulator_identified"] < 0.5 * v["simulator_given"]
+    assert (rep / f"replay_{held}.png").stat().st_size > 5000
+    assert "## The simulator's error on held-out flights" in (rep / "report.md").read_text()
+
+
+def test_rotational_trace_on_the_shipped_flights(stand):
+    """Fails if the rotational trace on the shipped flights does not find what docs/sysid.md
+    reports: the nominal M1..M4 layout the best of the 96 orders and signs, the commands
+    coherent with the angular accelerations at 2-5 Hz (> 0.5) while the zero-lag torque
+    scale stays far below 1 (< 0.2) at every latency of the scan."""
+    import dataclasses
+
+    from suite.sysid import rotation
+
+    logs = flightlog.load_many([NANOBENCH])
+    fit = fit_thrust_stand(stand)
+    mm = dataclasses.replace(fit.pwm_only, thrust_per_volt=0.41)
+    r = rotation.trace(logs, params_lib.load("cf2x_pybullet"), mm, fit.kf_n_per_rpm2)
+    assert r["layout_best"]["order"] == [0, 1, 2, 3] and r["layout_best"]["signs"] == [1, 1]
+    assert r["coherence_bands"]["2-5 Hz"]["coherence"] > 0.5
+    assert max(x["scale"] for x in r["latency_scan"]) < 0.2
