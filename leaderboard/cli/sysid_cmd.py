@@ -189,7 +189,7 @@ def run(args) -> int:
         print(
             f"declared parameter moved: {m['finding']} ({m['term']}.{m['param']} "
             f"{m['declared']:.5g} -> {m['fitted']:.5g} [{m['ci95'][0]:.5g}, "
-            f"{m['ci95'][1]:.5g}]); written into the new set"
+            f"{m['ci95'][1]:.5g}] by flight)"
         )
     if doc["too_few_flights"]:
         print(f"too few flights: {doc['rounds'][-1].get('stop', '')}")

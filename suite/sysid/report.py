@@ -159,7 +159,13 @@ def markdown(result: dict) -> str:
             "",
         ]
     if r.get("declared_moved"):
-        lines += ["## Declared parameters the fit moves (findings, written into the new set)", ""]
+        lines += [
+            "## Declared parameters the fit moves (findings)",
+            "",
+            "Each is written into the new set unless it falls outside the schema (the set's "
+            "comment then says why).",
+            "",
+        ]
         lines += ["| finding | parameter | declared | fitted | 95 % interval (by flight) |"]
         lines += ["|---|---|---|---|---|"]
         for m in r["declared_moved"]:
