@@ -248,6 +248,7 @@ WORK = {
     "train": "baselines.sac.sac:train",
     "intrinsic": "leaderboard.studies.intrinsic:Study.run",
     "submit": "leaderboard.submit:submit_results",
+    "sysid": "suite.sysid:identify",
 }
 
 
@@ -270,6 +271,8 @@ WORK = {
         (["intrinsic", "--quick", "--quiet", "--json", "{blocker}/i.json"], None),
         (["intrinsic", "--quick", "--quiet", "--json", "i.json", "--out", "{blocker}/d"], None),
         (["submit", "results.json", "--leaderboard", "{blocker}/board"], None),
+        (["sysid", "logs", "--json", "{blocker}/s.json"], None),
+        (["sysid", "logs", "--report", "{blocker}/report"], None),
     ],
 )
 def test_an_unwritable_output_is_refused_before_the_work(tmp_path, capsys, monkeypatch, argv, out):

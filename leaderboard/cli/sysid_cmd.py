@@ -107,7 +107,7 @@ def run(args) -> int:
     import time
     from pathlib import Path
 
-    from leaderboard.cli.common import CLIError, table
+    from leaderboard.cli.common import CLIError, table, writable_file, writable_folder
     from suite import flightlog
     from suite import params as params_lib
     from suite.flightlog import thrust_stand
@@ -116,6 +116,12 @@ def run(args) -> int:
 
     t0 = time.perf_counter()
     params_lib.load(args.params)  # fail early, naming the file and field
+    if args.json:
+        writable_file(args.json, "--json")
+    if args.report:
+        writable_folder(args.report, "--report")
+    if args.params_out:
+        writable_file(args.params_out, "--params-out")
     try:
         logs = flightlog.load_many(args.logs)
         stand = thrust_stand.read_folder(args.thrust_stand) if args.thrust_stand else None
