@@ -74,7 +74,7 @@ def check_safetensors(path: Path) -> dict[str, Any]:
         )
     try:
         header = json.loads(data[8 : 8 + n].decode("utf-8"))
-    except (UnicodeDecodeError, json.JSONDecodeError):
+    except (UnicodeDecodeError, json.JSONDecodeError, RecursionError):
         raise PolicyError(f"{path}: not a safetensors file (its header is not JSON)") from None
     if not isinstance(header, dict):
         raise PolicyError(f"{path}: the safetensors header is not a JSON object")

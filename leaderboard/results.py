@@ -210,6 +210,8 @@ def loads(data: bytes, source: str = "<results>") -> Any:
         ) from None
     try:
         return json.loads(text, parse_constant=_no_constants, object_pairs_hook=_no_duplicates)
+    except RecursionError:
+        raise ResultsError("$", f"{source} is nested too deeply to be a results file") from None
     except json.JSONDecodeError as e:
         raise ResultsError(
             "$", f"{source} is not valid JSON: {e.msg} at line {e.lineno} column {e.colno}"

@@ -343,13 +343,15 @@ def test_implausible_parameters_are_the_same_error_on_every_command(
 
 
 def test_deeply_nested_json_is_an_input_error(tmp_path, capsys, monkeypatch):
-    """Fails if a JSON input nested deeper than Python's recursion limit is an 'internal
-    error: RecursionError' (exit 1) rather than one line with exit 2."""
+    """Fails if a JSON input nested deeper than Python's recursion limit (an error model, a
+    results file) is an 'internal error: RecursionError' (exit 1) rather than one line with
+    exit 2 that names the file."""
     deep = tmp_path / "deep.json"
     deep.write_text("[" * 100_000 + "]" * 100_000)
     _no_work(monkeypatch, WORK["eval"])
     argv = ["eval", "--agent", "dslpid+corr", "--task", "land_calm", "--correction", str(deep)]
-    _one_line_exit_2(capsys, argv, "nested too deeply")
+    _one_line_exit_2(capsys, argv, str(deep))
+    _one_line_exit_2(capsys, ["submit", str(deep), "--leaderboard", str(tmp_path / "b")], str(deep))
 
 
 def test_a_closed_pipe_exits_quietly():

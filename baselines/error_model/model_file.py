@@ -287,6 +287,8 @@ def load(path) -> ErrorModel:
         raise ErrorModelError(f"{p}: cannot read the error model ({type(e).__name__})") from None
     try:
         doc = json.loads(text)
+    except RecursionError:
+        raise ErrorModelError(f"{p}: not an error model (JSON nested too deeply)") from None
     except json.JSONDecodeError as e:
         raise ErrorModelError(f"{p}: not valid JSON ({e.msg} at line {e.lineno})") from None
     return from_json(doc, str(p))

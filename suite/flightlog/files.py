@@ -35,6 +35,8 @@ def _read_sidecar(path: Path) -> dict[str, Any]:
         meta = json.loads(side.read_text())
     except (OSError, UnicodeDecodeError, json.JSONDecodeError) as e:
         raise FlightLogError(f"{side}: cannot read the metadata sidecar: {e}") from None
+    except RecursionError:
+        raise FlightLogError(f"{side}: the metadata sidecar is nested too deeply") from None
     if not isinstance(meta, dict):
         raise FlightLogError(f"{side}: the metadata sidecar must be a JSON object")
     check_vehicle(meta, str(side))
@@ -68,6 +70,10 @@ def _read_parquet(path: Path) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
     if raw is not None:
         try:
             meta = json.loads(raw)
+        except RecursionError:
+            raise FlightLogError(
+                f"{path}: metadata '{schema.METADATA_KEY}' is nested too deeply"
+            ) from None
         except json.JSONDecodeError as e:
             raise FlightLogError(
                 f"{path}: metadata '{schema.METADATA_KEY}' is not JSON: {e}"
