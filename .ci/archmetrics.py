@@ -74,7 +74,8 @@ def _imports(mod: str, path: Path, modules: dict[str, Path]):
 
 def _cycles(edges: dict[str, set[str]]) -> list[list[str]]:
     """Strongly connected components of more than one module (Tarjan): circles of imports,
-    at module level or inside functions."""
+    at module level or inside functions.
+    """
     index, low, stack, on, out = {}, {}, [], set(), []
     counter = [0]
 

@@ -63,7 +63,8 @@ def euler_matrix(euler_rad) -> np.ndarray:
 
 class _Corrector:
     """One episode's live correction: the O(1) integrator and the reset's position (until the
-    first step, which the episode loop hands the reset's own observation again)."""
+    first step, which the episode loop hands the reset's own observation again).
+    """
 
     def __init__(self, model: ErrorModel):
         self.live = IncrementalCorrection(model.rate)
@@ -123,7 +124,8 @@ class CorrectedAgent:
     @property
     def batched(self) -> bool:
         """Batched exactly when the wrapped agent is: the corrections run world by world (the
-        same scalar maths as alone), the base acts once for all worlds."""
+        same scalar maths as alone), the base acts once for all worlds.
+        """
         return bool(getattr(self.base, "batched", False))
 
     def _corrector(self, world: int | None) -> _Corrector:
@@ -142,7 +144,8 @@ class CorrectedAgent:
 
     def act(self, observation, worlds=None):
         """One control step. The episode loop hands the first ``act`` the reset's own
-        observation (suite.episode.run_episode): that sample is not integrated twice."""
+        observation (suite.episode.run_episode): that sample is not integrated twice.
+        """
         if worlds is None:
             c = self._correctors[None]
             c.advance(

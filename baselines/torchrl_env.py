@@ -109,7 +109,8 @@ class LandingFeatures(Transform):
 
 def default_norm(dm_env) -> FeatureNorm:
     """The feature normalisation for a task (rotor speeds about its airframe's hover speed,
-    time over its time limit)."""
+    time over its time limit).
+    """
     return FeatureNorm.for_landing(
         dm_env.physics.params.hover_rotor_speed_rad_s, dm_env.task.config.max_steps
     )
@@ -138,7 +139,8 @@ def seed_episode(env, seed: int) -> None:
     """Make the next reset start the episode of ``seed``, exactly as ``crazyland eval`` does
     (``suite.episode.seed_environment``: a fresh ``RandomState(seed)`` for the task).
     torchrl's ``env.set_seed(seed)`` also seeds the task's generator but then resets once, so
-    the episode after it is the second of that stream."""
+    the episode after it is the second of that stream.
+    """
     from suite.episode import seed_environment
 
     seed_environment(env.base_env._env, seed)  # noqa: SLF001 - the wrapped dm_control env

@@ -344,7 +344,8 @@ def record_episode(
 def content(path: str | os.PathLike) -> dict[str, list]:
     """What a replay holds, per entity: its rows (recorded timelines and components) in
     timeline order, without rerun's chunk and row ids or the recording's start time; two
-    recordings of one episode give the same content."""
+    recordings of one episode give the same content.
+    """
     from rerun.chunk import RrdReader
 
     out: dict[str, list] = {}

@@ -47,7 +47,8 @@ def commit() -> dict[str, Any]:
     """The project's git commit and whether the working tree had changes (``unknown`` outside
     a git checkout). The leaderboard's own outputs (results, its README.md and index.html,
     replays) do not count: a refresh rewrites them, and they do not change how a number is
-    computed."""
+    computed.
+    """
     root = Path(__file__).resolve().parent.parent
     try:
         head = subprocess.run(
@@ -129,7 +130,8 @@ def build(
     protocol: Protocol, agent: dict[str, Any], episodes: list[dict], tasks, quick: bool = False
 ) -> dict[str, Any]:
     """A results document for ``episodes`` (records as
-    :func:`leaderboard.runner.episodes.record`)."""
+    :func:`leaderboard.runner.episodes.record`).
+    """
     tasks = list(tasks)
     specs = [protocol.task(t) for t in tasks]
     complete = (not quick) and set(tasks) == set(protocol.task_names)
@@ -164,8 +166,8 @@ def dumps(doc: dict[str, Any]) -> str:
 
 def write_bytes(path, data: bytes) -> Path:
     """Write ``data`` atomically (temporary file, then rename; no temporary file is left on
-    failure); an OSError (a full disk) names ``path``."""
-
+    failure); an OSError (a full disk) names ``path``.
+    """
     try:
         return atomic_write_bytes(path, data)
     except OSError as e:

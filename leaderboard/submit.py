@@ -75,8 +75,8 @@ def submit_results(
 
     ``per_task`` is the re-run sample per task (default and least:
     :func:`leaderboard.verify.min_per_task`); ``on_plan(n)`` is told how many episodes will be
-    re-run before they are."""
-
+    re-run before they are.
+    """
     proto = board.protocol
     try:
         doc = results.load(path)
@@ -135,8 +135,8 @@ def submit_results(
 def reads_checkpoint(proto, agent: str, task: str, airframe: int | None) -> bool:
     """Whether agent ``agent`` reads the checkpoint of its context: building it with a
     checkpoint path that does not exist must fail (an agent that ignores the checkpoint
-    builds)."""
-
+    builds).
+    """
     with tempfile.TemporaryDirectory() as tmp:
         spec = AgentSpec(agent, checkpoint=str(Path(tmp) / "no-such-policy"))
         try:
@@ -178,8 +178,8 @@ def submit_policy(
 ) -> Accepted:
     """Evaluate a safetensors + manifest policy on the whole protocol here (``verified``);
     ``backend`` and the rest as :func:`leaderboard.runner.backends.run_chunks` (the records do
-    not depend on them)."""
-
+    not depend on them).
+    """
     proto = board.protocol
     folder = Path(folder)
     if not re.fullmatch(r"[A-Za-z0-9][A-Za-z0-9_.+-]{0,63}", name):

@@ -45,7 +45,8 @@ class SampleTooSmallError(ValueError):
 
 def task_miss_probability(episodes: int, faked: int, sampled: int) -> float:
     """P(a uniform sample of ``sampled`` of a task's ``episodes`` holds none of its ``faked``):
-    the hypergeometric C(episodes - faked, sampled) / C(episodes, sampled)."""
+    the hypergeometric C(episodes - faked, sampled) / C(episodes, sampled).
+    """
     if faked <= 0:
         return 1.0
     return math.comb(episodes - faked, sampled) / math.comb(episodes, sampled)
@@ -57,7 +58,8 @@ def miss_probability(episodes_per_task: int, tasks: int, faked: int, per_task: i
     every task (drawn independently per task) holds none of them.
 
     The log of :func:`task_miss_probability` is concave in the number faked, so the largest
-    product comes from the most even spread (task counts that differ by at most one)."""
+    product comes from the most even spread (task counts that differ by at most one).
+    """
     q, r = divmod(int(faked), int(tasks))
     q = min(q, episodes_per_task)
     hi = task_miss_probability(episodes_per_task, min(q + 1, episodes_per_task), per_task)
@@ -68,7 +70,8 @@ def catch_probability(
     episodes_per_task: int, tasks: int, faked_per_task: int, per_task: int
 ) -> float:
     """P(a sample of ``per_task`` of every task holds a faked episode) when every task has
-    ``faked_per_task`` faked episodes."""
+    ``faked_per_task`` faked episodes.
+    """
     miss = task_miss_probability(episodes_per_task, faked_per_task, per_task)
     return 1.0 - miss**tasks
 
@@ -76,7 +79,8 @@ def catch_probability(
 def min_per_task(protocol: Protocol) -> int:
     """The re-run sample per task: the smallest that catches a file with at least
     FAKED_FRACTION of its episodes faked with probability >= CATCH_PROBABILITY, and at least
-    the protocol's ``verification.sample_per_task``."""
+    the protocol's ``verification.sample_per_task``.
+    """
     m, t = protocol.episodes_per_task, len(protocol.task_names)
     faked = max(1, math.ceil(FAKED_FRACTION * m * t - 1e-9))
     floor = int(protocol.verification["sample_per_task"])
@@ -101,7 +105,8 @@ def sample(
     doc: dict, protocol: Protocol, per_task: int | None = None, seed: int | None = None
 ) -> list[int]:
     """Indices into ``doc['episodes']``: ``per_task`` of every task (default and least:
-    :func:`min_per_task`), sorted; raises SampleTooSmallError below the least."""
+    :func:`min_per_task`), sorted; raises SampleTooSmallError below the least.
+    """
     least = min_per_task(protocol)
     per_task = least if per_task is None else int(per_task)
     if per_task < least:

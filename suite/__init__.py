@@ -18,8 +18,10 @@ import sys
 
 
 def _default_gl_backend() -> None:
-    """On Linux without a display, pick MuJoCo's headless GL before mujoco is imported: EGL when
-    libEGL is installed, else rendering off. An explicit MUJOCO_GL always wins."""
+    """Picks MuJoCo's headless GL on Linux without a display, before mujoco is imported.
+
+    EGL when libEGL is installed, else rendering off. An explicit MUJOCO_GL always wins.
+    """
     if "MUJOCO_GL" in os.environ or sys.platform != "linux" or os.environ.get("DISPLAY"):
         return
     import ctypes.util

@@ -207,5 +207,6 @@ def land_strong_drift(random=None, environment_kwargs=None, **kwargs):
 @SUITE.add("benchmarking")
 def land_extreme_drift(random=None, environment_kwargs=None, **kwargs):
     """Land in extreme vortex wind (w_max = 2.0 1/s) with a drifting airframe: both modules'
-    problems at once."""
+    problems at once.
+    """
     return _make_drift("land_extreme_drift", random, environment_kwargs, **kwargs)

@@ -127,7 +127,8 @@ class Airframe:
         cls, drift_per_m_body, airframe_id=None, height_time_constant_s: float = math.inf
     ) -> Airframe:
         """Only the representable body-frame drift (a known airframe, for tests and studies);
-        by default without the ranger, so that the whole error is of Eq. 2's form."""
+        by default without the ranger, so that the whole error is of Eq. 2's form.
+        """
         d = tuple(float(x) for x in drift_per_m_body)
         return cls(
             airframe_id,
@@ -176,7 +177,8 @@ def _velocity_error_parts(R, v, G, d, c, s, sqrt=math.sqrt):
     """v_b - v, component by component, in one fixed order of operations: the same code runs
     on scalars (one world) and on arrays with a leading world axis (``R[..., i, j]``,
     ``v[..., i]``), so both give the same bits (no matrix products, whose summation order
-    numpy and BLAS choose by shape). G and d are the airframe's (3, 3) and (3,)."""
+    numpy and BLAS choose by shape). G and d are the airframe's (3, 3) and (3,).
+    """
     u0 = R[0][0] * v[0] + R[1][0] * v[1] + R[2][0] * v[2]  # u = R^T v, body frame
     u1 = R[0][1] * v[0] + R[1][1] * v[1] + R[2][1] * v[2]
     u2 = R[0][2] * v[0] + R[1][2] * v[1] + R[2][2] * v[2]
@@ -305,7 +307,8 @@ class VectorDriftingEstimator:
     """:class:`DriftingEstimator` for n worlds of one airframe: arrays with a leading world axis,
     the same arithmetic in the same order (:func:`_velocity_error_parts`; the trigonometry and
     the yaw wrap per world with ``math``, as the one-world estimator does; one noise generator
-    per world). ``tests/test_vector.py`` compares whole episodes with the one-world path."""
+    per world). ``tests/test_vector.py`` compares whole episodes with the one-world path.
+    """
 
     def __init__(self, frame: Airframe, n: int):
         self.airframe = frame

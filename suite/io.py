@@ -20,10 +20,18 @@ class OutputPathError(ValueError):
 
 
 def check_writable(path: str | os.PathLike, folder: bool = False) -> Path:
-    """Checks, before any work, that ``path`` can be written: as a file (``folder=False``, what
-    :func:`atomic_write_bytes` writes) or as a folder to write files into. Nothing is left
-    behind: missing parent folders are not made, a probe file in the nearest existing folder
-    is made and removed. Returns the path; raises :class:`OutputPathError` saying why not."""
+    """Checks, before any work, that ``path`` can be written.
+
+    As a file (``folder=False``, what :func:`atomic_write_bytes` writes) or as a folder to write
+    files into. Nothing is left behind: missing parent folders are not made, a probe file in the
+    nearest existing folder is made and removed.
+
+    Returns:
+        The path.
+
+    Raises:
+        OutputPathError: saying why the path cannot be written.
+    """
     path = Path(path)
     if path.exists() or path.is_symlink():
         if folder and not path.is_dir():
@@ -46,6 +54,7 @@ def check_writable(path: str | os.PathLike, folder: bool = False) -> Path:
 
 
 def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> Path:
+    """Writes ``data`` to a temporary file beside ``path``, then renames it over ``path``."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
@@ -67,6 +76,7 @@ def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> Path:
 
 
 def atomic_write_text(path: str | os.PathLike, text: str) -> Path:
+    """Writes UTF-8 ``text`` atomically (:func:`atomic_write_bytes`)."""
     return atomic_write_bytes(path, text.encode("utf-8"))
 
 
@@ -76,4 +86,5 @@ def dumps_json(obj: Any) -> str:
 
 
 def write_json(path: str | os.PathLike, obj: Any) -> Path:
+    """Writes ``obj`` as canonical JSON (:func:`dumps_json`), atomically."""
     return atomic_write_text(path, dumps_json(obj))

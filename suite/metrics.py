@@ -55,7 +55,8 @@ class EpisodeMetrics:
 def _clean(x: float, digits: int = 9):
     """JSON-stable float: correctly rounded (Python's round of a float; numpy's round of a
     np.float64 scales, rounds and unscales, which can differ in the last digit), None for
-    NaN."""
+    NaN.
+    """
     if x is None or not math.isfinite(x):
         return None
     return round(float(x), digits)
@@ -73,7 +74,8 @@ def bootstrap_ci(
     deterministic; :func:`suite.stats.bootstrap` with one draw of all values).
 
     ``vectorized``: ``stat(matrix, axis=1)`` computes all resamples in one call (same numbers,
-    about 20x faster than one call per resample)."""
+    about 20x faster than one call per resample).
+    """
     x = np.asarray([v for v in values if v is not None and math.isfinite(v)], dtype=float)
     if len(x) == 0:
         return (math.nan, math.nan)

@@ -39,7 +39,8 @@ def landing_reward(
     Args:
       position_m: (3,) position of the drone, world frame, m.
       target_m: (3,) landing target T, world frame, m.
-      roll_rad, pitch_rad: attitude, rad.
+      roll_rad: roll angle, rad.
+      pitch_rad: pitch angle, rad.
       rotor_speeds_rad_s: (4,) rotor speeds P_i, rad/s.
       c_m: precision radius c, m (> 0).
       p_max_rad_s: rotor speed limit P_max, rad/s (> 0).
@@ -68,7 +69,8 @@ def landing_reward_batch(
     p_max_rad_s: float = 1.0,
 ) -> np.ndarray:
     """Eq. 8 for n states at once ((n, 3) positions, (n,) angles, (n, 4) rotor speeds); the
-    same operations in the same order as :func:`landing_reward`, so row i equals it exactly."""
+    same operations in the same order as :func:`landing_reward`, so row i equals it exactly.
+    """
     if c_m <= 0 or p_max_rad_s <= 0:
         raise ValueError("c_m and p_max_rad_s must be positive")
     pos = np.asarray(position_m, dtype=float)

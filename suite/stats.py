@@ -31,7 +31,8 @@ def resample_indices(
     rng: np.random.Generator, resamples: int, draws: Sequence[tuple[int, tuple[int, ...]]]
 ) -> list[np.ndarray]:
     """Returns, for each ``(high, shape)`` in order, an int array ``(resamples, *shape)`` drawn
-    uniformly from ``range(high)`` (with replacement) by ``rng``."""
+    uniformly from ``range(high)`` (with replacement) by ``rng``.
+    """
     return [rng.integers(0, high, size=(resamples, *shape)) for high, shape in draws]
 
 
@@ -39,7 +40,8 @@ def percentile_interval(
     stats, level: float = 0.95, quantiles: tuple[float, float] | None = None
 ) -> tuple[float, float]:
     """Returns the percentile interval of bootstrap statistics: the ``quantiles`` of ``stats``,
-    by default ``((1 - level) / 2, (1 + level) / 2)``."""
+    by default ``((1 - level) / 2, (1 + level) / 2)``.
+    """
     q = [(1 - level) / 2, (1 + level) / 2] if quantiles is None else list(quantiles)
     lo, hi = np.quantile(stats, q)
     return (float(lo), float(hi))
@@ -55,6 +57,7 @@ def bootstrap(
 ) -> tuple[float, float]:
     """Returns the percentile-bootstrap interval of ``stat(*indices)``, a ``(resamples,)``
     array computed from the index arrays of :func:`resample_indices` (one per draw, in order)
-    drawn by ``numpy.random.default_rng(seed)``."""
+    drawn by ``numpy.random.default_rng(seed)``.
+    """
     rng = np.random.default_rng(seed)
     return percentile_interval(stat(*resample_indices(rng, resamples, draws)), level, quantiles)

@@ -76,14 +76,16 @@ _AFTER_STEP_CAUSES = (
 
 def reason(cause: int, speed_m_s: float = math.nan, tilt_rad: float = math.nan) -> str:
     """Returns the message of a cause (empty for ``landed`` and ``timeout``): the touchdown
-    speed (m/s) or tilt (rad) to two decimals where the cause names them."""
+    speed (m/s) or tilt (rad) to two decimals where the cause names them.
+    """
     return _REASONS[int(cause)].format(speed=float(speed_m_s), tilt=float(tilt_rad))
 
 
 def finite_actions(actions: np.ndarray):
     """Whether each action ((3,) for one world: a bool; (n, 3) for n: an (n,) array) is
     finite: the sum of its three components is (an infinite or NaN component makes it NaN or
-    infinite). Raises ValueError unless there are three components."""
+    infinite). Raises ValueError unless there are three components.
+    """
     if actions.ndim == 1:
         a0, a1, a2 = actions.tolist()
         return math.isfinite(a0 + a1 + a2)
@@ -93,7 +95,8 @@ def finite_actions(actions: np.ndarray):
 
 def speed_m_s(velocity_m_s: np.ndarray):
     """Returns the norm of each velocity ((3,): a float; (n, 3): an (n,) array; m/s), the
-    squares summed x, y, z in that order."""
+    squares summed x, y, z in that order.
+    """
     if velocity_m_s.ndim == 1:
         vx, vy, vz = velocity_m_s.tolist()
         return math.sqrt(vx * vx + vy * vy + vz * vz)
@@ -103,7 +106,8 @@ def speed_m_s(velocity_m_s: np.ndarray):
 
 def _conditions(touching, speed, tilt, x, y, z, steps, cfg) -> tuple:
     """The after-step rules, in priority order (the causes of :data:`_AFTER_STEP_CAUSES`), on
-    Python scalars (one world) or (n,) arrays (n worlds)."""
+    Python scalars (one world) or (n,) arrays (n worlds).
+    """
     w = cfg.domain_half_width_m
     return (
         touching & (speed > cfg.touchdown_speed_max_m_s),
@@ -120,7 +124,8 @@ def end_cause(touching: bool, speed, tilt, position_m, steps: int, cfg) -> int:
 
     ``touching``: floor contact; ``speed`` (m/s, NaN without contact) and ``tilt`` (rad) of
     the true state; ``position_m`` (3,) its centre of mass (world frame); ``steps`` the control
-    steps taken; ``cfg`` the :class:`suite.landing.LandingConfig`."""
+    steps taken; ``cfg`` the :class:`suite.landing.LandingConfig`.
+    """
     x, y, z = position_m.tolist()
     hits = _conditions(bool(touching), float(speed), float(tilt), x, y, z, int(steps), cfg)
     return _AFTER_STEP_CAUSES[hits.index(True)] if True in hits else RUNNING
@@ -128,7 +133,8 @@ def end_cause(touching: bool, speed, tilt, position_m, steps: int, cfg) -> int:
 
 def end_causes(touching, speed, tilt, position_m, steps, cfg) -> np.ndarray:
     """:func:`end_cause` for n worlds at once: (n,) arrays and (n, 3) positions in, (n,) causes
-    out."""
+    out.
+    """
     x, y, z = position_m.T
     return np.select(
         _conditions(touching, speed, tilt, x, y, z, steps, cfg), _AFTER_STEP_CAUSES, RUNNING
@@ -137,7 +143,8 @@ def end_causes(touching, speed, tilt, position_m, steps, cfg) -> np.ndarray:
 
 def terminates(outcome):
     """Whether an outcome code (or an array of them) ends the episode with discount 0: every
-    outcome but ``timeout`` (truncation) and RUNNING."""
+    outcome but ``timeout`` (truncation) and RUNNING.
+    """
     return (outcome != RUNNING) & (outcome != TIMEOUT)
 
 
@@ -160,7 +167,8 @@ def at_end(
     """Returns the episode's metrics at its end: ``running`` (steps, max tilt and return so
     far) with the outcome, its reason, the final true position (world frame, m), the radial
     error from ``target_m``, the end time (s), the touchdown speed (m/s, None without floor
-    contact) and the rotor energy (J)."""
+    contact) and the rotor energy (J).
+    """
     ts = touchdown_speed_m_s
     return dataclasses.replace(
         running,

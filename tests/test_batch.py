@@ -12,7 +12,8 @@ from suite.episode import seed_environment
 
 def test_batch_worlds_equal_single_simulations(nominal):
     """Fails if a batch step differs, bit for bit, from mj_step on one MjData per world (wind,
-    rotor forces and ground effect included), or if worlds leak into each other."""
+    rotor forces and ground effect included), or if worlds leak into each other.
+    """
     env = suite.load("crazyflie", "land_extreme")
     rows, datas = [], []
     for seed in range(6):

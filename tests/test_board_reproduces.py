@@ -17,7 +17,8 @@ BOARD = Path(__file__).resolve().parents[1] / "leaderboard" / "results"
 @pytest.mark.parametrize("agent", ["dslpid", "dslpid+corr", "sac", "sac+corr"])
 def test_committed_records_reproduce(agent):
     """Fails if re-flying every protocol episode of a built-in agent (batched worlds) gives any
-    record other than the one committed in leaderboard/results/<agent>.json, byte for byte."""
+    record other than the one committed in leaderboard/results/<agent>.json, byte for byte.
+    """
     committed = json.loads((BOARD / f"{agent}.json").read_text())
     proto = protocol_lib.load(committed["protocol"]["name"])
     episodes = proto.all_episodes()

@@ -32,7 +32,8 @@ def test_list_json(capsys):
 
 def test_eval_json_is_complete_and_byte_identical(tmp_path, capsys):
     """Fails if the eval JSON lacks a summary field or per-episode records, or if the same
-    arguments give different bytes."""
+    arguments give different bytes.
+    """
     a, b = tmp_path / "a.json", tmp_path / "b.json"
     args = [
         "eval",
@@ -111,7 +112,8 @@ def test_eval_json_is_complete_and_byte_identical(tmp_path, capsys):
 )
 def test_bad_input_one_line_exit_2(args, needle):
     """Fails if bad input gives a traceback, a zero exit, or a message that does not say what
-    is wrong."""
+    is wrong.
+    """
     r = run_cli(*args)
     assert r.returncode == 2
     assert needle in r.stderr
@@ -140,7 +142,8 @@ def test_malformed_parameter_file_names_field_and_file(tmp_path):
 
 def test_perf_quick_reports_every_figure(tmp_path):
     """Fails if crazyland perf omits a figure the issue names (no thresholds: timings are not
-    tested)."""
+    tested).
+    """
     out = tmp_path / "perf.json"
     assert main(["perf", "--quick", "--json", str(out)]) == 0
     r = json.loads(out.read_text())
@@ -190,7 +193,8 @@ def _no_work(monkeypatch, target: str) -> None:
 
 def _one_line_exit_2(capsys, argv, *needles) -> str:
     """Runs ``crazyland ARGV`` in this process; returns stderr after checking that it is one
-    ``crazyland: error:`` line naming every needle, with exit code 2."""
+    ``crazyland: error:`` line naming every needle, with exit code 2.
+    """
     try:
         code = main(argv)
     except SystemExit as e:  # argparse
@@ -227,7 +231,8 @@ EVAL = ["eval", "--agent", "dslpid", "--task", "land_calm", "--quiet"]
 def test_counts_and_seed_ranges_are_checked_up_front(capsys, monkeypatch, argv, needles):
     """Fails if a count or a seed range past its limit (--episodes 1000000000 built the whole
     seed list, 5 GB; seeds past 2^32 failed after the run with exit 1) starts the work or is
-    not refused on one line with exit 2 naming the limit."""
+    not refused on one line with exit 2 naming the limit.
+    """
     for target in (
         "leaderboard.runner.evaluate:evaluate_named",
         "suite.flightlog.simulated:fly",
@@ -278,7 +283,8 @@ WORK = {
 def test_an_unwritable_output_is_refused_before_the_work(tmp_path, capsys, monkeypatch, argv, out):
     """Fails if an output that cannot be written (here: under a plain file, so it would be
     'internal error: FileExistsError' after the whole run, exit 1) is not refused before the
-    work with exit 2 and its path, or if the file in the way is touched."""
+    work with exit 2 and its path, or if the file in the way is touched.
+    """
     blocker = tmp_path / "blocker"
     blocker.write_text("keep\n")
     argv = [a.replace("{blocker}", str(blocker)) for a in argv]
@@ -297,7 +303,8 @@ def test_an_unwritable_output_is_refused_before_the_work(tmp_path, capsys, monke
 def test_unreachable_ray_address_is_an_error_within_seconds(capsys, monkeypatch):
     """Fails if --backend ray --address with nothing listening (a loopback port) is not a
     one-line exit 2 naming the address before the work (ray.init retried it for over a
-    minute)."""
+    minute).
+    """
     address = f"127.0.0.1:{_free_port()}"
     _no_work(monkeypatch, WORK["eval"])
     _one_line_exit_2(
@@ -331,7 +338,8 @@ def test_implausible_parameters_are_the_same_error_on_every_command(
 ):
     """Fails if an implausible parameter set (a mass of 1e300 kg, accepted before; an inertia
     MuJoCo refuses, 'internal error' exit 1 on model) is not refused with the field and the
-    bound, exit 2, by every command that takes --params."""
+    bound, exit 2, by every command that takes --params.
+    """
     from suite.params import PARAMS_DIR
 
     text = (PARAMS_DIR / "cf2x_pybullet.toml").read_text()
@@ -345,7 +353,8 @@ def test_implausible_parameters_are_the_same_error_on_every_command(
 def test_deeply_nested_json_is_an_input_error(tmp_path, capsys, monkeypatch):
     """Fails if a JSON input nested deeper than Python's recursion limit (an error model, a
     results file) is an 'internal error: RecursionError' (exit 1) rather than one line with
-    exit 2 that names the file."""
+    exit 2 that names the file.
+    """
     deep = tmp_path / "deep.json"
     deep.write_text("[" * 100_000 + "]" * 100_000)
     _no_work(monkeypatch, WORK["eval"])
@@ -356,7 +365,8 @@ def test_deeply_nested_json_is_an_input_error(tmp_path, capsys, monkeypatch):
 
 def test_a_closed_pipe_exits_quietly():
     """Fails if `crazyland list --json` into a pipe whose reader has gone prints a traceback or
-    an internal error (BrokenPipeError) instead of ending quietly with 141 (128 + SIGPIPE)."""
+    an internal error (BrokenPipeError) instead of ending quietly with 141 (128 + SIGPIPE).
+    """
     p = subprocess.Popen(
         [sys.executable, "-m", "leaderboard.cli", "list", "--json"],
         stdout=subprocess.PIPE,
@@ -369,7 +379,8 @@ def test_a_closed_pipe_exits_quietly():
 
 def test_train_into_an_existing_file_is_refused(tmp_path, capsys, monkeypatch):
     """Fails if `train -o FILE` is an 'internal error: FileExistsError' after the set-up, or if
-    the file is changed."""
+    the file is changed.
+    """
     f = tmp_path / "notes.txt"
     f.write_text("keep\n")
     _no_work(monkeypatch, WORK["train"])
@@ -396,7 +407,8 @@ def test_train_into_an_existing_file_is_refused(tmp_path, capsys, monkeypatch):
 )
 def test_an_option_the_agent_ignores_is_refused(tmp_path, capsys, monkeypatch, argv, needle):
     """Fails if an option the agent would silently drop (--correction on dslpid, --checkpoint
-    on a non-learned agent, --plot without --scaling) is accepted."""
+    on a non-learned agent, --plot without --scaling) is accepted.
+    """
     monkeypatch.chdir(tmp_path)
     for w in ("eval", "replay", "perf"):
         _no_work(monkeypatch, WORK[w])
@@ -424,7 +436,8 @@ def test_version(capsys):
 
 def test_calibrate_progress_names_the_seed_as_a_seed(tmp_path, capsys):
     """Fails if the calibration progress bar shows a flight's seed as if it were a count
-    ('landed 1000000029')."""
+    ('landed 1000000029').
+    """
     out = tmp_path / "m.json"
     assert (
         main(
@@ -442,7 +455,8 @@ def test_calibrate_progress_names_the_seed_as_a_seed(tmp_path, capsys):
 
 def test_eval_parses_the_parameter_set_once(monkeypatch, capsys):
     """Fails if one `crazyland eval --params` parses and checks the set more than once (it was
-    three times: the CLI's check, the worker's environment, the result's environment)."""
+    three times: the CLI's check, the worker's environment, the result's environment).
+    """
     from suite import params as params_lib
 
     monkeypatch.setattr(params_lib, "_LOADED", {}, raising=False)

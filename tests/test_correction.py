@@ -32,13 +32,15 @@ def known_model():
 
 def test_calibration_recovers_a_known_drift(known_model):
     """Fails if the protocol's flights and the pseudoinverse do not find the airframe's body
-    drift (to 3 mm per metre) from landing points alone."""
+    drift (to 3 mm per metre) from landing points alone.
+    """
     np.testing.assert_allclose(known_model.rate.drift_per_m_body, KNOWN_DRIFT, atol=3e-3)
 
 
 def test_live_correction_lowers_the_landing_error_of_a_known_drift(known_model):
     """Fails if dslpid+corr does not land at least twice as close as dslpid on an airframe
-    whose drift the model can represent."""
+    whose drift the model can represent.
+    """
     env = suite.load(
         "crazyflie", "land_calm_drift", {"airframe": drift.Airframe.only_drift(KNOWN_DRIFT)}
     )
@@ -53,7 +55,8 @@ def test_live_correction_lowers_the_landing_error_of_a_known_drift(known_model):
 def test_wrapper_hands_the_agent_the_corrected_belief_and_matches_reintegration(known_model):
     """Fails if the wrapped agent does not see position + predicted error and velocity +
     predicted rate, or if the running O(1) correction at the end of a flight differs from the
-    full re-integration of the logged path."""
+    full re-integration of the logged path.
+    """
     seen = []
 
     class Spy:
@@ -99,7 +102,8 @@ def test_euler_matrix_matches_the_project_rotations():
 
 def test_every_registered_agent_gets_a_corrected_twin():
     """Fails if dslpid+corr is missing, or an agent registered later (as sac will be) does not
-    get its +corr twin, or the twin does not wrap that agent."""
+    get its +corr twin, or the twin does not wrap that agent.
+    """
     assert "dslpid+corr" in baselines.AGENTS
     assert "dslpid+corr+corr" not in baselines.AGENTS
 
@@ -126,7 +130,8 @@ def test_every_registered_agent_gets_a_corrected_twin():
 
 def test_corr_agent_needs_a_model_or_a_task():
     """Fails if a +corr agent without an error model or a task is built silently, or unknown
-    options are accepted."""
+    options are accepted.
+    """
     with pytest.raises(ErrorModelError, match="needs an error model"):
         model_for(AgentContext())
     with pytest.raises(ErrorModelError, match="unknown correction option"):
@@ -158,7 +163,8 @@ def model_file(tmp_path_factory):
 
 def test_calibrate_command_writes_a_complete_model(model_file, capsys):
     """Fails if crazyland calibrate does not write the airframe, N, alpha, the flights and the
-    singular values, or does not print the rank."""
+    singular values, or does not print the rank.
+    """
     doc = json.loads(model_file.read_text())
     assert doc["airframe"] == 5 and doc["N"] == 20 and doc["alpha"] == 0.05
     assert len(doc["calibration_flights"]) == 3 and doc["rank"] == 3
@@ -168,7 +174,8 @@ def test_calibrate_command_writes_a_complete_model(model_file, capsys):
 
 def test_eval_records_the_airframe_and_the_error_model(model_file, tmp_path):
     """Fails if crazyland eval of a +corr agent does not record the airframe and the error
-    model (its file and digest) in the JSON."""
+    model (its file and digest) in the JSON.
+    """
     out = tmp_path / "e.json"
     assert (
         main(
@@ -200,7 +207,8 @@ def test_eval_records_the_airframe_and_the_error_model(model_file, tmp_path):
 
 def test_mismatched_or_malformed_model_is_a_one_line_error(model_file, tmp_path, capsys):
     """Fails if an error model of another airframe, or a malformed one, is used by eval
-    instead of ending with exit 2 and a message naming the problem."""
+    instead of ending with exit 2 and a message naming the problem.
+    """
     assert (
         main(
             [

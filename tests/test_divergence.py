@@ -33,7 +33,8 @@ def test_bad_action_ends_as_diverged(bad):
 
 def test_state_pushed_to_nan_ends_as_diverged_and_does_not_poison_the_next_episode():
     """Fails if a NaN state raises, is reported as another outcome, leaves non-finite
-    observations, or changes the next episode's result."""
+    observations, or changes the next episode's result.
+    """
     agent = make_agent("dslpid")
     env = suite.load("crazyflie", "land_strong")
     seed_environment(env, 2)

@@ -51,7 +51,8 @@ def test_drag_acts_on_airspeed_not_ground_speed():
 
 def test_plugin_drag_matches_pure_function(nominal):
     """Fails if the C plugin's per-substep drag differs from Eq. 5 on a pitched, moving drone
-    in vortex wind (frames, wind at the centre of mass, rotor speeds)."""
+    in vortex wind (frames, wind at the centre of mass, rotor speeds).
+    """
     physics = make_physics(nominal)
     vort = wind.sample(np.random.RandomState(3), 2.0)
     with physics.reset_context():

@@ -17,7 +17,8 @@ from suite.episode import run_episode, seed_environment
 
 def test_airframe_draw_is_deterministic_and_has_the_documented_sizes():
     """Fails if an airframe id does not always give the same airframe, two ids give the same
-    one, or the spread of the draw differs from AirframeSampling's documented sizes."""
+    one, or the spread of the draw differs from AirframeSampling's documented sizes.
+    """
     assert drift.airframe(3) == drift.airframe(3)
     assert drift.airframe(3) != drift.airframe(4)
     frames = [drift.airframe(i) for i in range(400)]
@@ -35,7 +36,8 @@ def test_airframe_draw_is_deterministic_and_has_the_documented_sizes():
 
 def test_error_free_airframe_flies_exactly_like_the_perfect_estimator():
     """Fails if a drift task with an error-free airframe differs in any way from its drift-free
-    twin (the estimator would perturb the task's random draws or the belief)."""
+    twin (the estimator would perturb the task's random draws or the belief).
+    """
     agent = make_agent("dslpid")
     ideal = drift.Airframe.ideal()
     for seed in (0, 3):
@@ -48,7 +50,8 @@ def test_error_free_airframe_flies_exactly_like_the_perfect_estimator():
 
 def test_velocity_error_of_the_sensor_model():
     """Fails if the pure sensor model does not give -|v| R d for a pure body drift, A u - u
-    rotated into the world for a gain, or the yaw-rotated velocity for a yaw error."""
+    rotated into the world for a gain, or the yaw-rotated velocity for a yaw error.
+    """
     rng = np.random.default_rng(0)
     q = rng.normal(size=4)
     R = quat_to_mat(q / np.linalg.norm(q))
@@ -89,7 +92,8 @@ def _fly(task_kwargs, seed=1, steps=None):
 def test_pure_body_drift_accumulates_per_metre_flown():
     """Fails if the error of a pure body-drift airframe (no ranger) is not the integral of
     |v| R d along the true path (sampled at the 100 Hz inner rate: to 2 mm), i.e. not of the
-    form the paper's basis represents."""
+    form the paper's basis represents.
+    """
     d = (0.04, -0.03, 0.02)
     env = suite.load("crazyflie", "land_calm_drift", {"airframe": drift.Airframe.only_drift(d)})
     agent = make_agent("dslpid")
@@ -107,7 +111,8 @@ def test_pure_body_drift_accumulates_per_metre_flown():
 
 def test_believed_attitude_is_the_true_one_turned_by_the_yaw_error():
     """Fails if the believed quaternion, Euler angles and body rates are not those of
-    Rz(psi_e) R with psi_e = yaw drift rate x time."""
+    Rz(psi_e) R with psi_e = yaw drift rate x time.
+    """
     frame = dataclasses.replace(drift.Airframe.ideal(), yaw_drift_rad_s=0.05)
     env = _fly({"airframe": frame}, steps=60)
     est = env.task.estimator
@@ -128,7 +133,8 @@ def test_believed_attitude_is_the_true_one_turned_by_the_yaw_error():
 
 def test_ranger_keeps_the_height_error_small():
     """Fails if the vertical belief error accumulates like the horizontal one despite the
-    ranger (tau_z), or if without it it does not."""
+    ranger (tau_z), or if without it it does not.
+    """
     d = (0.05, 0.0, 0.05)
     with_ranger = _fly({"airframe": drift.Airframe.only_drift(d, height_time_constant_s=0.25)})
     without = _fly({"airframe": drift.Airframe.only_drift(d)})
@@ -138,7 +144,8 @@ def test_ranger_keeps_the_height_error_small():
 
 def test_random_walk_depends_only_on_the_episode_seed():
     """Fails if the random-walk noise is not reproducible from the episode seed, or does not
-    change with it."""
+    change with it.
+    """
     frame = dataclasses.replace(drift.Airframe.ideal(), random_walk_m_sqrt_s=0.01)
     e1 = _fly({"airframe": frame}, seed=4, steps=30).task.estimator.error_m
     e2 = _fly({"airframe": frame}, seed=4, steps=30).task.estimator.error_m
@@ -149,7 +156,8 @@ def test_random_walk_depends_only_on_the_episode_seed():
 
 def test_default_airframes_miss_the_pad_by_several_centimetres():
     """Fails if the default airframes' drift is too small to matter: dslpid's landing on the
-    drift tasks must miss by several centimetres more than with a perfect estimate."""
+    drift tasks must miss by several centimetres more than with a perfect estimate.
+    """
     agent = make_agent("dslpid")
     drifting, perfect = [], []
     calm = suite.load("crazyflie", "land_calm")
@@ -163,7 +171,8 @@ def test_default_airframes_miss_the_pad_by_several_centimetres():
 
 def test_bad_airframe_arguments_are_clear_errors():
     """Fails if a bad airframe, an airframe on a drift-free task, or an estimator on a drift
-    task is accepted or reported without naming the argument."""
+    task is accepted or reported without naming the argument.
+    """
     with pytest.raises(suite.TaskArgumentError, match="airframe must be a whole number"):
         suite.load("crazyflie", "land_calm_drift", {"airframe": -1})
     with pytest.raises(suite.TaskArgumentError, match="'airframe'"):
@@ -178,7 +187,8 @@ def test_bad_airframe_arguments_are_clear_errors():
 
 def test_describe_records_the_airframe():
     """Fails if the estimator's description (what the eval JSON records) lacks the airframe id
-    or its parameters."""
+    or its parameters.
+    """
     env = suite.load("crazyflie", "land_light_drift", {"airframe": 7})
     desc = env.task.estimator.describe()
     assert desc["estimator"] == "drift" and desc["airframe"] == 7

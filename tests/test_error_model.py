@@ -83,7 +83,8 @@ def test_fibonacci_lattice_is_unit_and_near_uniform(n):
     """Fails if lattice points are not unit vectors, are not distinct, or are not spread
     near-uniformly: the nearest-neighbour distance must stay within a constant factor of
     sqrt(4 pi / N) (Hardin, Michaels and Saff 2016), and every polar cap must hold points in
-    proportion to its area (the equal-area property)."""
+    proportion to its area (the equal-area property).
+    """
     b = fibonacci_sphere(n)
     assert b.shape == (n, 3)
     np.testing.assert_allclose(np.linalg.norm(b, axis=1), 1.0, atol=1e-12)
@@ -110,7 +111,8 @@ def test_lattice_rejects_bad_sizes():
 def test_pseudoinverse_recovers_known_coefficients_exactly_without_noise():
     """Fails if noise-free synthetic flights do not give back the coefficients that made them:
     exactly for the 3-parameter and rich bases, and for Eq. 2's N = 500 lattice the same body
-    vector w and, for coefficients in the lattice's row space, the very coefficients."""
+    vector w and, for coefficients in the lattice's row space, the very coefficients.
+    """
     rate = known_rate()
     flights = flights_for(rate)
     fit3 = calibrate(flights, Basis("body3", 3, 1.0))
@@ -131,7 +133,8 @@ def test_pseudoinverse_recovers_known_coefficients_exactly_without_noise():
 
 def test_pseudoinverse_with_noise_is_within_tolerance():
     """Fails if 2 mm of measurement noise on each landing point moves the fitted body drift
-    by more than 2 mm per metre (30 flights), or the residual does not report the noise."""
+    by more than 2 mm per metre (30 flights), or the residual does not report the noise.
+    """
     rate = known_rate()
     fit = calibrate(flights_for(rate, noise_m=0.002, seed=3), Basis("spherical", 500, 0.05))
     assert np.max(np.abs(fit.rate.drift_per_m_body - rate.drift_per_m_body)) < 2e-3
@@ -141,7 +144,8 @@ def test_pseudoinverse_with_noise_is_within_tolerance():
 def test_rank_is_three_for_any_lattice_size():
     """Fails if the 3M x N design matrix of Eq. 2 (N = 500, M = 30) has more than 3 singular
     values that are not zero, or if the 3-parameter fit does not predict exactly what the
-    N = 500 fit predicts."""
+    N = 500 fit predicts.
+    """
     flights = flights_for(known_rate(), noise_m=0.003, seed=1)
     fit = calibrate(flights, Basis("spherical", 500, 0.05))
     s = fit.singular_values
@@ -170,7 +174,8 @@ def test_single_threaded_blas_restores_the_thread_count():
 
 def test_incremental_update_equals_full_reintegration():
     """Fails if the O(1) live integrator, fed one sample at a time, differs from the full
-    trapezoid re-integration of the whole path (at every sample)."""
+    trapezoid re-integration of the whole path (at every sample).
+    """
     rng = np.random.default_rng(7)
     flight = synthetic_flight(rng, 0)
     for rate in (known_rate(), known_rate(rich=True, yaw=-0.01)):
@@ -189,7 +194,8 @@ def test_incremental_update_equals_full_reintegration():
 
 def test_too_few_flights_is_a_clear_error():
     """Fails if a fit with fewer calibration flights than its unknowns need is attempted, or
-    the message does not say how many are needed."""
+    the message does not say how many are needed.
+    """
     flights = flights_for(known_rate(rich=True), m=4)
     with pytest.raises(ErrorModelError, match="need at least 5 flights"):
         calibrate(flights, Basis("rich", 50, 0.05))
@@ -200,7 +206,8 @@ def test_too_few_flights_is_a_clear_error():
 
 def test_bad_flight_logs_are_clear_errors():
     """Fails if a log with NaN, mismatched lengths, non-increasing time, or no measured
-    landing point is accepted, or the message does not name the flight and the field."""
+    landing point is accepted, or the message does not name the flight and the field.
+    """
     rng = np.random.default_rng(0)
     f = synthetic_flight(rng, 0)
     v = f.velocity_m_s.copy()
@@ -241,7 +248,8 @@ def _model(kind="spherical", n=40):
 @pytest.mark.parametrize("kind", ["spherical", "body3", "rich"])
 def test_model_file_round_trip(tmp_path, kind):
     """Fails if saving and loading an error model changes what it predicts or drops a field
-    the issue requires (N, alpha, coefficients, airframe, flights, singular values, residual)."""
+    the issue requires (N, alpha, coefficients, airframe, flights, singular values, residual).
+    """
     m = _model(kind)
     path = save(m, tmp_path / "m.json")
     doc = json.loads(path.read_text())
@@ -290,7 +298,8 @@ def test_malformed_model_files_are_refused_naming_the_field(tmp_path, edit, need
 
 def test_unreadable_model_files_are_clear_errors(tmp_path):
     """Fails if a missing file or a file that is not JSON gives anything but an
-    ErrorModelError naming the file."""
+    ErrorModelError naming the file.
+    """
     with pytest.raises(ErrorModelError, match="no such error-model file"):
         load(tmp_path / "missing.json")
     bad = tmp_path / "bad.json"
@@ -305,7 +314,8 @@ def test_batched_calibration_flights_equal_flights_flown_one_at_a_time():
     """Fails if the calibration flights flown together on batched worlds differ in any logged
     sample (times, believed velocity, attitude and path, true path and landing point) from the
     same seeds flown one after the other through the dm_control task, or come in another
-    order."""
+    order.
+    """
     import numpy as np
 
     import suite

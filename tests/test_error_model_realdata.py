@@ -25,7 +25,8 @@ def result(flights):
 
 def test_corrupt_samples_are_excluded_and_counted(flights):
     """Fails if the corrupt tail of B6_linear_ramp_rep4 is used, if its exclusion is not
-    counted by reason, or if a flight keeps a sample the quality checks rejected."""
+    counted by reason, or if a flight keeps a sample the quality checks rejected.
+    """
     by_id = {f.flight.flight_id: f for f in flights}
     b6 = by_id["B6_linear_ramp_rep4"]
     assert b6.excluded["total"] > 900 and b6.excluded["pwm_out_of_range"] > 900
@@ -40,7 +41,8 @@ def test_corrupt_samples_are_excluded_and_counted(flights):
 
 def test_split_by_flight_never_by_sample(result, flights):
     """Fails if a landed flight is not held out exactly once, is calibrated on itself, or a
-    flight that did not land is reported with an end-point error."""
+    flight that did not land is reported with an end-point error.
+    """
     landed = [f.flight.flight_id for f in flights if f.landed]
     held = [r["flight"] for r in result["records"] if r["landed"]]
     assert sorted(held) == sorted(landed)
@@ -56,7 +58,8 @@ def test_split_by_flight_never_by_sample(result, flights):
 def test_before_after_are_reported_per_flight(result):
     """Fails if a held-out flight lacks the before/after end-point or along-path error of the
     paper's model, or the EKF-Vicon error is not the order the data README states (cm along
-    the path)."""
+    the path).
+    """
     for r in result["records"]:
         assert {"before", "spherical", "spherical+lag"} <= set(r["path_rms_xy_m"])
         assert all(np.isfinite(v) for v in r["path_rms_xy_m"].values())

@@ -15,7 +15,8 @@ from leaderboard.studies import intrinsic as study
 
 def test_reduction_and_mean_intervals():
     """Fails if the paired reduction is not 1 - mean ratio, its interval misses it, or a
-    constant array does not give a zero-width interval."""
+    constant array does not give a zero-width interval.
+    """
     rng = np.random.default_rng(0)
     base = rng.uniform(0.05, 0.15, (10, 20))
     r = study.reduction_ci(base, 0.5 * base, boot=500)
@@ -33,7 +34,8 @@ def test_reduction_and_mean_intervals():
 def test_residual_analysis_traces_a_body_gain():
     """Fails if, on flights whose error has a body-frame gain the spherical basis lacks, the
     cross-validated analysis does not single out the body-frame gain family (and not a
-    family that is absent)."""
+    family that is absent).
+    """
     rng = np.random.default_rng(5)
     rate = LinearRate(
         np.array([0.03, -0.02, 0.0]),
@@ -50,7 +52,8 @@ def test_residual_analysis_traces_a_body_gain():
 
 def test_onboard_cost_is_constant_in_n():
     """Fails if the live update's counted work or state grows with N (it must be O(1)), or the
-    naive update's does not (the comparison would be meaningless)."""
+    naive update's does not (the comparison would be meaningless).
+    """
     small, big = study.onboard_cost(10, steps=50), study.onboard_cost(1000, steps=50)
     for k in ("spherical", "rich"):
         assert small["flops_per_step"][k] == big["flops_per_step"][k]
@@ -64,7 +67,8 @@ def test_onboard_cost_is_constant_in_n():
 
 def test_intrinsic_command_quick(tmp_path):
     """Fails if crazyland intrinsic does not write its JSON, data files and plots, or if the
-    rank it reports for the spherical basis is not 3."""
+    rank it reports for the spherical basis is not 3.
+    """
     out = tmp_path / "intrinsic.json"
     assert (
         main(

@@ -62,7 +62,8 @@ def clean():
 
 def test_corrupt_flight_tail_is_detected_and_excluded(corrupt):
     """Fails if the extrapolated tail of B6_linear_ramp_rep4 (PWM above 65535 and below 0,
-    EKF drifting away from Vicon) is not found, or if the detection leaks into the good part."""
+    EKF drifting away from Vicon) is not found, or if the detection leaks into the good part.
+    """
     pwm = corrupt.pwm
     out_of_range = (pwm > 65535).any(axis=1) | (pwm < 0).any(axis=1)
     assert out_of_range.sum() == 910  # counted in the raw file
@@ -85,7 +86,8 @@ def test_corrupt_flight_tail_is_detected_and_excluded(corrupt):
 
 def test_clean_flight_keeps_almost_everything(clean):
     """Fails if the checks reject real data (a false positive) or the EKF-Vicon difference of
-    a clean flight is not the few centimetres the dataset documents."""
+    a clean flight is not the few centimetres the dataset documents.
+    """
     counts = clean.exclusion_counts()
     assert "pwm_out_of_range" not in counts and "estimate_divergence" not in counts
     assert counts["total"] < 0.02 * len(clean)
@@ -96,7 +98,8 @@ def test_clean_flight_keeps_almost_everything(clean):
 
 def test_nanobench_mapping_to_canonical_columns(clean):
     """Fails if the importer mixes up the quaternion order, the accelerometer unit, the EKF
-    pitch sign or the time origin."""
+    pitch sign or the time origin.
+    """
     q = clean.quaternion
     np.testing.assert_allclose(np.linalg.norm(q, axis=1), 1.0, atol=1e-3)
     assert np.all(q[:, 0] > 0.9)  # nearly level: w is the scalar part
@@ -177,7 +180,8 @@ def test_incomplete_inputs_are_named(tmp_path):
 
 def test_partial_group_non_numeric_and_time_order(tmp_path):
     """Fails if half an estimate group, a word in a number column or time running backwards
-    is accepted, or the message does not say which column and row."""
+    is accepted, or the message does not say which column and row.
+    """
     cols = _hover_columns()
     cols["ex"] = cols["px"]
     with pytest.raises(FlightLogError, match="estimate_position is incomplete.*ey"):
@@ -234,7 +238,8 @@ def test_round_trip_parquet_and_csv(tmp_path):
 
 def test_synthetic_corruptions_are_each_named(rng):
     """Fails if a NaN, an out-of-range PWM, an estimate jump, a gap or a bad quaternion is
-    missed, or blamed on another reason."""
+    missed, or blamed on another reason.
+    """
     cols = _hover_columns(rng=rng)
     n = cols["t"].size
     for i in range(1, 5):
@@ -264,7 +269,8 @@ def test_synthetic_corruptions_are_each_named(rng):
 
 def test_straight_runs_find_fills_not_noise_or_saturation(rng):
     """Fails if a linear fill is missed, or a noisy or saturated (constant) signal is called
-    a fill."""
+    a fill.
+    """
     x = 50000 + 300 * rng.standard_normal(200)
     x[100:130] = np.linspace(x[99], x[99] + 3000, 31)[1:]
     x[150:180] = 65535.0
@@ -275,7 +281,8 @@ def test_straight_runs_find_fills_not_noise_or_saturation(rng):
 
 def test_unit_flags(rng):
     """Fails if degrees in a rate column, g in the accelerometer, mm positions or Euler
-    degrees go unflagged, or a correct log is flagged."""
+    degrees go unflagged, or a correct log is flagged.
+    """
     cols = _hover_columns(rng=rng)
     n = cols["t"].size
     cols["wx"], cols["wy"], cols["wz"] = 0.3 * rng.standard_normal((3, n))
@@ -318,7 +325,8 @@ def test_smooth_clean_commands_are_not_called_a_fill():
     """Fails if a clean, noise-free log whose four motor commands ramp smoothly together
     (one mixer: one source, not four) has any sample excluded as onboard_extrapolated or
     onboard_gap while its gyro does not ramp; a fill of every onboard channel at once is
-    still found (the corrupt tail of B6_linear_ramp_rep4 elsewhere in this file)."""
+    still found (the corrupt tail of B6_linear_ramp_rep4 elsewhere in this file).
+    """
     from suite.flightlog.log import make
 
     t = np.arange(0.0, 10.0, 0.01)
@@ -347,7 +355,8 @@ def test_smooth_clean_commands_are_not_called_a_fill():
 
 def test_sidecar_vehicle_of_a_wrong_type_is_one_line_naming_file_and_field(tmp_path):
     """Fails if a CSV log whose sidecar gives ``vehicle`` as a string (or a mass as a word)
-    is not refused with a FlightLogError naming the sidecar and the field."""
+    is not refused with a FlightLogError naming the sidecar and the field.
+    """
     import json
 
     t = np.arange(0.0, 1.0, 0.01)
@@ -374,7 +383,8 @@ def test_sidecar_vehicle_of_a_wrong_type_is_one_line_naming_file_and_field(tmp_p
 def test_published_nanobench_csv_is_read_like_the_parquet(tmp_path):
     """Fails if a NanoBench flight written as the dataset publishes it (CSV, quaternion
     scalar last, the upstream column names, metadata YAML beside it) is not read, or reads
-    differently from the same flight's Parquet file."""
+    differently from the same flight's Parquet file.
+    """
     import pyarrow.csv as pacsv
     import pyarrow.parquet as pq
 

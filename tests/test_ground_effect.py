@@ -33,7 +33,8 @@ def test_no_ground_effect_when_tilted_past_the_limit():
 
 def test_plugin_ground_effect_near_the_floor(nominal):
     """Fails if the plugin's ground effect differs from the formula for a tilted drone a few
-    centimetres up (per-rotor heights, along body z)."""
+    centimetres up (per-rotor heights, along body z).
+    """
     physics = make_physics(nominal)
     with physics.reset_context():
         physics.data.qpos[2] = 0.06
@@ -54,7 +55,8 @@ def test_plugin_ground_effect_near_the_floor(nominal):
 
 def test_ground_effect_is_measured_from_the_floor(nominal):
     """Fails if the ground effect ignores a floor that is not at z = 0 (the parameter set's
-    environment.floor_height_m), e.g. by using the world height of the rotors."""
+    environment.floor_height_m), e.g. by using the world height of the rotors.
+    """
     import dataclasses
 
     p = dataclasses.replace(nominal, floor_height_m=0.5)

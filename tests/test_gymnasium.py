@@ -27,7 +27,8 @@ def _fly(env, agent, seed=None):
 @pytest.mark.parametrize("task", [t for _, t in suite.ALL_TASKS])
 def test_every_task_is_registered_and_passes_check_env(task):
     """Fails if a task has no Gymnasium id, gym.make does not build it, or Gymnasium's own
-    env checker finds a fault (spaces, seeding determinism, reset/step signatures, render)."""
+    env checker finds a fault (spaces, seeding determinism, reset/step signatures, render).
+    """
     env = gym.make(gymnasium_env.env_id(task), render_mode="rgb_array", width=64, height=48)
     check_env(env.unwrapped, skip_render_check=False)
     assert env.unwrapped.task_name == task
@@ -43,7 +44,8 @@ def test_module_prefix_makes_without_an_import():
 def test_gymnasium_episode_equals_the_dm_control_episode():
     """Fails if reset(seed=s) is not the episode of task seed s (other radial error, steps or
     return than run_episode), if the timeout/termination flags disagree with the outcome, or
-    if an unseeded reset afterwards is not seed s + 1."""
+    if an unseeded reset afterwards is not seed s + 1.
+    """
     env = gymnasium_env.LandingEnv("land_strong")
     info, rewards, terminated, truncated = _fly(env, StraightToTarget(), seed=7)
     ref = run_episode(suite.load("crazyflie", "land_strong"), StraightToTarget(), 7)
@@ -61,7 +63,8 @@ def test_gymnasium_episode_equals_the_dm_control_episode():
 def test_vector_env_equals_one_world_at_a_time_across_autoreset():
     """Fails if a world of the Gymnasium vector env (a drift task, next-step autoreset) flies
     another episode than the single env of the same seed, before or after its autoreset, or
-    if the autoreset step does not return the new episode's start with reward 0."""
+    if the autoreset step does not return the new episode's start with reward 0.
+    """
     n, seed = 3, 40
     venv = gymnasium_env.VectorLandingEnv("land_moderate_drift", num_envs=n)
     agent = StraightToTarget()

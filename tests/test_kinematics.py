@@ -10,7 +10,8 @@ from suite.dynamics.rotations import euler_to_quat, mat_to_euler, quat_to_mat, t
 
 def test_c_kinematics_matches_numpy(rng):
     """Fails if the C snapshot's rotation, Euler angles, tilt or centre-of-mass position and
-    velocity (with a CoM offset) differ from the numpy equations, for a batch of states."""
+    velocity (with a CoM offset) differ from the numpy equations, for a batch of states.
+    """
     n = 50
     rpy = rng.uniform(-1, 1, (n, 3)) * [1.2, 1.2, 3.0]
     qpos = np.concatenate([rng.normal(size=(n, 3)), euler_to_quat(rpy)], axis=1)

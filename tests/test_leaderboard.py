@@ -38,7 +38,8 @@ def test_current_protocol_is_the_ten_tasks_with_fixed_seeds_and_airframes():
     """Fails if crazyland-v1 does not hold the ten tasks (five winds, with and without drift)
     at their registered versions, 100 fixed seeds per task shared by all tasks, ten airframes in
     blocks of ten on the drift tasks, the M = 30 calibration budget and the four built-in
-    agents; or if a task it names is not registered (the bench would refuse to run)."""
+    agents; or if a task it names is not registered (the bench would refuse to run).
+    """
     p = protocol_lib.load()
     assert p.name == "crazyland-v1" and p.version == 1
     winds = sorted({t.w_max_per_s for t in p.tasks})
@@ -71,7 +72,8 @@ def test_quick_subset_covers_every_task_and_airframes(small):
 
 def test_unregistered_task_or_agent_fails_loudly(tmp_path):
     """Fails if a protocol naming an unregistered task or built-in agent is accepted, or if the
-    error does not name what is missing (the bench must never skip silently)."""
+    error does not name what is missing (the bench must never skip silently).
+    """
     raw = json.loads(SMALL.read_text())
     raw["tasks"].append(
         {"task": "land_windy", "version": "land_windy-v1", "w_max_per_s": 3.0, "drift": False}
@@ -90,7 +92,8 @@ def test_unregistered_task_or_agent_fails_loudly(tmp_path):
 
 def test_pinned_task_version_must_match(tmp_path):
     """Fails if a protocol pinning another version of a task is run (a changed task needs a new
-    protocol version)."""
+    protocol version).
+    """
     raw = json.loads(SMALL.read_text())
     raw["tasks"][0]["version"] = "land_calm-v0"
     bad = tmp_path / "old.json"
@@ -129,7 +132,8 @@ def test_iqm_cuts_a_quarter_off_each_end():
 
 def test_probability_of_improvement():
     """Fails if P(X < Y) is not 1 for a uniformly better agent, 0.5 against itself, complementary
-    when swapped, or its interval is not deterministic for a seed and around the estimate."""
+    when swapped, or its interval is not deterministic for a seed and around the estimate.
+    """
     rng = np.random.default_rng(1)
     y = {t: rng.uniform(0.05, 0.1, 30) for t in ("a", "b")}
     x = {t: v - 0.06 for t, v in y.items()}
@@ -147,7 +151,8 @@ def test_probability_of_improvement():
 
 def test_iqm_interval_is_stratified_and_seeded():
     """Fails if the IQM interval does not contain the estimate, changes for the same seed, or
-    mixes tasks (a task with one constant score must keep its weight in every resample)."""
+    mixes tasks (a task with one constant score must keep its weight in every resample).
+    """
     by = {"a": np.full(20, 1.0), "b": np.linspace(0, 0.1, 20)}
     p, (lo, hi) = stats.iqm_with_ci(by, resamples=500, seed=0)
     assert lo <= p <= hi
@@ -159,7 +164,8 @@ def test_iqm_interval_is_stratified_and_seeded():
 # ---------------------------------------------------------------- evaluation units
 def test_an_episode_reproduces_alone_in_a_fresh_environment(small):
     """Fails if an episode's record depends on the episodes run before it in the same
-    environment (the re-run verification of submissions relies on this)."""
+    environment (the re-run verification of submissions relies on this).
+    """
     eps = small.episodes("land_strong")
     together = run_episodes(small, AgentSpec("dslpid"), eps)
     alone = [run_episodes(small, AgentSpec("dslpid"), [e])[0] for e in reversed(eps)]
@@ -171,7 +177,8 @@ def test_an_episode_reproduces_alone_in_a_fresh_environment(small):
 # ---------------------------------------------------------------- results files
 def test_bench_results_pass_schema_and_protocol(small_board, small):
     """Fails if a results file written by the bench does not validate (schema, protocol, ranges,
-    summaries), or lacks the provenance fields."""
+    summaries), or lacks the provenance fields.
+    """
     doc = results.load(small_board / "results" / "dslpid.json")
     validate.check(doc, small)
     assert doc["leaderboard"]["status"] == "verified"
@@ -196,7 +203,8 @@ def test_bench_results_pass_schema_and_protocol(small_board, small):
 )
 def test_schema_rejects_with_the_json_path(small_board, edit, path):
     """Fails if a document the schema forbids is accepted, or if the error does not name the
-    JSON path of the problem."""
+    JSON path of the problem.
+    """
     doc = results.load(small_board / "results" / "dslpid.json")
     validate.check_schema(doc)  # the untouched file passes
     bad = copy.deepcopy(doc)
@@ -208,7 +216,8 @@ def test_schema_rejects_with_the_json_path(small_board, edit, path):
 
 def test_results_text_is_canonical_and_parsing_strict(small_board):
     """Fails if a results file does not round-trip, if the same document gives other bytes, or
-    if NaN, duplicate keys or non-UTF-8 input are accepted."""
+    if NaN, duplicate keys or non-UTF-8 input are accepted.
+    """
     text = (small_board / "results" / "dslpid.json").read_text()
     doc = results.loads(text.encode())
     assert results.dumps(doc) == text
@@ -236,7 +245,8 @@ def test_bench_is_deterministic(tmp_path, small_board):
 
 def test_bench_writes_pages_and_one_replay_per_agent(small_board):
     """Fails if the bench does not write the README table (a row per agent), the HTML page
-    (table and plots, no network), and a replay per agent."""
+    (table and plots, no network), and a replay per agent.
+    """
     readme = (small_board / "README.md").read_text()
     assert "| 1 | `dslpid` | verified |" in readme
     page = (small_board / "index.html").read_text()
@@ -284,7 +294,8 @@ def test_entries_of_another_protocol_are_never_mixed(small_board, small, tmp_pat
 
 def test_render_ranks_by_iqm(small_board, small):
     """Fails if the ranking is not by IQM (lower first) or the improvement matrix is not
-    complementary."""
+    complementary.
+    """
     doc = results.load(small_board / "results" / "dslpid.json")
     worse = copy.deepcopy(doc)
     worse["agent"]["name"] = "worse"
@@ -299,7 +310,8 @@ def test_render_ranks_by_iqm(small_board, small):
 
 def test_workers_give_identical_results(tmp_path, small_board):
     """Fails if spreading the bench over worker processes (one environment each, the local
-    backend) changes any record of the default (vector) run."""
+    backend) changes any record of the default (vector) run.
+    """
     out = tmp_path / "w2"
     assert (
         main(
@@ -327,7 +339,8 @@ def test_workers_give_identical_results(tmp_path, small_board):
 def test_vector_backend_gives_identical_results(tmp_path, small_board):
     """Fails if the bench in one process with one environment (the local backend, the
     reference path) and on few batched worlds spread over two workers give any record other
-    than the default (vector) run's."""
+    than the default (vector) run's.
+    """
     out = tmp_path / "one"
     assert (
         main(
@@ -376,7 +389,8 @@ def test_vector_backend_gives_identical_results(tmp_path, small_board):
 
 def test_an_agent_that_cannot_be_built_fails_before_the_run(tmp_path, monkeypatch, capsys):
     """Fails if the bench starts evaluating (or writes anything) when one of its agents cannot
-    be built, or if the error does not name the agent and the reason."""
+    be built, or if the error does not name the agent and the reason.
+    """
     import baselines
 
     def factory(context):
@@ -410,7 +424,8 @@ def test_an_agent_that_cannot_be_built_fails_before_the_run(tmp_path, monkeypatc
 def test_bench_writes_an_untracked_folder_by_default(tmp_path, monkeypatch, capsys):
     """Fails if a full `crazyland bench` without --out writes anywhere but bench-results/ (a
     fresh clone's `make bench` would rewrite the committed leaderboard), or if --update-board
-    can be combined with --out or a partial run."""
+    can be combined with --out or a partial run.
+    """
     from leaderboard.board import DEFAULT_ROOT
 
     before = sorted((p.name, p.stat().st_mtime_ns) for p in DEFAULT_ROOT.rglob("*") if p.is_file())
@@ -466,7 +481,8 @@ def test_bench_on_a_full_disk_exits_2_and_leaves_no_temporary_file(
 ):
     """Fails if a write error (ENOSPC) while bench saves its replay or its results does not end
     the command with exit code 2 and a one-line error naming the file, or leaves a temporary
-    file (``*.tmp``) or a results file behind."""
+    file (``*.tmp``) or a results file behind.
+    """
     _disk_full(monkeypatch)
     out = tmp_path / "o"
     args = ["bench", "--protocol", str(SMALL), "--out", str(out), "--quiet"]

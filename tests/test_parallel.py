@@ -34,7 +34,8 @@ def test_vector_backend_gives_the_same_result():
 
 def test_vector_groups_over_two_workers_give_the_same_result():
     """Fails if spreading the batched groups of several tasks over two worker processes
-    changes a record or puts one in the wrong chunk."""
+    changes a record or puts one in the wrong chunk.
+    """
     chunks = [
         c
         for i, t in enumerate(("land_calm", "land_extreme_drift"))
@@ -60,7 +61,8 @@ def test_bad_backend_and_worker_count():
 
 def test_ray_backend_gives_the_same_result():
     """Fails if a local Ray instance (started and stopped by the test) gives other records
-    than the local run."""
+    than the local run.
+    """
     import ray  # the 'cluster' extra, installed by make (a missing Ray fails this test)
 
     local = evaluate_named("dslpid", "land_light", 4, seed=0, progress=False)
@@ -77,7 +79,8 @@ def test_ray_backend_gives_the_same_result():
 def test_ray_backend_with_batched_worlds_gives_the_same_result():
     """Fails if Ray tasks that each fly a batched group (--backend ray --worlds 3) give other
     records than one environment at a time, or lose or reorder a chunk (two tasks, one with a
-    drifting airframe, cut into several parts)."""
+    drifting airframe, cut into several parts).
+    """
     import ray
 
     chunks = [
@@ -112,7 +115,8 @@ def _free_loopback_port() -> int:
 def test_unreachable_ray_address_fails_within_the_timeout():
     """Fails if a Ray address with nothing listening (a loopback port, 2 s timeout) is not a
     BackendError naming the address, raised by the ray backend before ray.init (which retries
-    such an address for over a minute)."""
+    such an address for over a minute).
+    """
     import ray
 
     address = f"127.0.0.1:{_free_loopback_port()}"
@@ -128,6 +132,7 @@ def test_unreachable_ray_address_fails_within_the_timeout():
 @pytest.mark.parametrize("address", ["head", "head:", "head:port", ":6379", "1.2.3.4:70000"])
 def test_malformed_ray_address_is_refused(address):
     """Fails if an address without a usable HOST:PORT reaches ray.init (nothing is contacted:
-    the address is refused before any connection)."""
+    the address is refused before any connection).
+    """
     with pytest.raises(parallel.BackendError, match="expected HOST:PORT"):
         parallel.check_ray_address(address, timeout_s=0.1)

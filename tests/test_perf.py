@@ -9,7 +9,8 @@ from leaderboard import perf
 
 def test_step_shares_cover_the_control_step():
     """Fails if the parts of a control step do not add up to the whole instrumented time, if a
-    part is negative, or if the physics or the firmware is never timed."""
+    part is negative, or if the physics or the firmware is never timed.
+    """
     out = perf.step_shares(episodes=1)
     shares = out["step_share"]
     assert set(shares) == {"physics", "firmware", "task", "agent", "wrapper"}

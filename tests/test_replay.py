@@ -70,7 +70,8 @@ EXPECTED = [
 def test_replay_holds_the_scene_and_time_series(replay):
     """Fails if an entity is missing, or if the per-step entities do not have one row per
     control step (plus the reset), the wind grid one row per 5 steps, the static scene one row,
-    or the trajectories one row per 2 steps."""
+    or the trajectories one row per 2 steps.
+    """
     path, rec = replay
     counts = rows_per_entity(path)
     missing = [e for e in EXPECTED if e not in counts]
@@ -106,7 +107,8 @@ def test_replay_is_the_evaluated_episode(replay, capsys, tmp_path):
 
 def test_corrected_trajectory_of_a_correcting_agent(tmp_path):
     """Fails if a +corr agent's replay lacks the corrected trajectory, or if the corrected path
-    does not differ from the believed one on a drifting airframe."""
+    does not differ from the believed one on a drifting airframe.
+    """
     env = suite.load("crazyflie", "land_calm_drift", task_kwargs={"airframe": 100})
     ctx = baselines.AgentContext(task="land_calm_drift", airframe=100, options={"flights": 8})
     path = tmp_path / "c.rrd"
@@ -145,7 +147,8 @@ def test_replay_bad_input(args, needle, capsys):
 def test_two_replays_of_one_episode_hold_the_same_content(replay, tmp_path):
     """Fails if a second recording of the same episode (same agent, task and seed) holds other
     rows than the first on any entity, or other entities: everything but rerun's chunk and row
-    ids (fresh at every recording, docs/benchmark.md) must reproduce."""
+    ids (fresh at every recording, docs/benchmark.md) must reproduce.
+    """
     from leaderboard.replay import content
 
     path, _ = replay

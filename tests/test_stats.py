@@ -17,7 +17,8 @@ def _sample(seed: int, *shape: int) -> np.ndarray:
 
 def test_draws_come_in_order_from_one_generator():
     """Fails if resample_indices does not draw rng.integers(0, high, (resamples, *shape)) per
-    draw, in the given order, from the same generator."""
+    draw, in the given order, from the same generator.
+    """
     got = resample_indices(np.random.default_rng(4), 7, [(5, (5,)), (3, (5, 3))])
     rng = np.random.default_rng(4)
     np.testing.assert_array_equal(got[0], rng.integers(0, 5, size=(7, 5)))
@@ -26,7 +27,8 @@ def test_draws_come_in_order_from_one_generator():
 
 def test_interval_quantiles():
     """Fails if the default quantiles are not ((1 - level) / 2, (1 + level) / 2) or given
-    quantiles are not used as they are."""
+    quantiles are not used as they are.
+    """
     s = np.linspace(0.0, 1.0, 2001)
     want = tuple(float(v) for v in np.quantile(s, [(1 - 0.9) / 2, (1 + 0.9) / 2]))
     assert percentile_interval(s, 0.9) == want
@@ -39,7 +41,8 @@ def test_interval_quantiles():
 
 def test_metrics_bootstrap_keeps_its_draws():
     """Fails if suite.metrics.bootstrap_ci stops being one (n_boot, n) draw from
-    default_rng(seed) with the level's quantiles, in either of its evaluation modes."""
+    default_rng(seed) with the level's quantiles, in either of its evaluation modes.
+    """
     x = _sample(0, 40)
     rng = np.random.default_rng(3)
     boot = np.median(x[rng.integers(0, 40, size=(300, 40))], axis=1)
@@ -50,7 +53,8 @@ def test_metrics_bootstrap_keeps_its_draws():
 
 def test_leaderboard_bootstraps_keep_their_draws():
     """Fails if the IQM interval stops drawing one resample per task in sorted order, or
-    P(X < Y) stops drawing X's then Y's episodes per sorted task, from default_rng(seed)."""
+    P(X < Y) stops drawing X's then Y's episodes per sorted task, from default_rng(seed).
+    """
     by = {"b": _sample(1, 12), "a": _sample(2, 9)}
     other = {"b": _sample(3, 7), "a": _sample(4, 11)}
     rng = np.random.default_rng(5)
@@ -72,7 +76,8 @@ def test_leaderboard_bootstraps_keep_their_draws():
 
 def test_intrinsic_study_keeps_its_two_level_draws():
     """Fails if the study's intervals stop drawing airframes (boot, A) then landings
-    (boot, A, L) from default_rng(seed), or stop using the quantiles 0.025 and 0.975."""
+    (boot, A, L) from default_rng(seed), or stop using the quantiles 0.025 and 0.975.
+    """
     base, corr = _sample(7, 4, 6), _sample(8, 4, 6)
     base[1, 2] = np.nan
     rng = np.random.default_rng(2)

@@ -23,7 +23,7 @@ SMALL = Path(__file__).parent / "data" / "protocol-small.json"
 
 @pytest.fixture(scope="module")
 def bench_file(tmp_path_factory):
-    """dslpid's results on the small test protocol, written by crazyland bench."""
+    """Dslpid's results on the small test protocol, written by crazyland bench."""
     out = tmp_path_factory.mktemp("bench")
     assert (
         main(["bench", "--protocol", str(SMALL), "--out", str(out), "--quiet", "--no-replay"]) == 0
@@ -61,7 +61,8 @@ def as_external(doc: dict, name: str) -> dict:
 
 def test_verified_and_self_reported_entries(board, bench_file, tmp_path, capsys):
     """Fails if a registered agent's results are not re-run and marked verified, or if an agent
-    that cannot be re-run here is not marked self-reported; or if the pages miss either."""
+    that cannot be re-run here is not marked self-reported; or if the pages miss either.
+    """
     doc = results.load(board / "results" / "dslpid.json")
     assert doc["leaderboard"]["status"] == "verified"
     # the verification sample of the small protocol (4 episodes per task) is all of them
@@ -77,7 +78,8 @@ def test_verified_and_self_reported_entries(board, bench_file, tmp_path, capsys)
 
 def _tampered(doc: dict) -> dict:
     """Every land_strong landing 20 % closer to the pad, consistently (final positions and
-    errors), and no summaries: only a re-run can tell."""
+    errors), and no summaries: only a re-run can tell.
+    """
     doc = json.loads(json.dumps(doc))
     for e in doc["episodes"]:
         if e["task"] == "land_strong":
@@ -150,7 +152,8 @@ BAD = {
 @pytest.mark.parametrize("case", list(BAD))
 def test_bad_submission_is_rejected_and_changes_nothing(case, board, bench_file, tmp_path, capsys):
     """Fails if a bad submission is accepted, if the message does not name the JSON path (or the
-    re-run mismatch), if the exit code is not 2, or if any leaderboard file changed."""
+    re-run mismatch), if the exit code is not 2, or if any leaderboard file changed.
+    """
     edit, needle, raw = BAD[case]
     path = tmp_path / "bad.json"
     if raw is not None:
@@ -185,7 +188,8 @@ def test_wrong_protocol_file_is_rejected(board, bench_file, tmp_path, capsys):
 
 def test_tampered_file_is_rejected_by_the_rerun(bench_file, tmp_path):
     """Fails if a consistent but fabricated results file (valid schema, ranges, summaries) is
-    accepted: only the deterministic re-run can catch it."""
+    accepted: only the deterministic re-run can catch it.
+    """
     from leaderboard.submit import SubmissionRejected, submit_results
 
     proto = protocol_lib.load(SMALL)
@@ -204,7 +208,8 @@ def test_tampered_file_is_rejected_by_the_rerun(bench_file, tmp_path):
 
 def test_replace_is_explicit(board, bench_file, capsys):
     """Fails if a second entry of the same name silently replaces the first, or if replacing
-    the built-in entry with its own results does not re-run every episode."""
+    the built-in entry with its own results does not re-run every episode.
+    """
     before = snapshot(board)
     assert submit(str(bench_file), "--leaderboard", str(board)) == 2
     assert "--replace" in capsys.readouterr().err
@@ -219,7 +224,8 @@ def test_the_verification_sample_meets_its_target():
     """Fails if the re-run sample on crazyland-v1 (100 episodes x 10 tasks) does not catch a file
     with 5 % of its episodes faked (placed as evenly as possible, the hardest case) with
     probability >= 0.99, if it is larger than needed, if it goes below the protocol's minimum, or
-    if the catch probabilities disagree with scipy's hypergeometric distribution."""
+    if the catch probabilities disagree with scipy's hypergeometric distribution.
+    """
     from scipy.stats import hypergeom
 
     from leaderboard import verify
@@ -249,7 +255,8 @@ def test_the_verification_sample_meets_its_target():
 def test_a_sample_below_the_minimum_is_refused(per_task, board, bench_file, tmp_path, capsys):
     """Fails if --sample-per-task below the verification sample (4 on the small protocol:
     every episode) is taken (the '--sample-per-task 0' file entered as verified), if the exit
-    code is not 2 or if anything is written."""
+    code is not 2 or if anything is written.
+    """
     from leaderboard.submit import SubmissionRejected, submit_results
 
     doc = results.load(bench_file)
@@ -268,8 +275,9 @@ def test_a_sample_below_the_minimum_is_refused(per_task, board, bench_file, tmp_
 
 
 def _faked_builtin(doc: dict, faked: int = 1) -> dict:
-    """dslpid's results with the landing errors of the ``faked`` worst land_strong episodes
-    halved, consistently (final position and error), the rest genuine."""
+    """Dslpid's results with the landing errors of the ``faked`` worst land_strong episodes
+    halved, consistently (final position and error), the rest genuine.
+    """
     doc = json.loads(json.dumps(doc))
     doc.pop("leaderboard", None)
     strong = [e for e in doc["episodes"] if e["task"] == "land_strong"]
@@ -287,7 +295,8 @@ def test_a_faked_builtin_entry_cannot_replace_the_builtin(
     seed, board, bench_file, tmp_path, capsys
 ):
     """Fails if a dslpid file with one faked episode (of 8) replaces the built-in dslpid entry,
-    whatever the sample's seed: replacing a built-in entry re-runs every episode."""
+    whatever the sample's seed: replacing a built-in entry re-runs every episode.
+    """
     path = tmp_path / "fake.json"
     results.write(path, _faked_builtin(results.load(bench_file)))
     before = snapshot(board)
@@ -299,7 +308,8 @@ def test_a_faked_builtin_entry_cannot_replace_the_builtin(
 
 def _wider(tmp_path: Path, bench_file: Path):
     """A 40-episode variant of the small protocol and a dslpid file for it (the small file's
-    records on new seeds: the checks pass, the re-run is stubbed)."""
+    records on new seeds: the checks pass, the re-run is stubbed).
+    """
     raw = json.loads(SMALL.read_text())
     raw["name"], raw["version"] = "crazyland-v902", 902
     raw["seeds"]["count"] = 40
@@ -323,7 +333,8 @@ def _wider(tmp_path: Path, bench_file: Path):
 
 def test_sample_size_new_entry_and_replacement(bench_file, tmp_path, monkeypatch):
     """Fails if a new built-in entry is re-run on fewer (or more) episodes per task than the
-    verification sample, or if replacing an existing built-in entry re-runs fewer than all."""
+    verification sample, or if replacing an existing built-in entry re-runs fewer than all.
+    """
     from leaderboard import submit as submit_lib
     from leaderboard import verify
 
@@ -346,7 +357,8 @@ def test_sample_size_new_entry_and_replacement(bench_file, tmp_path, monkeypatch
 
 def test_concurrent_submits_both_land_intact(board, bench_file, tmp_path):
     """Fails if two submissions made at the same time do not both end up in the results and in
-    both pages, or if any file is left half-written (every file must parse)."""
+    both pages, or if any file is left half-written (every file must parse).
+    """
     files = []
     for name in ("alpha", "bravo", "charlie"):
         p = tmp_path / f"{name}.json"
@@ -387,7 +399,8 @@ def test_concurrent_submits_both_land_intact(board, bench_file, tmp_path):
 
 def test_a_held_lock_makes_a_submit_wait(board, bench_file, tmp_path):
     """Fails if a submission writes while another writer holds the leaderboard's lock, or does
-    not say that it waits, or does not land once the lock is free."""
+    not say that it waits, or does not land once the lock is free.
+    """
     import selectors
 
     from filelock import FileLock
@@ -426,7 +439,8 @@ def test_a_held_lock_makes_a_submit_wait(board, bench_file, tmp_path):
 # ---------------------------------------------------------------- the pages
 def test_self_reported_entries_are_not_ranked(board, bench_file, tmp_path):
     """Fails if a self-reported entry (every landing error halved: it would be the best) takes a
-    rank or a ranking row among the verified entries, or is missing from its own table."""
+    rank or a ranking row among the verified entries, or is missing from its own table.
+    """
     doc = as_external(_faked_builtin(results.load(bench_file), faked=0), "fabricated")
     for e in doc["episodes"]:
         e["final_position_m"][0] *= 0.5
@@ -454,7 +468,8 @@ EVIL = (
 def test_submitted_text_is_escaped_in_both_pages(board, bench_file, tmp_path):
     """Fails if a description's raw HTML, line breaks or Markdown structure (a table row, a
     heading, a link, an image, emphasis, code) reach README.md unescaped, or its HTML reaches
-    index.html unescaped."""
+    index.html unescaped.
+    """
     doc = as_external(results.load(bench_file), "evil")
     doc["agent"]["description"] = EVIL
     path = tmp_path / "evil.json"
@@ -532,7 +547,8 @@ def test_well_formed_policy_folder_passes_the_precheck(tmp_path):
 def test_bad_policy_folder_is_refused_unread(case, tmp_path, board, capsys):
     """Fails if a pickle disguised as a checkpoint (or a torch.save archive, a broken or escaping
     manifest, a forged header) is accepted, if anything gets unpickled (the marker file), if the
-    message does not name the file, or if the leaderboard changes."""
+    message does not name the file, or if the leaderboard changes.
+    """
     marker = tmp_path / "UNPICKLED"
     trap = pickle.dumps(_Trap(str(marker)))
     folder = tmp_path / "pol"
@@ -582,7 +598,8 @@ def test_bad_policy_folder_is_refused_unread(case, tmp_path, board, capsys):
 
 def test_policy_needs_an_agent_that_loads_it(tmp_path, board, capsys):
     """Fails if --policy is accepted with an agent that never loads the policy (dslpid would
-    fly itself and the entry would carry the policy's hashes), or if anything is written."""
+    fly itself and the entry would carry the policy's hashes), or if anything is written.
+    """
     from leaderboard.submit import reads_checkpoint
 
     folder = _policy_folder(tmp_path / "pol")
@@ -646,7 +663,8 @@ def test_policy_folder_is_evaluated_here_and_verified(tiny_policy, tmp_path):
     """Fails if a safetensors + manifest policy is not evaluated on every protocol episode here
     and entered as verified with its checkpoint's hashes, or if its records (evaluated on
     batched worlds, the default backend) differ from the built-in sac agent's with that
-    checkpoint on the same episodes, one environment at a time."""
+    checkpoint on the same episodes, one environment at a time.
+    """
     from leaderboard.runner.episodes import AgentSpec, run_episodes
 
     root = tmp_path / "lb"

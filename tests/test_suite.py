@@ -17,7 +17,8 @@ TASKS = [t for _, t in suite.ALL_TASKS]
 
 def test_registry():
     """Fails if a task is missing, untagged, unversioned, or unknown names do not list the
-    valid ones."""
+    valid ones.
+    """
     base = ["land_calm", "land_light", "land_moderate", "land_strong", "land_extreme"]
     assert set(TASKS) == set(base) | {f"{t}_drift" for t in base}
     assert set(suite.BENCHMARKING) == set(suite.ALL_TASKS)
@@ -50,7 +51,8 @@ def _rollout(env, seed, steps=40, action_seed=0):
 @pytest.mark.parametrize("task", TASKS)
 def test_task(task):
     """Fails on a bad spec, a non-finite observation, a reward that is not Eq. 8 of the true
-    state, a non-deterministic trajectory, or seeds that do not change the episode."""
+    state, a non-deterministic trajectory, or seeds that do not change the episode.
+    """
     env = suite.load("crazyflie", task)
     aspec = env.action_spec()
     assert isinstance(aspec, specs.BoundedArray) and aspec.shape == (3,)
@@ -109,7 +111,8 @@ def test_wind_differs_between_seeds_and_is_absent_in_calm_air():
 
 def test_landing_terminates_with_discount_zero_and_metrics():
     """Fails if a touchdown is not a termination (discount 0), the terminal reward does not
-    complete the horizon, or the episode metrics are missing."""
+    complete the horizon, or the episode metrics are missing.
+    """
     env = suite.load("crazyflie", "land_calm")
     agent = make_agent("dslpid")
     seed_environment(env, 0)
@@ -159,7 +162,8 @@ def test_episode_results_do_not_depend_on_history():
 
 def test_get_reward_is_pure():
     """Fails if calling get_reward or get_termination changes the metrics (a second call
-    counting the return twice, say), or the return is not the sum of the step rewards."""
+    counting the return twice, say), or the return is not the sum of the step rewards.
+    """
     env = suite.load("crazyflie", "land_calm")
     agent = make_agent("dslpid")
     seed_environment(env, 0)

@@ -62,7 +62,8 @@ def ground_effect_case(tmp_params, nominal_flights):
 
 def test_ground_effect_is_found_and_recovered(ground_effect_case):
     """Fails if the loop does not rank ground effect first, misses its coefficient (11.37,
-    the simulator's) by more than 2 %, or cuts the held-out error by less than half."""
+    the simulator's) by more than 2 %, or cuts the held-out error by less than half.
+    """
     r = ground_effect_case[0].report
     assert r["effects_ranked"][0]["name"] == "ground_effect"
     assert [e["name"] for e in r["effects_added"]] == ["ground_effect"]
@@ -79,7 +80,8 @@ def test_ground_effect_is_found_and_recovered(ground_effect_case):
 
 def test_weak_motor_is_found_and_recovered(tmp_params):
     """Fails if a motor at 90 % thrust is not named (motor_asymmetry), its scale is off by more
-    than 0.02, another motor is blamed, or the held-out error is not at least halved."""
+    than 0.02, another motor is blamed, or the held-out error is not at least halved.
+    """
     truth = variant(
         tmp_params,
         "weak-motor",
@@ -103,7 +105,8 @@ def test_weak_motor_is_found_and_recovered(tmp_params):
 
 def test_steady_side_wind_is_found_and_recovered(tmp_params):
     """Fails if a steady 0.8 m/s wind along x is not named steady_wind, is recovered off by
-    more than 0.05 m/s per axis, or the held-out error is not at least halved."""
+    more than 0.05 m/s per axis, or the held-out error is not at least halved.
+    """
     truth = variant(
         tmp_params, "side-wind", r"^steady_m_s = \[0.0, 0.0, 0.0\]", "steady_m_s = [0.8, 0.0, 0.0]"
     )
@@ -121,7 +124,8 @@ def test_steady_side_wind_is_found_and_recovered(tmp_params):
 
 def test_nothing_undeclared_adds_nothing(nominal_flights):
     """Fails if the loop adds an effect to flights of the very model under test (the null
-    case), or reports a different error after than before."""
+    case), or reports a different error after than before.
+    """
     r = identify(nominal_flights, "cf2x_pybullet", CFG).report
     assert r["effects_added"] == []
     assert r["regression_heldout_error_identified"] == r["regression_heldout_error_declared_refit"]
@@ -136,7 +140,8 @@ def test_nothing_undeclared_adds_nothing(nominal_flights):
 
 def test_fitted_parameter_set_loads_and_flies(ground_effect_case, tmp_path):
     """Fails if the new parameter set does not load, lacks the added effect, or the simulator
-    cannot fly a landing task with it."""
+    cannot fly a landing task with it.
+    """
     r = ground_effect_case[0]
     path = tmp_path / "ge-fitted.toml"
     paramset.write(r, path, command="test")
@@ -182,7 +187,8 @@ def small_result(nominal_flights):
 
 def test_window_residual_of_the_true_model_is_small(small_result):
     """Fails if the declared model, on flights of that very model, leaves window residuals
-    above 1 % of g: the residual machinery (windows, trapezoid, frames) would be wrong."""
+    above 1 % of g: the residual machinery (windows, trapezoid, frames) would be wrong.
+    """
     r = small_result.report
     rms = r["residual_rms"]["before"]
     assert max(rms["ax_world"], rms["ay_world"], rms["az_world"]) < 0.098
@@ -192,7 +198,8 @@ def test_window_residual_of_the_true_model_is_small(small_result):
 
 def test_centre_of_mass_offset_is_found(tmp_params):
     """Fails if a 1 mm x, -0.5 mm y centre-of-mass offset is not named com_offset, is
-    recovered off by more than 0.1 mm, or the held-out error is not at least halved."""
+    recovered off by more than 0.1 mm, or the held-out error is not at least halved.
+    """
     truth = variant(
         tmp_params,
         "com-offset",
@@ -213,7 +220,8 @@ def test_centre_of_mass_offset_is_found(tmp_params):
 def test_motor_lag_is_found(tmp_params):
     """Fails if a 30 ms motor time constant behind the logged commands is not named
     motor_lag, its time constant is off by more than 3 ms, or the held-out error does not
-    fall (it falls by about half: what is left is not traced here)."""
+    fall (it falls by about half: what is left is not traced here).
+    """
     truth = variant(tmp_params, "motor-lag", r"^motor_tau_s = 0.0", "motor_tau_s = 0.03")
     r = identify(fly_many(truth), "cf2x_pybullet", CFG).report
     assert r["effects_added"][0]["name"] == "motor_lag"
@@ -226,7 +234,8 @@ def test_motor_lag_is_found(tmp_params):
 
 def _live_objects(x, path="report") -> list[str]:
     """Paths of the values in ``x`` that are not plain data (dict, list, str, number, bool,
-    None)."""
+    None).
+    """
     if isinstance(x, dict):
         return [p for k, v in x.items() for p in _live_objects(v, f"{path}.{k}")] + [
             f"{path} key {k!r}" for k in x if not isinstance(k, str)
@@ -241,7 +250,8 @@ def _live_objects(x, path="report") -> list[str]:
 def test_result_report_is_plain_data(small_result):
     """Fails if the result document holds a live object (a numpy array or scalar, a model
     spec, a parameter set, a tuple) or anything json cannot write, or if the fitted objects
-    the parameter-set writer and the plots need are not beside it."""
+    the parameter-set writer and the plots need are not beside it.
+    """
     import json
 
     assert _live_objects(small_result.report) == []
@@ -255,7 +265,8 @@ def test_result_report_is_plain_data(small_result):
 
 def test_steps_compose_to_identify(nominal_flights, small_result):
     """Fails if running prepare, search, fit and document one by one gives another document
-    than :func:`identify` (the steps would have hidden state between them)."""
+    than :func:`identify` (the steps would have hidden state between them).
+    """
     prep = trace.prepare(nominal_flights[:3], "cf2x_pybullet", SMALL)
     found = trace.search(prep, SMALL)
     doc = trace.document(prep, found, trace.fit(prep, found, SMALL), SMALL)
@@ -268,7 +279,8 @@ def test_replay_of_the_true_set_reproduces_its_flights(tmp_params):
     """Fails if the simulator replay (logged state, logged rotor commands, the set's MuJoCo
     model) of flights flown by a set with a weak motor and a 30 ms motor lag does not land
     on the logged positions to within a micrometre with that set: the state setting, the
-    centre of mass, the command hold or the lag would be wrong."""
+    centre of mass, the command hold or the lag would be wrong.
+    """
     from suite.crazyflie import make_physics
     from suite.sysid import data as data_lib
     from suite.sysid import simreplay
@@ -291,7 +303,8 @@ def test_replay_of_the_true_set_reproduces_its_flights(tmp_params):
 def test_validation_replays_held_out_flights_through_the_simulator(tmp_params):
     """Fails if --validate's held-out flights are among those identified on, or if on flights
     of a weak motor the identified set's simulator replay error is not below a tenth of the
-    given set's, or the regression's figure is missing beside it."""
+    given set's, or the regression's figure is missing beside it.
+    """
     from suite.sysid import validate
 
     truth = variant(
@@ -327,7 +340,8 @@ def test_payload_is_a_moved_declared_parameter_reported_and_written(tmp_params, 
     """Fails if a 4 g payload (flights of a 31 g drone identified with the 27 g set) is not
     reported as a moved declared parameter ("mass or thrust: -13 %"), is not written into
     the new set, or the identified set's simulator replay of held-out flights is not far
-    closer to the logs than the set as given."""
+    closer to the logs than the set as given.
+    """
     from suite.sysid import validate
 
     truth = variant(tmp_params, "payload", r"^mass_kg = 0.027", "mass_kg = 0.031")
@@ -346,7 +360,8 @@ def test_payload_is_a_moved_declared_parameter_reported_and_written(tmp_params, 
 
 def test_two_flights_are_too_few_to_name_an_effect(tmp_params):
     """Fails if the loop names an effect from two flights of a weak motor (one per fold:
-    candidates cannot be separated) instead of saying that the flights are too few."""
+    candidates cannot be separated) instead of saying that the flights are too few.
+    """
     truth = variant(
         tmp_params,
         "weak-motor-2",

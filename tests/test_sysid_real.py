@@ -1,5 +1,6 @@
 """The loop on real data (the shipped NanoBench subset, the Bitcraze thrust stand) and the
-``crazyland fly`` / ``crazyland sysid`` commands."""
+``crazyland fly`` / ``crazyland sysid`` commands.
+"""
 
 from __future__ import annotations
 
@@ -29,7 +30,8 @@ def stand():
 
 def test_thrust_stand_fit(stand):
     """Fails if the load-cell fit gives a thrust coefficient or a battery dependence far from
-    the data (kf about 2.2e-10 N/rpm^2; thrust grows with the voltage)."""
+    the data (kf about 2.2e-10 N/rpm^2; thrust grows with the voltage).
+    """
     fit = fit_thrust_stand(stand)
     assert 2.0e-10 < fit.kf_n_per_rpm2 < 2.4e-10
     assert fit.kf_rms_n < 0.006
@@ -47,7 +49,8 @@ def test_nanobench_subset_finds_the_battery(nanobench_result):
     """Fails if, on the five shipped real flights, the loop adds nothing, does not lower the
     held-out error, misses the battery sag (more thrust per volt at the same command: the
     thrust stand says +0.30 of thrust per volt at hover commands; the flights say more) or
-    lets the corrupt tail of B6_linear_ramp_rep4 in."""
+    lets the corrupt tail of B6_linear_ramp_rep4 in.
+    """
     r = nanobench_result.report
     added = {e["name"]: e for e in r["effects_added"]}
     assert "battery_voltage" in added
@@ -64,7 +67,8 @@ def test_nanobench_subset_finds_the_battery(nanobench_result):
 
 def test_nanobench_parameter_set(nanobench_result, tmp_path):
     """Fails if the set written from real data does not load, has no motor map with the
-    battery term, or the mass it implies is not a plausible Crazyflie (20-60 g)."""
+    battery term, or the mass it implies is not a plausible Crazyflie (20-60 g).
+    """
     path = tmp_path / "nb-fitted.toml"
     paramset.write(nanobench_result, path, command="test")
     p = params_lib.load(path)
@@ -75,7 +79,8 @@ def test_nanobench_parameter_set(nanobench_result, tmp_path):
 
 def test_fly_and_sysid_commands(tmp_path, capsys):
     """Fails if `crazyland fly` does not write logs in the schema, or `crazyland sysid` does
-    not write the JSON fields the issue lists and the report's sections and plots."""
+    not write the JSON fields the issue lists and the report's sections and plots.
+    """
     out = tmp_path / "flights"
     assert (
         main(
@@ -162,7 +167,8 @@ def test_fly_and_sysid_commands(tmp_path, capsys):
 
 def test_sysid_bad_input_is_one_line(tmp_path, capsys):
     """Fails if a missing log or a log without a required column gives a traceback, or the
-    message does not name the file and the column."""
+    message does not name the file and the column.
+    """
     assert main(["sysid", str(tmp_path / "nope.parquet")]) == 2
     err = capsys.readouterr().err.strip()
     assert "nope.parquet" in err and "\n" not in err
@@ -185,7 +191,8 @@ def three_flights():
 
 def test_log_in_millimetres_names_the_unit(three_flights, tmp_path, capsys):
     """Fails if sysid on logs whose positions are in millimetres stops with "only 0 flight(s)
-    have usable samples" without the unit flag that says pz looks like mm."""
+    have usable samples" without the unit flag that says pz looks like mm.
+    """
     for log in three_flights:
         mm = flightlog.FlightLog(
             {k: (v * 1000.0 if k in ("px", "py", "pz") else v) for k, v in log.columns.items()},
@@ -202,7 +209,8 @@ def test_log_in_millimetres_names_the_unit(three_flights, tmp_path, capsys):
 def test_excluded_samples_line_says_the_parts_overlap(three_flights, tmp_path, capsys):
     """Fails if the excluded-samples line gives the log checks' total (a sample failing several
     checks counted once) beside per-check counts that add up to more without saying so, or
-    counts the not-flight samples (on or near the floor, motors off) among the checks."""
+    counts the not-flight samples (on or near the floor, motors off) among the checks.
+    """
     paths = []
     for log in three_flights:
         cols = dict(log.columns)
@@ -238,7 +246,8 @@ def test_excluded_samples_line_says_the_parts_overlap(three_flights, tmp_path, c
 def test_sidecar_vehicle_string_is_exit_2_naming_file_and_field(three_flights, tmp_path, capsys):
     """Fails if `crazyland sysid` on a CSV log whose sidecar's ``vehicle`` is a string ends
     in an internal error (exit 1) instead of one line naming the sidecar and the field, exit
-    2."""
+    2.
+    """
     path = files.write(three_flights[0], tmp_path / "a.csv")
     side = files.sidecar_path(path)
     meta = json.loads(side.read_text())
@@ -255,7 +264,8 @@ def test_sysid_validate_on_the_shipped_flights(tmp_path, capsys):
     hold out a flight, replay it through the simulator with the given and the identified set
     (the identified set nearer the logs: the given 27 g set with DSLPID's PWM line climbs
     away), print both beside the regression's figure, and plot simulated against measured
-    paths in the report."""
+    paths in the report.
+    """
     rep = tmp_path / "rep"
     js = tmp_path / "v.json"
     args = ["sysid", str(NANOBENCH), "--thrust-stand", str(STAND), "--validate", "--quiet"]
@@ -275,7 +285,8 @@ def test_rotational_trace_on_the_shipped_flights(stand):
     """Fails if the rotational trace on the shipped flights does not find what docs/sysid.md
     reports: the nominal M1..M4 layout the best of the 96 orders and signs, the commands
     coherent with the angular accelerations at 2-5 Hz (> 0.5) while the zero-lag torque
-    scale stays far below 1 (< 0.2) at every latency of the scan."""
+    scale stays far below 1 (< 0.2) at every latency of the scan.
+    """
     import dataclasses
 
     from suite.sysid import rotation

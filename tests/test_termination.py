@@ -51,7 +51,8 @@ def test_each_rule(case, want):
 
 def test_rules_apply_in_priority_order():
     """Fails if touchdown does not come first (speed before tilt), then the tilt in flight,
-    then the domain, then the time limit."""
+    then the domain, then the time limit.
+    """
     far, last = (3.0, 0.0, 4.0), CFG.max_steps
     assert _one(True, 2.0, 0.9, far, last)[0] == T.TOUCHDOWN_FAST
     assert _one(True, 0.2, 1.3, far, last)[0] == T.TOUCHDOWN_TILTED
@@ -62,7 +63,8 @@ def test_rules_apply_in_priority_order():
 
 def test_one_world_and_n_worlds_agree_bit_for_bit():
     """Fails if the vector form of a rule (end_causes, speed_m_s, finite_actions) gives any
-    world another cause or another bit than the one-world form."""
+    world another cause or another bit than the one-world form.
+    """
     rng = np.random.default_rng(0)
     n = 4000
     touching = rng.uniform(size=n) < 0.5
@@ -100,7 +102,8 @@ def test_terminates_all_but_timeout():
 def test_end_metrics():
     """Fails if the end metrics do not take the outcome, reason, final position, xy error,
     time, touchdown speed (None without contact) and energy, keep the running ones, or
-    change the running metrics in place."""
+    change the running metrics in place.
+    """
     running = EpisodeMetrics(max_tilt_rad=0.3, episode_return=-5.0, steps=42)
     m = T.at_end(running, T.CRASHED, "x", np.array([0.3, -0.4, 0.1]), np.zeros(3), 0.84, 1.7, 2.5)
     assert (m.outcome, m.reason, m.final_position_m) == ("crashed", "x", [0.3, -0.4, 0.1])
@@ -127,7 +130,8 @@ def test_divergence_messages_exist_once():
 @pytest.mark.parametrize("module", ["termination", "stats"])
 def test_rule_modules_need_no_mujoco(module):
     """Fails if suite.termination or suite.stats imports anything but numpy, the standard
-    library and suite.metrics (MuJoCo, dm_control or the physics in particular)."""
+    library and suite.metrics (MuJoCo, dm_control or the physics in particular).
+    """
     tree = ast.parse((ROOT / "suite" / f"{module}.py").read_text())
     names = set()
     for node in ast.walk(tree):

@@ -15,7 +15,8 @@ from suite.episode import run_episode
 def test_vector_records_equal_single_records(task, nworlds):
     """Fails if any per-episode record (outcome, landing error, time, touchdown speed, tilt,
     energy, return, steps) of the batched path differs from the single-environment path, for
-    more seeds than worlds (so worlds are reused mid-run)."""
+    more seeds than worlds (so worlds are reused mid-run).
+    """
     agent = make_agent("dslpid")
     seeds = list(range(100, 100 + 3 * nworlds + 1))
     env = suite.load("crazyflie", task)
@@ -41,7 +42,8 @@ class _Unbatched:
 
 def test_unbatched_agents_and_bad_actions():
     """Fails if per-world agent copies share state, or a non-finite action is not a
-    `diverged` episode as in the single path."""
+    `diverged` episode as in the single path.
+    """
     seeds = [3, 4, 5, 6]
     env = suite.load("crazyflie", "land_moderate")
     single = [run_episode(env, _Unbatched(), s) for s in seeds]
@@ -61,7 +63,8 @@ def test_batched_sac_equals_single_episodes():
     """Fails if the shipped SAC policy, acting for all running worlds in one forward pass with a
     step count per world, gives any record that differs from flying each seed alone (e.g. a
     BLAS product that rounds a row differently in a batch, or step counters shared between
-    worlds)."""
+    worlds).
+    """
     agent = make_agent("sac")
     assert agent.batched
     seeds = list(range(200, 211))
@@ -73,7 +76,8 @@ def test_batched_sac_equals_single_episodes():
 
 def test_sac_forward_rows_equal_single_rows():
     """Fails if row i of a batched forward pass of the SAC network is not bit-equal to the same
-    observation passed alone, for batch sizes that BLAS would block differently."""
+    observation passed alone, for batch sizes that BLAS would block differently.
+    """
     policy = make_agent("sac").policy
     rng = np.random.default_rng(0)
     for n in (1, 2, 7, 64, 513):
@@ -87,7 +91,8 @@ def test_records_round_np_float64_like_float():
     """Fails if a record field that is a np.float64 (the single path's return) is rounded by
     numpy's scale-round-unscale instead of Python's correctly rounded round: the two differ in
     the last kept digit for this return of a protocol episode, and the batched path (Python
-    floats) then disagrees with the single path."""
+    floats) then disagrees with the single path.
+    """
     from suite.metrics import EpisodeMetrics
 
     x = -3087.4799699415
@@ -102,7 +107,8 @@ def test_batched_corrected_agents_equal_single_episodes(base):
     """Fails if a +corr agent over a batched base (one corrector per world, one call of the
     base for all worlds) gives any record that differs from flying each seed alone on a
     drifting airframe: correctors shared between worlds, or the corrected belief computed
-    differently in a batch."""
+    differently in a batch.
+    """
     from baselines import AgentContext
 
     ctx = AgentContext(task="land_moderate_drift", airframe=104, options={"flights": 6})
@@ -120,7 +126,8 @@ def test_batched_corrected_agents_equal_single_episodes(base):
 def test_drift_tasks_use_the_vectorized_estimator_and_match_single_episodes():
     """Fails if a drifting airframe's belief in the batched path is not the one-world
     estimator's bit for bit over whole episodes (velocity error, random walk, yaw drift and
-    its wrap), or if the batched path falls back to one estimator object per world."""
+    its wrap), or if the batched path falls back to one estimator object per world.
+    """
     from suite.drift import VectorDriftingEstimator
 
     vec = VectorLanding("land_strong_drift", nworlds=3, nthread=2, task_kwargs={"airframe": 7})
@@ -134,7 +141,8 @@ def test_drift_tasks_use_the_vectorized_estimator_and_match_single_episodes():
 def test_vectorized_drift_estimator_equals_one_world_bit_for_bit():
     """Fails if any belief component of the n-world drifting estimator differs in any bit from
     the one-world estimator's, over 200 updates of random tumbling states (all yaw errors,
-    random walk on)."""
+    random walk on).
+    """
     from suite import drift
     from suite.batched.vector import Truth
 

@@ -111,7 +111,8 @@ def png_pixels(path: Path) -> tuple[int, int, list[bytes]]:
 @pytest.fixture(scope="module")
 def page(tmp_path_factory):
     """A leaderboard page with two entries: dslpid (bench, ranked) and a self-reported copy
-    (unranked, in a table of its own)."""
+    (unranked, in a table of its own).
+    """
     root = tmp_path_factory.mktemp("web")
     assert main(["bench", "--protocol", str(SMALL), "--out", str(root), "--quiet"]) == 0
     doc = results.load(root / "results" / "dslpid.json")
@@ -136,7 +137,8 @@ def page(tmp_path_factory):
 def test_page_loads_without_errors_and_renders_in_chromium(page, tmp_path):
     """Fails if the page throws a script error in Chromium, if the ranking does not have one row
     per verified agent (the self-reported one is in its own table), if a plot draws an empty
-    box, or if fewer marks than expected were drawn."""
+    box, or if fewer marks than expected were drawn.
+    """
     r = run_browser("--dump-dom", page.as_uri(), tmp=tmp_path)
     assert r.returncode == 0, r.stderr[-2000:]
     m = re.search(r'data-render="([^"]*)"', r.stdout)
@@ -156,7 +158,8 @@ def test_page_loads_without_errors_and_renders_in_chromium(page, tmp_path):
 
 def test_screenshot_shows_the_table_and_plots(page, tmp_path):
     """Fails if Chromium cannot screenshot the page, or the screenshot is blank (fewer than 1 %
-    non-white pixels) or has none of the plots' colours."""
+    non-white pixels) or has none of the plots' colours.
+    """
     shot = tmp_path / "leaderboard.png"
     r = run_browser("--window-size=1280,2000", f"--screenshot={shot}", page.as_uri(), tmp=tmp_path)
     assert r.returncode == 0 and shot.exists(), r.stderr[-2000:]
@@ -178,7 +181,8 @@ def test_screenshot_shows_the_table_and_plots(page, tmp_path):
 
 def test_a_missing_browser_says_why_and_how_to_install_it(monkeypatch):
     """Fails if, without Chromium, the web tests skip silently (no warning in pytest's summary
-    naming `apt-get install chromium`), or skip instead of failing in CI."""
+    naming `apt-get install chromium`), or skip instead of failing in CI.
+    """
     monkeypatch.setattr(shutil, "which", lambda name, *a, **k: None)
     monkeypatch.delenv("CI", raising=False)
     with pytest.warns(UserWarning, match=r"skipped: .*apt-get install chromium"):

@@ -86,7 +86,8 @@ def test_sampling_is_seeded_and_calm_draws_nothing():
 
 def test_plugin_wind_matches_numpy_along_a_flight(nominal):
     """Fails if the wind the C plugin applies (at the CoM, at the substep's time) differs from
-    the numpy field: vortex table layout, drift in time, signs."""
+    the numpy field: vortex table layout, drift in time, signs.
+    """
     physics = make_physics(nominal)
     vort = wind.sample(np.random.RandomState(11), 2.0)
     with physics.reset_context():

@@ -52,7 +52,8 @@ YAW = 12
 
 class ErrorModelError(ValueError):
     """Bad input to the error model (a flight record, a basis, a fit, a model file); the
-    message names the flight, field or file."""
+    message names the flight, field or file.
+    """
 
 
 # ---------------------------------------------------------------- flight records

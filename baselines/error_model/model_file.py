@@ -136,7 +136,6 @@ class ErrorModel:
 
     def digest(self) -> str:
         """sha256 of the canonical JSON (what an eval result records)."""
-
         return hashlib.sha256(dumps_json(self.to_json()).encode()).hexdigest()
 
     def describe(self) -> dict:

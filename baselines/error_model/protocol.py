@@ -68,7 +68,8 @@ class CalibrationPilot:
 
 def _flight(flight_id: str, dt_s: float, obs: list, truth: list, outcome: str, seed: int) -> Flight:
     """A :class:`Flight` from an episode's observations and true positions (one per sample;
-    the last true position is the measured landing point)."""
+    the last true position is the measured landing point).
+    """
     return Flight.from_euler(
         flight_id,
         dt_s * np.arange(len(obs)),
@@ -83,8 +84,8 @@ def _flight(flight_id: str, dt_s: float, obs: list, truth: list, outcome: str, s
 
 def record_flight(env, agent, seed: int, flight_id: str) -> tuple[Flight, dict]:
     """Fly one episode and return the drone's log as a :class:`Flight` (true landing point
-    included; the true path too, for analysis only) and the episode record."""
-
+    included; the true path too, for analysis only) and the episode record.
+    """
     seed_environment(env, seed)
     ts = env.reset()
     agent.reset(ts.observation)
@@ -118,8 +119,8 @@ def calibration_flights(
 
     Seeds are flown in order, as many at a time as are still missing (on batched worlds), and
     the first ``flights`` that land are kept: the same flights as flying one seed after the
-    other and stopping at the ``flights``-th landing."""
-
+    other and stopping at the ``flights``-th landing.
+    """
     if isinstance(flights, bool) or not isinstance(flights, (int, np.integer)) or flights < 1:
         raise ErrorModelError(f"the number of calibration flights must be >= 1, got {flights!r}")
     kwargs = {"airframe": airframe, "time_limit_s": CALIBRATION_TIME_LIMIT_S}
@@ -172,7 +173,8 @@ def calibrate_airframe(
 
     ``pool``: already flown calibration flights of this airframe to use (the first
     ``flights`` of them) instead of flying new ones (``discarded``: how many of its attempts
-    did not land, for the record)."""
+    did not land, for the record).
+    """
     basis = basis or Basis("spherical", DEFAULT_N, DEFAULT_ALPHA)
     if pool is None:
         pool, discarded = calibration_flights(airframe, flights, progress=progress)

@@ -108,7 +108,6 @@ def from_log(log) -> RealFlight:
 
 def load_flights(paths) -> list[RealFlight]:
     """Every flight under ``paths`` (files or folders), through suite.flightlog."""
-
     return [from_log(log) for log in flightlog.load_many(paths)]
 
 
@@ -125,8 +124,9 @@ class PathModel:
 
 
 def _fit_lag(flights, with_drift: bool) -> PathModel:
-    """e = tau v_m (a latency), with Eq. 2 in its 3-parameter form when ``with_drift``; least
-    squares on the calibration flights' whole paths (one sample every PATH_STRIDE_S)."""
+    """E = tau v_m (a latency), with Eq. 2 in its 3-parameter form when ``with_drift``; least
+    squares on the calibration flights' whole paths (one sample every PATH_STRIDE_S).
+    """
     rows, rhs = [], []
     for f in flights:
         step = max(1, int(round(PATH_STRIDE_S / np.median(np.diff(f.time_s)))))
@@ -144,7 +144,8 @@ def _fit_lag(flights, with_drift: bool) -> PathModel:
 
 def fit_models(calibration: list[Flight], n_points: int = 500, alpha: float = 0.05) -> dict:
     """The models of :data:`MODELS` that these flights can determine (a basis with more
-    unknowns than the flights' equations is left out: see ``skipped`` in :func:`evaluate`)."""
+    unknowns than the flights' equations is left out: see ``skipped`` in :func:`evaluate`).
+    """
     out = {}
     for name, basis in (
         ("spherical", Basis("spherical", n_points, alpha)),
@@ -250,7 +251,8 @@ def evaluate(
 
 def lag_analysis(flights: list[Flight]) -> dict:
     """Does the along-path error follow the believed velocity? Per-flight least-squares
-    latency tau (e ~ tau v_m) and the share of the horizontal error it explains."""
+    latency tau (e ~ tau v_m) and the share of the horizontal error it explains.
+    """
     taus, shares = [], []
     for f in flights:
         err = (f.true_position_m - f.internal_position_m)[:, :2]

@@ -80,7 +80,8 @@ def _solve(X, e, rcond=1e-9):
 
 def cross_validated_residuals(flights, basis: Basis, families=(), folds: int = 5) -> np.ndarray:
     """(M, 3) held-out end-point residuals of ``basis`` plus the extra feature families,
-    K-fold over the flights (contiguous folds of the given order)."""
+    K-fold over the flights (contiguous folds of the given order).
+    """
     flights = list(flights)
     m = len(flights)
     L = basis.elementary_map()
@@ -103,7 +104,8 @@ def cross_validated_residuals(flights, basis: Basis, families=(), folds: int = 5
 
 def heading_frame_residual_regression(flights, residuals) -> dict:
     """Regress the residual (in each flight's mean heading frame) on the body-frame
-    displacement int R_m^T v_m dt: the share of the horizontal residual it explains."""
+    displacement int R_m^T v_m dt: the share of the horizontal residual it explains.
+    """
     D, r = [], []
     for f, res in zip(flights, residuals, strict=True):
         u = np.einsum("tij,ti->tj", f.rotation, f.velocity_m_s)
@@ -125,7 +127,8 @@ def heading_frame_residual_regression(flights, residuals) -> dict:
 
 def analyse(flights, basis: Basis, folds: int = 5) -> dict:
     """The part-4 table for one airframe's flights: the held-out residual RMS of the spherical
-    basis alone and with each family, and the share of it each family explains."""
+    basis alone and with each family, and the share of it each family explains.
+    """
     base = cross_validated_residuals(flights, basis, (), folds)
     rms = float(np.sqrt(np.mean(np.sum(base[:, :2] ** 2, axis=1))))
     out = {

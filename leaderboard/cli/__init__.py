@@ -118,7 +118,6 @@ def main(argv=None) -> int:
 
 def _internal(e: Exception) -> int:
     """An internal error: one line, exit code 1, unless debugging (CRAZYLAND_DEBUG=1)."""
-
     if os.environ.get("CRAZYLAND_DEBUG"):
         raise e
     return error(

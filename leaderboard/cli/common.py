@@ -79,7 +79,8 @@ MAX_THREADS = 1024
 
 def int_in(lo: int, hi: int, why: str = ""):
     """An argparse type: a whole number in [lo, hi], with a message that says what was wrong
-    and, for the upper limit, ``why`` it is there."""
+    and, for the upper limit, ``why`` it is there.
+    """
 
     def parse(text: str) -> int:
         try:
@@ -123,7 +124,8 @@ def check_seed_range(first: int, count: int, seed_flag: str, count_flag: str) ->
 
 def writable_file(path, flag: str) -> Path:
     """Checks, before the work, that output file ``path`` (given as ``flag``) can be written;
-    a CLIError naming the flag and the path if not."""
+    a CLIError naming the flag and the path if not.
+    """
     try:
         return check_writable(path)
     except OutputPathError as e:
@@ -132,7 +134,8 @@ def writable_file(path, flag: str) -> Path:
 
 def writable_folder(path, flag: str) -> Path:
     """Checks, before the work, that output folder ``path`` (given as ``flag``) can be made or
-    written into; a CLIError naming the flag and the path if not."""
+    written into; a CLIError naming the flag and the path if not.
+    """
     try:
         return check_writable(path, folder=True)
     except OutputPathError as e:
@@ -146,8 +149,8 @@ LEARNED_AGENTS = ("sac",)
 def check_agent_options(agent: str, checkpoint=None, correction=None) -> None:
     """Refuses ``--checkpoint`` / ``--correction`` for an agent that would ignore them: a
     checkpoint is read by the learned agents (sac and its +corr twin), an error model by the
-    +corr agents only. An unknown agent name is left to :func:`baselines.make_agent`."""
-
+    +corr agents only. An unknown agent name is left to :func:`baselines.make_agent`.
+    """
     if agent not in baselines.AGENTS:
         return
     base = agent.removesuffix(SUFFIX)
@@ -179,8 +182,8 @@ def fmt_m(x, scale=1000.0, unit="mm", digits=1) -> str:
 
 def add_backend_arguments(p, default_backend: str, what: str = "") -> None:
     """--workers, --backend, --address, --worlds, --threads: how episodes are spread
-    (:func:`leaderboard.runner.backends.run_chunks`; the records never depend on them)."""
-
+    (:func:`leaderboard.runner.backends.run_chunks`; the records never depend on them).
+    """
     p.add_argument(
         "--workers",
         type=int_in(1, MAX_WORKERS),
@@ -219,7 +222,8 @@ def add_backend_arguments(p, default_backend: str, what: str = "") -> None:
 
 def backend_options(args) -> dict:
     """The run_chunks keyword arguments of :func:`add_backend_arguments`'s flags, checked
-    together (a bad combination is a CLIError naming the flags)."""
+    together (a bad combination is a CLIError naming the flags).
+    """
     if args.worlds is not None and args.backend == "local":
         raise CLIError(
             "--worlds applies to --backend vector or ray, not local (one environment per process)"

@@ -1,6 +1,6 @@
-"""crazyland replay: one episode as a rerun recording (.rrd) that opens laid out.
+r"""crazyland replay: one episode as a rerun recording (.rrd) that opens laid out.
 
-    crazyland replay --agent dslpid --task land_extreme_drift --seed 100000 --airframe 100 \\
+    crazyland replay --agent dslpid --task land_extreme_drift --seed 100000 --airframe 100 \
         -o replay.rrd [--spawn]
 
 The episode is flown exactly as the benchmark flies it (same agent context, the protocol's

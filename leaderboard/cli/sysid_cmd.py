@@ -1,5 +1,6 @@
 """crazyland sysid: fit the declared model to flight logs, trace the residual to the effect
-the model lacks, add it to a new parameter set, report the held-out error before and after."""
+the model lacks, add it to a new parameter set, report the held-out error before and after.
+"""
 
 from __future__ import annotations
 

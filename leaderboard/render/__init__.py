@@ -1,2 +1,3 @@
 """The leaderboard's generated pages: ``pages`` (README.md and index.html) and ``svg`` (the
-inline SVG plots)."""
+inline SVG plots).
+"""

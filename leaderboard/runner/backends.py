@@ -63,7 +63,6 @@ class EpisodeChunk:
 
 def run_chunk(chunk: EpisodeChunk) -> list[dict]:
     """Run a chunk's episodes in this process (what every worker executes)."""
-
     env = suite.load("crazyflie", chunk.task, task_kwargs=dict(chunk.task_kwargs))
     agent = baselines.make_agent(chunk.agent, chunk.context)
     return [run_episode(env, agent, s) for s in chunk.seeds]
@@ -152,8 +151,10 @@ def run_chunks(
 
 
 def vector_groups(chunks) -> list[list[int]]:
-    """Chunk indices pooled by (agent, task, task arguments, context): the chunks one
-    :class:`suite.batched.vector.VectorLanding` run can take together, largest group first."""
+    """Chunk indices pooled by (agent, task, task arguments, context), largest group first.
+
+    A group is what one :class:`suite.batched.vector.VectorLanding` run can take together.
+    """
     groups: dict[tuple, list[int]] = {}
     for i, c in enumerate(chunks):
         key = (c.agent, c.task, repr(sorted(c.task_kwargs.items())), repr(c.context))
@@ -167,9 +168,11 @@ def _run_one_env(chunks: Sequence[EpisodeChunk]) -> list[list[dict]]:
 
 
 def run_group(chunks: Sequence[EpisodeChunk], worlds: int, threads: int) -> list[list[dict]]:
-    """The chunks of one :func:`vector_groups` group on one VectorLanding of up to ``worlds``
-    worlds (``threads`` MuJoCo threads, 0: one per CPU); records per chunk."""
+    """Flies the chunks of one :func:`vector_groups` group on one VectorLanding.
 
+    It has up to ``worlds`` worlds on ``threads`` MuJoCo threads (0: one per CPU); the
+    records come back per chunk.
+    """
     first = chunks[0]
     seeds = [s for c in chunks for s in c.seeds]
     vec = VectorLanding(
@@ -212,9 +215,11 @@ def _run_vector(chunks, worlds: int, threads: int, done, workers: int = 1) -> No
 
 
 def task_parts(chunks, worlds: int) -> list[list[int]]:
-    """The batched groups cut into parts of consecutive chunks of at least ``worlds`` seeds
-    (the last part of a group may be smaller): one Ray task each, so a big job still spreads
-    over the cluster while each task fills its worlds."""
+    """The batched groups cut into parts of consecutive chunks of at least ``worlds`` seeds.
+
+    The last part of a group may be smaller. Each part is one Ray task, so a big job still
+    spreads over the cluster while each task fills its worlds.
+    """
     parts = []
     for members in vector_groups(chunks):
         part, seeds = [], 0
@@ -237,10 +242,14 @@ def _worker_init() -> None:
 
 
 def check_ray_address(address: str, timeout_s: float = RAY_CONNECT_TIMEOUT_S) -> None:
-    """Checks that a Ray cluster address (``HOST:PORT`` or ``ray://HOST:PORT``; ``auto`` and
-    ``local`` are left to Ray) accepts a TCP connection within ``timeout_s`` seconds, since
-    ``ray.init`` retries an address with nothing there for over a minute. Raises
-    :class:`BackendError` naming the address."""
+    """Checks that a Ray cluster address accepts a TCP connection within ``timeout_s``.
+
+    ``HOST:PORT`` or ``ray://HOST:PORT`` are probed (``auto`` and ``local`` are left to Ray),
+    since ``ray.init`` retries an address with nothing there for over a minute.
+
+    Raises:
+        BackendError: naming the address, when nothing answers.
+    """
     if address in ("auto", "local"):
         return
     hostport = address.removeprefix("ray://")

@@ -22,6 +22,7 @@ FORMAT = "crazyland-eval-v1"
 
 
 def task_info(task_name: str, env) -> dict[str, Any]:
+    """What an eval result records about the task: name, version, wind and rates."""
     cfg = env.task.config
     return {
         "name": task_name,
@@ -85,7 +86,6 @@ def evaluate_named(
     (this process, local processes, batched worlds or a Ray cluster); the result is the same
     for any workers and backend.
     """
-
     if episodes < 1:
         raise ValueError(f"episodes must be at least 1, got {episodes}")
     # what the agent is built from in this context (e.g. a +corr agent's error model)

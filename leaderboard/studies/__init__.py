@@ -1,2 +1,3 @@
 """Experiments built on the benchmark: ``intrinsic`` is the error model's study
-(``crazyland intrinsic``, docs/intrinsic.md)."""
+(``crazyland intrinsic``, docs/intrinsic.md).
+"""

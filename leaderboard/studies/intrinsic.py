@@ -123,7 +123,8 @@ class StudyConfig:
 def _two_level(stat, shape, boot: int, seed: int) -> list[float]:
     """The 95 % interval of ``stat(ia, il)`` over two-level resamples of an (airframes,
     landings) array: airframes drawn with replacement, then landings within each (the
-    :func:`suite.stats.bootstrap` draws ``(A, (A,))`` then ``(L, (A, L))``)."""
+    :func:`suite.stats.bootstrap` draws ``(A, (A,))`` then ``(L, (A, L))``).
+    """
     A, L = shape
     lo, hi = bootstrap(
         lambda ia, il: stat(ia[:, :, None], il),
@@ -164,8 +165,8 @@ def _final_belief(env, agent) -> np.ndarray:
 
 def land(env, agent, seed: int) -> dict:
     """One evaluation landing: the episode record plus the horizontal error of the agent's
-    final belief (true minus believed, corrected where the agent corrects)."""
-
+    final belief (true minus believed, corrected where the agent corrects).
+    """
     rec = run_episode(env, agent, seed)
     d = env.physics.position() - _final_belief(env, agent)
     rec["belief_error_m"] = float(math.hypot(d[0], d[1]))
@@ -174,7 +175,8 @@ def land(env, agent, seed: int) -> dict:
 
 class Study:
     """Runs the sections of a :class:`StudyConfig`; ``progress(n, note)`` is called as work
-    is done (for a progress bar)."""
+    is done (for a progress bar).
+    """
 
     def __init__(self, config: StudyConfig, progress=None):
         self.cfg = config
@@ -248,7 +250,8 @@ class Study:
 
     def fly(self, task: str, agent_for, label: str, env_airframe="same") -> dict[str, np.ndarray]:
         """Land ``agent_for(airframe)`` on every evaluation airframe; returns (A, L) arrays of
-        radial and belief errors and landed flags (cached by task and label)."""
+        radial and belief errors and landed flags (cached by task and label).
+        """
         key = (task, label, env_airframe)
         if key in self._runs:
             return self._runs[key]
@@ -580,7 +583,8 @@ def _median_time(fn, repeats: int) -> float:
 # ---------------------------------------------------------------- onboard cost
 class NaiveSphericalCorrection:
     """Eq. 2 updated the literal way: all N basis integrals every step (for the cost
-    comparison only; it predicts what IncrementalCorrection predicts, at O(N) per step)."""
+    comparison only; it predicts what IncrementalCorrection predicts, at O(N) per step).
+    """
 
     def __init__(self, coefficients, alpha: float, n_points: int):
         self.c = np.asarray(coefficients, dtype=float)
@@ -622,7 +626,6 @@ def flops_per_step(kind: str, n_points: int = 500) -> dict:
     counting numbers (:mod:`leaderboard.studies.opcount`), so the figures are what the code
     does.
     """
-
     rng = np.random.default_rng(0)
     count = OpCount()
     with counting_math(count, correction, basis_lib, sys.modules[__name__]):
@@ -647,8 +650,8 @@ def flops_per_step(kind: str, n_points: int = 500) -> dict:
 
 def onboard_cost(n_points: int = 500, steps: int = 20000, seed: int = 0) -> dict:
     """Measured time per control step of the live update (this machine, Python/numpy), its
-    counted operations and its state's size; against the naive O(N) update."""
-
+    counted operations and its state's size; against the naive O(N) update.
+    """
     rng = np.random.default_rng(seed)
     v = rng.normal(0, 0.5, (steps, 3))
     e = rng.normal(0, 0.3, (steps, 3))

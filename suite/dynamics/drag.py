@@ -31,7 +31,8 @@ def rotor_drag_world(
       wind_world_m_s: (..., 3) wind velocity at the centre of mass.
       rot_body_to_world: (..., 3, 3) rotation matrices R (body to world).
       rotor_speeds_rad_s: (..., 4) rotor speeds; their absolute values are summed.
-      k_xy, k_z: drag coefficients, N per (m/s) per (rad/s).
+      k_xy: in-plane drag coefficient, N per (m/s) per (rad/s).
+      k_z: vertical drag coefficient, N per (m/s) per (rad/s).
     """
     v = np.asarray(velocity_world_m_s, dtype=float)
     w = np.asarray(wind_world_m_s, dtype=float)

@@ -1,6 +1,8 @@
-"""Rotation helpers (pure, vectorized over leading axes). Quaternions are MuJoCo's (w, x, y, z),
-body to world. Euler angles are roll, pitch, yaw (rad) with R = Rz(yaw) Ry(pitch) Rx(roll),
-the convention of pybullet's getEulerFromQuaternion and of the observation ``euler``.
+"""Rotation helpers, pure and vectorized over leading axes.
+
+Quaternions are MuJoCo's (w, x, y, z), body to world. Euler angles are roll, pitch, yaw (rad)
+with R = Rz(yaw) Ry(pitch) Rx(roll), the convention of pybullet's getEulerFromQuaternion and of
+the observation ``euler``.
 """
 
 from __future__ import annotations
@@ -36,6 +38,7 @@ def mat_to_euler(R) -> np.ndarray:
 
 
 def quat_to_euler(q) -> np.ndarray:
+    """Roll, pitch, yaw (rad) of body-to-world quaternions (w, x, y, z)."""
     return mat_to_euler(quat_to_mat(q))
 
 

@@ -17,11 +17,13 @@ MIN_TAU_S = 1e-15  # MuJoCo's mjMINVAL, below which a time constant counts as in
 
 
 def thrust_n(rotor_speeds_rad_s, kf_n_s2) -> np.ndarray:
+    """Rotor thrusts (N, along body z): kf omega^2 per rotor."""
     w = np.asarray(rotor_speeds_rad_s, dtype=float)
     return np.asarray(kf_n_s2, dtype=float) * w * w
 
 
 def yaw_torque_nm(rotor_speeds_rad_s, km_nm_s2, yaw_torque_sign) -> np.ndarray:
+    """Rotor reaction torques (N m, about body z): sign km omega^2 per rotor."""
     w = np.asarray(rotor_speeds_rad_s, dtype=float)
     return np.asarray(yaw_torque_sign, dtype=float) * np.asarray(km_nm_s2, dtype=float) * w * w
 
@@ -33,8 +35,10 @@ def shaft_power_w(rotor_speeds_rad_s, km_nm_s2) -> float:
 
 
 def motor_lag_step(omega_rad_s, omega_cmd_rad_s, tau_s: float, dt_s: float) -> np.ndarray:
-    """Exact first-order lag update over dt_s; a time constant at or below MIN_TAU_S is an
-    instant motor (the result is the command)."""
+    """Exact first-order lag update of the rotor speeds (rad/s) over ``dt_s``.
+
+    A time constant at or below MIN_TAU_S is an instant motor: the result is the command.
+    """
     if float(tau_s) <= MIN_TAU_S:
         return np.asarray(omega_cmd_rad_s, dtype=float).copy()
     tau = float(tau_s)

@@ -106,16 +106,20 @@ class Vortices:
 
     @property
     def count(self) -> int:
+        """The number of vortices."""
         return len(self.radii_m)
 
     def centers(self, t_s: float) -> np.ndarray:
+        """Vortex centres (m, world) at time ``t_s``."""
         return vortex_centers(self.centers0_m, self.drift_m_s, t_s)
 
     def velocity(self, points, t_s: float) -> np.ndarray:
+        """Wind velocity (m/s, world) at (n, 3) world points at time ``t_s``."""
         return vortex_field(points, self.centers(t_s), self.radii_m, self.signs, self.w_max)
 
     @staticmethod
     def none() -> Vortices:
+        """No vortices: calm air."""
         z = np.zeros((0, 3))
         return Vortices(z, z.copy(), np.zeros(0), np.zeros(0), 0.0)
 

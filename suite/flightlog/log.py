@@ -241,7 +241,8 @@ def validate_columns(columns: Mapping[str, Any], where: str) -> dict[str, np.nda
 
 def check_vehicle(meta: dict[str, Any], where: str) -> None:
     """Raises FlightLogError naming ``where`` and the field when the metadata's ``vehicle``
-    is not an object or its numbers are not numbers."""
+    is not an object or its numbers are not numbers.
+    """
     veh = meta.get("vehicle")
     if veh is None:
         return

@@ -239,7 +239,8 @@ def read(
 
 def csv_table(path: Path):
     """A NanoBench flight as the dataset publishes it (``<name>.csv``, a header row, then
-    numbers) as a pyarrow table, every column float64."""
+    numbers) as a pyarrow table, every column float64.
+    """
     import pyarrow as pa
     import pyarrow.csv as pacsv
 

@@ -80,9 +80,10 @@ class FlightData:
 
 
 def _rest_pz(log: FlightLog) -> float:
-    """pz of the drone resting on the floor: from the log's metadata (``rest_pz_m``), else
+    """Pz of the drone resting on the floor: from the log's metadata (``rest_pz_m``), else
     the median pz over the first 0.3 s when the drone is still there (it starts on the
-    floor), else the lowest pz."""
+    floor), else the lowest pz.
+    """
     meta = log.meta.get("rest_pz_m")
     if meta is not None:
         return float(meta)

@@ -47,7 +47,8 @@ def exclusion_parts(excluded: dict) -> tuple[dict[str, int], dict[str, int]]:
 
 def exclusion_line(excluded: dict) -> str:
     """One line on the samples left out: the log checks' union (a sample failing several
-    checks counts once), the per-check counts (which overlap), the not-flight samples."""
+    checks counts once), the per-check counts (which overlap), the not-flight samples.
+    """
     checks, not_flight = exclusion_parts(excluded)
     per_check = ", ".join(f"{k} {v}" for k, v in checks.items()) or "none"
     line = (
@@ -369,7 +370,8 @@ def _plots(result: dict, folder: Path, model=None, validation=None) -> list[str]
 def write_report(result, folder, validation=None) -> dict[str, str]:
     """Writes report.md, sysid.json and the plots of a :class:`~suite.sysid.trace.SysidResult`
     (with the simulator replays of a :class:`~suite.sysid.validate.Validation`) into
-    ``folder``; returns their paths."""
+    ``folder``; returns their paths.
+    """
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     plots = _plots(result.report, folder, result.model, validation)

@@ -36,7 +36,8 @@ SUBSTEP_S = 0.002
 @dataclass
 class Replay:
     """One flight replayed: the start samples, the errors (m) and, when kept, the simulated
-    centre-of-mass paths (starts, steps + 1, 3) in the log's (rest-aligned) world frame."""
+    centre-of-mass paths (starts, steps + 1, 3) in the log's (rest-aligned) world frame.
+    """
 
     flight_id: str
     starts: np.ndarray
@@ -150,7 +151,8 @@ def replay_flight(
 def start_rotor_speeds(p: params_lib.ParameterSet, log: FlightLog, t, cmd) -> np.ndarray:
     """(n, 4) rotor speeds (rad/s) to start a replay from: measured ones where the log has
     them (``rpm_actual1..4``), else the commands through the set's motor lag from a settled
-    start (the commands themselves without a lag)."""
+    start (the commands themselves without a lag).
+    """
     names = [f"rpm_actual{i}" for i in range(1, 5)]
     if all(n in log.extras for n in names):
         return np.stack([np.asarray(log.extras[n], float) for n in names], axis=1) * (

@@ -150,7 +150,8 @@ class Term:
 
 class Thrust(Term):
     """Rotor thrust kf_i omega_i^2 at each rotor and the yaw reaction torques, times a
-    common scale (1 = the parameter set; it absorbs a mass or thrust-coefficient error)."""
+    common scale (1 = the parameter set; it absorbs a mass or thrust-coefficient error).
+    """
 
     name = "thrust"
     params = ("thrust_scale",)
@@ -190,7 +191,8 @@ class OnThrust(Term):
 class RotorTorque(OnThrust):
     """The rotors' roll and pitch torques (thrust times arm), with their own scale: the
     angular response to the same thrusts identifies arm / inertia, apart from the thrust to
-    mass ratio the force channels identify. Relative to the thrust scale: I -> I / scale."""
+    mass ratio the force channels identify. Relative to the thrust scale: I -> I / scale.
+    """
 
     name = "rotor_torque"
     params = ("torque_scale",)
@@ -285,7 +287,8 @@ class RotorAsymmetry(OnThrust):
 
 class Battery(Term):
     """Thrust changing with the battery voltage: (1 + b (vbat - v_ref)) kf omega^2 (the
-    force; the torques' share is left to the torque scale)."""
+    force; the torques' share is left to the torque scale).
+    """
 
     name = "battery_voltage"
     params = ("thrust_per_volt",)

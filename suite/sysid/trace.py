@@ -259,7 +259,8 @@ class Scorer:
 
     def _best_lag(self, base_spec, cand, fold: int, scales) -> float:
         """The motor time constant with the least training residual: the best point of the
-        grid, refined by a parabola through it and its neighbours."""
+        grid, refined by a parabola through it and its neighbours.
+        """
         grid = list(self.cfg.lag_grid_s)
         sse = []
         for tau in grid:
@@ -380,7 +381,8 @@ def _rms(errors: dict[str, np.ndarray]) -> float:
 @dataclass
 class Prepared:
     """What the loop runs on: the parameter set, the flights as regression data, the folds,
-    the declared model and the candidates."""
+    the declared model and the candidates.
+    """
 
     params: params_lib.ParameterSet
     params_path: Path
@@ -446,7 +448,8 @@ class FittedModel:
 @dataclass
 class SysidResult:
     """One run of the loop: ``report`` is plain data (the JSON document, see
-    :func:`document`), ``model`` the fitted objects."""
+    :func:`document`), ``model`` the fitted objects.
+    """
 
     report: dict[str, Any]
     model: FittedModel
@@ -493,7 +496,8 @@ def identify(
 
 def given_set_replay(logs: list[FlightLog], prep: Prepared, cfg: SysidConfig) -> dict:
     """The set as given, replayed through the simulator on every used flight (it was fitted
-    to none of them, so every flight is held out from it): ``heldout_error_before``."""
+    to none of them, so every flight is held out from it): ``heldout_error_before``.
+    """
     from suite.sysid import simreplay
 
     given = params_lib.load(prep.params_path)
@@ -521,7 +525,8 @@ def prepare(
     say=lambda msg: None,
 ) -> Prepared:
     """Checks the logs, sets up the declared model and turns the flights into regression
-    data, folds and candidates; raises :class:`SysidError` when the logs cannot be used."""
+    data, folds and candidates; raises :class:`SysidError` when the logs cannot be used.
+    """
     params_path = params_lib.resolve_path(params).resolve()
     p = params_lib.load(params_path)
     mass_known = all(log.meta.get("vehicle", {}).get("mass_kg") is not None for log in logs)
@@ -599,7 +604,8 @@ def _dropped_note(dropped: dict[str, str], most: int = 3) -> str:
 
 def search(prep: Prepared, cfg: SysidConfig, say=lambda msg: None) -> Search:
     """Ranks the candidates on held-out flights and adds the best acceptable one, round after
-    round, until none qualifies or ``max_effects`` are added."""
+    round, until none qualifies or ``max_effects`` are added.
+    """
     scorer = prep.scorer
     spec = prep.declared_spec
     before = scorer.rollout(spec, scorer.fold_thetas(spec))
@@ -676,7 +682,8 @@ def _rank(scorer: Scorer, spec, remaining: list[Candidate]) -> list[dict[str, An
 def _first_acceptable(scorer: Scorer, spec, remaining, ranking, current_err, cfg: SysidConfig):
     """(candidate, spec, held-out error, per-fold lags) of the first expressible candidate in
     rank order that explains enough, fits plausibly and cuts the rollout error; None if none.
-    The rows of candidates tried and rejected get a ``rejected`` reason."""
+    The rows of candidates tried and rejected get a ``rejected`` reason.
+    """
     everyone = list(range(len(scorer.design.flights)))
     for row in ranking:
         if not row["expressible"]:
@@ -726,7 +733,8 @@ def _first_acceptable(scorer: Scorer, spec, remaining, ranking, current_err, cfg
 
 def fit(prep: Prepared, found: Search, cfg: SysidConfig) -> Fit:
     """Fits the final and the declared model on every flight: parameters with block-bootstrap
-    intervals, window residuals, the held-out rollout errors after, the SINDy terms left."""
+    intervals, window residuals, the held-out rollout errors after, the SINDy terms left.
+    """
     scorer, spec = prep.scorer, found.spec
     after = scorer.rollout(spec, scorer.fold_thetas(spec))
     everyone = list(range(len(prep.flights)))
@@ -753,7 +761,8 @@ def fit(prep: Prepared, found: Search, cfg: SysidConfig) -> Fit:
 
 def document(prep: Prepared, found: Search, final: Fit, cfg: SysidConfig) -> dict[str, Any]:
     """The result document: plain data (numbers, strings, lists, dicts), written as the
-    ``--json`` output and read by the report and the parameter-set writer."""
+    ``--json`` output and read by the report and the parameter-set writer.
+    """
     p, spec = prep.params, found.spec
     fitted = _fitted_terms(spec, final, found.lag_taus)
     effects_added = [
@@ -846,7 +855,8 @@ _MEANING = {
 def _declared_moved(decl, fitted: dict, cfg: SysidConfig) -> list[dict]:
     """Declared parameters the fit moves from the set's value: by more than ``moved_rel``
     with the interval over flights excluding the set's value. Each is a finding, written into
-    the new set."""
+    the new set.
+    """
     out = []
     for term in decl.terms:
         entry = fitted.get(term.name)
@@ -900,7 +910,8 @@ def _fitted_terms(spec, final: Fit, lag_taus: list[float]) -> dict[str, dict]:
 
 def _exclusions(flights: list[FlightData]) -> dict[str, Any]:
     """``samples_used`` and ``excluded_samples`` (the checks' total, the counts per reason
-    summed over flights, per flight) of the result document."""
+    summed over flights, per flight) of the result document.
+    """
     excl_total: dict[str, int] = {}
     per_flight = {}
     for fd in flights:
@@ -946,7 +957,8 @@ def _channel_rms(res: np.ndarray) -> dict[str, float]:
 
 def plain(x: Any) -> Any:
     """``x`` with numpy scalars and arrays as Python numbers and lists, tuples as lists and
-    keys as strings (NaN stays NaN)."""
+    keys as strings (NaN stays NaN).
+    """
     if isinstance(x, dict):
         return {str(k): plain(v) for k, v in x.items()}
     if isinstance(x, list | tuple):

@@ -33,7 +33,8 @@ PLOT_FLIGHTS = 3
 @dataclass
 class Validation:
     """A validated run: the loop on the training flights, the identified set, the document
-    (``result.report["validation"]``), and the replays kept for the plots."""
+    (``result.report["validation"]``), and the replays kept for the plots.
+    """
 
     result: SysidResult
     identified: params_lib.ParameterSet
@@ -45,7 +46,8 @@ class Validation:
 
 def split_flights(n: int, fraction: float, seed: int) -> tuple[list[int], list[int]]:
     """(training, held-out) flight indices: a seeded permutation, ``fraction`` of the flights
-    (at least 1) held out, at least 2 left for training."""
+    (at least 1) held out, at least 2 left for training.
+    """
     if n < 3:
         raise SysidError(
             f"--validate needs at least 3 flights (2 to identify on, 1 held out), got {n}"
@@ -71,7 +73,8 @@ def validate(
     progress=None,
 ) -> Validation:
     """Identifies on the training flights and replays the held-out ones through the simulator
-    with the given and the identified set (see the module docstring)."""
+    with the given and the identified set (see the module docstring).
+    """
     config = config or SysidConfig()
     say = progress or (lambda msg: None)
     train, held = split_flights(len(logs), holdout_fraction, config.seed)
