@@ -1,13 +1,15 @@
 """Agents for the landing tasks, by name, and the built-in ones registered in one place.
 
-``dslpid`` (:mod:`baselines.dslpid`) and ``sac`` (:mod:`baselines.sac`), and the ``+corr`` twin
-of each (:mod:`baselines.correction`): the twins are registered explicitly here. The registry
-itself is :mod:`baselines.registry`.
+``dslpid`` (:mod:`baselines.dslpid`), ``sac`` (:mod:`baselines.sac`) and the classical
+reference ``pd`` (:mod:`baselines.pd`), and the ``+corr`` twin of each
+(:mod:`baselines.correction`): the twins are registered explicitly here. ``oracle``
+(:mod:`baselines.oracle`) is told the true state and wind (task argument ``privileged``): an
+upper bound, registered unranked. The registry itself is :mod:`baselines.registry`.
 """
 
 from __future__ import annotations
 
-from baselines import correction, dslpid, sac
+from baselines import correction, dslpid, oracle, pd, sac
 from baselines.dslpid import StraightToTarget
 from baselines.registry import (
     AGENTS,
@@ -15,7 +17,9 @@ from baselines.registry import (
     AgentSpec,
     UnknownAgentError,
     agent_info,
+    agent_task_kwargs,
     describe,
+    is_ranked,
     make_agent,
     register,
 )
@@ -27,7 +31,9 @@ __all__ = [
     "StraightToTarget",
     "UnknownAgentError",
     "agent_info",
+    "agent_task_kwargs",
     "describe",
+    "is_ranked",
     "make_agent",
     "register",
 ]
@@ -36,3 +42,6 @@ register("dslpid", dslpid.make, dslpid.StraightToTarget.description)
 correction.register_corrected("dslpid")
 register("sac", sac.make, sac.DESCRIPTION)
 correction.register_corrected("sac")
+register("pd", pd.make, pd.DESCRIPTION)
+correction.register_corrected("pd")
+register("oracle", oracle.make, oracle.DESCRIPTION, task_kwargs={"privileged": True}, ranked=False)

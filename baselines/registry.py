@@ -3,7 +3,9 @@
 An agent has ``reset(observation)`` and ``act(observation) -> action``; observations are the
 task's dicts (single (k,) arrays, or batches (n, k)), actions the position difference (m).
 
-Agents are registered with :func:`register` (name, factory, description); a factory takes an
+Agents are registered with :func:`register` (name, factory, description; optionally the task
+arguments the agent needs, e.g. ``{"privileged": True}`` for an oracle told the truth, and
+whether it may be ranked: an agent that needs privileged observations never is); a factory takes an
 :class:`AgentContext` (what the command line or a benchmark run knows: the task, the airframe,
 a checkpoint, an error-model file, a seed) and returns a fresh agent. The built-in agents are
 registered in :mod:`baselines` (its ``__init__``), in one place.
@@ -11,8 +13,9 @@ registered in :mod:`baselines` (its ``__init__``), in one place.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
+from types import MappingProxyType
 from typing import Any
 
 
@@ -38,6 +41,10 @@ class AgentSpec:
     description: str
     #: what a result file records about the agent in a context, beyond its name (optional)
     info: Callable[[AgentContext], dict] | None = None
+    #: task arguments the agent needs (e.g. ``{"privileged": True}``: the true state and wind)
+    task_kwargs: Mapping[str, Any] = field(default_factory=lambda: MappingProxyType({}))
+    #: whether the leaderboard may rank it (False: a reference shown apart, e.g. an oracle)
+    ranked: bool = True
 
 
 AGENTS: dict[str, AgentSpec] = {}
@@ -48,11 +55,17 @@ def register(
     factory: Callable[[AgentContext], object],
     description: str,
     info: Callable[[AgentContext], dict] | None = None,
+    task_kwargs: Mapping[str, Any] | None = None,
+    ranked: bool | None = None,
 ) -> None:
-    """Registers an agent under ``name``; a name is registered once."""
+    """Registers an agent under ``name``; a name is registered once. An agent with privileged
+    task arguments is unranked unless ``ranked`` says otherwise."""
     if name in AGENTS:
         raise ValueError(f"agent {name!r} is registered twice")
-    AGENTS[name] = AgentSpec(name, factory, description, info)
+    kwargs = MappingProxyType(dict(task_kwargs or {}))
+    if ranked is None:
+        ranked = not kwargs.get("privileged", False)
+    AGENTS[name] = AgentSpec(name, factory, description, info, kwargs, bool(ranked))
 
 
 class UnknownAgentError(ValueError):
@@ -73,6 +86,20 @@ def agent_info(name: str, context: AgentContext | None = None) -> dict:
         raise UnknownAgentError(f"unknown agent {name!r}; valid: {', '.join(AGENTS)}")
     spec = AGENTS[name]
     return dict(spec.info(context or AgentContext())) if spec.info is not None else {}
+
+
+def agent_task_kwargs(name: str) -> dict[str, Any]:
+    """The task arguments agent ``name`` needs (empty for an agent that flies on what the drone
+    believes); unknown names need none."""
+    spec = AGENTS.get(name)
+    return dict(spec.task_kwargs) if spec is not None else {}
+
+
+def is_ranked(name: str) -> bool:
+    """Whether agent ``name`` may be ranked: every agent but the registered unranked ones
+    (oracles told privileged information); a name not registered here is ranked."""
+    spec = AGENTS.get(name)
+    return True if spec is None else spec.ranked
 
 
 def describe(name: str) -> str:

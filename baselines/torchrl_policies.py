@@ -5,12 +5,15 @@
 
 - :func:`dslpid_policy`: the straight-to-target baseline as a ``TensorDictModule`` in torch
   (``action = fraction * (target - position)``, batched like any torch module);
+- :func:`pd_policy`: the classical reference ``pd`` (:mod:`baselines.pd`) in torch, computed in
+  float64 like the numpy agent (``action = g (target - position) - h velocity``);
 - :func:`sac_policy`: a SAC checkpoint on the torch path: the same actor module that training
   uses, in deterministic mode, followed by the checkpoint's action map;
 - :class:`AgentPolicy`: any registered crazyland agent (``reset``/``act`` on observation dicts),
   e.g. the ``+corr`` agents, called with numpy arrays; it resets the agent on ``is_init``.
 
-:func:`make_torchrl_policy` picks the native module where there is one, else ``AgentPolicy``.
+:func:`make_torchrl_policy` picks the native module where there is one (dslpid, pd, sac),
+else ``AgentPolicy``.
 """
 
 from __future__ import annotations
@@ -60,6 +63,34 @@ def dslpid_policy(fraction: float = 0.5) -> TensorDictModule:
     return TensorDictModule(forward, in_keys=["position", "target"], out_keys=["action"])
 
 
+def pd_policy(kp=None, kv=None, kz=None, kvz=None) -> TensorDictModule:
+    """The classical reference ``pd`` in torch (default: its tuned gains), in float64 as the
+    numpy agent computes, the action in the observation's dtype."""
+    agent = _pd_agent(kp, kv, kz, kvz)  # validates the gains as the numpy agent does
+    gains = torch.as_tensor(agent.gains, dtype=torch.float64)
+    damping = torch.as_tensor(agent.damping, dtype=torch.float64)
+
+    def forward(position, velocity, target):
+        g, h = gains.to(position.device), damping.to(position.device)
+        a = g * (target.double() - position.double()) - h * velocity.double()
+        return a.to(position.dtype)
+
+    return TensorDictModule(
+        forward, in_keys=["position", "velocity", "target"], out_keys=["action"]
+    )
+
+
+def _pd_agent(kp, kv, kz, kvz):
+    from baselines import pd
+
+    return pd.LinearLanding(
+        pd.KP_PER_S if kp is None else kp,
+        pd.KV_S if kv is None else kv,
+        pd.KZ if kz is None else kz,
+        pd.KVZ_S if kvz is None else kvz,
+    )
+
+
 def sac_policy(checkpoint=None) -> TensorDictSequential:
     """A SAC checkpoint (default: the shipped one) as a deterministic torch policy."""
     from torchrl.envs.utils import ExplorationType
@@ -80,12 +111,14 @@ def sac_policy(checkpoint=None) -> TensorDictSequential:
 
 
 def make_torchrl_policy(name: str, context=None):
-    """The torchrl policy of a registered agent (native module for dslpid and sac)."""
+    """The torchrl policy of a registered agent (native module for dslpid, pd and sac)."""
     import baselines
 
     context = context or baselines.AgentContext()
     if name == "dslpid":
         return dslpid_policy()
+    if name == "pd":
+        return pd_policy()
     if name == "sac":
         return sac_policy(context.checkpoint)
     return AgentPolicy(baselines.make_agent(name, context))

@@ -29,6 +29,15 @@ Observation (what the drone believes; see :mod:`suite.estimation`)
   target                        (3,)   landing target T, world frame, m
   ============================  =====  ==========================================
 
+  With ``privileged=True`` (a task argument, off by default: what an oracle agent may see, no
+  onboard sensor does) the observation also holds the truth:
+
+  ============================  =====  ==========================================
+  true_position                 (3,)   true centre of mass, world frame, m
+  true_velocity                 (3,)   true velocity, world frame, m/s
+  wind_velocity                 (3,)   wind at the true centre of mass, world, m/s
+  ============================  =====  ==========================================
+
 Reward
   The paper's Eq. 8 on the true state (:func:`suite.rewards.landing_reward`, c = 0.2 m, P_max
   the parameter set's rotor-speed limit); a terminating step also carries its reward for every
@@ -88,6 +97,9 @@ class LandingConfig:
     domain_height_m: float = 3.5
     reward_c_m: float = rewards.DEFAULT_C_M
     vortices: wind.VortexSampling = wind.VortexSampling()
+    #: observations also hold the true state and the wind at the drone (oracle agents only;
+    #: nothing else about the task changes)
+    privileged: bool = False
 
     @property
     def control_dt_s(self) -> float:
@@ -160,6 +172,14 @@ def sample_start(rng, cfg: LandingConfig) -> EpisodeStart:
     )
 
 
+def wind_at(vortices: wind.Vortices, position_m, t_s: float) -> np.ndarray:
+    """The vortex wind (m/s, world) at a world position at time t (s): the privileged
+    observation ``wind_velocity``, the same maths on the dm_control and the batched path."""
+    if not vortices.count:
+        return np.zeros(3)
+    return vortices.velocity(np.asarray(position_m, dtype=float), float(t_s))
+
+
 class Landing(base.Task):
     """Land on the pad in wind; see the module docstring for spaces, reward and termination."""
 
@@ -196,6 +216,7 @@ class Landing(base.Task):
         d.act[:] = hover
         d.ctrl[:] = hover
         self.episode_w_max_per_s = start.w_max_per_s
+        self._vortices = start.vortices
         physics.set_wind(start.vortices)
         self._controller.reset()
         self._target_yaw = start.yaw_rad
@@ -308,6 +329,11 @@ class Landing(base.Task):
         obs["angular_velocity"] = est.angular_velocity_rad_s
         obs["rotor_speeds"] = physics.rotor_speeds()
         obs["target"] = TARGET_M.copy()
+        if self.config.privileged:
+            truth = self._truth
+            obs["true_position"] = truth.position_m.copy()
+            obs["true_velocity"] = truth.velocity_m_s.copy()
+            obs["wind_velocity"] = wind_at(self._vortices, truth.position_m, physics.time())
         return obs
 
     def get_reward(self, physics) -> float:  # noqa: ARG002 - booked in after_step

@@ -1,7 +1,9 @@
 """crazyland bench: every built-in agent on the whole protocol (the README's main job).
 
 Reads the protocol (``leaderboard/protocol/crazyland-v1.json``), evaluates every built-in
-agent it names on every episode of every task (one progress bar over the whole run), writes
+agent it names and the reference agents (:attr:`leaderboard.protocol.Protocol.bench_agents`:
+``pd``, ``pd+corr`` and the unranked ``oracle``) on every episode of every task (one progress
+bar over the whole run), writes
 ``results/<agent>.json`` (status ``verified``: produced here), one rerun replay per agent
 (``replays/<agent>.rrd``, the protocol's replay episode) and regenerates ``README.md`` and
 ``index.html`` of a leaderboard folder, under its file lock: ``bench-results/`` (untracked) by
@@ -27,7 +29,8 @@ def add_arguments(p) -> None:
     p.add_argument(
         "--agents",
         default=None,
-        help="comma-separated agents (default: the protocol's built-in agents)",
+        help="comma-separated agents (default: the protocol's built-in agents and the reference "
+        "agents pd, pd+corr, oracle)",
     )
     p.add_argument(
         "--tasks",
@@ -119,7 +122,7 @@ def run(args) -> int:
                 f"--tasks: {t!r} is not a task of protocol {proto.name}; its tasks: "
                 f"{', '.join(proto.task_names)}"
             )
-    agents = _split(args.agents) or list(proto.agents)
+    agents = _split(args.agents) or list(proto.bench_agents)
     try:
         if not args.agents:
             proto.check_agents(agents)  # every built-in agent of the protocol, loudly
@@ -189,7 +192,7 @@ def run(args) -> int:
             from leaderboard.replay import record_episode
 
             ep = proto.replay_episode(tasks)
-            env = make_environment(ep.task, ep.airframe)
+            env = make_environment(ep.task, ep.airframe, name)
             agent = baselines.make_agent(name, agent_context(proto, spec, ep.task, ep.airframe))
             title = (
                 f"{name} on {ep.task} seed {ep.seed}"

@@ -29,7 +29,15 @@ def catalogue() -> dict:
                 "benchmarking": (domain, name) in suite.BENCHMARKING,
             }
         )
-    agents = [{"agent": n, "description": s.description} for n, s in baselines.AGENTS.items()]
+    agents = [
+        {
+            "agent": n,
+            "description": s.description,
+            "ranked": s.ranked,
+            "task_kwargs": dict(s.task_kwargs),
+        }
+        for n, s in baselines.AGENTS.items()
+    ]
     return {"tasks": tasks, "agents": agents, "parameter_sets": params.available()}
 
 
@@ -55,7 +63,15 @@ def run(args) -> int:
         )
     )
     print()
-    print(table([[a["agent"], a["description"]] for a in cat["agents"]], ["agent", "description"]))
+    print(
+        table(
+            [
+                [a["agent"], "yes" if a["ranked"] else "no (privileged)", a["description"]]
+                for a in cat["agents"]
+            ],
+            ["agent", "ranked", "description"],
+        )
+    )
     print()
     print("parameter sets: " + ", ".join(cat["parameter_sets"]))
     return 0

@@ -14,7 +14,11 @@ script that only reports what rendered; no network at view time) and holds
 * the probability-of-improvement matrix.
 
 Only ``verified`` entries are ranked and plotted; ``self-reported`` ones (checked, not re-run
-here) are listed in a table of their own, unranked. Entries made under another protocol are
+here) are listed in a table of their own, unranked. An agent registered unranked (the
+``oracle``, told the true state and wind: :func:`baselines.is_ranked`) is shown in the plots and
+per-task tables but takes no rank and is never the P(better) reference. The headroom table
+gives, per task, each agent's mean error and the share of the oracle-to-``dslpid`` gap it closes,
+(dslpid - agent) / (dslpid - oracle). Entries made under another protocol are
 never put in these tables; they are listed apart. Every text that comes from a results file is
 escaped: :func:`html.escape` in the page, :func:`md_text` / :func:`md_code` in the README.
 """
@@ -88,6 +92,64 @@ def ranked(entries: list[dict]) -> list[dict]:
     return sorted(entries, key=lambda d: (d["aggregate"]["iqm_radial_error_m"], d["agent"]["name"]))
 
 
+def rankable(doc: dict) -> bool:
+    """Whether an entry may take a rank: every agent but the registered unranked ones (the
+    oracle, told privileged information)."""
+    import baselines
+
+    return baselines.is_ranked(doc["agent"]["name"])
+
+
+def split_rankable(entries: list[dict]) -> tuple[list[dict], list[dict]]:
+    """(the entries that take a rank, the unranked references), order kept."""
+    return [d for d in entries if rankable(d)], [d for d in entries if not rankable(d)]
+
+
+def gap_share(agent_m, reference_m, oracle_m) -> float | None:
+    """The share of the oracle-to-reference gap an agent closes: (ref - agent) / (ref - oracle);
+    None when a mean is missing or the oracle is not better than the reference."""
+    if agent_m is None or reference_m is None or oracle_m is None:
+        return None
+    gap = reference_m - oracle_m
+    if not gap > 0:
+        return None
+    return (reference_m - agent_m) / gap
+
+
+def headroom(protocol: Protocol, entries: list[dict], refs: list[dict]) -> dict:
+    """Per task, the mean error of the oracle, every ranked agent and ``dslpid`` (that order:
+    oracle, the others by IQM, dslpid last) with each one's share of the oracle-to-dslpid gap.
+
+    Returns ``{"names": [...], "rows": [(task, [(mean, ci, share), ...]), ...]}``; empty names
+    when there is no oracle or no ``dslpid`` entry."""
+    oracle = refs[0] if refs else None
+    base = next((d for d in entries if d["agent"]["name"] == REFERENCE_AGENT), None)
+    if oracle is None or base is None:
+        return {"names": [], "rows": []}
+    cols = [oracle] + [d for d in entries if d is not base] + [base]
+    out = []
+    for t in protocol.task_names:
+        o, b = oracle["summaries"].get(t), base["summaries"].get(t)
+        if o is None or b is None:
+            continue
+        cells = []
+        for d in cols:
+            s = d["summaries"].get(t)
+            if s is None:
+                cells.append((None, None, None))
+                continue
+            share = gap_share(
+                s["radial_error_mean_m"], b["radial_error_mean_m"], o["radial_error_mean_m"]
+            )
+            cells.append((s["radial_error_mean_m"], s["radial_error_mean_ci95_m"], share))
+        out.append((t, cells))
+    return {"names": [d["agent"]["name"] for d in cols], "rows": out}
+
+
+def _share(x) -> str:
+    return "-" if x is None else f"{100 * x:.0f} %"
+
+
 def _status(doc: dict) -> str:
     return doc.get("leaderboard", {}).get("status", "unchecked")
 
@@ -151,13 +213,35 @@ def _poi_against(protocol: Protocol, doc: dict, ref_doc: dict) -> tuple:
     ]
 
 
+def _headroom_md(protocol: Protocol, entries: list[dict], refs: list[dict]) -> list[str]:
+    room = headroom(protocol, entries, refs)
+    if not room["names"]:
+        return []
+    names = room["names"]
+    lines = [
+        "",
+        "## Headroom per task: mean radial error (mm) and share of the oracle-to-dslpid gap",
+        "",
+        f"(dslpid - agent) / (dslpid - oracle) on each task's mean error: 0 % is `dslpid`, "
+        f"100 % the oracle. `{md_text(names[0])}` is told the true state and wind (not ranked).",
+        "",
+        "| task | " + " | ".join(md_code(n) for n in names) + " |",
+        "|" + "---|" * (1 + len(names)),
+    ]
+    for t, cells in room["rows"]:
+        row = ["-" if m is None else f"{_mm(m)} {_ci_mm(ci)} ({_share(sh)})" for m, ci, sh in cells]
+        lines.append(f"| `{t}` | " + " | ".join(row) + " |")
+    return lines
+
+
 def readme(protocol: Protocol, entries: list[dict], excluded: list[tuple[str, str]]) -> str:
     note = _partial_note(entries)
     others = unranked(entries)
-    entries = ranked(verified(entries))
+    entries, refs = split_rankable(ranked(verified(entries)))
     ref = _reference(entries)
     poi = improvement_matrix(protocol, entries) if len(entries) > 1 else {}
-    tasks = [t for t in protocol.task_names if any(t in d["summaries"] for d in entries)]
+    shown = entries + refs
+    tasks = [t for t in protocol.task_names if any(t in d["summaries"] for d in shown)]
     lines = [
         f"# crazyland leaderboard: protocol {protocol.name}",
         "",
@@ -203,8 +287,23 @@ def readme(protocol: Protocol, entries: list[dict], excluded: list[tuple[str, st
                     p, (lo, hi) = poi[(name, ref)]
                     row.append(f"{p:.2f} [{lo:.2f}, {hi:.2f}]")
             lines.append("| " + " | ".join(row) + " |")
+        if refs:
+            lines += [
+                "",
+                "Not ranked (told privileged information no onboard sensor has: an upper bound): "
+                + "; ".join(
+                    f"{md_code(d['agent']['name'])} IQM "
+                    f"{_mm(d['aggregate']['iqm_radial_error_m'])} "
+                    f"{_ci_mm(d['aggregate']['iqm_radial_error_ci95_m'])} mm, mean "
+                    f"{_mm(d['aggregate']['mean_radial_error_m'])} mm, success "
+                    f"{_pct(d['aggregate']['success_rate'])}"
+                    for d in refs
+                )
+                + ".",
+            ]
+        lines += _headroom_md(protocol, entries, refs)
         lines += ["", "## Mean radial error per task (mm)", ""]
-        names = [d["agent"]["name"] for d in entries]
+        names = [d["agent"]["name"] for d in shown]
         lines += [
             "| task | w_max (1/s) | drift | " + " | ".join(md_code(n) for n in names) + " |",
             "|" + "---|" * (3 + len(names)),
@@ -212,7 +311,7 @@ def readme(protocol: Protocol, entries: list[dict], excluded: list[tuple[str, st
         for t in tasks:
             spec = protocol.task(t)
             cells = []
-            for d in entries:
+            for d in shown:
                 s = d["summaries"].get(t)
                 cells.append(
                     "-"
@@ -232,7 +331,7 @@ def readme(protocol: Protocol, entries: list[dict], excluded: list[tuple[str, st
         for t in tasks:
             cells = [
                 ("-" if d["summaries"].get(t) is None else _pct(d["summaries"][t]["success_rate"]))
-                for d in entries
+                for d in shown
             ]
             lines.append(f"| `{t}` | " + " | ".join(cells) + " |")
     if others:
@@ -265,7 +364,7 @@ def readme(protocol: Protocol, entries: list[dict], excluded: list[tuple[str, st
             lines.append("| " + " | ".join(row) + " |")
     if entries or others:
         lines += ["", "## Entries", ""]
-        for d in entries + others:
+        for d in shown + others:
             c = d["commit"]
             lines.append(
                 f"- {md_code(d['agent']['name'])} ({md_text(d['agent']['source'])}, "
@@ -483,6 +582,53 @@ def _table_html(head: list[str], rows: list[list[str]], table_id: str = "") -> s
     return f"<table{idattr}><thead><tr>{h}</tr></thead><tbody>{body}</tbody></table>"
 
 
+def _references_html(refs: list[dict], replays: dict[str, str]) -> str:
+    """The table of the unranked references (the oracle): shown, never ranked."""
+    head = ["agent", "status", "IQM error (mm)", "mean error (mm)", "success", "replay"]
+    rows = []
+    for d in refs:
+        a = d["aggregate"]
+        st = _status(d)
+        rel = replays.get(d["agent"]["name"])
+        rows.append(
+            [
+                f'<span title="{escape(d["agent"]["description"])}">'
+                f"{escape(d['agent']['name'])}</span>",
+                f'<span class="{escape(st)}">{escape(st)}</span>',
+                f"{_mm(a['iqm_radial_error_m'])} {_ci_mm(a['iqm_radial_error_ci95_m'])}",
+                _mm(a["mean_radial_error_m"]),
+                _pct(a["success_rate"]),
+                f'<a href="{escape(rel)}">.rrd</a>' if rel else "-",
+            ]
+        )
+    return (
+        "<h2>Not ranked: upper bound</h2>"
+        '<p class="small">Told the true state and the true wind at the drone (privileged '
+        "observations no onboard sensor has): how much of the wind's and the drift's effect "
+        "is left to remove. Shown in the plots and per-task tables; it takes no rank and is "
+        "never the P(better) reference.</p>" + _table_html(head, rows, "references")
+    )
+
+
+def _headroom_html(room: dict) -> str:
+    """Per task, each agent's mean error with its share of the oracle-to-dslpid gap."""
+    rows = [
+        [escape(t)]
+        + [
+            "-" if m is None else f"{_mm(m)} {_ci_mm(ci)} <b>{_share(sh)}</b>"
+            for m, ci, sh in cells
+        ]
+        for t, cells in room["rows"]
+    ]
+    return (
+        "<h2>Headroom per task</h2>"
+        '<p class="small">Mean radial error (mm) [bootstrap 95 %] and, in bold, the share of '
+        "the oracle-to-dslpid gap each agent closes, (dslpid - agent) / (dslpid - oracle): "
+        f"0 % is dslpid, 100 % the oracle ({escape(room['names'][0])}, not ranked).</p>"
+        + _table_html(["task"] + [escape(n) for n in room["names"]], rows, "headroom")
+    )
+
+
 def _self_reported_html(protocol: Protocol, others: list[dict], ranked_: list[dict], ref) -> str:
     """The table of the unranked (self-reported) entries."""
     head = ["agent", "status", "IQM error (mm)", "mean error (mm)", "success"]
@@ -521,12 +667,14 @@ def html(
 ) -> str:
     note = _partial_note(entries)
     others = unranked(entries)
-    entries = ranked(verified(entries))
+    entries, refs = split_rankable(ranked(verified(entries)))
     replays = replays or {}
     ref = _reference(entries)
     poi = improvement_matrix(protocol, entries) if len(entries) > 1 else {}
     names = [d["agent"]["name"] for d in entries]
-    tasks = [t for t in protocol.task_names if any(t in d["summaries"] for d in entries)]
+    shown = entries + refs
+    shown_names = [d["agent"]["name"] for d in shown]
+    tasks = [t for t in protocol.task_names if any(t in d["summaries"] for d in shown)]
     out = [
         "<!DOCTYPE html>",
         '<html lang="en"><head><meta charset="utf-8">',
@@ -579,21 +727,26 @@ def html(
         "open one with <code>rerun replays/AGENT.rrd</code>, record any other episode "
         "with <code>crazyland replay</code>.</p>"
     )
+    if refs:
+        out.append(_references_html(refs, replays))
+    room = headroom(protocol, entries, refs)
+    if room["names"]:
+        out.append(_headroom_html(room))
     if others:
         out.append(_self_reported_html(protocol, others, entries, ref))
     if entries:
         out.append('<h2>Landing error against wind intensity</h2><div class="plots">')
-        out.append(svg.legend([(n, svg.color(i)) for i, n in enumerate(names)], 600))
-        out.append('</div><div class="plots">' + plot_error_vs_wind(protocol, entries) + "</div>")
+        out.append(svg.legend([(n, svg.color(i)) for i, n in enumerate(shown_names)], 600))
+        out.append('</div><div class="plots">' + plot_error_vs_wind(protocol, shown) + "</div>")
         out.append("<h2>Drift against wind: mean radial error (mm)</h2>")
-        out.append('<div class="plots">' + plot_drift_matrix(protocol, entries) + "</div>")
+        out.append('<div class="plots">' + plot_drift_matrix(protocol, shown) + "</div>")
         out.append(
             '<h2>Landing points around the pad</h2><p class="small">Filled: perfect '
             "estimate; ring: drifting airframe; colour: wind intensity; dashed circle (when "
             "in range): 0.2 m, the reward's precision radius c; cross: the pad "
             "centre.</p>"
         )
-        out.append(plot_landings(protocol, entries))
+        out.append(plot_landings(protocol, shown))
         out.append("<h2>Per task</h2>")
         head = [
             "task",
@@ -607,7 +760,7 @@ def html(
         ]
         rows = []
         for t in tasks:
-            for d in entries:
+            for d in shown:
                 s = d["summaries"].get(t)
                 if s is None:
                     continue
@@ -652,7 +805,7 @@ def html(
         out.append(f"<p>{none}: run <code>crazyland bench</code>.</p>")
     if entries or others:
         out.append("<h2>Entries</h2><ul>")
-        for d in entries + others:
+        for d in shown + others:
             c = d["commit"]
             out.append(
                 f"<li><b>{escape(d['agent']['name'])}</b> ({escape(d['agent']['source'])},"

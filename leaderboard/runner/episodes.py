@@ -67,14 +67,21 @@ def agent_context(protocol: Protocol, spec: AgentSpec, task: str, airframe: int 
     )
 
 
-def task_kwargs(airframe: int | None) -> dict[str, Any]:
-    return {} if airframe is None else {"airframe": int(airframe)}
+def task_kwargs(airframe: int | None, agent: str | None = None) -> dict[str, Any]:
+    """The task arguments of a protocol episode: the airframe, and what agent ``agent`` needs
+    (an oracle's ``privileged``: :func:`baselines.agent_task_kwargs`)."""
+    out: dict[str, Any] = {} if airframe is None else {"airframe": int(airframe)}
+    if agent is not None:
+        import baselines
+
+        out.update(baselines.agent_task_kwargs(agent))
+    return out
 
 
-def make_environment(task: str, airframe: int | None):
+def make_environment(task: str, airframe: int | None, agent: str | None = None):
     import suite
 
-    return suite.load("crazyflie", task, task_kwargs=task_kwargs(airframe))
+    return suite.load("crazyflie", task, task_kwargs=task_kwargs(airframe, agent))
 
 
 def record(task: str, airframe: int | None, rec: dict[str, Any]) -> dict[str, Any]:
@@ -143,7 +150,10 @@ def protocol_groups(protocol: Protocol, spec: AgentSpec, episodes: Iterable[Epis
             runs.append((e.task, e.airframe, [e.seed]))
     return [
         SeedGroup(
-            task, tuple(seeds), agent_context(protocol, spec, task, airframe), task_kwargs(airframe)
+            task,
+            tuple(seeds),
+            agent_context(protocol, spec, task, airframe),
+            task_kwargs(airframe, spec.name),
         )
         for task, airframe, seeds in runs
     ]

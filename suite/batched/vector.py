@@ -36,7 +36,7 @@ from suite import plugin as qs
 from suite.batched.batch import BatchPhysics
 from suite.dslpid import DSLPIDControl
 from suite.dynamics.rotations import euler_to_quat
-from suite.landing import TARGET_M, sample_start
+from suite.landing import TARGET_M, sample_start, wind_at
 from suite.metrics import EpisodeMetrics
 from suite.physics import _BAD_WARNINGS
 from suite.termination import DIVERGED, RUNNING
@@ -200,6 +200,7 @@ class VectorLanding:
         self.touch_speed = np.full(n, np.nan)
         self.saved = np.array(self.batch.state, copy=True)
         self.metrics: list[EpisodeMetrics | None] = [None] * n
+        self.vortices: list = [None] * n  # each world's episode vortices
 
     # ---- episodes ----
     def start(self, i: int, seed: int) -> None:
@@ -226,6 +227,7 @@ class VectorLanding:
         self.ret[i] = 0.0
         self.last_reward[i] = 0.0
         self.w_max_per_s[i] = start.w_max_per_s
+        self.vortices[i] = start.vortices
         self.touch_speed[i] = np.nan
         self.seed[i] = seed
         truth = Truth(b.qpos[i : i + 1], b.qvel[i : i + 1], self._com)
@@ -233,8 +235,11 @@ class VectorLanding:
         self.saved[i] = b.state[i]
 
     def observation(self, rows: np.ndarray) -> dict[str, np.ndarray]:
+        """The observations of worlds ``rows`` ((n, k) arrays; with the task's ``privileged``
+        option also the true state and the wind at the drone, as :class:`suite.landing.Landing`
+        gives them)."""
         pos, vel, quat, eul, angvel = self.estimators.belief(rows)
-        return {
+        obs = {
             "position": pos,
             "velocity": vel,
             "euler": eul,
@@ -242,6 +247,18 @@ class VectorLanding:
             "rotor_speeds": self.batch.act[rows][:, self._act],
             "target": np.tile(TARGET_M, (len(rows), 1)),
         }
+        if self.cfg.privileged:
+            b = self.batch
+            truth = Truth(b.qpos[rows], b.qvel[rows], self._com)
+            obs["true_position"] = truth.position_m
+            obs["true_velocity"] = truth.velocity_m_s
+            obs["wind_velocity"] = np.array(
+                [
+                    wind_at(self.vortices[i], truth.position_m[k], b.time[i])
+                    for k, i in enumerate(rows)
+                ]
+            ).reshape(len(rows), 3)
+        return obs
 
     # ---- one control step of the running worlds ----
     def step(self, rows: np.ndarray, actions: np.ndarray) -> None:

@@ -1,0 +1,86 @@
+"""``oracle``: an upper bound told the true state and the true wind, not eligible for ranking.
+
+The tuned linear law of :mod:`baselines.pd` on the true position and velocity instead of the
+belief, plus a wind feed-forward that moves the set-point against the wind at the drone:
+
+    a = g (T - p_true) - h v_true - kw w_xy
+
+It reads the privileged observations (``true_position``, ``true_velocity``, ``wind_velocity``)
+that a task gives only with ``privileged=True`` (:mod:`suite.landing`); its registry entry asks
+for them, and the leaderboard runner passes that task argument for it. No onboard sensor
+measures these: the oracle shows how much of the wind's and the drift's effect is left to
+remove, and takes no rank. Its gains come from ``leaderboard/studies/tune_reference.py``
+(training seeds only; docs/benchmark.md).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from baselines.pd import law
+
+#: gains chosen by leaderboard/studies/tune_reference.py (docs/benchmark.md)
+KP_PER_S = 2.0
+KV_S = 0.4
+KZ = 1.0
+KVZ_S = 0.0
+KW_S = 0.0  # wind feed-forward (action m per m/s of wind)
+
+#: the observations the oracle reads beyond the task's own
+PRIVILEGED_KEYS = ("true_position", "true_velocity", "wind_velocity")
+
+DESCRIPTION = (
+    "Oracle upper bound, not ranked: the tuned linear law on the true state with a feed-forward "
+    "of the true wind at the drone (privileged observations no onboard sensor has)"
+)
+
+
+class Oracle:
+    """The linear law on the true state with wind feed-forward (module docstring)."""
+
+    name = "oracle"
+    batched = True  # elementwise maths: row i of a batch is the single-world action
+    description = DESCRIPTION
+
+    def __init__(
+        self,
+        kp: float = KP_PER_S,
+        kv: float = KV_S,
+        kz: float = KZ,
+        kvz: float = KVZ_S,
+        kw: float = KW_S,
+    ):
+        for key, v in (("kp", kp), ("kv", kv), ("kz", kz), ("kvz", kvz), ("kw", kw)):
+            if not np.isfinite(v):
+                raise ValueError(f"{key} must be finite, got {v}")
+        self.gains = np.array([kp, kp, kz], dtype=float)
+        self.damping = np.array([kv, kv, kvz], dtype=float)
+        self.feed_forward = np.array([kw, kw, 0.0], dtype=float)
+
+    def reset(self, observation=None, world: int | None = None) -> None:  # noqa: ARG002
+        if observation is not None:
+            _check(observation)
+
+    def act(self, observation, worlds=None) -> np.ndarray:  # noqa: ARG002 - stateless
+        _check(observation)
+        return law(
+            observation["target"],
+            observation["true_position"],
+            observation["true_velocity"],
+            self.gains,
+            self.damping,
+        ) - self.feed_forward * np.asarray(observation["wind_velocity"])
+
+
+def _check(observation) -> None:
+    missing = [k for k in PRIVILEGED_KEYS if k not in observation]
+    if missing:
+        raise ValueError(
+            f"the oracle needs the privileged observations {', '.join(missing)}: load the task "
+            "with task_kwargs={'privileged': True}"
+        )
+
+
+def make(context) -> Oracle:  # noqa: ARG001 - needs nothing from the context
+    """The ``oracle`` agent with the tuned gains."""
+    return Oracle()
