@@ -9,9 +9,9 @@ seeds (10^9..). Every gain set flies the same N x 5 episodes on
 error, an episode without a finite error scoring 4 m). A coordinate search: first (kp, kv) at
 kz = 1, kvz = 0, then a finer (kp, kv) grid around the best, then (kz, kvz) at the best
 (kp, kv). The oracle starts from the reference's gains on the true state (privileged
-observations), adds the wind feed-forward kw, then re-tunes (kp, kv) with it. Prints each stage's table (Markdown) and the chosen gains; the
-figures are in docs/benchmark.md, the gains are the constants of baselines/pd.py and
-baselines/oracle.py.
+observations), adds the wind feed-forward kw, then re-tunes (kp, kv) with it. Prints each
+stage's table (Markdown) and the chosen gains; the figures are in docs/benchmark.md, the gains
+are the constants of baselines/pd.py and baselines/oracle.py.
 """
 
 from __future__ import annotations
