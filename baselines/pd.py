@@ -18,9 +18,9 @@ import numpy as np
 
 #: gains chosen by leaderboard/studies/tune_reference.py (docs/benchmark.md)
 KP_PER_S = 2.0  # horizontal position gain (action m per m of distance)
-KV_S = 0.4  # horizontal velocity damping (action m per m/s)
-KZ = 1.0  # vertical position gain
-KVZ_S = 0.0  # vertical velocity damping
+KV_S = 0.45  # horizontal velocity damping (action m per m/s)
+KZ = 2.0  # vertical position gain
+KVZ_S = 0.2  # vertical velocity damping
 
 DESCRIPTION = (
     "The classical reference: a tuned linear law on the belief, a_xy = kp (T - p)_xy - kv v_xy, "

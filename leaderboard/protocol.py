@@ -13,11 +13,11 @@ The episodes of a task (:meth:`Protocol.episodes`): episode ``i`` (0-based) has 
 ``drift.airframes[i // drift.episodes_per_airframe]``, on the others no airframe (``None``).
 The same index is the same start point and vortex draw on every task, so the tasks pair up.
 
-The reference agents (:data:`REFERENCE_AGENTS`: the classical reference ``pd``, its ``+corr``
-twin and the unranked ``oracle``) are benched beside the file's agents on the same episodes
-with the same score (:attr:`Protocol.bench_agents`): they add rows to the board, not a new
-protocol, so the file, its sha256 and every result made under it stay as they are
-(docs/benchmark.md, "Reference agents").
+The reference agents of a shipped protocol (:data:`REFERENCE_AGENTS`; for crazyland-v1 the
+classical reference ``pd``, its ``+corr`` twin and the unranked ``oracle``) are benched beside
+the file's agents on the same episodes with the same score (:attr:`Protocol.bench_agents`):
+they add rows to the board, not a new protocol, so the file, its sha256 and every result made
+under it stay as they are (docs/benchmark.md, "Reference agents").
 """
 
 from __future__ import annotations
@@ -31,8 +31,9 @@ from typing import Any
 PROTOCOL_DIR = Path(__file__).resolve().parent / "protocol"
 CURRENT = "crazyland-v1"
 
-#: built-in reference agents benched on every protocol's episodes beside its own agents
-REFERENCE_AGENTS = ("pd", "pd+corr", "oracle")
+#: per shipped protocol (by name), the built-in reference agents benched on its episodes beside
+#: the agents its file lists (they change no episode, score or result of the file's agents)
+REFERENCE_AGENTS: dict[str, tuple[str, ...]] = {"crazyland-v1": ("pd", "pd+corr", "oracle")}
 
 
 class ProtocolError(ValueError):
@@ -91,8 +92,10 @@ class Protocol:
 
     @property
     def bench_agents(self) -> tuple[str, ...]:
-        """What ``crazyland bench`` runs: the file's agents, then the reference agents."""
-        return self.agents + tuple(a for a in REFERENCE_AGENTS if a not in self.agents)
+        """What ``crazyland bench`` runs: the file's agents, then the protocol's reference
+        agents (:data:`REFERENCE_AGENTS`; none for a protocol not shipped here)."""
+        refs = REFERENCE_AGENTS.get(self.name, ())
+        return self.agents + tuple(a for a in refs if a not in self.agents)
 
     @property
     def episodes_per_task(self) -> int:

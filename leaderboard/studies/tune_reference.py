@@ -134,12 +134,18 @@ def main(argv=None) -> int:
     orc = Tuner(args.seeds, args.worlds, privileged=True)
     om = lambda h: Oracle(h["kp"], h["kv"], h["kz"], h["kvz"], h["kw"])  # noqa: E731
     h = {**g, "kw": 0.0}
-    h, _ = _stage(orc, om, h, {"kw": [-0.2, 0.0, 0.1, 0.2, 0.3, 0.5, 0.8]}, "oracle, stage 1: kw")
+    h, _ = _stage(
+        orc,
+        om,
+        h,
+        {"kw": [-0.1, -0.04, -0.02, -0.01, 0.0, 0.01, 0.02, 0.04, 0.1]},
+        "oracle, stage 1: kw",
+    )
     h, r = _stage(
         orc,
         om,
         h,
-        {"kp": [g["kp"], 1.5 * g["kp"]], "kv": [g["kv"], g["kv"] + 0.2]},
+        {"kp": [g["kp"] - 0.5, g["kp"]], "kv": [round(g["kv"] + d, 3) for d in (-0.05, 0, 0.05)]},
         "oracle, stage 2: (kp, kv) with kw",
     )
     print(f"\nchosen oracle gains: {h} -> {1000 * r['mean_m']:.1f} mm on the training seeds")
