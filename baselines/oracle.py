@@ -21,10 +21,10 @@ from baselines.pd import law
 
 #: gains chosen by leaderboard/studies/tune_reference.py (docs/benchmark.md)
 KP_PER_S = 2.0
-KV_S = 0.4
-KZ = 1.0
-KVZ_S = 0.0
-KW_S = 0.0  # wind feed-forward (action m per m/s of wind)
+KV_S = 0.45
+KZ = 2.0
+KVZ_S = 0.2
+KW_S = 0.01  # wind feed-forward (action m per m/s of wind)
 
 #: the observations the oracle reads beyond the task's own
 PRIVILEGED_KEYS = ("true_position", "true_velocity", "wind_velocity")

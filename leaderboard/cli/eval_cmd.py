@@ -111,6 +111,7 @@ def run(args) -> int:
         kwargs["airframe"] = args.airframe
     if args.params is not None:
         kwargs["params"] = args.params
+    kwargs.update(baselines.agent_task_kwargs(args.agent))  # an oracle's privileged observations
     suite.load("crazyflie", args.task, task_kwargs=dict(kwargs))  # task, airframe, parameters
     ctx = baselines.AgentContext(
         task=args.task,

@@ -73,7 +73,7 @@ def run(args) -> int:
 
     proto = protocol_lib.load()
     spec = AgentSpec(args.agent, checkpoint=args.checkpoint, correction=args.correction)
-    env = make_environment(args.task, args.airframe)
+    env = make_environment(args.task, args.airframe, args.agent)
     agent = baselines.make_agent(args.agent, agent_context(proto, spec, args.task, args.airframe))
     title = (
         f"{args.agent} on {args.task} seed {args.seed}"
