@@ -101,7 +101,7 @@ def run(args) -> int:
     from leaderboard import results
     from leaderboard.board import DEFAULT_ROOT, Board, LockTimeoutError
     from leaderboard.cli.common import CLIError, backend_options, fmt_m, table
-    from leaderboard.render.pages import ranked
+    from leaderboard.render.pages import ranked, split_rankable
     from leaderboard.runner import episodes as runner
     from leaderboard.runner.episodes import AgentSpec, agent_context, make_environment, run_episodes
     from suite.progress import Progress
@@ -234,12 +234,13 @@ def run(args) -> int:
         raise CLIError(_not_written(e)) from None
 
     rows = []
-    for d in ranked(docs):
+    ranked_docs, refs = split_rankable(ranked(docs))
+    for d in ranked_docs + refs:
         a = d["aggregate"]
         lo, hi = a["iqm_radial_error_ci95_m"]
         rows.append(
             [
-                d["agent"]["name"],
+                d["agent"]["name"] + ("" if d in ranked_docs else " (unranked)"),
                 str(a["episodes"]),
                 f"{fmt_m(a['iqm_radial_error_m'])} [{fmt_m(lo)}, {fmt_m(hi)}]",
                 fmt_m(a["mean_radial_error_m"]),
