@@ -181,3 +181,18 @@ def test_gap_share_and_the_oracle_is_never_ranked():
     text = "\n".join(pages._headroom_md(proto, ranked, refs))
     assert "20.0 [20.0, 20.0] (67 %)" in text and "(100 %)" in text
     assert pages._reference(ranked) == "dslpid"
+
+
+def test_committed_board_shows_the_headroom_and_never_ranks_the_oracle():
+    """Fails if the committed leaderboard README ranks the oracle, uses it as the P(better)
+    reference, or lacks the headroom table with the oracle first and dslpid last."""
+    text = (RESULTS.parent / "README.md").read_text()
+    ranking = text.split("\n\n")[3]  # the ranking table, after the title and two paragraphs
+    assert ranking.startswith("| rank |") and "P(better than dslpid)" in ranking
+    assert "`oracle`" not in ranking and "`pd`" in ranking
+    assert "Not ranked" in text and "## Headroom per task" in text
+    head = next(line for line in text.splitlines() if line.startswith("| task | `oracle`"))
+    assert head.rstrip(" |").endswith("`dslpid`")
+    page = (RESULTS.parent / "index.html").read_text()
+    ranking_html = page.split('id="ranking"')[1].split("</table>")[0]
+    assert ">oracle<" not in ranking_html and 'id="headroom"' in page
