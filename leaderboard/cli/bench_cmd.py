@@ -1,7 +1,9 @@
 """crazyland bench: every built-in agent on the whole protocol (the README's main job).
 
 Reads the protocol (``leaderboard/protocol/crazyland-v1.json``), evaluates every built-in
-agent it names on every episode of every task (one progress bar over the whole run), writes
+agent it names and the reference agents (:attr:`leaderboard.protocol.Protocol.bench_agents`:
+``pd``, ``pd+corr`` and the unranked ``oracle``) on every episode of every task (one progress
+bar over the whole run), writes
 ``results/<agent>.json`` (status ``verified``: produced here), one rerun replay per agent
 (``replays/<agent>.rrd``, the protocol's replay episode) and regenerates ``README.md`` and
 ``index.html`` of a leaderboard folder, under its file lock: ``bench-results/`` (untracked) by
@@ -27,7 +29,8 @@ def add_arguments(p) -> None:
     p.add_argument(
         "--agents",
         default=None,
-        help="comma-separated agents (default: the protocol's built-in agents)",
+        help="comma-separated agents (default: the protocol's built-in agents and the reference "
+        "agents pd, pd+corr, oracle)",
     )
     p.add_argument(
         "--tasks",
@@ -98,7 +101,7 @@ def run(args) -> int:
     from leaderboard import results
     from leaderboard.board import DEFAULT_ROOT, Board, LockTimeoutError
     from leaderboard.cli.common import CLIError, backend_options, fmt_m, table
-    from leaderboard.render.pages import ranked
+    from leaderboard.render.pages import ranked, split_rankable
     from leaderboard.runner import episodes as runner
     from leaderboard.runner.episodes import AgentSpec, agent_context, make_environment, run_episodes
     from suite.progress import Progress
@@ -119,7 +122,7 @@ def run(args) -> int:
                 f"--tasks: {t!r} is not a task of protocol {proto.name}; its tasks: "
                 f"{', '.join(proto.task_names)}"
             )
-    agents = _split(args.agents) or list(proto.agents)
+    agents = _split(args.agents) or list(proto.bench_agents)
     try:
         if not args.agents:
             proto.check_agents(agents)  # every built-in agent of the protocol, loudly
@@ -189,7 +192,7 @@ def run(args) -> int:
             from leaderboard.replay import record_episode
 
             ep = proto.replay_episode(tasks)
-            env = make_environment(ep.task, ep.airframe)
+            env = make_environment(ep.task, ep.airframe, name)
             agent = baselines.make_agent(name, agent_context(proto, spec, ep.task, ep.airframe))
             title = (
                 f"{name} on {ep.task} seed {ep.seed}"
@@ -231,12 +234,13 @@ def run(args) -> int:
         raise CLIError(_not_written(e)) from None
 
     rows = []
-    for d in ranked(docs):
+    ranked_docs, refs = split_rankable(ranked(docs))
+    for d in ranked_docs + refs:
         a = d["aggregate"]
         lo, hi = a["iqm_radial_error_ci95_m"]
         rows.append(
             [
-                d["agent"]["name"],
+                d["agent"]["name"] + ("" if d in ranked_docs else " (unranked)"),
                 str(a["episodes"]),
                 f"{fmt_m(a['iqm_radial_error_m'])} [{fmt_m(lo)}, {fmt_m(hi)}]",
                 fmt_m(a["mean_radial_error_m"]),
