@@ -14,7 +14,9 @@ BOARD = Path(__file__).resolve().parents[1] / "leaderboard" / "results"
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("agent", ["dslpid", "dslpid+corr", "sac", "sac+corr"])
+@pytest.mark.parametrize(
+    "agent", ["dslpid", "dslpid+corr", "sac", "sac+corr", "pd", "pd+corr", "oracle"]
+)
 def test_committed_records_reproduce(agent):
     """Fails if re-flying every protocol episode of a built-in agent (batched worlds) gives any
     record other than the one committed in leaderboard/results/<agent>.json, byte for byte.
