@@ -40,7 +40,7 @@ __all__ = [
 
 register("dslpid", dslpid.make, dslpid.StraightToTarget.description)
 correction.register_corrected("dslpid")
-register("sac", sac.make, sac.DESCRIPTION)
+register("sac", sac.make, sac.DESCRIPTION, loads_checkpoint=True)
 correction.register_corrected("sac")
 register("pd", pd.make, pd.DESCRIPTION)
 correction.register_corrected("pd")

@@ -255,4 +255,5 @@ def register_corrected(base_name: str) -> None:
         f"(Saryazdi et al. Eq. 2-4; --correction MODEL.json, else calibrated first with "
         f"M = 30 flights, N = 500)",
         info=lambda context: {"error_model": model_for(context).describe()},
+        loads_checkpoint=AGENTS[base_name].loads_checkpoint,
     )

@@ -45,6 +45,8 @@ class AgentSpec:
     task_kwargs: Mapping[str, Any] = field(default_factory=lambda: MappingProxyType({}))
     #: whether the leaderboard may rank it (False: a reference shown apart, e.g. an oracle)
     ranked: bool = True
+    #: whether its factory loads ``AgentContext.checkpoint`` (a learned agent's policy)
+    loads_checkpoint: bool = False
 
 
 AGENTS: dict[str, AgentSpec] = {}
@@ -57,6 +59,7 @@ def register(
     info: Callable[[AgentContext], dict] | None = None,
     task_kwargs: Mapping[str, Any] | None = None,
     ranked: bool | None = None,
+    loads_checkpoint: bool = False,
 ) -> None:
     """Registers an agent under ``name``; a name is registered once. An agent with privileged
     task arguments is unranked unless ``ranked`` says otherwise."""
@@ -65,7 +68,9 @@ def register(
     kwargs = MappingProxyType(dict(task_kwargs or {}))
     if ranked is None:
         ranked = not kwargs.get("privileged", False)
-    AGENTS[name] = AgentSpec(name, factory, description, info, kwargs, bool(ranked))
+    AGENTS[name] = AgentSpec(
+        name, factory, description, info, kwargs, bool(ranked), bool(loads_checkpoint)
+    )
 
 
 class UnknownAgentError(ValueError):

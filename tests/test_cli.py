@@ -8,7 +8,7 @@ import sys
 
 import pytest
 
-from leaderboard.cli import main
+from leaderboard.cli import command_modules, main
 
 
 def run_cli(*args):
@@ -188,7 +188,14 @@ def _no_work(monkeypatch, target: str) -> None:
     def started(*a, **k):
         raise AssertionError(f"{target} ran: the error was not found before the work")
 
+    original = getattr(obj, last)
     monkeypatch.setattr(obj, last, started)
+    # a command module that imported the function by name holds it too: replace it there
+    for name in command_modules():
+        cmd = importlib.import_module(f"leaderboard.cli.{name}")
+        for key, value in list(vars(cmd).items()):
+            if value is original:
+                monkeypatch.setattr(cmd, key, started)
 
 
 def _one_line_exit_2(capsys, argv, *needles) -> str:

@@ -142,10 +142,6 @@ def writable_folder(path, flag: str) -> Path:
         raise CLIError(f"{flag} {path}: cannot write the output folder: {e}") from None
 
 
-#: agents (without the +corr suffix) whose factory loads ``AgentContext.checkpoint``
-LEARNED_AGENTS = ("sac",)
-
-
 def check_agent_options(agent: str, checkpoint=None, correction=None) -> None:
     """Refuses ``--checkpoint`` / ``--correction`` for an agent that would ignore them: a
     checkpoint is read by the learned agents (sac and its +corr twin), an error model by the
@@ -153,15 +149,14 @@ def check_agent_options(agent: str, checkpoint=None, correction=None) -> None:
     """
     if agent not in baselines.AGENTS:
         return
-    base = agent.removesuffix(SUFFIX)
     if correction is not None and not agent.endswith(SUFFIX):
         twins = ", ".join(a for a in baselines.AGENTS if a.endswith(SUFFIX))
         raise CLIError(
             f"--correction applies to the +corr agents ({twins}); agent {agent!r} does not "
             "use an error model"
         )
-    if checkpoint is not None and base not in LEARNED_AGENTS:
-        learned = ", ".join(a for a in baselines.AGENTS if a.removesuffix(SUFFIX) in LEARNED_AGENTS)
+    if checkpoint is not None and not baselines.AGENTS[agent].loads_checkpoint:
+        learned = ", ".join(a for a, s in baselines.AGENTS.items() if s.loads_checkpoint)
         raise CLIError(
             f"--checkpoint applies to the learned agents ({learned}); agent {agent!r} has no "
             "policy to load"
