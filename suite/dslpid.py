@@ -33,6 +33,7 @@ path to.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -69,14 +70,34 @@ class DSLPIDGains:
     )
 
 
+def gains_for(params: ParameterSet) -> DSLPIDGains:
+    """gym-pybullet-drones' gains with the parameter set's motor map: its PWM-to-rpm line
+    (``rpm_const``, ``rpm_per_pwm``, at the battery's reference voltage) and PWM limits, when
+    the set declares ``[motor_map]``; gym-pybullet-drones' line otherwise."""
+    g = DSLPIDGains()
+    mm = params.motor_map
+    if not mm:
+        return g
+    pwm_min, pwm_max = params.pwm_limits
+    return dataclasses.replace(
+        g,
+        pwm2rpm_scale=float(mm["rpm_per_pwm"]),
+        pwm2rpm_const=float(mm["rpm_const"]),
+        pwm_min=float(pwm_min),
+        pwm_max=float(pwm_max),
+    )
+
+
 class DSLPIDControl:
     """Batched cascaded PID: position set-points -> rotor-speed commands (rad/s).
 
     Args:
-      params: the airframe's parameter set (mass, gravity, kf; nominal rotors assumed).
+      params: the airframe's parameter set (mass, gravity, kf; nominal rotors assumed). When it
+        declares a ``[motor_map]``, the controller's PWM-to-rpm line and PWM limits are the
+        set's (:func:`gains_for`); otherwise gym-pybullet-drones' line.
       control_dt_s: control period (s), used by the integrators and the rate term.
       batch: number of independent controllers (episodes).
-      gains: the gains (gym-pybullet-drones' by default).
+      gains: the gains (:func:`gains_for` the parameter set by default).
     """
 
     def __init__(
@@ -86,7 +107,7 @@ class DSLPIDControl:
         batch: int = 1,
         gains: DSLPIDGains | None = None,
     ):
-        self.gains = gains or DSLPIDGains()
+        self.gains = gains or gains_for(params)
         self.dt = float(control_dt_s)
         self.batch = int(batch)
         g = self.gains

@@ -59,7 +59,23 @@ def plugin_config(p: params_lib.ParameterSet, mode: str = "full") -> dict[str, s
         "prop_radius": _fmt(p.prop_radius_m),
         "ge_max_tilt": _fmt(p.ge_max_tilt_rad),
         "floor_z": _fmt(p.floor_height_m),
+        **({"battery": _battery(p)} if p.has("battery") else {}),
     }
+
+
+def _battery(p: params_lib.ParameterSet) -> str:
+    """The plugin's battery attribute: v_start drain sag thrust_per_volt vbat_ref omega_max."""
+    b, mm = p.battery, p.motor_map
+    return _fmt(
+        [
+            b["v_start_v"],
+            b["drain_v_per_s"],
+            b["sag_v_per_load"],
+            mm["thrust_per_volt"],
+            mm.get("vbat_ref_v", 3.7),
+            p.max_rotor_speed_rad_s,
+        ]
+    )
 
 
 def build_spec(

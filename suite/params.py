@@ -32,6 +32,7 @@ KNOWN_EFFECTS = (
     "wind",
     "ground_effect",
     "mujoco_fluid",
+    "battery",
 )
 #: Effects every parameter set must declare on (the rotors are the vehicle).
 REQUIRED_EFFECTS = ("rotor_thrust", "rotor_torque")
@@ -147,18 +148,32 @@ _SCHEMA: dict[str, dict[str, tuple[Callable[[Any], Any], bool]]] = {
         "density_kg_m3": (_number(0.0, 10.0), True),
         "viscosity_pa_s": (_number(0.0, 1e-3), True),
     },
-    # How a logged motor command (PWM, 0-65535) and the battery voltage map to rotor speed and
+    # How a motor command (PWM, 0-65535) and the battery voltage map to rotor speed and
     # thrust (suite.sysid.motor_map): rpm = rpm_const + rpm_per_pwm * pwm, thrust multiplied by
-    # 1 + thrust_per_volt * (vbat - vbat_ref_v). Optional; read by `crazyland sysid` to
-    # interpret PWM logs. The simulator commands rotor speeds and does not use it.
+    # 1 + thrust_per_volt * (vbat - vbat_ref_v). Optional. When a set declares it, the firmware
+    # (suite.dslpid) inverts this line with the set's PWM limits, and the simulator's rotor-speed
+    # limit is the line at pwm_max; without it both keep gym-pybullet-drones' line and the
+    # thrust-to-weight limit.
     "motor_map": {
         "rpm_const": (_number(-1e5, 1e5), True),
         "rpm_per_pwm": (_number(0.0, 10.0, lo_open=True), True),
         "thrust_per_volt": (_number(-2.0, 2.0), False),
         "vbat_ref_v": (_number(1.0, 10.0), False),
+        "pwm_min": (_number(0.0, 65535.0), False),
+        "pwm_max": (_number(1.0, 65535.0), False),
+    },
+    # A battery that sags over a flight (effect 'battery'): the voltage under load is
+    # vbat = v_start_v - drain_v_per_s * t - sag_v_per_load * load, load = the rotors' thrust
+    # as a fraction of their maximum; the thrust is multiplied by the motor map's
+    # 1 + thrust_per_volt * (vbat - vbat_ref_v). Needs [motor_map] with thrust_per_volt.
+    "battery": {
+        "v_start_v": (_number(1.0, 10.0), True),
+        "drain_v_per_s": (_number(0.0, 1.0), True),
+        "sag_v_per_load": (_number(0.0, 5.0), True),
+        "fitted_from": (_string, False),
     },
 }
-_OPTIONAL_SECTIONS = {"mujoco_fluid", "fitted", "motor_map"}
+_OPTIONAL_SECTIONS = {"mujoco_fluid", "fitted", "motor_map", "battery"}
 
 
 @dataclass(frozen=True)
@@ -197,6 +212,7 @@ class ParameterSet:
     fluid_viscosity_pa_s: float = 0.0
     fitted: dict[str, Any] = field(default_factory=dict, compare=False)
     motor_map: dict[str, float] | None = None  # [motor_map], when the set declares one
+    battery: dict[str, Any] | None = None  # [battery], when the set declares one
     sha256: str = ""  # of the file's bytes
 
     # ---- derived quantities (rad/s units) ----
@@ -222,11 +238,28 @@ class ParameterSet:
         return math.sqrt(self.weight_n / (4.0 * self.kf_n_per_rpm2)) * RPM_TO_RAD_S
 
     @property
+    def pwm_limits(self) -> tuple[float, float] | None:
+        """The firmware's PWM command limits from [motor_map] (defaults 20000, 65535), or None
+        when the set declares no motor map."""
+        if not self.motor_map:
+            return None
+        return (self.motor_map.get("pwm_min", 20000.0), self.motor_map.get("pwm_max", 65535.0))
+
+    @property
     def max_rotor_speed_rad_s(self) -> float:
-        """Rotor speed limit, from the thrust-to-weight ratio (gym-pybullet-drones MAX_RPM)."""
+        """Rotor speed limit (rad/s): the motor map at its PWM maximum when the set declares a
+        map, else from the thrust-to-weight ratio (gym-pybullet-drones MAX_RPM)."""
+        if self.motor_map:
+            mm = self.motor_map
+            return (mm["rpm_const"] + mm["rpm_per_pwm"] * self.pwm_limits[1]) * RPM_TO_RAD_S
         return math.sqrt(self.thrust_to_weight * self.weight_n / (4.0 * self.kf_n_per_rpm2)) * (
             RPM_TO_RAD_S
         )
+
+    @property
+    def hover_margin(self) -> float:
+        """Maximum thrust of the four rotors (at the battery's reference voltage) / weight."""
+        return sum(self.kf_n_s2_per_rad2) * self.max_rotor_speed_rad_s**2 / self.weight_n
 
     def has(self, effect: str) -> bool:
         if effect not in KNOWN_EFFECTS:
@@ -357,6 +390,21 @@ def from_dict(raw: dict[str, Any], source: str = "<dict>", sha256: str = "") -> 
             f"the file is named {Path(source).stem!r}"
         )
 
+    mm = values.get("motor_map", {})
+    if mm and mm.get("pwm_min", 20000.0) >= mm.get("pwm_max", 65535.0):
+        raise ParameterError(
+            f"{source}: field 'motor_map.pwm_min' must be below 'motor_map.pwm_max'"
+        )
+    bat = values.get("battery", {})
+    if ("battery" in effects) != bool(bat):
+        raise ParameterError(
+            f"{source}: effect 'battery' and section [battery] must be given together"
+        )
+    if bat and "thrust_per_volt" not in mm:
+        raise ParameterError(
+            f"{source}: section [battery] needs 'motor_map.thrust_per_volt' (the thrust's "
+            "voltage term)"
+        )
     if any(values["wind"]["steady_m_s"]) and "wind" not in effects:
         raise ParameterError(
             f"{source}: field 'wind.steady_m_s' is non-zero but 'effects.wind' is not true"
@@ -408,5 +456,6 @@ def from_dict(raw: dict[str, Any], source: str = "<dict>", sha256: str = "") -> 
         fluid_viscosity_pa_s=fluid.get("viscosity_pa_s", 0.0),
         fitted=dict(raw.get("fitted", {})),
         motor_map=values.get("motor_map") or None,
+        battery=bat or None,
         sha256=sha256,
     )

@@ -275,6 +275,12 @@ class Physics(dm_mujoco.Physics):
         """Rotor shaft energy since the episode start, J (integral of sum_i km_i omega_i^3)."""
         return float(self._state()[qs.QS_ENERGY])
 
+    def battery_voltage(self) -> float:
+        """Battery voltage under load in the last substep, V (NaN without the battery effect)."""
+        if not self.params.has("battery"):
+            return float("nan")
+        return float(self._state()[qs.QS_VBAT])
+
     def set_wind(self, vortices: wind_lib.Vortices, steady_m_s=None) -> None:
         """Write an episode's vortices (and optionally the steady wind) into the physics."""
         if vortices.count and not self.params.has("wind"):

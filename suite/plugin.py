@@ -26,6 +26,7 @@ QS_POWER: int = _q.QS_POWER  # 1, rotor shaft power in the last substep, W
 QS_ENERGY: int = _q.QS_ENERGY  # 1, integrated rotor shaft energy since reset, J
 QS_STEADY: int = _q.QS_STEADY  # 3, steady wind, world, m/s (input)
 QS_NVORTEX: int = _q.QS_NVORTEX  # 1, number of active vortices (input)
+QS_VBAT: int = _q.QS_VBAT  # 1, battery voltage under load in the last substep, V (0: none)
 QS_VORTEX: int = _q.QS_VORTEX  # vortex table start (input)
 QS_VORTEX_SIZE: int = _q.QS_VORTEX_SIZE  # per vortex: c0 (3, m), drift (3, m/s), r (m), a (1/s)
 

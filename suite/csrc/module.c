@@ -226,6 +226,7 @@ PyMODINIT_FUNC PyInit__quadrotor(void) {
   PyModule_AddIntConstant(mod, "QS_ENERGY", QS_ENERGY);
   PyModule_AddIntConstant(mod, "QS_STEADY", QS_STEADY);
   PyModule_AddIntConstant(mod, "QS_NVORTEX", QS_NVORTEX);
+  PyModule_AddIntConstant(mod, "QS_VBAT", QS_VBAT);
   PyModule_AddIntConstant(mod, "QS_VORTEX", QS_VORTEX);
   PyModule_AddIntConstant(mod, "QS_VORTEX_SIZE", QS_VORTEX_SIZE);
   PyModule_AddIntConstant(mod, "DSLPID_CONSTANTS", DC_SIZE);

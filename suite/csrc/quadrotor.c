@@ -21,6 +21,12 @@
 //       h_i = max(rotor height above the floor plane z = floor_z, ge_hclip),
 //       applied only while |roll| and |pitch| are below ge_max_tilt.
 //
+// Battery (optional, attribute "battery" = v_start drain sag thrust_per_volt vbat_ref omega_max):
+// the voltage under load is vbat = v_start - drain t - sag load, load = sum_i omega_i^2 /
+// (n omega_max^2), and every rotor turns at omega_i sqrt(1 + thrust_per_volt (vbat - vbat_ref)),
+// so that its thrust carries the motor map's voltage term. Without it, the rotors turn at the
+// commanded (lagged) speeds.
+//
 // Rotor speeds omega_i (rad/s) are the actuators' activations: MuJoCo integrates
 // the first-order motor lag exactly (dyntype filterexact, dynprm = tau). With
 // actearly, the speed used in a substep is the activation at the end of that
@@ -60,6 +66,7 @@ static const char* kAttributes[] = {
     "floor_z",       // m, world height of the floor plane (ground-effect reference)
     "kf",            // one per rotor actuator, N/(rad/s)^2, actuator order
     "km",            // one per rotor actuator, N m/(rad/s)^2, actuator order
+    "battery",       // empty (off) or 6 numbers: V, V/s, V, 1/V, V, rad/s (see above)
 };
 #define NATTR ((int)(sizeof(kAttributes) / sizeof(kAttributes[0])))
 
@@ -80,6 +87,8 @@ typedef struct {
   mjtNum ge_coeff, ge_hclip, prop_radius, ge_max_tilt, floor_z;
   mjtNum ge_sin_pitch, ge_cos_roll;  // derived from ge_max_tilt, see tilt_ok
   int free_root;  // the body is a root body with one free joint: closed-form wrench
+  int battery;
+  mjtNum bat_v0, bat_drain, bat_sag, bat_tpv, bat_vref, bat_inv_load;  // see "battery"
 } Config;
 
 // ---- configuration parsing -----------------------------------------------------
@@ -207,6 +216,21 @@ static int config_from_model(const mjModel* m, int instance, Config* c) {
   if (c->ge_hclip <= 0) {
     mju_warning("crazyland.quadrotor: ge_hclip must be positive");
     return -1;
+  }
+  const char* bat = attr(m, instance, "battery");
+  if (bat) {
+    mjtNum b[6];
+    if (read_numbers(bat, b, 6) != 6 || !(b[5] > 0)) {
+      mju_warning("crazyland.quadrotor: 'battery' needs 6 numbers, the last positive");
+      return -1;
+    }
+    c->battery = 1;
+    c->bat_v0 = b[0];
+    c->bat_drain = b[1];
+    c->bat_sag = b[2];
+    c->bat_tpv = b[3];
+    c->bat_vref = b[4];
+    c->bat_inv_load = 1 / (c->nrotor * b[5] * b[5]);
   }
   return 0;
 }
@@ -338,6 +362,16 @@ static void compute(const mjModel* m, mjData* d, int instance, int capability_bi
 
   mjtNum omega[MAX_ROTORS];
   for (int k = 0; k < c->nrotor; k++) omega[k] = rotor_speed(m, d, c->actuator[k]);
+  if (c->battery) {
+    mjtNum load = 0;
+    for (int k = 0; k < c->nrotor; k++) load += omega[k] * omega[k];
+    load *= c->bat_inv_load;
+    mjtNum vbat = c->bat_v0 - c->bat_drain * d->time - c->bat_sag * load;
+    mjtNum gain = 1 + c->bat_tpv * (vbat - c->bat_vref);
+    mjtNum scale = gain > 0 ? sqrt(gain) : 0;
+    for (int k = 0; k < c->nrotor; k++) omega[k] *= scale;
+    s[QS_VBAT] = vbat;
+  }
 
   if (capability_bit & mjPLUGIN_ACTUATOR) {
     mjtNum power = 0;

@@ -1,7 +1,8 @@
 // Shared declarations of the C sources of the extension module suite._quadrotor:
 //
 //   quadrotor.c  the crazyland.quadrotor MuJoCo engine plugin: rotor thrust and yaw torque,
-//                motor lag, rotor drag, wind and ground effect in every physics substep;
+//                motor lag, battery sag, rotor drag, wind and ground effect in every physics
+//                substep;
 //   firmware.c   the drone's inner loop in C: the DSLPID controller, batched;
 //   module.c     the CPython module: argument checking, the batched rigid-body snapshot,
 //                the per-step guards of suite.physics.Physics.step, and the module's
@@ -29,7 +30,8 @@ enum {
   QS_ENERGY = 10,   // 1: integral of QS_POWER over time since reset, J
   QS_STEADY = 11,   // 3: steady wind, world frame, m/s (input; reset from config)
   QS_NVORTEX = 14,  // 1: number of active vortices (input)
-  QS_VORTEX = 15,   // 8 per vortex (input): c0x c0y c0z (m) ux uy uz (m/s) r (m) a (1/s)
+  QS_VBAT = 15,     // 1: battery voltage under load in the last substep, V (0 without battery)
+  QS_VORTEX = 16,   // 8 per vortex (input): c0x c0y c0z (m) ux uy uz (m/s) r (m) a (1/s)
   QS_VORTEX_SIZE = 8,
 };
 
