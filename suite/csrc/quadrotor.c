@@ -254,6 +254,20 @@ static mjtNum rotor_speed(const mjModel* m, const mjData* d, int i) {
   return act + (ctrl - act) * (1 - exp(-m->opt.timestep / tau));
 }
 
+// Battery sag: scales the rotor speeds omega (rad/s) by the voltage term of the motor map and
+// writes the voltage under load to the state.
+static __attribute__((noinline)) void battery_sag(const Config* c, mjtNum t, mjtNum* omega,
+                                                  mjtNum* s) {
+  mjtNum load = 0;
+  for (int k = 0; k < c->nrotor; k++) load += omega[k] * omega[k];
+  load *= c->bat_inv_load;
+  mjtNum vbat = c->bat_v0 - c->bat_drain * t - c->bat_sag * load;
+  mjtNum gain = 1 + c->bat_tpv * (vbat - c->bat_vref);
+  mjtNum scale = gain > 0 ? sqrt(gain) : 0;
+  for (int k = 0; k < c->nrotor; k++) omega[k] *= scale;
+  s[QS_VBAT] = vbat;
+}
+
 static int tilt_ok(const Config* c, const mjtNum* R) {
   if (!(fabs(R[6]) < c->ge_sin_pitch)) return 0;  // |pitch| < min(max_tilt, pi/2)
   if (c->ge_max_tilt >= M_PI) return 1;
@@ -362,16 +376,7 @@ static void compute(const mjModel* m, mjData* d, int instance, int capability_bi
 
   mjtNum omega[MAX_ROTORS];
   for (int k = 0; k < c->nrotor; k++) omega[k] = rotor_speed(m, d, c->actuator[k]);
-  if (c->battery) {
-    mjtNum load = 0;
-    for (int k = 0; k < c->nrotor; k++) load += omega[k] * omega[k];
-    load *= c->bat_inv_load;
-    mjtNum vbat = c->bat_v0 - c->bat_drain * d->time - c->bat_sag * load;
-    mjtNum gain = 1 + c->bat_tpv * (vbat - c->bat_vref);
-    mjtNum scale = gain > 0 ? sqrt(gain) : 0;
-    for (int k = 0; k < c->nrotor; k++) omega[k] *= scale;
-    s[QS_VBAT] = vbat;
-  }
+  if (__builtin_expect(c->battery, 0)) battery_sag(c, d->time, omega, s);
 
   if (capability_bit & mjPLUGIN_ACTUATOR) {
     mjtNum power = 0;
