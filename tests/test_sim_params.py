@@ -1,0 +1,227 @@
+"""Every parameter a set can hold is flown: the firmware's motor map, the battery, and round
+trips (the simulator flies a set with an effect, ``crazyland sysid`` recovers it, and the
+recovered set flies the same flights again).
+"""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import suite
+from baselines.dslpid import StraightToTarget
+from suite import params as params_lib
+from suite.dslpid import DSLPIDControl, DSLPIDGains
+from suite.flightlog import simulated
+from suite.sysid import SysidConfig, identify, paramset
+
+NOMINAL = Path(params_lib.PARAMS_DIR) / "cf2x_pybullet.toml"
+FLIGHTS = 8
+CFG = SysidConfig(bootstrap=60)
+
+
+def variant(tmp: Path, name: str, changes: dict[str, str], extra: str = "") -> str:
+    """A copy of the nominal set with lines changed (pattern -> replacement) and text added."""
+    text = NOMINAL.read_text().replace('name = "cf2x_pybullet"', f'name = "{name}"')
+    for pattern, replacement in changes.items():
+        text, n = re.subn(pattern, replacement, text, flags=re.M)
+        assert n == 1, pattern
+    path = tmp / f"{name}.toml"
+    path.write_text(text + extra)
+    return str(path)
+
+
+def fly_many(params: str | None, n: int = FLIGHTS):
+    return [
+        simulated.fly(StraightToTarget(), "land_calm", seed, params=params) for seed in range(n)
+    ]
+
+
+def position_rms_m(logs_a, logs_b) -> float:
+    """RMS distance between the positions of two sets of flights of the same seeds (m), over
+    the common length of each pair."""
+    sq = []
+    for a, b in zip(logs_a, logs_b, strict=True):
+        n = min(len(a), len(b))
+        sq.append(np.sum((a.position_m[:n] - b.position_m[:n]) ** 2, axis=1))
+    return float(np.sqrt(np.mean(np.concatenate(sq))))
+
+
+@pytest.fixture(scope="module")
+def tmp_params(tmp_path_factory):
+    return tmp_path_factory.mktemp("params")
+
+
+@pytest.fixture(scope="module")
+def nominal_flights():
+    return fly_many(None)
+
+
+# ---- the firmware flies the set's motor map --------------------------------------------
+
+
+def test_default_set_keeps_the_gym_pybullet_drones_firmware():
+    """Fails if the nominal set (no [motor_map]) changes the firmware's PWM line or limits, or
+    its rotor-speed limit (the protocol's records depend on both)."""
+    p = params_lib.load()
+    assert DSLPIDControl(p, 0.01).gains == DSLPIDGains()
+    assert p.max_rotor_speed_rad_s / params_lib.RPM_TO_RAD_S == pytest.approx(21702.6, abs=0.1)
+    assert p.hover_margin == pytest.approx(2.25)
+
+
+def test_firmware_takes_the_motor_map_and_pwm_limits_from_the_set():
+    """Fails if the identified set's PWM-to-rpm line or PWM limits are not the firmware's, or
+    the simulator's rotor-speed limit is not the map at full PWM."""
+    p = params_lib.load("nanobench-fitted")
+    g = DSLPIDControl(p, 0.01).gains
+    assert g.pwm2rpm_const == p.motor_map["rpm_const"]
+    assert g.pwm2rpm_scale == p.motor_map["rpm_per_pwm"]
+    assert (g.pwm_min, g.pwm_max) == p.pwm_limits == (20000.0, 65535.0)
+    rpm_max = p.motor_map["rpm_const"] + p.motor_map["rpm_per_pwm"] * 65535.0
+    assert p.max_rotor_speed_rad_s == pytest.approx(rpm_max * params_lib.RPM_TO_RAD_S)
+    m = suite.load("crazyflie", "land_calm", task_kwargs={"params": p.source}).physics.model
+    assert m.actuator_ctrlrange[:, 1] == pytest.approx(p.max_rotor_speed_rad_s)
+
+
+def test_identified_nanobench_set_has_a_hover_margin():
+    """Fails if full throttle of the identified set does not lift at least 1.3 times its weight
+    (gym-pybullet-drones' line topped out at 0.97 times it)."""
+    p = params_lib.load("nanobench-fitted")
+    assert p.hover_margin == pytest.approx(1.343, abs=0.005)
+    old = DSLPIDGains()
+    old_rpm = old.pwm2rpm_const + old.pwm2rpm_scale * old.pwm_max
+    old_margin = 4 * p.kf_n_per_rpm2 * old_rpm**2 / p.weight_n
+    assert old_margin < 1.0
+
+
+def test_identified_nanobench_set_lands():
+    """Fails if DSLPID does not land every one of 10 land_calm episodes with the identified
+    set (crazyland eval over 100 episodes: 100 %)."""
+    logs = fly_many("nanobench-fitted", 10)
+    assert [g.meta["outcome"] for g in logs] == ["landed"] * 10
+
+
+def test_motor_map_limits_are_checked(tmp_params):
+    """Fails if a PWM minimum at or above the maximum loads."""
+    bad = variant(
+        tmp_params,
+        "bad-pwm",
+        {},
+        "\n[motor_map]\nrpm_const = 4070.3\nrpm_per_pwm = 0.2685\npwm_min = 60000.0\n"
+        "pwm_max = 50000.0\n",
+    )
+    with pytest.raises(params_lib.ParameterError, match="pwm_min"):
+        params_lib.load(bad)
+
+
+# ---- the battery ----------------------------------------------------------------------
+
+BATTERY = (
+    "\n[motor_map]\nrpm_const = 4070.3\nrpm_per_pwm = 0.2685\nthrust_per_volt = 0.43\n"
+    "vbat_ref_v = 3.5\n\n[battery]\nv_start_v = 4.14\ndrain_v_per_s = 0.05\n"
+    "sag_v_per_load = 0.84\n"
+)
+
+
+@pytest.fixture(scope="module")
+def battery_set(tmp_params):
+    return variant(
+        tmp_params, "battery", {r"^motor_lag = true": "motor_lag = true\nbattery = true"}, BATTERY
+    )
+
+
+def test_battery_sags_and_thrust_follows(battery_set):
+    """Fails if the simulated voltage under load is not v_start - drain t - sag load, or the
+    rotors do not carry the motor map's voltage term on their thrust."""
+    env = suite.load("crazyflie", "land_calm", task_kwargs={"random": 0, "params": battery_set})
+    p = env.physics.params
+    ts = env.reset()
+    for _ in range(50):
+        ts = env.step(-0.5 * ts.observation["position"])
+    ph = env.physics
+    omega = ph.rotor_speeds()
+    load = float(np.sum(omega**2) / (4 * p.max_rotor_speed_rad_s**2))
+    t_substep = ph.time() - ph.model.opt.timestep  # the last substep's start
+    v = 4.14 - 0.05 * t_substep - 0.84 * load
+    assert ph.battery_voltage() == pytest.approx(v, abs=1e-9)
+    thrust = ph.data.actuator_force.copy()
+    gain = 1 + 0.43 * (v - 3.5)
+    np.testing.assert_allclose(thrust, np.asarray(p.kf_n_s2_per_rad2) * omega**2 * gain)
+    assert np.isnan(suite.load("crazyflie", "land_calm").physics.battery_voltage())
+
+
+def test_battery_needs_its_section_and_the_voltage_term(tmp_params):
+    """Fails if the battery effect loads without [battery], or [battery] without the motor
+    map's thrust_per_volt."""
+    on = {r"^motor_lag = true": "motor_lag = true\nbattery = true"}
+    with pytest.raises(params_lib.ParameterError, match="together"):
+        params_lib.load(variant(tmp_params, "bat-a", on))
+    no_term = BATTERY.replace("thrust_per_volt = 0.43\n", "")
+    with pytest.raises(params_lib.ParameterError, match="thrust_per_volt"):
+        params_lib.load(variant(tmp_params, "bat-b", on, no_term))
+
+
+# ---- round trips: fly an effect, identify it, fly the identified set --------------------
+
+
+def round_trip(truth: str, blind: str, tmp: Path, name: str, nominal_flights):
+    """Flies ``truth``, identifies against ``blind``, writes and flies the identified set;
+    returns the report, the identified set, and the position RMS (m) of the blind and of the
+    identified set's flights against the truth's."""
+    logs = fly_many(truth)
+    result = identify(logs, blind, CFG)
+    path = tmp / f"{name}.toml"
+    paramset.write(result, path, command="test")
+    again = fly_many(str(path))
+    blind_logs = nominal_flights if blind == "cf2x_pybullet" else fly_many(blind)
+    return (
+        result.report,
+        params_lib.load(path),
+        position_rms_m(blind_logs, logs),
+        (position_rms_m(again, logs)),
+    )
+
+
+def test_payload_round_trip(tmp_params, nominal_flights):
+    """Fails if a 4 g payload (mass 0.031 kg flown, 0.027 kg declared) is not recovered as a
+    thrust scale of 0.871 +- 0.01 and a written mass within 2 %, or the identified set's flights
+    are not at least 3 times closer to the truth's than the declared set's."""
+    truth = variant(tmp_params, "payload", {r"^mass_kg = 0.027": "mass_kg = 0.031"})
+    r, p, before, after = round_trip(
+        truth, "cf2x_pybullet", tmp_params, "payload-fit", nominal_flights
+    )
+    assert r["declared_fit"]["thrust"]["params"]["thrust_scale"] == pytest.approx(0.871, abs=0.01)
+    assert p.mass_kg == pytest.approx(0.031, rel=0.02)
+    assert after < before / 3
+
+
+def test_yaw_torque_round_trip(tmp_params, nominal_flights):
+    """Fails if the firmware's yaw reaction (km/kf = 0.005964552 m, flown) is not recovered
+    within 10 % from flights declared with gym-pybullet-drones' 0.0251 m, or the identified
+    set's flights are not closer to the truth's than the declared set's."""
+    km = 0.005964552 * 3.16e-10
+    truth = variant(
+        tmp_params, "firmware-yaw", {r"^km_nm_per_rpm2 = .*$": f"km_nm_per_rpm2 = {km!r}"}
+    )
+    r, p, before, after = round_trip(truth, "cf2x_pybullet", tmp_params, "yaw-fit", nominal_flights)
+    assert "yaw_torque" in [e["name"] for e in r["effects_added"]]
+    assert p.km_nm_per_rpm2 == pytest.approx(km, rel=0.1)
+    assert after < before
+
+
+def test_weak_motor_round_trip(tmp_params, nominal_flights):
+    """Fails if the set identified from flights with a motor at 90 % thrust does not fly them
+    again at least 3 times closer than the declared set does."""
+    truth = variant(
+        tmp_params,
+        "weak-motor",
+        {r"^thrust_scale = \[1.0, 1.0, 1.0, 1.0\]": "thrust_scale = [0.9, 1.0, 1.0, 1.0]"},
+    )
+    r, p, before, after = round_trip(
+        truth, "cf2x_pybullet", tmp_params, "weak-fit", nominal_flights
+    )
+    assert p.thrust_scale[0] == pytest.approx(0.9, abs=0.02)
+    assert after < before / 3
