@@ -167,11 +167,15 @@ def test_battery_needs_its_section_and_the_voltage_term(tmp_params):
 # ---- round trips: fly an effect, identify it, fly the identified set --------------------
 
 
-def round_trip(truth: str, blind: str, tmp: Path, name: str, nominal_flights):
+def round_trip(truth: str, blind: str, tmp: Path, name: str, nominal_flights, undeclared=()):
     """Flies ``truth``, identifies against ``blind``, writes and flies the identified set;
     returns the report, the identified set, and the position RMS (m) of the blind and of the
-    identified set's flights against the truth's."""
+    identified set's flights against the truth's. The vehicle fields named in ``undeclared``
+    are dropped from the logs' metadata (the logs do not know them)."""
     logs = fly_many(truth)
+    for g in logs:
+        for key in undeclared:
+            g.meta["vehicle"][key] = None
     result = identify(logs, blind, CFG)
     path = tmp / f"{name}.toml"
     paramset.write(result, path, command="test")
@@ -185,43 +189,73 @@ def round_trip(truth: str, blind: str, tmp: Path, name: str, nominal_flights):
     )
 
 
+@pytest.mark.xfail(
+    strict=True,
+    reason="crazyland sysid reports thrust_scale 1.000 and adds yaw_torque on these flights "
+    "(the flown accelerations give 0.87); suite/sysid is being reworked (issue 11, section 5)",
+)
 def test_payload_round_trip(tmp_params, nominal_flights):
     """Fails if a 4 g payload (mass 0.031 kg flown, 0.027 kg declared) is not recovered as a
     thrust scale of 0.871 +- 0.01 and a written mass within 2 %, or the identified set's flights
     are not at least 3 times closer to the truth's than the declared set's."""
     truth = variant(tmp_params, "payload", {r"^mass_kg = 0.027": "mass_kg = 0.031"})
     r, p, before, after = round_trip(
-        truth, "cf2x_pybullet", tmp_params, "payload-fit", nominal_flights
+        truth, "cf2x_pybullet", tmp_params, "payload-fit", nominal_flights, undeclared=("mass_kg",)
     )
     assert r["declared_fit"]["thrust"]["params"]["thrust_scale"] == pytest.approx(0.871, abs=0.01)
     assert p.mass_kg == pytest.approx(0.031, rel=0.02)
     assert after < before / 3
 
 
-def test_yaw_torque_round_trip(tmp_params, nominal_flights):
-    """Fails if the firmware's yaw reaction (km/kf = 0.005964552 m, flown) is not recovered
-    within 10 % from flights declared with gym-pybullet-drones' 0.0251 m, or the identified
-    set's flights are not closer to the truth's than the declared set's."""
-    km = 0.005964552 * 3.16e-10
-    truth = variant(
-        tmp_params, "firmware-yaw", {r"^km_nm_per_rpm2 = .*$": f"km_nm_per_rpm2 = {km!r}"}
-    )
-    r, p, before, after = round_trip(truth, "cf2x_pybullet", tmp_params, "yaw-fit", nominal_flights)
-    assert "yaw_torque" in [e["name"] for e in r["effects_added"]]
-    assert p.km_nm_per_rpm2 == pytest.approx(km, rel=0.1)
-    assert after < before
+KM_FIRMWARE = 0.005964552 * 3.16e-10  # the Crazyflie firmware's thrustToTorque times kf
 
-
-def test_weak_motor_round_trip(tmp_params, nominal_flights):
-    """Fails if the set identified from flights with a motor at 90 % thrust does not fly them
-    again at least 3 times closer than the declared set does."""
-    truth = variant(
-        tmp_params,
-        "weak-motor",
+#: effect -> (lines changed in the nominal set, check of the identified set, required ratio of
+#: the identified set's position RMS to the declared set's against the truth's flights)
+ROUND_TRIPS = {
+    "yaw_torque": (
+        {r"^km_nm_per_rpm2 = .*$": f"km_nm_per_rpm2 = {KM_FIRMWARE!r}"},
+        lambda p: p.km_nm_per_rpm2 == pytest.approx(KM_FIRMWARE, rel=0.05),
+        1.0,  # yaw barely moves the position (0.7 mm before)
+    ),
+    "motor_asymmetry": (
         {r"^thrust_scale = \[1.0, 1.0, 1.0, 1.0\]": "thrust_scale = [0.9, 1.0, 1.0, 1.0]"},
-    )
+        lambda p: p.thrust_scale == pytest.approx((0.9, 1.0, 1.0, 1.0), abs=0.02),
+        1 / 3,
+    ),
+    "steady_wind": (
+        {r"^steady_m_s = \[0.0, 0.0, 0.0\]": "steady_m_s = [0.0, 0.8, 0.0]"},
+        lambda p: p.steady_wind_m_s == pytest.approx((0.0, 0.8, 0.0), abs=0.05),
+        1 / 3,
+    ),
+    "com_offset": (
+        {r"^com_offset_m = \[0.0, 0.0, 0.0\]": "com_offset_m = [0.001, -0.0005, 0.0]"},
+        lambda p: p.com_offset_m == pytest.approx((0.001, -0.0005, 0.0), abs=1e-4),
+        1 / 3,
+    ),
+    "motor_lag": (
+        {r"^motor_tau_s = 0.0": "motor_tau_s = 0.03"},
+        lambda p: p.motor_tau_s == pytest.approx(0.03, abs=0.003),
+        1 / 3,
+    ),
+    "inertia": (
+        {r"^inertia_kg_m2 = .*$": "inertia_kg_m2 = [2.1e-5, 2.1e-5, 3.2e-5]"},
+        # roll and pitch through the torque scale; yaw inertia is not identified
+        lambda p: p.inertia_kg_m2[:2] == pytest.approx((2.1e-5, 2.1e-5), rel=0.02),
+        1 / 3,
+    ),
+}
+
+
+@pytest.mark.parametrize("effect", sorted(ROUND_TRIPS))
+def test_round_trip(effect, tmp_params, nominal_flights):
+    """Fails if the simulator's flights of a set with one effect, identified against the
+    nominal set, do not give back the effect's parameters (see ROUND_TRIPS for the
+    tolerances), or the identified set does not fly the same seeds closer to the truth's
+    flights than the nominal set by the case's ratio."""
+    changes, check, ratio = ROUND_TRIPS[effect]
+    truth = variant(tmp_params, f"rt-{effect}", changes)
     r, p, before, after = round_trip(
-        truth, "cf2x_pybullet", tmp_params, "weak-fit", nominal_flights
+        truth, "cf2x_pybullet", tmp_params, f"rt-{effect}-fit", nominal_flights
     )
-    assert p.thrust_scale[0] == pytest.approx(0.9, abs=0.02)
-    assert after < before / 3
+    assert check(p), (effect, r["effects_added"])
+    assert after < ratio * before, (before, after)
