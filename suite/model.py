@@ -60,6 +60,11 @@ def plugin_config(p: params_lib.ParameterSet, mode: str = "full") -> dict[str, s
         "ge_max_tilt": _fmt(p.ge_max_tilt_rad),
         "floor_z": _fmt(p.floor_height_m),
         **({"battery": _battery(p)} if p.has("battery") else {}),
+        **(
+            {"damping": _fmt([p.pybullet_damping["lin_per_s"], p.pybullet_damping["quad_per_m"]])}
+            if p.has("pybullet_damping")
+            else {}
+        ),
     }
 
 

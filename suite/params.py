@@ -33,6 +33,7 @@ KNOWN_EFFECTS = (
     "ground_effect",
     "mujoco_fluid",
     "battery",
+    "pybullet_damping",
 )
 #: Effects every parameter set must declare on (the rotors are the vehicle).
 REQUIRED_EFFECTS = ("rotor_thrust", "rotor_torque")
@@ -172,8 +173,15 @@ _SCHEMA: dict[str, dict[str, tuple[Callable[[Any], Any], bool]]] = {
         "sag_v_per_load": (_number(0.0, 5.0), True),
         "fitted_from": (_string, False),
     },
+    # pybullet's default link damping as gym-pybullet-drones leaves it on (effect
+    # 'pybullet_damping'): F = -m v (lin_per_s + quad_per_m |v|) on the ground velocity. Only
+    # for a set that reproduces that simulator; a physical vehicle has no such force.
+    "pybullet_damping": {
+        "lin_per_s": (_number(0.0, 10.0), True),
+        "quad_per_m": (_number(0.0, 10.0), True),
+    },
 }
-_OPTIONAL_SECTIONS = {"mujoco_fluid", "fitted", "motor_map", "battery"}
+_OPTIONAL_SECTIONS = {"mujoco_fluid", "fitted", "motor_map", "battery", "pybullet_damping"}
 
 
 @dataclass(frozen=True)
@@ -213,6 +221,7 @@ class ParameterSet:
     fitted: dict[str, Any] = field(default_factory=dict, compare=False)
     motor_map: dict[str, float] | None = None  # [motor_map], when the set declares one
     battery: dict[str, Any] | None = None  # [battery], when the set declares one
+    pybullet_damping: dict[str, float] | None = None  # [pybullet_damping], when declared
     sha256: str = ""  # of the file's bytes
 
     # ---- derived quantities (rad/s units) ----
@@ -405,6 +414,12 @@ def from_dict(raw: dict[str, Any], source: str = "<dict>", sha256: str = "") -> 
             f"{source}: section [battery] needs 'motor_map.thrust_per_volt' (the thrust's "
             "voltage term)"
         )
+    damping = values.get("pybullet_damping", {})
+    if ("pybullet_damping" in effects) != bool(damping):
+        raise ParameterError(
+            f"{source}: effect 'pybullet_damping' and section [pybullet_damping] must be "
+            "given together"
+        )
     if any(values["wind"]["steady_m_s"]) and "wind" not in effects:
         raise ParameterError(
             f"{source}: field 'wind.steady_m_s' is non-zero but 'effects.wind' is not true"
@@ -457,5 +472,6 @@ def from_dict(raw: dict[str, Any], source: str = "<dict>", sha256: str = "") -> 
         fitted=dict(raw.get("fitted", {})),
         motor_map=values.get("motor_map") or None,
         battery=bat or None,
+        pybullet_damping=damping or None,
         sha256=sha256,
     )

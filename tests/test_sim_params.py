@@ -259,3 +259,52 @@ def test_round_trip(effect, tmp_params, nominal_flights):
     )
     assert check(p), (effect, r["effects_added"])
     assert after < ratio * before, (before, after)
+
+
+# ---- which simulator is which -----------------------------------------------------------
+
+
+def _passive_force_n(name: str) -> tuple[np.ndarray, np.ndarray]:
+    """(passive force, Eq. 5 drag) on the drone at 1 m above the floor, 1 m/s along x, level,
+    the rotors at hover speed (world frame, N)."""
+    import mujoco
+
+    from suite import model
+
+    p = params_lib.load(name)
+    m = model.build_model(p)
+    d = mujoco.MjData(m)
+    d.qpos[2] = 1.0
+    d.qvel[0] = 1.0
+    d.ctrl[:] = d.act[:] = p.hover_rotor_speed_rad_s
+    mujoco.mj_forward(m, d)
+    return d.qfrc_passive[:3].copy(), d.plugin_state[0:3].copy()
+
+
+def test_parity_set_flies_pybullet_damping():
+    """Fails if the parity set's extra force at 1 m/s is not pybullet's 2.2 mN (0.04 + 0.04
+    |v| per second of the mass) or not 39 % of the Eq. 5 drag at hover (the peer's figures),
+    or it differs from cf2x_pybullet in anything else."""
+    nominal, drag = _passive_force_n("cf2x_pybullet")
+    parity, _ = _passive_force_n("gpd_pybullet_parity")
+    extra = parity - nominal
+    assert extra[0] == pytest.approx(-0.027 * 0.08, rel=1e-9)
+    assert abs(extra[0]) == pytest.approx(0.0022, abs=0.0001)
+    assert extra[0] / drag[0] == pytest.approx(0.39, abs=0.01)
+    a, b = params_lib.load("cf2x_pybullet"), params_lib.load("gpd_pybullet_parity")
+    assert b.effects - a.effects == {"pybullet_damping"}
+    assert (a.mass_kg, a.kf_n_per_rpm2, a.km_nm_per_rpm2, a.drag_k_xy, a.ge_coeff) == (
+        b.mass_kg,
+        b.kf_n_per_rpm2,
+        b.km_nm_per_rpm2,
+        b.drag_k_xy,
+        b.ge_coeff,
+    )
+
+
+def test_identified_set_carries_the_firmware_yaw_reaction():
+    """Fails if the identified set keeps gym-pybullet-drones' km/kf (0.0251 m) instead of the
+    firmware's thrustToTorque (0.005964552 m), or the nominal set stops being the former."""
+    fitted, nominal = params_lib.load("nanobench-fitted"), params_lib.load()
+    assert fitted.km_nm_per_rpm2 / fitted.kf_n_per_rpm2 == pytest.approx(0.005964552, rel=1e-4)
+    assert nominal.km_nm_per_rpm2 / nominal.kf_n_per_rpm2 == pytest.approx(0.0251, abs=1e-4)

@@ -15,6 +15,9 @@
 //     - wind W(x, t): a steady world-frame wind plus Gaussian vortices, Eq. 6-7:
 //         W_i(x,t) = a_i * exp(-|x - c_i(t)|^2 / (2 r_i^2)) * (-(y - c_iy), x - c_ix, 0),
 //       c_i(t) = c_i0 + u_i t, a_i = (-1)^o_i * w_max (1/s);
+//     - body damping (optional, attribute "damping" = lin quad): F = -m v (lin + quad |v|) on
+//       the ground velocity of the centre of mass, what pybullet's default link damping does
+//       to a gym-pybullet-drones drone (the parity set only);
 //     - ground effect (Shi et al. 2019 form, as in gym-pybullet-drones), per rotor
 //       along the body z axis at the rotor:
 //         F_i = kf_i omega_i^2 * ge_coeff * (prop_radius / (4 h_i))^2,
@@ -67,6 +70,7 @@ static const char* kAttributes[] = {
     "kf",            // one per rotor actuator, N/(rad/s)^2, actuator order
     "km",            // one per rotor actuator, N m/(rad/s)^2, actuator order
     "battery",       // empty (off) or 6 numbers: V, V/s, V, 1/V, V, rad/s (see above)
+    "damping",       // empty (off) or 2 numbers: 1/s, 1/m (pybullet's link damping, below)
 };
 #define NATTR ((int)(sizeof(kAttributes) / sizeof(kAttributes[0])))
 
@@ -87,6 +91,8 @@ typedef struct {
   mjtNum ge_coeff, ge_hclip, prop_radius, ge_max_tilt, floor_z;
   mjtNum ge_sin_pitch, ge_cos_roll;  // derived from ge_max_tilt, see tilt_ok
   int free_root;  // the body is a root body with one free joint: closed-form wrench
+  int damping;
+  mjtNum damp_lin, damp_quad, mass;  // 1/s, 1/m, kg (the body's)
   int battery;
   mjtNum bat_v0, bat_drain, bat_sag, bat_tpv, bat_vref, bat_inv_load;  // see "battery"
 } Config;
@@ -216,6 +222,18 @@ static int config_from_model(const mjModel* m, int instance, Config* c) {
   if (c->ge_hclip <= 0) {
     mju_warning("crazyland.quadrotor: ge_hclip must be positive");
     return -1;
+  }
+  const char* damp = attr(m, instance, "damping");
+  if (damp) {
+    mjtNum b[2];
+    if (read_numbers(damp, b, 2) != 2) {
+      mju_warning("crazyland.quadrotor: 'damping' needs 2 numbers");
+      return -1;
+    }
+    c->damping = 1;
+    c->damp_lin = b[0];
+    c->damp_quad = b[1];
+    c->mass = m->body_mass[c->body];
   }
   const char* bat = attr(m, instance, "battery");
   if (bat) {
@@ -451,6 +469,12 @@ static void compute(const mjModel* m, mjData* d, int instance, int capability_bi
   // one wrench at the centre of mass: drag plus the rotors' ground-effect forces, with the
   // torque of those forces about the centre of mass
   mjtNum force[3] = {drag[0] + gsum[0], drag[1] + gsum[1], drag[2] + gsum[2]};
+  if (__builtin_expect(c->damping, 0)) {
+    mjtNum k = -c->mass * (c->damp_lin + c->damp_quad * mju_norm3(v));
+    force[0] += k * v[0];
+    force[1] += k * v[1];
+    force[2] += k * v[2];
+  }
   mjtNum torque[3] = {0, 0, 0};
   if (ground_on) {
     for (int k = 0; k < c->nrotor; k++) {
