@@ -260,7 +260,8 @@ class ParameterSet:
         map, else from the thrust-to-weight ratio (gym-pybullet-drones MAX_RPM)."""
         if self.motor_map:
             mm = self.motor_map
-            return (mm["rpm_const"] + mm["rpm_per_pwm"] * self.pwm_limits[1]) * RPM_TO_RAD_S
+            pwm_max = mm.get("pwm_max", 65535.0)
+            return (mm["rpm_const"] + mm["rpm_per_pwm"] * pwm_max) * RPM_TO_RAD_S
         return math.sqrt(self.thrust_to_weight * self.weight_n / (4.0 * self.kf_n_per_rpm2)) * (
             RPM_TO_RAD_S
         )
