@@ -15,11 +15,20 @@
 //     - wind W(x, t): a steady world-frame wind plus Gaussian vortices, Eq. 6-7:
 //         W_i(x,t) = a_i * exp(-|x - c_i(t)|^2 / (2 r_i^2)) * (-(y - c_iy), x - c_ix, 0),
 //       c_i(t) = c_i0 + u_i t, a_i = (-1)^o_i * w_max (1/s);
+//     - body damping (optional, attribute "damping" = lin quad): F = -m v (lin + quad |v|) on
+//       the ground velocity of the centre of mass, what pybullet's default link damping does
+//       to a gym-pybullet-drones drone (the parity set only);
 //     - ground effect (Shi et al. 2019 form, as in gym-pybullet-drones), per rotor
 //       along the body z axis at the rotor:
 //         F_i = kf_i omega_i^2 * ge_coeff * (prop_radius / (4 h_i))^2,
 //       h_i = max(rotor height above the floor plane z = floor_z, ge_hclip),
 //       applied only while |roll| and |pitch| are below ge_max_tilt.
+//
+// Battery (optional, attribute "battery" = v_start drain sag thrust_per_volt vbat_ref omega_max):
+// the voltage under load is vbat = v_start - drain t - sag load, load = sum_i omega_i^2 /
+// (n omega_max^2), and every rotor turns at omega_i sqrt(1 + thrust_per_volt (vbat - vbat_ref)),
+// so that its thrust carries the motor map's voltage term. Without it, the rotors turn at the
+// commanded (lagged) speeds.
 //
 // Rotor speeds omega_i (rad/s) are the actuators' activations: MuJoCo integrates
 // the first-order motor lag exactly (dyntype filterexact, dynprm = tau). With
@@ -60,6 +69,8 @@ static const char* kAttributes[] = {
     "floor_z",       // m, world height of the floor plane (ground-effect reference)
     "kf",            // one per rotor actuator, N/(rad/s)^2, actuator order
     "km",            // one per rotor actuator, N m/(rad/s)^2, actuator order
+    "battery",       // empty (off) or 6 numbers: V, V/s, V, 1/V, V, rad/s (see above)
+    "damping",       // empty (off) or 2 numbers: 1/s, 1/m (pybullet's link damping, below)
 };
 #define NATTR ((int)(sizeof(kAttributes) / sizeof(kAttributes[0])))
 
@@ -80,6 +91,10 @@ typedef struct {
   mjtNum ge_coeff, ge_hclip, prop_radius, ge_max_tilt, floor_z;
   mjtNum ge_sin_pitch, ge_cos_roll;  // derived from ge_max_tilt, see tilt_ok
   int free_root;  // the body is a root body with one free joint: closed-form wrench
+  int damping;
+  mjtNum damp_lin, damp_quad, mass;  // 1/s, 1/m, kg (the body's)
+  int battery;
+  mjtNum bat_v0, bat_drain, bat_sag, bat_tpv, bat_vref, bat_inv_load;  // see "battery"
 } Config;
 
 // ---- configuration parsing -----------------------------------------------------
@@ -208,6 +223,33 @@ static int config_from_model(const mjModel* m, int instance, Config* c) {
     mju_warning("crazyland.quadrotor: ge_hclip must be positive");
     return -1;
   }
+  const char* damp = attr(m, instance, "damping");
+  if (damp) {
+    mjtNum b[2];
+    if (read_numbers(damp, b, 2) != 2) {
+      mju_warning("crazyland.quadrotor: 'damping' needs 2 numbers");
+      return -1;
+    }
+    c->damping = 1;
+    c->damp_lin = b[0];
+    c->damp_quad = b[1];
+    c->mass = m->body_mass[c->body];
+  }
+  const char* bat = attr(m, instance, "battery");
+  if (bat) {
+    mjtNum b[6];
+    if (read_numbers(bat, b, 6) != 6 || !(b[5] > 0)) {
+      mju_warning("crazyland.quadrotor: 'battery' needs 6 numbers, the last positive");
+      return -1;
+    }
+    c->battery = 1;
+    c->bat_v0 = b[0];
+    c->bat_drain = b[1];
+    c->bat_sag = b[2];
+    c->bat_tpv = b[3];
+    c->bat_vref = b[4];
+    c->bat_inv_load = 1 / (c->nrotor * b[5] * b[5]);
+  }
   return 0;
 }
 
@@ -228,6 +270,20 @@ static mjtNum rotor_speed(const mjModel* m, const mjData* d, int i) {
   // substep, without exp(-h/tau)
   if (tau <= mjMINVAL) return ctrl;
   return act + (ctrl - act) * (1 - exp(-m->opt.timestep / tau));
+}
+
+// Battery sag: scales the rotor speeds omega (rad/s) by the voltage term of the motor map and
+// writes the voltage under load to the state.
+static __attribute__((noinline)) void battery_sag(const Config* c, mjtNum t, mjtNum* omega,
+                                                  mjtNum* s) {
+  mjtNum load = 0;
+  for (int k = 0; k < c->nrotor; k++) load += omega[k] * omega[k];
+  load *= c->bat_inv_load;
+  mjtNum vbat = c->bat_v0 - c->bat_drain * t - c->bat_sag * load;
+  mjtNum gain = 1 + c->bat_tpv * (vbat - c->bat_vref);
+  mjtNum scale = gain > 0 ? sqrt(gain) : 0;
+  for (int k = 0; k < c->nrotor; k++) omega[k] *= scale;
+  s[QS_VBAT] = vbat;
 }
 
 static int tilt_ok(const Config* c, const mjtNum* R) {
@@ -338,6 +394,7 @@ static void compute(const mjModel* m, mjData* d, int instance, int capability_bi
 
   mjtNum omega[MAX_ROTORS];
   for (int k = 0; k < c->nrotor; k++) omega[k] = rotor_speed(m, d, c->actuator[k]);
+  if (__builtin_expect(c->battery, 0)) battery_sag(c, d->time, omega, s);
 
   if (capability_bit & mjPLUGIN_ACTUATOR) {
     mjtNum power = 0;
@@ -412,6 +469,12 @@ static void compute(const mjModel* m, mjData* d, int instance, int capability_bi
   // one wrench at the centre of mass: drag plus the rotors' ground-effect forces, with the
   // torque of those forces about the centre of mass
   mjtNum force[3] = {drag[0] + gsum[0], drag[1] + gsum[1], drag[2] + gsum[2]};
+  if (__builtin_expect(c->damping, 0)) {
+    mjtNum k = -c->mass * (c->damp_lin + c->damp_quad * mju_norm3(v));
+    force[0] += k * v[0];
+    force[1] += k * v[1];
+    force[2] += k * v[2];
+  }
   mjtNum torque[3] = {0, 0, 0};
   if (ground_on) {
     for (int k = 0; k < c->nrotor; k++) {
