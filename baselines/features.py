@@ -31,7 +31,9 @@ of the action near the target forces precision"; this form is ours) and an optio
 
     d = ||position - target||                      (m, believed)
     s = clip(d / radius_m, min_scale, 1)           (1 when rescaling is off)
-    prior = prior_fraction * (target - position)   ("dslpid" prior; 0 with prior "none")
+    prior = prior_fraction * (target - position)   ("dslpid" prior)
+    prior_xy = kp (target - position)_xy - kv velocity_xy,  prior_z = kz (target - position)_z
+                                                   ("linear" prior; 0 with prior "none")
     action = clip(prior + u_scale_m * s * u, +-action_bound_m)     (m, world frame)
 
 Far from the pad (d >= radius_m) u spans +-u_scale_m; closer in, that box shrinks in proportion
@@ -39,7 +41,9 @@ to the distance (down to ``min_scale``), so the same network output resolution g
 proportionally finer set-points, and a full-scale output near the pad can no longer throw the
 drone off it. With the "dslpid" prior the network learns a residual on the straight-to-target
 baseline (residual policy learning, Silver et al. 2018, arXiv:1812.06298): u = 0 flies exactly
-``dslpid``.
+``dslpid``. The "linear" prior is a position-and-velocity law in the same action space (gains
+``kp`` (m/m), ``kv`` (s: m of set-point per m/s of believed velocity) and ``kz`` (m/m)); u = 0
+flies that law.
 """
 
 from __future__ import annotations
@@ -143,6 +147,9 @@ class ActionMap:
     min_scale: float = 0.1
     prior: str = "none"
     prior_fraction: float = 0.5
+    kp: float = 2.0
+    kv: float = 0.4
+    kz: float = 1.0
 
     def __post_init__(self):
         if self.action_bound_m <= 0 or self.u_scale_m <= 0:
@@ -153,12 +160,14 @@ class ActionMap:
             raise ValueError(f"prior must be one of {', '.join(PRIORS)}, got {self.prior!r}")
         if not 0 < self.prior_fraction <= 1:
             raise ValueError("prior_fraction must be in (0, 1]")
+        if self.kp < 0 or self.kv < 0 or self.kz < 0:
+            raise ValueError("kp, kv and kz must be >= 0")
 
     def as_dict(self) -> dict:
         return asdict(self)
 
 
-PRIORS = ("none", "dslpid")
+PRIORS = ("none", "dslpid", "linear")
 
 
 def _cat(xp, parts):
@@ -208,13 +217,28 @@ def action_scale(rel_position_m, amap: ActionMap, xp=np):
     return s
 
 
-def to_action(u, position_m, target_m, amap: ActionMap, xp=np):
-    """Position difference (m) from the network's u in [-1, 1]^3 and the believed position."""
+def prior_action(position_m, target_m, velocity_m_s, amap: ActionMap, xp=np):
+    """The prior's position difference (m, world frame) before the clip; None for "none"."""
+    rel = position_m - target_m
+    if amap.prior == "dslpid":
+        return -amap.prior_fraction * rel
+    if amap.prior != "linear":
+        return None
+    if velocity_m_s is None:
+        raise ValueError('the "linear" prior needs the believed velocity')
+    xy = -amap.kp * rel[..., 0:2] - amap.kv * velocity_m_s[..., 0:2]
+    return _cat(xp, [xy, -amap.kz * rel[..., 2:3]])
+
+
+def to_action(u, position_m, target_m, amap: ActionMap, xp=np, velocity_m_s=None):
+    """Position difference (m) from the network's u in [-1, 1]^3, the believed position and
+    (for the "linear" prior) the believed velocity (m/s, world frame)."""
     rel = position_m - target_m
     a = amap.u_scale_m * u
     if amap.rescale:
         a = a * action_scale(rel, amap, xp)
-    if amap.prior == "dslpid":
-        a = a - amap.prior_fraction * rel
+    prior = prior_action(position_m, target_m, velocity_m_s, amap, xp)
+    if prior is not None:
+        a = a + prior
     b = amap.action_bound_m
     return np.clip(a, -b, b) if xp is np else xp.clamp(a, -b, b)

@@ -453,3 +453,66 @@ def test_parallel_environments_train_reproducibly(tmp_path, kind):
         assert max(steps) <= 500 and sum(steps) <= summary["frames"]
         metrics.append([r.split(",")[4:10] for r in rows])  # return .. alpha, not wall times
     assert metrics[0] == metrics[1]
+
+
+def test_precision_training_reward_changes_only_the_last_step():
+    """Fails if the "precision" training reward changes any step but an episode's last, or if
+    its last-step term is not -weight * min(error, cap) / scale_m (times the reward scale)."""
+    from baselines.sac import utils
+    from baselines.torchrl_env import seed_episode
+    from baselines.torchrl_policies import dslpid_policy
+
+    over = {"train_reward": {"kind": "precision", "weight": 50.0, "scale_m": 0.01}}
+    tds = []
+    for cfg in (utils.load_config(overrides=over), utils.load_config()):
+        env = utils.make_environment(cfg, seed=0)
+        seed_episode(env, 5)
+        tds.append(env.rollout(500, dslpid_policy()))
+    r_train, r_task = (td["next", "reward"][:, 0].double().numpy() for td in tds)
+    np.testing.assert_array_equal(r_train[:-1], r_task[:-1])
+    err = float(tds[1]["next", "radial_error_m"][-1])
+    assert bool(tds[1]["next", "landed"][-1]) and 0 < err < 0.2
+    assert r_train[-1] - r_task[-1] == pytest.approx(-50.0 * 0.01 * err / 0.01, rel=1e-5)
+
+
+def test_training_reward_is_recorded_and_never_evaluated(tmp_path):
+    """Fails if a run trained on the "precision" reward does not record it in its manifest, if
+    the trainer's evaluation reports another return than the task's own reward summed over the
+    same episode, or if evaluating the checkpoint depends on the recorded training reward."""
+    import copy
+
+    import suite
+    from suite.episode import run_episode, seed_environment
+
+    cfg = TINY + '[train_reward]\nkind = "precision"\nweight = 300.0\n'
+    (tmp_path / "tiny.toml").write_text(cfg)
+    run = tmp_path / "run"
+    args = ["train", "sac", "--config", str(tmp_path / "tiny.toml"), "--frames", "150"]
+    assert main([*args, "--seed", "1", "--threads", "1", "-o", str(run), "--quiet"]) == 0
+    man = ckpt.read_manifest(run / "final")
+    tr = man["reward"]["training"]
+    assert tr["kind"] == "precision" and tr["weight"] == 300.0
+    assert tr["used_in_evaluation"] is False
+    assert man["reward"]["evaluation"] == "the task's reward and radial error only"
+    tensors = ckpt.read_tensors(man, ckpt.POLICY_FILE)
+    env = suite.load("crazyflie", "land_calm")
+    seed = 7_000_000  # the tiny config's one eval episode
+    rec = run_episode(env, SACAgent(NumpyPolicy(man, tensors)), seed)
+    seed_environment(env, seed)  # the same episode by hand: the task's reward, summed
+    agent = SACAgent(NumpyPolicy(man, tensors))
+    ts = env.reset()
+    agent.reset(ts.observation)
+    total = 0.0
+    while not ts.last():
+        ts = env.step(agent.act(ts.observation))
+        total += float(ts.reward)
+    assert rec["episode_return"] == pytest.approx(total, rel=1e-12)
+    from baselines.sac import sac, utils
+
+    periodic = sac.PeriodicEval(utils.load_config(tmp_path / "tiny.toml"))
+    got = periodic(NumpyPolicy(man, tensors))["land_calm"]
+    assert got["return_mean"] == pytest.approx(rec["episode_return"], rel=1e-12)
+    assert got["radial_error_mean_m"] == pytest.approx(rec["radial_error_m"], rel=1e-12)
+    other = copy.deepcopy(man)
+    other["reward"]["training"] = {"kind": "task"}
+    assert run_episode(env, SACAgent(NumpyPolicy(other, tensors)), seed) == rec

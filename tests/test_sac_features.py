@@ -71,6 +71,37 @@ def test_dslpid_prior_and_clip():
     assert np.all(np.abs(a) <= 0.5)
 
 
+def test_linear_prior_is_the_position_and_velocity_law():
+    """Fails if u = 0 with the "linear" prior is not a_xy = kp (T - p)_xy - kv v_xy,
+    a_z = kz (T - p)_z clipped to the action box, if the gains are not read, if torch and
+    numpy differ, or if the prior runs without the velocity."""
+    torch = pytest.importorskip("torch")
+    amap = ActionMap(prior="linear", kp=2.0, kv=0.4, kz=1.0)
+    pos = np.array([[0.05, -0.02, 0.3], [0.4, 0.1, 1.0], [0.0, 0.0, 0.01]])
+    vel = np.array([[0.1, 0.2, -0.3], [0.0, -0.5, 0.0], [0.05, 0.0, 0.0]])
+    tgt = np.zeros((3, 3))
+    want = np.column_stack(
+        [-2.0 * pos[:, 0] - 0.4 * vel[:, 0], -2.0 * pos[:, 1] - 0.4 * vel[:, 1], -pos[:, 2]]
+    )
+    a = to_action(np.zeros((3, 3)), pos, tgt, amap, velocity_m_s=vel)
+    np.testing.assert_allclose(a, np.clip(want, -0.5, 0.5))
+    soft = ActionMap(prior="linear", kp=1.0, kv=0.0, kz=0.5)
+    np.testing.assert_allclose(
+        to_action(np.zeros((3, 3)), pos, tgt, soft, velocity_m_s=vel),
+        np.clip(np.column_stack([-pos[:, :2], -0.5 * pos[:, 2]]), -0.5, 0.5),
+    )
+    u = np.random.default_rng(2).uniform(-1, 1, (3, 3))
+    t = [torch.as_tensor(x) for x in (u, pos, tgt, vel)]
+    np.testing.assert_allclose(
+        to_action(t[0], t[1], t[2], amap, xp=torch, velocity_m_s=t[3]).numpy(),
+        to_action(u, pos, tgt, amap, velocity_m_s=vel),
+    )
+    with pytest.raises(ValueError, match="velocity"):
+        to_action(u, pos, tgt, amap)
+    with pytest.raises(ValueError, match="kp"):
+        ActionMap(prior="linear", kv=-1.0)
+
+
 def test_torch_and_numpy_agree():
     """Fails if the torch versions of the maps differ from numpy (the training and evaluation
     paths would then fly different policies)."""

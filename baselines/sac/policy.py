@@ -164,7 +164,9 @@ class NumpyPolicy:
         """Position difference (m), (3,) or (n, 3), computed in float32, returned as float64."""
         obs = self._inputs(observation, steps)
         u = np.tanh(self.network_output(features(obs, self.norm))[..., :ACTION_DIM])
-        a = to_action(u, obs["position"], obs["target"], self.action_map)
+        a = to_action(
+            u, obs["position"], obs["target"], self.action_map, velocity_m_s=obs["velocity"]
+        )
         return a.astype(np.float64)
 
 

@@ -61,6 +61,7 @@ from baselines.features import OBSERVATION_SHAPES, ActionMap, FeatureNorm
 from baselines.sac import checkpoint as ckpt
 from baselines.sac import utils
 from baselines.sac.policy import NumpyPolicy
+from baselines.sac.train_reward import describe as describe_train_reward
 from suite.io import atomic_write_text, write_json
 
 EPISODE_FIELDS = (
@@ -147,6 +148,8 @@ def policy_manifest(cfg: dict, norm: FeatureNorm, amap: ActionMap, training: dic
         "reward": {
             "definition": "the task's (Eq. 8 with terminal completion)",
             "scale": cfg["env"]["reward_scale"],
+            "training": describe_train_reward(cfg),
+            "evaluation": "the task's reward and radial error only",
         },
         "training": training,
         "source": ckpt.git_commit(),

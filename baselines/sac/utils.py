@@ -161,6 +161,15 @@ def _check_collector_and_optim(cfg: dict, path: str) -> None:
     )
     for key in ("every_episodes", "keep"):
         _need(cfg["checkpoint"][key] > 0, path, f"checkpoint.{key}", "must be positive")
+    tr = cfg["train_reward"]
+    _need(
+        tr["kind"] in ("task", "precision"),
+        path,
+        "train_reward.kind",
+        "must be 'task' or 'precision'",
+    )
+    for key in ("weight", "scale_m", "cap_m"):
+        _need(tr[key] > 0, path, f"train_reward.{key}", "must be positive")
 
 
 def check_config(cfg: dict, path: str) -> None:
@@ -183,13 +192,25 @@ def task_kwargs(cfg: dict) -> dict:
 def make_environment(
     cfg: dict, seed: int | None = None, task: str | None = None, train: bool = True
 ):
-    """The torchrl env of the config's task (training: with the per-episode w_max draw)."""
-    return make_torchrl_env(
+    """The torchrl env of the config's task (training: with the per-episode w_max draw and
+    the training reward's transform, :mod:`baselines.sac.train_reward`)."""
+    env = make_torchrl_env(
         task or cfg["env"]["task"],
         task_kwargs=task_kwargs(cfg) if train else None,
         seed=seed,
         reward_scale=cfg["env"]["reward_scale"],
     )
+    return with_train_reward(cfg, env) if train else env
+
+
+def with_train_reward(cfg: dict, env):
+    """The env with the config's training-reward transform appended (unchanged for "task")."""
+    from baselines.sac.train_reward import make_train_reward
+
+    t = make_train_reward(cfg)
+    if t is not None:
+        env.append_transform(t)
+    return env
 
 
 def _env_factory(cfg: dict, seed: int | None):
@@ -211,13 +232,14 @@ def make_parallel_environment(cfg: dict, seed: int | None = None):
     if cfg["collector"]["env_kind"] == "batched":
         from baselines.torchrl_vector_env import make_vector_torchrl_env
 
-        return make_vector_torchrl_env(
+        env = make_vector_torchrl_env(
             cfg["env"]["task"],
             n,
             task_kwargs=task_kwargs(cfg),
             seed=seed,
             reward_scale=cfg["env"]["reward_scale"],
         )
+        return with_train_reward(cfg, env)
     import functools
 
     from torchrl.envs import EnvCreator, ParallelEnv
@@ -242,6 +264,9 @@ def action_map(cfg: dict, action_bound_m: float) -> ActionMap:
         min_scale=float(a["min_scale"]),
         prior=a["prior"],
         prior_fraction=float(a["prior_fraction"]),
+        kp=float(a["kp"]),
+        kv=float(a["kv"]),
+        kz=float(a["kz"]),
     )
 
 
@@ -291,10 +316,12 @@ def make_actor(
 def make_action_map(amap: ActionMap) -> TensorDictModule:
     """u -> ``action`` (position difference, m) from the believed position."""
 
-    def forward(u, position, target):
-        return to_action(u, position, target, amap, xp=torch)
+    def forward(u, position, target, velocity):
+        return to_action(u, position, target, amap, xp=torch, velocity_m_s=velocity)
 
-    return TensorDictModule(forward, in_keys=["u", "position", "target"], out_keys=["action"])
+    return TensorDictModule(
+        forward, in_keys=["u", "position", "target", "velocity"], out_keys=["action"]
+    )
 
 
 def make_policy(actor: ProbabilisticActor, amap: ActionMap) -> TensorDictSequential:
