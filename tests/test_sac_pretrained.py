@@ -16,13 +16,15 @@ from baselines.sac import PRETRAINED
 
 def test_sac_is_registered_with_the_shipped_policy():
     """Fails if `sac` is not a registered agent, if its default (the shipped policy) does not
-    load or record its training command, seed and budget, if the files are not small, or if it
-    does not act inside the task's action box."""
+    load or record its training command, seed, budget, prior and training reward, if the files
+    are not small, or if it does not act inside the task's action box."""
     assert "sac" in baselines.AGENTS
     agent = baselines.make_agent("sac")
     man = agent.policy.manifest
     assert man["training"]["command"].startswith("crazyland train sac")
     assert man["training"]["seed"] == 0 and man["training"]["episodes"] <= 1372
+    assert man["action"]["map"]["prior"] == "linear"  # a residual on the linear law
+    assert man["reward"]["training"]["kind"] == "task"  # trained on the task's own reward
     assert sum(p.stat().st_size for p in PRETRAINED.iterdir()) < 4_000_000
     rng = np.random.default_rng(0)
     obs = {k: rng.normal(size=s) for k, s in OBSERVATION_SHAPES.items()}
