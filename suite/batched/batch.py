@@ -10,9 +10,22 @@ world, bit for bit, at any thread count; ``tests/test_batch.py`` checks that on 
 Worlds are set up by writing state rows (``mjSTATE_INTEGRATION``): :func:`state_row` takes one
 from a :class:`suite.physics.Physics` after the usual set-up (reset, qpos, controls, wind), so
 the same code prepares a single environment and a world of a batch.
+
+Two exact savings in the step (no result changes, ``tests/test_batch.py``): collision detection
+runs only in worlds where a drone geom can reach the floor within the step (the rule of the
+single-world guard ``suite._quadrotor.contacts_for``; the other worlds step on a copy of the
+model with ``mjDSBL_CONTACT``, through ``mujoco.batch``'s per-world models), and the sensors
+(a gyro and an accelerometer that no code path reads from a batch; the accelerometer costs
+MuJoCo's post-constraint pass) are off unless ``sensors=True``. The batch's model also leaves
+out what only rendering uses (the geoms that collide with nothing, the cameras and the lights)
+unless ``visuals=True``: the state rows, bodies, sites, contacts and plugin are the model's, and
+the worlds step bit for bit as on the full model (``tests/test_vector.py``,
+``tests/test_batch.py``).
 """
 
 from __future__ import annotations
+
+import copy
 
 import mujoco
 import numpy as np
@@ -32,6 +45,21 @@ def state_row(physics) -> np.ndarray:
     return row
 
 
+def physics_model(
+    params: ParameterSet, timestep_s: float = 0.002, variant: str = "full"
+) -> mujoco.MjModel:
+    """The model without what only rendering uses: geoms that collide with nothing (massless,
+    contype = conaffinity = 0), cameras and lights. Same state layout and dynamics."""
+    model_lib.build_model(params, timestep_s=timestep_s, variant=variant)  # checks, errors
+    spec = model_lib.build_spec(params, timestep_s, variant)
+    for g in list(spec.geoms):
+        if g.contype == 0 and g.conaffinity == 0:
+            spec.delete(g)
+    for element in [*spec.cameras, *spec.lights]:
+        spec.delete(element)
+    return spec.compile()
+
+
 class BatchPhysics:
     """``nworlds`` worlds of a parameter set's model (``variant`` as in :mod:`suite.model`).
 
@@ -47,14 +75,24 @@ class BatchPhysics:
         nthread: int = 0,
         variant: str = "full",
         timestep_s: float = 0.002,
+        skip_contacts_in_air: bool = True,
+        sensors: bool = False,
+        visuals: bool = False,
     ):
         if nworlds < 1:
             raise ValueError(f"nworlds must be at least 1, got {nworlds}")
         self.params = params
         self.variant = variant
-        self.model = model_lib.build_model(params, timestep_s=timestep_s, variant=variant)
+        self.model = (
+            model_lib.build_model(params, timestep_s=timestep_s, variant=variant)
+            if visuals
+            else physics_model(params, timestep_s=timestep_s, variant=variant)
+        )
+        if not sensors:
+            self.model.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
         self.batch = mj_batch.Batch(self.model, int(nworlds), nthread=int(nthread))
         self.nworlds = int(nworlds)
+        self.skip_contacts_in_air = bool(skip_contacts_in_air)
         b = self.batch
         self.state = b.state  # (nworlds, nstate) rows
         self.qpos, self.qvel, self.ctrl = b.bind("qpos"), b.bind("qvel"), b.bind("ctrl")
@@ -62,6 +100,53 @@ class BatchPhysics:
         self.act = b.bind("act") if self.model.na else None
         self.plugin_state = b.bind("plugin_state") if self.model.nplugin else None
         self.ncon = b.bind("ncon")
+        self._setup_contact_skipping(params)
+
+    def _setup_contact_skipping(self, params: ParameterSet) -> None:
+        m = self.model
+        body = m.body(model_lib.BODY).id
+        floor = m.geom("floor").id
+        self._floor_z = float(m.geom_pos[floor, 2])
+        coll = [
+            g
+            for g in range(m.ngeom)
+            if m.geom_bodyid[g] == body and (m.geom_contype[g] or m.geom_conaffinity[g])
+        ]
+        self._collision_radius = max(
+            float(np.linalg.norm(m.geom_pos[g] - m.body_ipos[body]) + m.geom_rbound[g])
+            for g in coll
+        )
+        twr = params.thrust_to_weight if params is not None else 3.0
+        self._max_accel = float(np.linalg.norm(m.opt.gravity)) * (1.0 + twr)
+        self._model_air = copy.copy(m)
+        self._model_air.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
+        self._in_air = np.zeros(self.nworlds, dtype=bool)  # worlds on the contact-free model
+        self._models = [m] * self.nworlds
+        self.batch.set_models(self._models)
+
+    def _choose_models(self, ids, nstep: int) -> None:
+        """Puts worlds ``ids`` on the contact-free model when no drone geom can reach the floor
+        in ``nstep`` substeps (``suite._quadrotor.contacts_for``'s rule), else on the model."""
+        rows = np.arange(self.nworlds) if ids is None else np.asarray(ids)
+        if not len(rows):
+            return
+        t_s = nstep * self.model.opt.timestep
+        v = self.qvel[rows, 0:3]
+        speed = np.sqrt(v[:, 0] * v[:, 0] + v[:, 1] * v[:, 1] + v[:, 2] * v[:, 2])
+        clearance = (
+            self.qpos[rows, 2]
+            - self._floor_z
+            - self._collision_radius
+            - speed * t_s
+            - 0.5 * self._max_accel * t_s * t_s
+        )
+        air = (clearance > 0.01) & (speed < 50.0)
+        changed = rows[air != self._in_air[rows]]
+        if len(changed):
+            self._in_air[rows] = air
+            for i in changed:
+                self._models[i] = self._model_air if self._in_air[i] else self.model
+            self.batch.set_models(self._models)
 
     @property
     def nthread(self) -> int:
@@ -73,6 +158,8 @@ class BatchPhysics:
 
     def step(self, nstep: int = 1, ids=None) -> None:
         """Advance worlds (all, or ``ids``) by ``nstep`` substeps."""
+        if self.skip_contacts_in_air:
+            self._choose_models(ids, int(nstep))
         self.batch.step(ids=ids, nstep=int(nstep))
 
     def status(self) -> np.ndarray:
