@@ -285,25 +285,41 @@ def batch_rates(
     nthread: int = 2,
     steps: int = 200,
     repeats: int = 5,
+    before: bool = True,
 ) -> dict:
     """Aggregate substeps/s of ``nworlds`` worlds in free flight on mujoco.batch, bare model
-    against full physics, on the same initial state (hover, 1 m up, extreme vortices)."""
+    against full physics, on the same initial state (hover, 1 m up, extreme vortices).
+
+    ``batch_*_steps_per_s`` are wall-clock rates; ``batch_*_steps_per_cpu_s`` divide by the
+    process's CPU time instead (all its threads), which a shared machine disturbs less: the
+    rate ``nthread`` idle cores would give is about ``nthread`` times it. With ``before``,
+    ``batch_full_before_*`` time the full physics as :class:`~suite.batched.batch.BatchPhysics`
+    stepped it before its exact savings (collision detection in every world, the sensors, the
+    rendering-only geoms, cameras and lights), interleaved with the others."""
     from suite.batched.batch import STATE_SPEC, BatchPhysics
 
     out = {}
-    runs = {"bare": [], "full": []}
+    kinds = {"bare": ("bare", {}), "full": ("full", {})}
+    if before:
+        kinds["full_before"] = (
+            "full",
+            {"skip_contacts_in_air": False, "sensors": True, "visuals": True},
+        )
+    runs = {k: [] for k in kinds}
+    cpu_runs = {k: [] for k in kinds}
     batches = {}
-    for variant in ("bare", "full"):
+    for kind, (variant, kwargs) in kinds.items():
         m, d, reset = _free_flight_setup(p, variant)
         reset()
         row = np.empty(mujoco.mj_stateSize(m, STATE_SPEC))
         mujoco.mj_getState(m, d, row, STATE_SPEC)
-        batches[variant] = (BatchPhysics(p, nworlds, nthread=nthread, variant=variant), row)
-    # bare and full alternate every tenth of a run, so that both see the same moments of a
+        batches[kind] = (BatchPhysics(p, nworlds, nthread=nthread, variant=variant, **kwargs), row)
+    # the kinds alternate every tenth of a run, so that all see the same moments of a
     # shared machine (docs/design.md)
     chunk = max(1, steps // 10)
     for _ in range(repeats):
         spent = dict.fromkeys(batches, 0.0)
+        cpu = dict.fromkeys(batches, 0.0)
         for b, row in batches.values():
             b.state[:] = row
             b.step(1)  # warm the thread pool
@@ -311,27 +327,168 @@ def batch_rates(
         done = 0
         while done < steps:
             k = min(chunk, steps - done)
-            for variant, (b, _) in batches.items():
-                t0 = time.perf_counter()
+            for kind, (b, _) in batches.items():
+                c0, t0 = time.process_time(), time.perf_counter()
                 b.step(k)
-                spent[variant] += time.perf_counter() - t0
+                spent[kind] += time.perf_counter() - t0
+                cpu[kind] += time.process_time() - c0
             done += k
-        for variant in batches:
-            runs[variant].append(nworlds * steps / spent[variant])
-    bare, full = float(np.median(runs["bare"])), float(np.median(runs["full"]))
+        for kind in batches:
+            runs[kind].append(nworlds * steps / spent[kind])
+            cpu_runs[kind].append(nworlds * steps / max(cpu[kind], 1e-9))
+    med = {k: float(np.median(v)) for k, v in runs.items()}
+    cmed = {k: float(np.median(v)) for k, v in cpu_runs.items()}
     out.update(
         {
             "batch_worlds": nworlds,
             "batch_threads": batches["full"][0].nthread,
             "batch_steps_per_run": steps,
-            "batch_bare_steps_per_s": bare,
-            "batch_full_steps_per_s": full,
-            "batch_full_to_bare": full / bare,
+            "batch_bare_steps_per_s": med["bare"],
+            "batch_full_steps_per_s": med["full"],
+            "batch_full_to_bare": med["full"] / med["bare"],
+            "batch_bare_steps_per_cpu_s": cmed["bare"],
+            "batch_full_steps_per_cpu_s": cmed["full"],
+            "batch_full_to_bare_cpu": cmed["full"] / cmed["bare"],
             "batch_bare_runs": runs["bare"],
             "batch_full_runs": runs["full"],
         }
     )
+    if before:
+        out.update(
+            {
+                "batch_full_before_steps_per_s": med["full_before"],
+                "batch_full_before_steps_per_cpu_s": cmed["full_before"],
+                "batch_full_speedup": med["full"] / med["full_before"],
+                "batch_full_speedup_cpu": cmed["full"] / cmed["full_before"],
+            }
+        )
     return out
+
+
+def _random_actions(n: int, steps: int, bound_m: float, seed: int = 0) -> np.ndarray:
+    """(steps, n, 3) uniform actions in [-bound, bound] m, drawn before any timing."""
+    return np.random.default_rng(seed).uniform(-bound_m, bound_m, (steps, n, 3))
+
+
+def env_kind_rates(
+    task: str = "land_extreme",
+    worlds=(64, 256, 1024),
+    nthread: int = 2,
+    frames: int = 40_000,
+    repeats: int = 3,
+) -> list[dict]:
+    """Frames/s of the RL envs over n batched worlds against the bare batched landing loop.
+
+    Per world count, interleaved ``repeats`` times: ``bare`` is :meth:`VectorLanding.run` with
+    ``dslpid`` (one episode per world; control steps/s), ``torchrl`` the transformed torchrl env
+    (:func:`baselines.torchrl_vector_env.make_vector_torchrl_env`, ``step_and_maybe_reset``, as
+    torchrl's collectors step it) and ``gymnasium`` the Gymnasium vector env, both driven by
+    uniform random actions drawn beforehand, about ``frames`` frames per run. Each env's
+    ``*_to_bare`` is the ratio of the medians.
+    """
+    import torch
+
+    from baselines import make_agent
+    from baselines.gymnasium_env import VectorLandingEnv as GymVector
+    from baselines.torchrl_vector_env import make_vector_torchrl_env
+    from suite.batched.vector import VectorLanding
+
+    rows = []
+    for n in worlds:
+        steps = max(20, frames // n)
+        vec = VectorLanding(task, nworlds=n, nthread=nthread)
+        bound = float(vec.cfg.action_bound_m)
+        acts = _random_actions(n, steps, bound)
+        tr_env = make_vector_torchrl_env(task, n, seed=0, nthread=nthread)
+        tr_acts = torch.from_numpy(acts.astype(np.float32))
+        gym_env = GymVector(task, num_envs=n, nthread=nthread)
+        rates = {"bare": [], "torchrl": [], "gymnasium": []}
+        for rep in range(repeats):
+            t0 = time.perf_counter()
+            recs = vec.run(make_agent("dslpid"), list(range(rep * n, (rep + 1) * n)))
+            rates["bare"].append(sum(r["steps"] for r in recs) / (time.perf_counter() - t0))
+            td = tr_env.reset()
+            t0 = time.perf_counter()
+            for k in range(steps):
+                td["action"] = tr_acts[k]
+                _, td = tr_env.step_and_maybe_reset(td)
+            rates["torchrl"].append(n * steps / (time.perf_counter() - t0))
+            gym_env.reset(seed=rep * n)
+            t0 = time.perf_counter()
+            for k in range(steps):
+                gym_env.step(acts[k])
+            rates["gymnasium"].append(n * steps / (time.perf_counter() - t0))
+        med = {k: float(np.median(v)) for k, v in rates.items()}
+        rows.append(
+            {
+                "worlds": n,
+                "threads": vec.batch.nthread,
+                "env_steps_per_run": steps,
+                "bare_control_steps_per_s": med["bare"],
+                "torchrl_frames_per_s": med["torchrl"],
+                "gymnasium_frames_per_s": med["gymnasium"],
+                "torchrl_to_bare": med["torchrl"] / med["bare"],
+                "gymnasium_to_bare": med["gymnasium"] / med["bare"],
+                "runs": rates,
+            }
+        )
+    return rows
+
+
+def sac_collection_rate(
+    task: str = "land_extreme", worlds: int = 256, batches: int = 8, per_world: int = 20
+) -> dict:
+    """Frames/s of the SAC recipe's collection into its replay buffer, without updates.
+
+    The recipe's own parts (:func:`baselines.sac.sac.make_sac_parts` with ``collector.envs`` =
+    ``worlds``, the batched env): its untrained actor sampling actions (the random phase
+    before ``init_random_frames``), torchrl's collector with ``per_world`` steps of every world
+    per batch, and the recipe's ``buffer.extend`` of each batch. ``sac_collect_env_share`` is
+    the share of the wall time spent in the env's own step."""
+    import torch
+
+    from baselines.sac import sac as sac_lib
+    from baselines.sac import utils as sac_utils
+
+    cfg = sac_utils.load_config(
+        overrides={
+            "env": {"task": task},
+            "collector": {"envs": worlds, "frames_per_batch": worlds * per_world},
+        }
+    )
+    torch.manual_seed(0)
+    parts = sac_lib.make_sac_parts(cfg, seed=0)
+    collector = sac_utils.make_collector(cfg, parts.env, parts.policy)
+    base = parts.env.base_env
+    spent = [0.0]
+    inner = base._step
+
+    def timed_step(td):
+        t0 = time.perf_counter()
+        try:
+            return inner(td)
+        finally:
+            spent[0] += time.perf_counter() - t0
+
+    base._step = timed_step
+    it = iter(collector)
+    parts.buffer.extend(next(it).select(*sac_utils.BUFFER_KEYS).reshape(-1))  # warm-up
+    spent[0] = 0.0
+    frames = 0
+    t0 = time.perf_counter()
+    for _ in range(batches):
+        batch = next(it)
+        parts.buffer.extend(batch.select(*sac_utils.BUFFER_KEYS).reshape(-1))
+        frames += batch.numel()
+    wall = time.perf_counter() - t0
+    collector.shutdown()
+    return {
+        "sac_collect_worlds": worlds,
+        "sac_collect_frames": frames,
+        "sac_collect_frames_per_s": frames / wall,
+        "sac_collect_env_share": spent[0] / wall,
+        "sac_collect_buffer_len": len(parts.buffer),
+    }
 
 
 def scaling(
