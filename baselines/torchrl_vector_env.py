@@ -91,15 +91,15 @@ class VectorLandingEnv(EnvBase):
     def _info(self) -> dict[str, torch.Tensor]:
         v = self.vec
         n = len(self.rows)
-        err, landed = np.full(n, np.nan), np.zeros(n)
-        for i in np.nonzero(v.outcome != termination.RUNNING)[0]:  # finished worlds
+        err, landed = np.full(n, np.nan, dtype=np.float32), np.zeros(n, dtype=np.float32)
+        for i in np.flatnonzero(v.outcome != termination.RUNNING):  # finished worlds
             m = v.metrics[i]
             err[i] = m.radial_error_m
             landed[i] = float(m.outcome == "landed")
         return {
             "episode_seed": torch.from_numpy(self.episode_seeds.copy()),
-            "radial_error_m": torch.from_numpy(err.astype(np.float32)),
-            "landed": torch.from_numpy(landed.astype(np.float32)),
+            "radial_error_m": torch.from_numpy(err),
+            "landed": torch.from_numpy(landed),
             "episode_w_max_per_s": torch.from_numpy(v.w_max_per_s.astype(np.float32)),
         }
 
@@ -117,7 +117,7 @@ class VectorLandingEnv(EnvBase):
         out["landed"] = torch.zeros(n)
         for k in ("done", "terminated", "truncated"):
             out[k] = torch.zeros((n, 1), dtype=torch.bool)
-        return TensorDict(out, batch_size=self.batch_size)
+        return TensorDict._new_unsafe(out, batch_size=self.batch_size)
 
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
         v = self.vec
@@ -131,7 +131,8 @@ class VectorLandingEnv(EnvBase):
         out["done"] = torch.from_numpy(done).reshape(-1, 1)
         out["terminated"] = torch.from_numpy(done & ~truncated).reshape(-1, 1)
         out["truncated"] = torch.from_numpy(truncated).reshape(-1, 1)
-        return TensorDict(out, batch_size=self.batch_size)
+        # every entry is a fresh tensor of the spec's shape and dtype: no per-key checks
+        return TensorDict._new_unsafe(out, batch_size=self.batch_size)
 
 
 def make_vector_torchrl_env(
