@@ -365,9 +365,23 @@ def batch_rates(
     return out
 
 
-def _random_actions(n: int, steps: int, bound_m: float, seed: int = 0) -> np.ndarray:
-    """(steps, n, 3) uniform actions in [-bound, bound] m, drawn before any timing."""
-    return np.random.default_rng(seed).uniform(-bound_m, bound_m, (steps, n, 3))
+class _TorchThreads:
+    """torch's intra-op threads set to ``n`` for a block (the MuJoCo threads take the cores;
+    the SAC recipe's ``threads``), restored after."""
+
+    def __init__(self, n: int = 1):
+        self.n = n
+
+    def __enter__(self):
+        import torch
+
+        self.before = torch.get_num_threads()
+        torch.set_num_threads(self.n)
+
+    def __exit__(self, *exc):
+        import torch
+
+        torch.set_num_threads(self.before)
 
 
 def env_kind_rates(
@@ -382,12 +396,43 @@ def env_kind_rates(
     Per world count, interleaved ``repeats`` times: ``bare`` is :meth:`VectorLanding.run` with
     ``dslpid`` (one episode per world; control steps/s), ``torchrl`` the transformed torchrl env
     (:func:`baselines.torchrl_vector_env.make_vector_torchrl_env`, ``step_and_maybe_reset``, as
-    torchrl's collectors step it) and ``gymnasium`` the Gymnasium vector env, both driven by
-    uniform random actions drawn beforehand, about ``frames`` frames per run. Each env's
-    ``*_to_bare`` is the ratio of the medians.
+    torchrl's collectors step it) and ``gymnasium`` the Gymnasium vector env (autoreset), both
+    flown by the same ``dslpid`` rule (``a = (target - position) / 2`` on the env's own
+    observations: torch tensors, numpy arrays), so that all three fly the same kind of
+    landings; about ``frames`` frames per run. Each env's ``*_to_bare`` is the ratio of the
+    medians. torch runs on one thread (:class:`_TorchThreads`).
     """
-    import torch
+    with _TorchThreads(1):
+        return _env_kind_rates(task, worlds, nthread, frames, repeats)
 
+
+def _clocked(fly, *args) -> tuple[float, float, int]:
+    """(wall s, process CPU s, frames) of ``fly(*args)``, which returns its frames."""
+    c0, t0 = time.process_time(), time.perf_counter()
+    frames = fly(*args)
+    return time.perf_counter() - t0, time.process_time() - c0, frames
+
+
+def _bare_frames(vec, agent, seeds) -> int:
+    return sum(r["steps"] for r in vec.run(agent, seeds))
+
+
+def _torchrl_frames(env, steps: int) -> int:
+    td = env.reset()
+    for _ in range(steps):
+        td["action"] = 0.5 * (td["target"] - td["position"])
+        _, td = env.step_and_maybe_reset(td)
+    return steps * env.batch_size[0]
+
+
+def _gymnasium_frames(env, steps: int, seed: int) -> int:
+    obs, _ = env.reset(seed=seed)
+    for _ in range(steps):
+        obs = env.step(0.5 * (obs["target"] - obs["position"]))[0]
+    return steps * env.num_envs
+
+
+def _env_kind_rates(task, worlds, nthread, frames, repeats) -> list[dict]:
     from baselines import make_agent
     from baselines.gymnasium_env import VectorLandingEnv as GymVector
     from baselines.torchrl_vector_env import make_vector_torchrl_env
@@ -397,28 +442,24 @@ def env_kind_rates(
     for n in worlds:
         steps = max(20, frames // n)
         vec = VectorLanding(task, nworlds=n, nthread=nthread)
-        bound = float(vec.cfg.action_bound_m)
-        acts = _random_actions(n, steps, bound)
         tr_env = make_vector_torchrl_env(task, n, seed=0, nthread=nthread)
-        tr_acts = torch.from_numpy(acts.astype(np.float32))
         gym_env = GymVector(task, num_envs=n, nthread=nthread)
+        dslpid = make_agent("dslpid")
         rates = {"bare": [], "torchrl": [], "gymnasium": []}
+        cpu_rates = {k: [] for k in rates}
         for rep in range(repeats):
-            t0 = time.perf_counter()
-            recs = vec.run(make_agent("dslpid"), list(range(rep * n, (rep + 1) * n)))
-            rates["bare"].append(sum(r["steps"] for r in recs) / (time.perf_counter() - t0))
-            td = tr_env.reset()
-            t0 = time.perf_counter()
-            for k in range(steps):
-                td["action"] = tr_acts[k]
-                _, td = tr_env.step_and_maybe_reset(td)
-            rates["torchrl"].append(n * steps / (time.perf_counter() - t0))
-            gym_env.reset(seed=rep * n)
-            t0 = time.perf_counter()
-            for k in range(steps):
-                gym_env.step(acts[k])
-            rates["gymnasium"].append(n * steps / (time.perf_counter() - t0))
+            seeds = list(range(rep * n, (rep + 1) * n))
+            runs = (
+                ("bare", _bare_frames, (vec, dslpid, seeds)),
+                ("torchrl", _torchrl_frames, (tr_env, steps)),
+                ("gymnasium", _gymnasium_frames, (gym_env, steps, rep * n)),
+            )
+            for kind, fly, fly_args in runs:
+                wall, cpu, got = _clocked(fly, *fly_args)
+                rates[kind].append(got / wall)
+                cpu_rates[kind].append(got / max(cpu, 1e-9))
         med = {k: float(np.median(v)) for k, v in rates.items()}
+        cmed = {k: float(np.median(v)) for k, v in cpu_rates.items()}
         rows.append(
             {
                 "worlds": n,
@@ -429,6 +470,8 @@ def env_kind_rates(
                 "gymnasium_frames_per_s": med["gymnasium"],
                 "torchrl_to_bare": med["torchrl"] / med["bare"],
                 "gymnasium_to_bare": med["gymnasium"] / med["bare"],
+                "torchrl_to_bare_cpu": cmed["torchrl"] / cmed["bare"],
+                "gymnasium_to_bare_cpu": cmed["gymnasium"] / cmed["bare"],
                 "runs": rates,
             }
         )
@@ -443,8 +486,13 @@ def sac_collection_rate(
     The recipe's own parts (:func:`baselines.sac.sac.make_sac_parts` with ``collector.envs`` =
     ``worlds``, the batched env): its untrained actor sampling actions (the random phase
     before ``init_random_frames``), torchrl's collector with ``per_world`` steps of every world
-    per batch, and the recipe's ``buffer.extend`` of each batch. ``sac_collect_env_share`` is
-    the share of the wall time spent in the env's own step."""
+    per batch, and the recipe's ``buffer.extend`` of each batch, torch on one thread.
+    ``sac_collect_env_share`` is the share of the wall time spent in the env's own step."""
+    with _TorchThreads(1):
+        return _sac_collection_rate(task, worlds, batches, per_world)
+
+
+def _sac_collection_rate(task, worlds, batches, per_world) -> dict:
     import torch
 
     from baselines.sac import sac as sac_lib
@@ -498,6 +546,11 @@ def scaling(
     nthread: int = 2,
     worker_episodes: int = 400,
     p: params_lib.ParameterSet | None = None,
+    env_worlds=(64, 256, 1024),
+    env_frames: int = 40_000,
+    env_repeats: int = 3,
+    sac_worlds: int = 256,
+    sac_batches: int = 8,
 ) -> dict:
     """Throughput against the number of batched worlds and of worker processes.
 
@@ -506,6 +559,9 @@ def scaling(
       full-physics rate (free flight) on the same N.
     * ``workers``: the single-environment path over N local worker processes
       (:mod:`leaderboard.runner.backends`), ``worker_episodes`` episodes.
+    * ``env_kinds``: :func:`env_kind_rates` at ``env_worlds`` (torchrl and Gymnasium vector env
+      frames/s against the bare loop, interleaved); ``sac_collection``:
+      :func:`sac_collection_rate` at ``sac_worlds`` (skipped when 0).
     """
     from baselines import make_agent
     from leaderboard.runner.evaluate import evaluate_named
@@ -550,7 +606,14 @@ def scaling(
                 "episodes_per_s": worker_episodes / wall,
             }
         )
-    return {"task": task, "agent": "dslpid", "by_worlds": rows, "by_workers": wrows}
+    out = {"task": task, "agent": "dslpid", "by_worlds": rows, "by_workers": wrows}
+    if env_worlds:
+        out["env_kinds"] = env_kind_rates(
+            task, env_worlds, nthread=nthread, frames=env_frames, repeats=env_repeats
+        )
+    if sac_worlds:
+        out["sac_collection"] = sac_collection_rate(task, sac_worlds, batches=sac_batches)
+    return out
 
 
 def scaling_svg(result: dict) -> str:

@@ -16,3 +16,19 @@ def test_step_shares_cover_the_control_step():
     assert sum(shares.values()) == pytest.approx(1.0, abs=1e-9)
     assert all(v >= 0.0 for v in shares.values())
     assert shares["physics"] > 0.0 and shares["firmware"] > 0.0 and out["step_share_steps"] > 0
+
+
+def test_env_kind_rates_and_sac_collection_form():
+    """Fails if the RL env comparison misses an env kind or a ratio, if a ratio is not the
+    ratio of the reported rates, or if the SAC collection stores fewer transitions in its
+    replay buffer than it collected."""
+    (row,) = perf.env_kind_rates(worlds=(4,), frames=40, repeats=1)
+    assert row["worlds"] == 4 and row["env_steps_per_run"] == 20
+    for kind in ("torchrl", "gymnasium"):
+        assert row[f"{kind}_to_bare"] == pytest.approx(
+            row[f"{kind}_frames_per_s"] / row["bare_control_steps_per_s"]
+        )
+    c = perf.sac_collection_rate(worlds=4, batches=2, per_world=5)
+    assert c["sac_collect_frames"] == 2 * 4 * 5
+    assert c["sac_collect_buffer_len"] == 3 * 4 * 5
+    assert 0.0 < c["sac_collect_env_share"] < 1.0

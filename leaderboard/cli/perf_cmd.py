@@ -70,6 +70,11 @@ def run(args) -> int:
             nthread=args.threads,
             worker_episodes=8 if args.quick else 400,
             p=p,
+            env_worlds=(16, 64) if args.quick else (64, 256, 1024),
+            env_frames=2000 if args.quick else 40_000,
+            env_repeats=1 if args.quick else 3,
+            sac_worlds=16 if args.quick else 256,
+            sac_batches=2 if args.quick else 8,
         )
         rows = [
             [
@@ -94,6 +99,27 @@ def run(args) -> int:
                 ["workers", "control steps/s", "episodes/s"],
             )
         )
+        print(
+            table(
+                [
+                    [
+                        str(x["worlds"]),
+                        f"{x['bare_control_steps_per_s']:,.0f}",
+                        f"{x['torchrl_frames_per_s']:,.0f} ({x['torchrl_to_bare']:.2f})",
+                        f"{x['gymnasium_frames_per_s']:,.0f} ({x['gymnasium_to_bare']:.2f})",
+                    ]
+                    for x in r.get("env_kinds", [])
+                ],
+                ["worlds", "bare loop steps/s", "torchrl frames/s (x bare)", "Gymnasium (x bare)"],
+            )
+        )
+        if "sac_collection" in r:
+            c = r["sac_collection"]
+            print(
+                f"SAC collection into the replay buffer, {c['sac_collect_worlds']} worlds: "
+                f"{c['sac_collect_frames_per_s']:,.0f} frames/s "
+                f"(env step {100 * c['sac_collect_env_share']:.0f} % of the time)"
+            )
         if args.json:
             write_json(args.json, r)
             print(f"wrote {args.json}")
@@ -127,6 +153,19 @@ def run(args) -> int:
         ],
         ["batch: full physics", f"{r['batch_full_steps_per_s']:,.0f} steps/s"],
         ["batch: full / bare", f"{r['batch_full_to_bare']:.3f}"],
+        [
+            "batch per CPU-second: bare / full",
+            f"{r['batch_bare_steps_per_cpu_s']:,.0f} / {r['batch_full_steps_per_cpu_s']:,.0f}",
+        ],
+        [
+            "batch: full before the exact savings",
+            f"{r['batch_full_before_steps_per_s']:,.0f} steps/s "
+            f"(now x{r['batch_full_speedup']:.2f}; per CPU-s x{r['batch_full_speedup_cpu']:.2f})",
+        ],
+        [
+            "control step: physics / firmware / task / agent / wrapper",
+            " / ".join(f"{100 * r['step_share'][k]:.0f}%" for k in r["step_share"]),
+        ],
     ]
     print(table(rows, ["measurement", "value"]))
     print(f"effects: {', '.join(r['params']['effects'])}")
