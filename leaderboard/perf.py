@@ -390,6 +390,7 @@ def env_kind_rates(
     nthread: int = 2,
     frames: int = 40_000,
     repeats: int = 3,
+    min_steps: int = 150,
 ) -> list[dict]:
     """Frames/s of the RL envs over n batched worlds against the bare batched landing loop.
 
@@ -399,11 +400,13 @@ def env_kind_rates(
     torchrl's collectors step it) and ``gymnasium`` the Gymnasium vector env (autoreset), both
     flown by the same ``dslpid`` rule (``a = (target - position) / 2`` on the env's own
     observations: torch tensors, numpy arrays), so that all three fly the same kind of
-    landings; about ``frames`` frames per run. Each env's ``*_to_bare`` is the ratio of the
-    medians. torch runs on one thread (:class:`_TorchThreads`).
+    landings; about ``frames`` frames and at least ``min_steps`` steps (about a landing's
+    length, as the bare loop's one episode per world) per run, from a reset made outside the
+    clock (the bare loop's clock includes its worlds' first starts). Each env's ``*_to_bare``
+    is the ratio of the medians. torch runs on one thread (:class:`_TorchThreads`).
     """
     with _TorchThreads(1):
-        return _env_kind_rates(task, worlds, nthread, frames, repeats)
+        return _env_kind_rates(task, worlds, nthread, frames, repeats, min_steps)
 
 
 def _clocked(fly, *args) -> tuple[float, float, int]:
@@ -417,22 +420,20 @@ def _bare_frames(vec, agent, seeds) -> int:
     return sum(r["steps"] for r in vec.run(agent, seeds))
 
 
-def _torchrl_frames(env, steps: int) -> int:
-    td = env.reset()
+def _torchrl_frames(env, steps: int, td) -> int:
     for _ in range(steps):
         td["action"] = 0.5 * (td["target"] - td["position"])
         _, td = env.step_and_maybe_reset(td)
     return steps * env.batch_size[0]
 
 
-def _gymnasium_frames(env, steps: int, seed: int) -> int:
-    obs, _ = env.reset(seed=seed)
+def _gymnasium_frames(env, steps: int, obs) -> int:
     for _ in range(steps):
         obs = env.step(0.5 * (obs["target"] - obs["position"]))[0]
     return steps * env.num_envs
 
 
-def _env_kind_rates(task, worlds, nthread, frames, repeats) -> list[dict]:
+def _env_kind_rates(task, worlds, nthread, frames, repeats, min_steps) -> list[dict]:
     from baselines import make_agent
     from baselines.gymnasium_env import VectorLandingEnv as GymVector
     from baselines.torchrl_vector_env import make_vector_torchrl_env
@@ -440,7 +441,7 @@ def _env_kind_rates(task, worlds, nthread, frames, repeats) -> list[dict]:
 
     rows = []
     for n in worlds:
-        steps = max(20, frames // n)
+        steps = max(min_steps, frames // n)
         vec = VectorLanding(task, nworlds=n, nthread=nthread)
         tr_env = make_vector_torchrl_env(task, n, seed=0, nthread=nthread)
         gym_env = GymVector(task, num_envs=n, nthread=nthread)
@@ -449,12 +450,15 @@ def _env_kind_rates(task, worlds, nthread, frames, repeats) -> list[dict]:
         cpu_rates = {k: [] for k in rates}
         for rep in range(repeats):
             seeds = list(range(rep * n, (rep + 1) * n))
-            runs = (
-                ("bare", _bare_frames, (vec, dslpid, seeds)),
-                ("torchrl", _torchrl_frames, (tr_env, steps)),
-                ("gymnasium", _gymnasium_frames, (gym_env, steps, rep * n)),
-            )
-            for kind, fly, fly_args in runs:
+            for kind in rates:
+                # the envs' first reset is made outside the clock
+                if kind == "bare":
+                    fly, fly_args = _bare_frames, (vec, dslpid, seeds)
+                elif kind == "torchrl":
+                    fly, fly_args = _torchrl_frames, (tr_env, steps, tr_env.reset())
+                else:
+                    obs = gym_env.reset(seed=rep * n)[0]
+                    fly, fly_args = _gymnasium_frames, (gym_env, steps, obs)
                 wall, cpu, got = _clocked(fly, *fly_args)
                 rates[kind].append(got / wall)
                 cpu_rates[kind].append(got / max(cpu, 1e-9))

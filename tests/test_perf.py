@@ -22,7 +22,7 @@ def test_env_kind_rates_and_sac_collection_form():
     """Fails if the RL env comparison misses an env kind or a ratio, if a ratio is not the
     ratio of the reported rates, or if the SAC collection stores fewer transitions in its
     replay buffer than it collected."""
-    (row,) = perf.env_kind_rates(worlds=(4,), frames=40, repeats=1)
+    (row,) = perf.env_kind_rates(worlds=(4,), frames=40, repeats=1, min_steps=20)
     assert row["worlds"] == 4 and row["env_steps_per_run"] == 20
     for kind in ("torchrl", "gymnasium"):
         assert row[f"{kind}_to_bare"] == pytest.approx(
