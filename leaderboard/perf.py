@@ -592,6 +592,8 @@ def scaling(
                 "episodes_per_s": n / wall,
                 "batch_full_steps_per_s": phys["batch_full_steps_per_s"],
                 "batch_bare_steps_per_s": phys["batch_bare_steps_per_s"],
+                "batch_full_before_steps_per_s": phys["batch_full_before_steps_per_s"],
+                "batch_full_steps_per_cpu_s": phys["batch_full_steps_per_cpu_s"],
             }
         )
     wrows = []

@@ -121,8 +121,7 @@ class BatchPhysics:
         self._model_air = copy.copy(m)
         self._model_air.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
         self._in_air = np.zeros(self.nworlds, dtype=bool)  # worlds on the contact-free model
-        self._models = [m] * self.nworlds
-        self.batch.set_models(self._models)
+        self.batch.set_models([m] * self.nworlds)
 
     def _choose_models(self, ids, nstep: int) -> None:
         """Puts worlds ``ids`` on the contact-free model when no drone geom can reach the floor
@@ -141,12 +140,10 @@ class BatchPhysics:
             - 0.5 * self._max_accel * t_s * t_s
         )
         air = (clearance > 0.01) & (speed < 50.0)
-        changed = rows[air != self._in_air[rows]]
-        if len(changed):
+        if (air != self._in_air[rows]).any():
             self._in_air[rows] = air
-            for i in changed:
-                self._models[i] = self._model_air if self._in_air[i] else self.model
-            self.batch.set_models(self._models)
+            pick = (self.model, self._model_air)
+            self.batch.set_models([pick[a] for a in self._in_air.tolist()])
 
     @property
     def nthread(self) -> int:

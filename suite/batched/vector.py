@@ -328,8 +328,10 @@ class VectorLanding:
                 i = live[k]
                 self.outcome[i] = termination.CAUSE_OUTCOME[cause[k]]
                 self.reason[i] = termination.reason(cause[k], speed[k], tilt[k])
-        # reward of every world that stepped (Eq. 8 with the terminal completion)
-        truth = Truth(b.qpos[rows], b.qvel[rows], self._com)
+        # reward of every world that stepped (Eq. 8 with the terminal completion); the snapshot
+        # above is the same when every world is live
+        if len(live) != len(rows):
+            truth = Truth(b.qpos[rows], b.qvel[rows], self._com)
         omega = b.act[rows][:, self._act]
         r = rewards.landing_reward_batch(
             truth.position_m,
