@@ -42,8 +42,10 @@ def add_arguments(p) -> None:
     p.add_argument(
         "--scaling",
         action="store_true",
-        help="instead: throughput against batched worlds (1 to 4096) and workers, "
-        "as JSON (--json) and an SVG plot (--plot)",
+        help="instead: throughput against batched worlds (1 to 4096) and workers, the torchrl "
+        "and Gymnasium vector envs against the bare batched loop (64, 256, 1024 worlds) and "
+        "SAC collection into its replay buffer (256 worlds), as JSON (--json) and an SVG plot "
+        "(--plot)",
     )
     p.add_argument("--plot", metavar="SVG", help="with --scaling: write the plot here")
 
