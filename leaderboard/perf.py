@@ -285,25 +285,41 @@ def batch_rates(
     nthread: int = 2,
     steps: int = 200,
     repeats: int = 5,
+    before: bool = True,
 ) -> dict:
     """Aggregate substeps/s of ``nworlds`` worlds in free flight on mujoco.batch, bare model
-    against full physics, on the same initial state (hover, 1 m up, extreme vortices)."""
+    against full physics, on the same initial state (hover, 1 m up, extreme vortices).
+
+    ``batch_*_steps_per_s`` are wall-clock rates; ``batch_*_steps_per_cpu_s`` divide by the
+    process's CPU time instead (all its threads), which a shared machine disturbs less: the
+    rate ``nthread`` idle cores would give is about ``nthread`` times it. With ``before``,
+    ``batch_full_before_*`` time the full physics as :class:`~suite.batched.batch.BatchPhysics`
+    stepped it before its exact savings (collision detection in every world, the sensors, the
+    rendering-only geoms, cameras and lights), interleaved with the others."""
     from suite.batched.batch import STATE_SPEC, BatchPhysics
 
     out = {}
-    runs = {"bare": [], "full": []}
+    kinds = {"bare": ("bare", {}), "full": ("full", {})}
+    if before:
+        kinds["full_before"] = (
+            "full",
+            {"skip_contacts_in_air": False, "sensors": True, "visuals": True},
+        )
+    runs = {k: [] for k in kinds}
+    cpu_runs = {k: [] for k in kinds}
     batches = {}
-    for variant in ("bare", "full"):
+    for kind, (variant, kwargs) in kinds.items():
         m, d, reset = _free_flight_setup(p, variant)
         reset()
         row = np.empty(mujoco.mj_stateSize(m, STATE_SPEC))
         mujoco.mj_getState(m, d, row, STATE_SPEC)
-        batches[variant] = (BatchPhysics(p, nworlds, nthread=nthread, variant=variant), row)
-    # bare and full alternate every tenth of a run, so that both see the same moments of a
+        batches[kind] = (BatchPhysics(p, nworlds, nthread=nthread, variant=variant, **kwargs), row)
+    # the kinds alternate every tenth of a run, so that all see the same moments of a
     # shared machine (docs/design.md)
     chunk = max(1, steps // 10)
     for _ in range(repeats):
         spent = dict.fromkeys(batches, 0.0)
+        cpu = dict.fromkeys(batches, 0.0)
         for b, row in batches.values():
             b.state[:] = row
             b.step(1)  # warm the thread pool
@@ -311,27 +327,220 @@ def batch_rates(
         done = 0
         while done < steps:
             k = min(chunk, steps - done)
-            for variant, (b, _) in batches.items():
-                t0 = time.perf_counter()
+            for kind, (b, _) in batches.items():
+                c0, t0 = time.process_time(), time.perf_counter()
                 b.step(k)
-                spent[variant] += time.perf_counter() - t0
+                spent[kind] += time.perf_counter() - t0
+                cpu[kind] += time.process_time() - c0
             done += k
-        for variant in batches:
-            runs[variant].append(nworlds * steps / spent[variant])
-    bare, full = float(np.median(runs["bare"])), float(np.median(runs["full"]))
+        for kind in batches:
+            runs[kind].append(nworlds * steps / spent[kind])
+            cpu_runs[kind].append(nworlds * steps / max(cpu[kind], 1e-9))
+    med = {k: float(np.median(v)) for k, v in runs.items()}
+    cmed = {k: float(np.median(v)) for k, v in cpu_runs.items()}
     out.update(
         {
             "batch_worlds": nworlds,
             "batch_threads": batches["full"][0].nthread,
             "batch_steps_per_run": steps,
-            "batch_bare_steps_per_s": bare,
-            "batch_full_steps_per_s": full,
-            "batch_full_to_bare": full / bare,
+            "batch_bare_steps_per_s": med["bare"],
+            "batch_full_steps_per_s": med["full"],
+            "batch_full_to_bare": med["full"] / med["bare"],
+            "batch_bare_steps_per_cpu_s": cmed["bare"],
+            "batch_full_steps_per_cpu_s": cmed["full"],
+            "batch_full_to_bare_cpu": cmed["full"] / cmed["bare"],
             "batch_bare_runs": runs["bare"],
             "batch_full_runs": runs["full"],
         }
     )
+    if before:
+        out.update(
+            {
+                "batch_full_before_steps_per_s": med["full_before"],
+                "batch_full_before_steps_per_cpu_s": cmed["full_before"],
+                "batch_full_speedup": med["full"] / med["full_before"],
+                "batch_full_speedup_cpu": cmed["full"] / cmed["full_before"],
+            }
+        )
     return out
+
+
+class _TorchThreads:
+    """torch's intra-op threads set to ``n`` for a block (the MuJoCo threads take the cores;
+    the SAC recipe's ``threads``), restored after."""
+
+    def __init__(self, n: int = 1):
+        self.n = n
+
+    def __enter__(self):
+        import torch
+
+        self.before = torch.get_num_threads()
+        torch.set_num_threads(self.n)
+
+    def __exit__(self, *exc):
+        import torch
+
+        torch.set_num_threads(self.before)
+
+
+def env_kind_rates(
+    task: str = "land_extreme",
+    worlds=(64, 256, 1024),
+    nthread: int = 2,
+    frames: int = 40_000,
+    repeats: int = 3,
+    min_steps: int = 150,
+) -> list[dict]:
+    """Frames/s of the RL envs over n batched worlds against the bare batched landing loop.
+
+    Per world count, interleaved ``repeats`` times: ``bare`` is :meth:`VectorLanding.run` with
+    ``dslpid`` (one episode per world; control steps/s), ``torchrl`` the transformed torchrl env
+    (:func:`baselines.torchrl_vector_env.make_vector_torchrl_env`, ``step_and_maybe_reset``, as
+    torchrl's collectors step it) and ``gymnasium`` the Gymnasium vector env (autoreset), both
+    flown by the same ``dslpid`` rule (``a = (target - position) / 2`` on the env's own
+    observations: torch tensors, numpy arrays), so that all three fly the same kind of
+    landings; about ``frames`` frames and at least ``min_steps`` steps (about a landing's
+    length, as the bare loop's one episode per world) per run, from a reset made outside the
+    clock (the bare loop's clock includes its worlds' first starts). Each env's ``*_to_bare``
+    is the ratio of the medians. torch runs on one thread (:class:`_TorchThreads`).
+    """
+    with _TorchThreads(1):
+        return _env_kind_rates(task, worlds, nthread, frames, repeats, min_steps)
+
+
+def _clocked(fly, *args) -> tuple[float, float, int]:
+    """(wall s, process CPU s, frames) of ``fly(*args)``, which returns its frames."""
+    c0, t0 = time.process_time(), time.perf_counter()
+    frames = fly(*args)
+    return time.perf_counter() - t0, time.process_time() - c0, frames
+
+
+def _bare_frames(vec, agent, seeds) -> int:
+    return sum(r["steps"] for r in vec.run(agent, seeds))
+
+
+def _torchrl_frames(env, steps: int, td) -> int:
+    for _ in range(steps):
+        td["action"] = 0.5 * (td["target"] - td["position"])
+        _, td = env.step_and_maybe_reset(td)
+    return steps * env.batch_size[0]
+
+
+def _gymnasium_frames(env, steps: int, obs) -> int:
+    for _ in range(steps):
+        obs = env.step(0.5 * (obs["target"] - obs["position"]))[0]
+    return steps * env.num_envs
+
+
+def _env_kind_rates(task, worlds, nthread, frames, repeats, min_steps) -> list[dict]:
+    from baselines import make_agent
+    from baselines.gymnasium_env import VectorLandingEnv as GymVector
+    from baselines.torchrl_vector_env import make_vector_torchrl_env
+    from suite.batched.vector import VectorLanding
+
+    rows = []
+    for n in worlds:
+        steps = max(min_steps, frames // n)
+        vec = VectorLanding(task, nworlds=n, nthread=nthread)
+        tr_env = make_vector_torchrl_env(task, n, seed=0, nthread=nthread)
+        gym_env = GymVector(task, num_envs=n, nthread=nthread)
+        dslpid = make_agent("dslpid")
+        rates = {"bare": [], "torchrl": [], "gymnasium": []}
+        cpu_rates = {k: [] for k in rates}
+        for rep in range(repeats):
+            seeds = list(range(rep * n, (rep + 1) * n))
+            for kind in rates:
+                # the envs' first reset is made outside the clock
+                if kind == "bare":
+                    fly, fly_args = _bare_frames, (vec, dslpid, seeds)
+                elif kind == "torchrl":
+                    fly, fly_args = _torchrl_frames, (tr_env, steps, tr_env.reset())
+                else:
+                    obs = gym_env.reset(seed=rep * n)[0]
+                    fly, fly_args = _gymnasium_frames, (gym_env, steps, obs)
+                wall, cpu, got = _clocked(fly, *fly_args)
+                rates[kind].append(got / wall)
+                cpu_rates[kind].append(got / max(cpu, 1e-9))
+        med = {k: float(np.median(v)) for k, v in rates.items()}
+        cmed = {k: float(np.median(v)) for k, v in cpu_rates.items()}
+        rows.append(
+            {
+                "worlds": n,
+                "threads": vec.batch.nthread,
+                "env_steps_per_run": steps,
+                "bare_control_steps_per_s": med["bare"],
+                "torchrl_frames_per_s": med["torchrl"],
+                "gymnasium_frames_per_s": med["gymnasium"],
+                "torchrl_to_bare": med["torchrl"] / med["bare"],
+                "gymnasium_to_bare": med["gymnasium"] / med["bare"],
+                "torchrl_to_bare_cpu": cmed["torchrl"] / cmed["bare"],
+                "gymnasium_to_bare_cpu": cmed["gymnasium"] / cmed["bare"],
+                "runs": rates,
+            }
+        )
+    return rows
+
+
+def sac_collection_rate(
+    task: str = "land_extreme", worlds: int = 256, batches: int = 8, per_world: int = 20
+) -> dict:
+    """Frames/s of the SAC recipe's collection into its replay buffer, without updates.
+
+    The recipe's own parts (:func:`baselines.sac.sac.make_sac_parts` with ``collector.envs`` =
+    ``worlds``, the batched env): its untrained actor sampling actions (the random phase
+    before ``init_random_frames``), torchrl's collector with ``per_world`` steps of every world
+    per batch, and the recipe's ``buffer.extend`` of each batch, torch on one thread.
+    ``sac_collect_env_share`` is the share of the wall time spent in the env's own step."""
+    with _TorchThreads(1):
+        return _sac_collection_rate(task, worlds, batches, per_world)
+
+
+def _sac_collection_rate(task, worlds, batches, per_world) -> dict:
+    import torch
+
+    from baselines.sac import sac as sac_lib
+    from baselines.sac import utils as sac_utils
+
+    cfg = sac_utils.load_config(
+        overrides={
+            "env": {"task": task},
+            "collector": {"envs": worlds, "frames_per_batch": worlds * per_world},
+        }
+    )
+    torch.manual_seed(0)
+    parts = sac_lib.make_sac_parts(cfg, seed=0)
+    collector = sac_utils.make_collector(cfg, parts.env, parts.policy)
+    base = parts.env.base_env
+    spent = [0.0]
+    inner = base._step
+
+    def timed_step(td):
+        t0 = time.perf_counter()
+        try:
+            return inner(td)
+        finally:
+            spent[0] += time.perf_counter() - t0
+
+    base._step = timed_step
+    it = iter(collector)
+    parts.buffer.extend(next(it).select(*sac_utils.BUFFER_KEYS).reshape(-1))  # warm-up
+    spent[0] = 0.0
+    frames = 0
+    t0 = time.perf_counter()
+    for _ in range(batches):
+        batch = next(it)
+        parts.buffer.extend(batch.select(*sac_utils.BUFFER_KEYS).reshape(-1))
+        frames += batch.numel()
+    wall = time.perf_counter() - t0
+    collector.shutdown()
+    return {
+        "sac_collect_worlds": worlds,
+        "sac_collect_frames": frames,
+        "sac_collect_frames_per_s": frames / wall,
+        "sac_collect_env_share": spent[0] / wall,
+        "sac_collect_buffer_len": len(parts.buffer),
+    }
 
 
 def scaling(
@@ -341,6 +550,11 @@ def scaling(
     nthread: int = 2,
     worker_episodes: int = 400,
     p: params_lib.ParameterSet | None = None,
+    env_worlds=(64, 256, 1024),
+    env_frames: int = 40_000,
+    env_repeats: int = 3,
+    sac_worlds: int = 256,
+    sac_batches: int = 8,
 ) -> dict:
     """Throughput against the number of batched worlds and of worker processes.
 
@@ -349,6 +563,9 @@ def scaling(
       full-physics rate (free flight) on the same N.
     * ``workers``: the single-environment path over N local worker processes
       (:mod:`leaderboard.runner.backends`), ``worker_episodes`` episodes.
+    * ``env_kinds``: :func:`env_kind_rates` at ``env_worlds`` (torchrl and Gymnasium vector env
+      frames/s against the bare loop, interleaved); ``sac_collection``:
+      :func:`sac_collection_rate` at ``sac_worlds`` (skipped when 0).
     """
     from baselines import make_agent
     from leaderboard.runner.evaluate import evaluate_named
@@ -375,6 +592,8 @@ def scaling(
                 "episodes_per_s": n / wall,
                 "batch_full_steps_per_s": phys["batch_full_steps_per_s"],
                 "batch_bare_steps_per_s": phys["batch_bare_steps_per_s"],
+                "batch_full_before_steps_per_s": phys["batch_full_before_steps_per_s"],
+                "batch_full_steps_per_cpu_s": phys["batch_full_steps_per_cpu_s"],
             }
         )
     wrows = []
@@ -393,7 +612,14 @@ def scaling(
                 "episodes_per_s": worker_episodes / wall,
             }
         )
-    return {"task": task, "agent": "dslpid", "by_worlds": rows, "by_workers": wrows}
+    out = {"task": task, "agent": "dslpid", "by_worlds": rows, "by_workers": wrows}
+    if env_worlds:
+        out["env_kinds"] = env_kind_rates(
+            task, env_worlds, nthread=nthread, frames=env_frames, repeats=env_repeats
+        )
+    if sac_worlds:
+        out["sac_collection"] = sac_collection_rate(task, sac_worlds, batches=sac_batches)
+    return out
 
 
 def scaling_svg(result: dict) -> str:
