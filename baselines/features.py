@@ -178,7 +178,8 @@ def _cat(xp, parts):
 
 def features(obs, norm: FeatureNorm, xp=np):
     """The normalised feature vector(s) of an observation dict ((k,) or (n, k) arrays) with the
-    agent's step counter under :data:`STEP_KEY` ((1,) or (n, 1))."""
+    agent's step counter under :data:`STEP_KEY` ((1,) or (n, 1)).
+    """
     rel = obs["position"] - obs["target"]
     euler = obs["euler"]
     yaw = euler[..., 2:3]
@@ -232,7 +233,8 @@ def prior_action(position_m, target_m, velocity_m_s, amap: ActionMap, xp=np):
 
 def to_action(u, position_m, target_m, amap: ActionMap, xp=np, velocity_m_s=None):
     """Position difference (m) from the network's u in [-1, 1]^3, the believed position and
-    (for the "linear" prior) the believed velocity (m/s, world frame)."""
+    (for the "linear" prior) the believed velocity (m/s, world frame).
+    """
     rel = position_m - target_m
     a = amap.u_scale_m * u
     if amap.rescale:

@@ -21,8 +21,11 @@ from typing import Any
 
 @dataclass(frozen=True)
 class AgentContext:
-    """What an agent factory may use: the task, the airframe, a checkpoint, an error-model
-    file, a seed and agent-specific options."""
+    """What an agent factory may use.
+
+    The task, the airframe, a checkpoint, an error-model file, a seed and agent-specific
+    options.
+    """
 
     task: str | None = None
     airframe: int | None = None
@@ -61,8 +64,10 @@ def register(
     ranked: bool | None = None,
     loads_checkpoint: bool = False,
 ) -> None:
-    """Registers an agent under ``name``; a name is registered once. An agent with privileged
-    task arguments is unranked unless ``ranked`` says otherwise."""
+    """Registers an agent under ``name``; a name is registered once.
+
+    An agent with privileged task arguments is unranked unless ``ranked`` says otherwise.
+    """
     if name in AGENTS:
         raise ValueError(f"agent {name!r} is registered twice")
     kwargs = MappingProxyType(dict(task_kwargs or {}))
@@ -85,8 +90,10 @@ def make_agent(name: str, context: AgentContext | None = None):
 
 
 def agent_info(name: str, context: AgentContext | None = None) -> dict:
-    """What a result records about agent ``name`` in ``context`` (e.g. a +corr agent's error
-    model); empty for most agents."""
+    """What a result records about agent ``name`` in ``context``.
+
+    For example a +corr agent's error model; empty for most agents.
+    """
     if name not in AGENTS:
         raise UnknownAgentError(f"unknown agent {name!r}; valid: {', '.join(AGENTS)}")
     spec = AGENTS[name]
@@ -94,15 +101,19 @@ def agent_info(name: str, context: AgentContext | None = None) -> dict:
 
 
 def agent_task_kwargs(name: str) -> dict[str, Any]:
-    """The task arguments agent ``name`` needs (empty for an agent that flies on what the drone
-    believes); unknown names need none."""
+    """The task arguments agent ``name`` needs; unknown names need none.
+
+    Empty for an agent that flies on what the drone believes.
+    """
     spec = AGENTS.get(name)
     return dict(spec.task_kwargs) if spec is not None else {}
 
 
 def is_ranked(name: str) -> bool:
-    """Whether agent ``name`` may be ranked: every agent but the registered unranked ones
-    (oracles told privileged information); a name not registered here is ranked."""
+    """Whether agent ``name`` may be ranked; a name not registered here is ranked.
+
+    Every agent is, but the registered unranked ones (oracles told privileged information).
+    """
     spec = AGENTS.get(name)
     return True if spec is None else spec.ranked
 

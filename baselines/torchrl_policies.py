@@ -65,7 +65,8 @@ def dslpid_policy(fraction: float = 0.5) -> TensorDictModule:
 
 def pd_policy(kp=None, kv=None, kz=None, kvz=None) -> TensorDictModule:
     """The classical reference ``pd`` in torch (default: its tuned gains), in float64 as the
-    numpy agent computes, the action in the observation's dtype."""
+    numpy agent computes, the action in the observation's dtype.
+    """
     agent = _pd_agent(kp, kv, kz, kvz)  # validates the gains as the numpy agent does
     gains = torch.as_tensor(agent.gains, dtype=torch.float64)
     damping = torch.as_tensor(agent.damping, dtype=torch.float64)

@@ -144,6 +144,6 @@ def make_vector_torchrl_env(
     reward_scale: float = 1.0,
     nthread: int = 1,
 ) -> TransformedEnv:
-    """n worlds of a landing task as one transformed torchrl env (the one-world transform)."""
+    """N worlds of a landing task as one transformed torchrl env (the one-world transform)."""
     base = VectorLandingEnv(task, num_worlds, task_kwargs=task_kwargs, nthread=nthread, seed=seed)
     return TransformedEnv(base, make_transform(norm or base.norm, reward_scale))

@@ -295,7 +295,8 @@ def batch_rates(
     rate ``nthread`` idle cores would give is about ``nthread`` times it. With ``before``,
     ``batch_full_before_*`` time the full physics as :class:`~suite.batched.batch.BatchPhysics`
     stepped it before its exact savings (collision detection in every world, the sensors, the
-    rendering-only geoms, cameras and lights), interleaved with the others."""
+    rendering-only geoms, cameras and lights), interleaved with the others.
+    """
     from suite.batched.batch import STATE_SPEC, BatchPhysics
 
     out = {}
@@ -367,7 +368,8 @@ def batch_rates(
 
 class _TorchThreads:
     """torch's intra-op threads set to ``n`` for a block (the MuJoCo threads take the cores;
-    the SAC recipe's ``threads``), restored after."""
+    the SAC recipe's ``threads``), restored after.
+    """
 
     def __init__(self, n: int = 1):
         self.n = n
@@ -491,7 +493,8 @@ def sac_collection_rate(
     ``worlds``, the batched env): its untrained actor sampling actions (the random phase
     before ``init_random_frames``), torchrl's collector with ``per_world`` steps of every world
     per batch, and the recipe's ``buffer.extend`` of each batch, torch on one thread.
-    ``sac_collect_env_share`` is the share of the wall time spent in the env's own step."""
+    ``sac_collect_env_share`` is the share of the wall time spent in the env's own step.
+    """
     with _TorchThreads(1):
         return _sac_collection_rate(task, worlds, batches, per_world)
 

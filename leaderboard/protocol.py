@@ -93,7 +93,8 @@ class Protocol:
     @property
     def bench_agents(self) -> tuple[str, ...]:
         """What ``crazyland bench`` runs: the file's agents, then the protocol's reference
-        agents (:data:`REFERENCE_AGENTS`; none for a protocol not shipped here)."""
+        agents (:data:`REFERENCE_AGENTS`; none for a protocol not shipped here).
+        """
         refs = REFERENCE_AGENTS.get(self.name, ())
         return self.agents + tuple(a for a in refs if a not in self.agents)
 
@@ -170,7 +171,8 @@ class Protocol:
     # ---- against what is registered here ----
     def check_tasks(self, tasks=None) -> None:
         """Raise :class:`ProtocolError` naming every selected task that is not registered, or
-        whose registered version differs from the one the protocol pins."""
+        whose registered version differs from the one the protocol pins.
+        """
         import suite
         from suite import crazyflie
 
@@ -191,7 +193,8 @@ class Protocol:
 
     def check_agents(self, agents=None) -> None:
         """Raise :class:`ProtocolError` naming every built-in agent of the protocol that is not
-        registered."""
+        registered.
+        """
         import baselines
 
         selected = list(agents or self.agents)

@@ -73,7 +73,8 @@ class DSLPIDGains:
 def gains_for(params: ParameterSet) -> DSLPIDGains:
     """gym-pybullet-drones' gains with the parameter set's motor map: its PWM-to-rpm line
     (``rpm_const``, ``rpm_per_pwm``, at the battery's reference voltage) and PWM limits, when
-    the set declares ``[motor_map]``; gym-pybullet-drones' line otherwise."""
+    the set declares ``[motor_map]``; gym-pybullet-drones' line otherwise.
+    """
     g = DSLPIDGains()
     mm = params.motor_map
     if not mm:
@@ -190,7 +191,8 @@ class DSLPIDControl:
         self, rows, pos_m, quat_wxyz, vel_m_s, target_pos_m, target_yaw_rad
     ) -> np.ndarray:
         """:meth:`compute` for the controllers ``rows`` only (their states advance, the others'
-        do not); inputs are (len(rows), ...) arrays. Returns (len(rows), 4) rad/s."""
+        do not); inputs are (len(rows), ...) arrays. Returns (len(rows), 4) rad/s.
+        """
         rows = np.asarray(rows)
         n = len(rows)
         ip, ia = self.integral_pos[rows], self.integral_att[rows]

@@ -157,7 +157,8 @@ class EpisodeStart:
 def sample_start(rng, cfg: LandingConfig) -> EpisodeStart:
     """Draw an episode's start from the task's generator, always in this order: distance and
     bearing from the target (uniform over the disc), height, yaw, (w_max when the config draws
-    it), then the vortices. Shared by the dm_control task and the vectorized one."""
+    it), then the vortices. Shared by the dm_control task and the vectorized one.
+    """
     rho = cfg.start_radius_max_m * math.sqrt(rng.uniform())
     phi = rng.uniform(-math.pi, math.pi)
     z0 = rng.uniform(*cfg.start_height_m)
@@ -173,7 +174,8 @@ def sample_start(rng, cfg: LandingConfig) -> EpisodeStart:
 
 def wind_at(vortices: wind.Vortices, position_m, t_s: float) -> np.ndarray:
     """The vortex wind (m/s, world) at a world position at time t (s): the privileged
-    observation ``wind_velocity``, the same maths on the dm_control and the batched path."""
+    observation ``wind_velocity``, the same maths on the dm_control and the batched path.
+    """
     if not vortices.count:
         return np.zeros(3)
     return vortices.velocity(np.asarray(position_m, dtype=float), float(t_s))
@@ -268,7 +270,8 @@ class Landing(base.Task):
 
     def after_step(self, physics) -> None:
         """Reads the step's true state, applies the end rules (:mod:`suite.termination`) and
-        books the step's reward and metrics."""
+        books the step's reward and metrics.
+        """
         cfg = self.config
         self._step += 1
         m = self.metrics
@@ -342,7 +345,8 @@ class Landing(base.Task):
 
     def get_reward(self, physics) -> float:  # noqa: ARG002 - booked in after_step
         """Returns the last control step's reward (computed and booked by :meth:`after_step`;
-        calling this changes nothing)."""
+        calling this changes nothing).
+        """
         return self._reward
 
     def get_termination(self, physics):  # noqa: ARG002 - decided in after_step

@@ -170,7 +170,8 @@ def build_model(
 def resolved_xml(p: params_lib.ParameterSet, timestep_s: float = 0.002, variant: str = "full"):
     """The fully resolved MJCF (every number written in) for inspection or export. MuJoCo writes
     numbers with 6 significant digits, so the export is for reading and viewing; simulations
-    build the model from the parameter set directly."""
+    build the model from the parameter set directly.
+    """
     spec = build_spec(p, timestep_s, variant)
     spec.compile()
     return spec.to_xml()

@@ -249,7 +249,8 @@ class ParameterSet:
     @property
     def pwm_limits(self) -> tuple[float, float] | None:
         """The firmware's PWM command limits from [motor_map] (defaults 20000, 65535), or None
-        when the set declares no motor map."""
+        when the set declares no motor map.
+        """
         if not self.motor_map:
             return None
         return (self.motor_map.get("pwm_min", 20000.0), self.motor_map.get("pwm_max", 65535.0))
@@ -257,7 +258,8 @@ class ParameterSet:
     @property
     def max_rotor_speed_rad_s(self) -> float:
         """Rotor speed limit (rad/s): the motor map at its PWM maximum when the set declares a
-        map, else from the thrust-to-weight ratio (gym-pybullet-drones MAX_RPM)."""
+        map, else from the thrust-to-weight ratio (gym-pybullet-drones MAX_RPM).
+        """
         if self.motor_map:
             mm = self.motor_map
             pwm_max = mm.get("pwm_max", 65535.0)

@@ -153,7 +153,8 @@ class Physics(dm_mujoco.Physics):
 
     def mark_diverged(self, reason: str, restore: bool = True) -> None:
         """Flag the episode as diverged; with ``restore``, first put back the state saved at the
-        end of the last good step (or at the reset), the last finite one."""
+        end of the last good step (or at the reset), the last finite one.
+        """
         if restore:
             m, d = self._m, self._d
             mujoco.mj_setState(m, d, self._saved, _STATE_SPEC)
@@ -177,7 +178,8 @@ class Physics(dm_mujoco.Physics):
     # ---- state accessors (ground truth) ----
     def kinematics(self) -> Kinematics:
         """A snapshot of the true rigid-body state (fresh arrays, computed from qpos/qvel by
-        the same C code as batched worlds use, :func:`suite._quadrotor.kinematics`)."""
+        the same C code as batched worlds use, :func:`suite._quadrotor.kinematics`).
+        """
         d = self._d
         pos, vel, rot, eul, tilt = (
             np.empty(3),

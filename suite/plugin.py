@@ -42,7 +42,8 @@ def max_vortices(model: mujoco.MjModel, instance: int = 0) -> int:
 
 def write_wind(state, vortices, capacity: int, steady_m_s=None) -> None:
     """Write an episode's vortices (and optionally the steady wind, m/s world) into one
-    instance's plugin_state slice ``state`` (a 1-D view starting at its address)."""
+    instance's plugin_state slice ``state`` (a 1-D view starting at its address).
+    """
     if vortices.count > capacity:
         raise ValueError(f"{vortices.count} vortices exceed the plugin's capacity {capacity}")
     state[QS_NVORTEX] = vortices.count

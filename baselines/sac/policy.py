@@ -134,7 +134,8 @@ class NumpyPolicy:
     def network_output(self, feats: np.ndarray) -> np.ndarray:
         """The MLP on (k,) or (n, k) features. Every row goes through the same (1, k) @ (k, h)
         product (a stacked matmul over rows), so row i of a batch equals that row alone bit for
-        bit: a (n, k) @ (k, h) product would let the BLAS block the rows and round differently."""
+        bit: a (n, k) @ (k, h) product would let the BLAS block the rows and round differently.
+        """
         x = np.asarray(feats, dtype=np.float32)
         lead = x.shape[:-1]
         x = x.reshape(-1, 1, x.shape[-1])
@@ -156,7 +157,8 @@ class NumpyPolicy:
 
     def u(self, observation, steps=0) -> np.ndarray:
         """The deterministic network action u in [-1, 1]^3, ``steps`` control steps into the
-        episode (an int, or one per row of a batch)."""
+        episode (an int, or one per row of a batch).
+        """
         obs = self._inputs(observation, steps)
         return np.tanh(self.network_output(features(obs, self.norm))[..., :ACTION_DIM])
 
@@ -176,7 +178,8 @@ class SACAgent:
 
     Batched (:mod:`suite.batched.vector`): ``reset(obs, world=i)`` starts world i's episode and
     ``act(obs, worlds=rows)`` acts for the stacked observations of those worlds in one forward
-    pass, each with its own step count; row k equals what world ``rows[k]`` alone would get."""
+    pass, each with its own step count; row k equals what world ``rows[k]`` alone would get.
+    """
 
     name = "sac"
     batched = True

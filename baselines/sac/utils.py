@@ -193,7 +193,8 @@ def make_environment(
     cfg: dict, seed: int | None = None, task: str | None = None, train: bool = True
 ):
     """The torchrl env of the config's task (training: with the per-episode w_max draw and
-    the training reward's transform, :mod:`baselines.sac.train_reward`)."""
+    the training reward's transform, :mod:`baselines.sac.train_reward`).
+    """
     env = make_torchrl_env(
         task or cfg["env"]["task"],
         task_kwargs=task_kwargs(cfg) if train else None,
@@ -225,7 +226,8 @@ def make_parallel_environment(cfg: dict, seed: int | None = None):
     :class:`~torchrl.envs.ParallelEnv` with one worker process per environment, each the same
     transformed env (``set_seed(seed)`` seeds worker k with torchrl's k-th seed after
     ``seed``). Either way the per-episode w_max draw of the config applies and the episodes
-    are reproducible from the seed."""
+    are reproducible from the seed.
+    """
     n = int(cfg["collector"]["envs"])
     if n == 1:
         return make_environment(cfg, seed=seed)
@@ -288,8 +290,9 @@ def actor_hidden(cfg: dict) -> list[int]:
 def make_actor(
     cfg: dict, interaction: ExplorationType = ExplorationType.RANDOM
 ) -> ProbabilisticActor:
-    """features -> (loc, scale) -> TanhNormal on [-1, 1]^3, sampled into ``u`` (``interaction``:
-    the default when no exploration type is set; DETERMINISTIC gives u = tanh(loc))."""
+    """Features -> (loc, scale) -> TanhNormal on [-1, 1]^3, sampled into ``u`` (``interaction``:
+    the default when no exploration type is set; DETERMINISTIC gives u = tanh(loc)).
+    """
     init_scale = float(cfg["network"].get("init_scale", 1.0))
     net = nn.Sequential(
         _mlp(cfg, N_FEATURES, 2 * ACTION_DIM, actor_hidden(cfg)),
@@ -314,7 +317,7 @@ def make_actor(
 
 
 def make_action_map(amap: ActionMap) -> TensorDictModule:
-    """u -> ``action`` (position difference, m) from the believed position."""
+    """U -> ``action`` (position difference, m) from the believed position."""
 
     def forward(u, position, target, velocity):
         return to_action(u, position, target, amap, xp=torch, velocity_m_s=velocity)
@@ -410,7 +413,7 @@ def make_replay_buffer(cfg: dict) -> TensorDictReplayBuffer:
 
 
 def make_collector(cfg: dict, env, policy) -> Collector:
-    """torchrl's Collector; the training loop stops it at its episode or frame budget."""
+    """Torchrl's Collector; the training loop stops it at its episode or frame budget."""
     return Collector(
         env,
         policy,

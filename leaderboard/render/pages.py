@@ -59,7 +59,8 @@ def md_text(text) -> str:
     """``text`` as literal Markdown on one line: line breaks and control characters become a
     space; ``< > &`` become HTML entities; Markdown's structural characters (backslash,
     backtick, ``* [ ] | ! ~ { } #`` and ``_`` where it could start or end emphasis) are
-    backslash-escaped."""
+    backslash-escaped.
+    """
     s = _MD_BREAKS.sub(" ", str(text))
 
     def one(m):
@@ -71,7 +72,8 @@ def md_text(text) -> str:
 
 def md_code(text) -> str:
     """``text`` as a Markdown code span when it is plain (names, hashes, file names), else as
-    :func:`md_text`."""
+    :func:`md_text`.
+    """
     s = str(text)
     return f"`{s}`" if _MD_CODE_SAFE.fullmatch(s) else md_text(s)
 
@@ -94,7 +96,8 @@ def ranked(entries: list[dict]) -> list[dict]:
 
 def rankable(doc: dict) -> bool:
     """Whether an entry may take a rank: every agent but the registered unranked ones (the
-    oracle, told privileged information)."""
+    oracle, told privileged information).
+    """
     import baselines
 
     return baselines.is_ranked(doc["agent"]["name"])
@@ -107,7 +110,8 @@ def split_rankable(entries: list[dict]) -> tuple[list[dict], list[dict]]:
 
 def gap_share(agent_m, reference_m, oracle_m) -> float | None:
     """The share of the oracle-to-reference gap an agent closes: (ref - agent) / (ref - oracle);
-    None when a mean is missing or the oracle is not better than the reference."""
+    None when a mean is missing or the oracle is not better than the reference.
+    """
     if agent_m is None or reference_m is None or oracle_m is None:
         return None
     gap = reference_m - oracle_m
@@ -121,7 +125,8 @@ def headroom(protocol: Protocol, entries: list[dict], refs: list[dict]) -> dict:
     oracle, the others by IQM, dslpid last) with each one's share of the oracle-to-dslpid gap.
 
     Returns ``{"names": [...], "rows": [(task, [(mean, ci, share), ...]), ...]}``; empty names
-    when there is no oracle or no ``dslpid`` entry."""
+    when there is no oracle or no ``dslpid`` entry.
+    """
     oracle = refs[0] if refs else None
     base = next((d for d in entries if d["agent"]["name"] == REFERENCE_AGENT), None)
     if oracle is None or base is None:
@@ -439,7 +444,8 @@ def plot_error_vs_wind(protocol: Protocol, entries: list[dict]) -> str:
 
 def plot_landings(protocol: Protocol, entries: list[dict]) -> str:
     """Final xy positions around the pad, one panel per agent (filled: perfect estimate, ring:
-    drifting airframe; colour: wind intensity)."""
+    drifting airframe; colour: wind intensity).
+    """
     winds = sorted({t.w_max_per_s for t in protocol.tasks})
     wind_color = {w: svg.sequential(i, len(winds)) for i, w in enumerate(winds)}
     drift = {t.task: t.drift for t in protocol.tasks}

@@ -51,8 +51,11 @@ class AgentSpec:
 
 
 def agent_context(protocol: Protocol, spec: AgentSpec, task: str, airframe: int | None):
-    """The AgentContext of a protocol run: the task, the airframe and, for the correcting
-    agents, the protocol's calibration budget (``options['flights']``)."""
+    """The AgentContext of a protocol run.
+
+    The task, the airframe and, for the correcting agents, the protocol's calibration budget
+    (``options['flights']``).
+    """
     import baselines
 
     options = dict(spec.options)
@@ -68,8 +71,11 @@ def agent_context(protocol: Protocol, spec: AgentSpec, task: str, airframe: int 
 
 
 def task_kwargs(airframe: int | None, agent: str | None = None) -> dict[str, Any]:
-    """The task arguments of a protocol episode: the airframe, and what agent ``agent`` needs
-    (an oracle's ``privileged``: :func:`baselines.agent_task_kwargs`)."""
+    """The task arguments of a protocol episode.
+
+    The airframe, and what agent ``agent`` needs (an oracle's ``privileged``:
+    :func:`baselines.agent_task_kwargs`).
+    """
     out: dict[str, Any] = {} if airframe is None else {"airframe": int(airframe)}
     if agent is not None:
         import baselines
@@ -79,6 +85,7 @@ def task_kwargs(airframe: int | None, agent: str | None = None) -> dict[str, Any
 
 
 def make_environment(task: str, airframe: int | None, agent: str | None = None):
+    """The environment a protocol episode of ``agent`` flies (task, airframe, its arguments)."""
     import suite
 
     return suite.load("crazyflie", task, task_kwargs=task_kwargs(airframe, agent))

@@ -49,7 +49,8 @@ def physics_model(
     params: ParameterSet, timestep_s: float = 0.002, variant: str = "full"
 ) -> mujoco.MjModel:
     """The model without what only rendering uses: geoms that collide with nothing (massless,
-    contype = conaffinity = 0), cameras and lights. Same state layout and dynamics."""
+    contype = conaffinity = 0), cameras and lights. Same state layout and dynamics.
+    """
     model_lib.build_model(params, timestep_s=timestep_s, variant=variant)  # checks, errors
     spec = model_lib.build_spec(params, timestep_s, variant)
     for g in list(spec.geoms):
@@ -125,7 +126,8 @@ class BatchPhysics:
 
     def _choose_models(self, ids, nstep: int) -> None:
         """Puts worlds ``ids`` on the contact-free model when no drone geom can reach the floor
-        in ``nstep`` substeps (``suite._quadrotor.contacts_for``'s rule), else on the model."""
+        in ``nstep`` substeps (``suite._quadrotor.contacts_for``'s rule), else on the model.
+        """
         rows = np.arange(self.nworlds) if ids is None else np.asarray(ids)
         if not len(rows):
             return
@@ -165,6 +167,7 @@ class BatchPhysics:
 
     def warning_counts(self, warnings) -> np.ndarray:
         """(nworlds,) sum of the counters of the given mjtWarning values (mjWarningStat is
-        (lastinfo, number) per warning)."""
+        (lastinfo, number) per warning).
+        """
         w = self.batch.warning
         return w[:, [int(k) for k in warnings], 1].sum(axis=1)

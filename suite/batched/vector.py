@@ -123,7 +123,8 @@ class VectorPerfectEstimator:
 
 def vector_estimator(template, n: int):
     """The n-world version of a task's estimator: a vectorized one where there is one (the
-    estimator's ``vectorized(n)``, or the perfect estimator), else one copy per world."""
+    estimator's ``vectorized(n)``, or the perfect estimator), else one copy per world.
+    """
     from suite.estimation import PerfectEstimator
 
     if type(template) is PerfectEstimator:
@@ -237,7 +238,8 @@ class VectorLanding:
     def observation(self, rows: np.ndarray) -> dict[str, np.ndarray]:
         """The observations of worlds ``rows`` ((n, k) arrays; with the task's ``privileged``
         option also the true state and the wind at the drone, as :class:`suite.landing.Landing`
-        gives them)."""
+        gives them).
+        """
         pos, vel, quat, eul, angvel = self.estimators.belief(rows)
         obs = {
             "position": pos,
@@ -401,7 +403,8 @@ class VectorLanding:
         ``agent_for_seed(seed)``: instead of copies of ``agent``, a fresh (per-world) agent for
         each episode. ``traces``: a list to fill, in seed-list order, with each episode's
         observations (the reset's and one after every step, as dicts of (k,) arrays) and true
-        centre-of-mass positions at the same instants: what a flight log records."""
+        centre-of-mass positions at the same instants: what a flight log records.
+        """
         seeds = [int(s) for s in seeds]
         batched = agent_for_seed is None and bool(getattr(agent, "batched", False))
         agents = (

@@ -96,7 +96,8 @@ def _ci(report: dict, term: str, name: str) -> list[float] | None:
 
 class _Draft:
     """The new parameter document being written: the input set's tables, the comments per
-    field, and what the fit says."""
+    field, and what the fit says.
+    """
 
     def __init__(self, result):
         import tomllib
@@ -138,7 +139,8 @@ def build(
 ) -> tuple[str, dict]:
     """(TOML text, document) of the new parameter set for a
     :class:`~suite.sysid.trace.SysidResult`: the input set's document, the identified values
-    written in (:func:`_write_fit`), the meta and ``[fitted]`` tables (:func:`_record`)."""
+    written in (:func:`_write_fit`), the meta and ``[fitted]`` tables (:func:`_record`).
+    """
     d = _Draft(result)
     _write_fit(d)
     header = _record(d, name, description, command)
@@ -166,8 +168,9 @@ def _write_fit(d: _Draft) -> None:
 
 
 def _thrust_and_mass(d: _Draft) -> None:
-    """kf (thrust stand, or times the thrust scale when the mass is known), else the mass and
-    inertia divided by the thrust scale; per-rotor scales from motor_asymmetry."""
+    """Kf (thrust stand, or times the thrust scale when the mass is known), else the mass and
+    inertia divided by the thrust scale; per-rotor scales from motor_asymmetry.
+    """
     rotor, body, kappa, tag = d.doc["rotor"], d.doc["body"], d.kappa, d.tag
     if d.report.get("thrust_stand"):
         d.set(
@@ -216,7 +219,7 @@ def _thrust_and_mass(d: _Draft) -> None:
 
 
 def _yaw_torque(d: _Draft) -> None:
-    """km times the fitted yaw factor, the reaction-torque sign flipped if it is negative."""
+    """Km times the fitted yaw factor, the reaction-torque sign flipped if it is negative."""
     yaw_delta = d.fitted.get("yaw_torque", {}).get("params", {}).get("km_scale_delta")
     if yaw_delta is None:
         return
@@ -235,7 +238,8 @@ def _yaw_torque(d: _Draft) -> None:
 
 def _roll_pitch_torque(d: _Draft) -> float | None:
     """I_xx, I_yy divided by the fitted roll-pitch torque scale when it is plausible (else a
-    comment says why not); returns the scale."""
+    comment says why not); returns the scale.
+    """
     torque = d.fitted.get("rotor_torque", {}).get("params", {}).get("torque_scale")
     if torque is None:
         return None
@@ -261,7 +265,8 @@ def _roll_pitch_torque(d: _Draft) -> float | None:
 
 def _drag(d: _Draft) -> None:
     """The Eq. 5 drag coefficients (declared or rotor_drag, plus drag_airspeed over the hover
-    rotor-speed sum), scaled with the mass ratio; a negative one is written as 0."""
+    rotor-speed sum), scaled with the mass ratio; a negative one is written as 0.
+    """
     p, added, fitted, mass_ratio = d.p, d.added, d.fitted, d.mass_ratio
     if not (p.has("drag") or "rotor_drag" in added or "drag_airspeed" in added):
         return
@@ -365,7 +370,8 @@ def _motor_map(d: _Draft) -> None:
 
 def _record(d: _Draft, name: str, description: str | None, command: str) -> str:
     """Fills the meta and ``[fitted]`` tables and the remaining comments; returns the file
-    header."""
+    header.
+    """
     doc, report = d.doc, d.report
     doc["meta"]["name"] = name
     doc["meta"]["description"] = description or (
