@@ -261,6 +261,7 @@ WORK = {
     "intrinsic": "leaderboard.studies.intrinsic:Study.run",
     "submit": "leaderboard.submit:submit_results",
     "sysid": "suite.sysid:identify",
+    "bench": "leaderboard.runner.episodes:run_episodes",
 }
 
 
@@ -285,6 +286,7 @@ WORK = {
         (["submit", "results.json", "--leaderboard", "{blocker}/board"], None),
         (["sysid", "logs", "--json", "{blocker}/s.json"], None),
         (["sysid", "logs", "--report", "{blocker}/report"], None),
+        (["bench", "--quick", "--no-replay", "--out", "{blocker}/out"], None),
     ],
 )
 def test_an_unwritable_output_is_refused_before_the_work(tmp_path, capsys, monkeypatch, argv, out):

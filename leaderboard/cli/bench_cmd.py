@@ -17,6 +17,20 @@ with exit code 2 and leaves no temporary file.
 
 from __future__ import annotations
 
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import baselines
+from leaderboard import protocol as protocol_lib
+from leaderboard import results
+from leaderboard.board import DEFAULT_ROOT, Board, LockTimeoutError
+from leaderboard.cli.common import CLIError, backend_options, fmt_m, table, writable_folder
+from leaderboard.render.pages import ranked, split_rankable
+from leaderboard.runner import episodes as runner
+from leaderboard.runner.episodes import AgentSpec, agent_context, make_environment, run_episodes
+from suite.progress import Progress
+
 NAME = "bench"
 HELP = "evaluate every built-in agent on the whole benchmark protocol; rebuild the leaderboard"
 
@@ -92,29 +106,23 @@ def _replay_ok() -> bool:
     return True
 
 
-def run(args) -> int:
-    import time
-    from pathlib import Path
+@dataclass
+class _Plan:
+    """What a bench run flies and where it writes, checked before anything runs."""
 
-    import baselines
-    from leaderboard import protocol as protocol_lib
-    from leaderboard import results
-    from leaderboard.board import DEFAULT_ROOT, Board, LockTimeoutError
-    from leaderboard.cli.common import CLIError, backend_options, fmt_m, table
-    from leaderboard.render.pages import ranked, split_rankable
-    from leaderboard.runner import episodes as runner
-    from leaderboard.runner.episodes import AgentSpec, agent_context, make_environment, run_episodes
-    from suite.progress import Progress
+    proto: protocol_lib.Protocol
+    tasks: list[str]
+    agents: list[str]
+    partial: bool
+    out: Path
+    board: Board
+    spread: dict
+    replay: bool
+    episodes: list = field(default_factory=list)
 
-    spread = backend_options(args)
 
-    t_start = time.perf_counter()
-    if args.address and args.backend != "ray":
-        raise CLIError("--address needs --backend ray")
-    try:
-        proto = protocol_lib.load(args.protocol or protocol_lib.CURRENT)
-    except protocol_lib.ProtocolError as e:
-        raise CLIError(str(e)) from None
+def _check_names(args, proto) -> tuple[list[str], list[str]]:
+    """The tasks and agents of the run, each checked against the protocol and the registry."""
     tasks = _split(args.tasks) or list(proto.task_names)
     for t in tasks:
         if t not in proto.task_names:
@@ -133,6 +141,19 @@ def run(args) -> int:
             raise CLIError(
                 f"--agents: unknown agent {a!r}; registered: {', '.join(baselines.AGENTS)}"
             )
+    return tasks, agents
+
+
+def _plan(args) -> _Plan:
+    """Checks every argument and the output folder; builds each agent once."""
+    spread = backend_options(args)
+    if args.address and args.backend != "ray":
+        raise CLIError("--address needs --backend ray")
+    try:
+        proto = protocol_lib.load(args.protocol or protocol_lib.CURRENT)
+    except protocol_lib.ProtocolError as e:
+        raise CLIError(str(e)) from None
+    tasks, agents = _check_names(args, proto)
     partial = args.quick or set(tasks) != set(proto.task_names)
     if args.update_board and args.out:
         raise CLIError("--update-board writes the project's leaderboard/; leave out --out")
@@ -142,24 +163,16 @@ def run(args) -> int:
             "a partial run (--quick or --tasks) cannot be written into the "
             f"leaderboard ({DEFAULT_ROOT}); pick another --out"
         )
-    board = Board(out, proto)
+    writable_folder(out, "--out" if args.out else "the board")
+    plan = _Plan(proto, tasks, agents, partial, out, Board(out, proto), spread, not args.no_replay)
     if args.pages:
-        try:
-            with board.lock():
-                board.rebuild()
-        except LockTimeoutError as e:
-            raise CLIError(str(e)) from None
-        except OSError as e:
-            raise CLIError(_not_written(e)) from None
-        print(f"rebuilt {out / 'README.md'} and {out / 'index.html'}")
-        return 0
+        return plan
     try:
         proto.check_tasks(tasks)
     except protocol_lib.ProtocolError as e:
         raise CLIError(str(e)) from None
-
-    episodes = proto.all_episodes(tasks, quick=args.quick)
-    first = episodes[0]
+    plan.episodes = proto.all_episodes(tasks, quick=args.quick)
+    first = plan.episodes[0]
     for name in agents:  # fail before the run, not after the other agents' minutes
         try:
             baselines.make_agent(
@@ -167,62 +180,69 @@ def run(args) -> int:
             )
         except (ValueError, OSError) as e:
             raise CLIError(f"agent {name!r} cannot be built: {e}") from None
-    replay = not args.no_replay
-    if replay and not _replay_ok():
+    if plan.replay and not _replay_ok():
         raise CLIError("rerun-sdk is not installed (pip install -e '.[viz]'), or pass --no-replay")
-    total = len(agents) * (len(episodes) + (1 if replay else 0))
-    bar = Progress(
-        total, f"bench {proto.name}{' quick' if args.quick else ''}", enabled=not args.quiet
+    return plan
+
+
+def _replay(plan: _Plan, name: str, records: list[dict], bar) -> dict:
+    """Records agent ``name``'s replay episode and checks it reproduces its evaluated record."""
+    from leaderboard.replay import record_episode
+
+    proto = plan.proto
+    ep = proto.replay_episode(plan.tasks)
+    env = make_environment(ep.task, ep.airframe, name)
+    spec = AgentSpec(name)
+    agent = baselines.make_agent(name, agent_context(proto, spec, ep.task, ep.airframe))
+    title = (
+        f"{name} on {ep.task} seed {ep.seed}"
+        f"{'' if ep.airframe is None else f' airframe {ep.airframe}'}"
     )
-    docs, wall = [], {}
-    for name in agents:
-        t0 = time.perf_counter()
-        spec = AgentSpec(name)
+    try:
+        rec = record_episode(env, agent, ep.seed, plan.board.replays_dir / f"{name}.rrd", title)
+    except OSError as e:
+        raise CLIError(_not_written(e)) from None
+    same = [
+        r
+        for r in records
+        if (r["task"], r["seed"], r["airframe"]) == (ep.task, ep.seed, ep.airframe)
+    ]
+    if same and runner.record(ep.task, ep.airframe, rec) != same[0]:  # determinism, live
+        raise RuntimeError(
+            f"the replay of {title} did not reproduce its evaluated "
+            "record: the evaluation is not deterministic"
+        )
+    bar.update(note=f"{name}: replay {ep.task} seed {ep.seed}")
+    return {
+        "file": f"replays/{name}.rrd",
+        "task": ep.task,
+        "seed": ep.seed,
+        "airframe": ep.airframe,
+        "radial_error_m": rec["radial_error_m"],
+    }
 
-        def on_chunk(chunk, recs, name=name):
-            errs = [r["radial_error_m"] for r in recs if r["radial_error_m"] is not None]
-            mean = f"{1000 * sum(errs) / len(errs):.0f} mm" if errs else "-"
-            bar.update(len(recs), note=f"{name} {chunk.task}: mean {mean}")
 
-        records = run_episodes(proto, spec, episodes, on_chunk=on_chunk, **spread)
-        info = {"name": name, "description": baselines.describe(name), "source": "builtin"}
-        doc = results.build(proto, info, records, tasks, quick=args.quick)
-        doc["leaderboard"] = {"status": "verified", "how": "crazyland bench (run here)"}
-        if replay:
-            from leaderboard.replay import record_episode
+def _evaluate(plan: _Plan, name: str, bar, quick: bool) -> dict:
+    """Agent ``name`` on every episode of the plan: its results document."""
 
-            ep = proto.replay_episode(tasks)
-            env = make_environment(ep.task, ep.airframe, name)
-            agent = baselines.make_agent(name, agent_context(proto, spec, ep.task, ep.airframe))
-            title = (
-                f"{name} on {ep.task} seed {ep.seed}"
-                f"{'' if ep.airframe is None else f' airframe {ep.airframe}'}"
-            )
-            try:
-                rec = record_episode(env, agent, ep.seed, board.replays_dir / f"{name}.rrd", title)
-            except OSError as e:
-                raise CLIError(_not_written(e)) from None
-            same = [
-                r
-                for r in records
-                if (r["task"], r["seed"], r["airframe"]) == (ep.task, ep.seed, ep.airframe)
-            ]
-            if same and runner.record(ep.task, ep.airframe, rec) != same[0]:  # determinism, live
-                raise RuntimeError(
-                    f"the replay of {title} did not reproduce its evaluated "
-                    "record: the evaluation is not deterministic"
-                )
-            bar.update(note=f"{name}: replay {ep.task} seed {ep.seed}")
-            doc["leaderboard"]["replay"] = {
-                "file": f"replays/{name}.rrd",
-                "task": ep.task,
-                "seed": ep.seed,
-                "airframe": ep.airframe,
-                "radial_error_m": rec["radial_error_m"],
-            }
-        docs.append(doc)
-        wall[name] = time.perf_counter() - t0
-    bar.close()
+    def on_chunk(chunk, recs):
+        errs = [r["radial_error_m"] for r in recs if r["radial_error_m"] is not None]
+        mean = f"{1000 * sum(errs) / len(errs):.0f} mm" if errs else "-"
+        bar.update(len(recs), note=f"{name} {chunk.task}: mean {mean}")
+
+    records = run_episodes(
+        plan.proto, AgentSpec(name), plan.episodes, on_chunk=on_chunk, **plan.spread
+    )
+    info = {"name": name, "description": baselines.describe(name), "source": "builtin"}
+    doc = results.build(plan.proto, info, records, plan.tasks, quick=quick)
+    doc["leaderboard"] = {"status": "verified", "how": "crazyland bench (run here)"}
+    if plan.replay:
+        doc["leaderboard"]["replay"] = _replay(plan, name, records, bar)
+    return doc
+
+
+def _write(board: Board, docs: list[dict]) -> None:
+    """Writes the results files and rebuilds the pages, under the board's lock."""
     try:
         with board.lock():
             for doc in docs:
@@ -233,6 +253,9 @@ def run(args) -> int:
     except OSError as e:
         raise CLIError(_not_written(e)) from None
 
+
+def _summary(docs: list[dict], wall: dict[str, float]) -> str:
+    """The ranking table printed at the end (unranked agents last)."""
     rows = []
     ranked_docs, refs = split_rankable(ranked(docs))
     for d in ranked_docs + refs:
@@ -248,14 +271,42 @@ def run(args) -> int:
                 f"{wall[d['agent']['name']]:.1f} s",
             ]
         )
-    print(
-        table(rows, ["agent", "episodes", "IQM radial error [95 % CI]", "mean", "landed", "wall"])
+    return table(
+        rows, ["agent", "episodes", "IQM radial error [95 % CI]", "mean", "landed", "wall"]
     )
-    kind = "quick run" if args.quick else ("partial run" if partial else "full protocol")
+
+
+def run(args) -> int:
+    t_start = time.perf_counter()
+    plan = _plan(args)
+    out = plan.out
+    if args.pages:
+        try:
+            with plan.board.lock():
+                plan.board.rebuild()
+        except LockTimeoutError as e:
+            raise CLIError(str(e)) from None
+        except OSError as e:
+            raise CLIError(_not_written(e)) from None
+        print(f"rebuilt {out / 'README.md'} and {out / 'index.html'}")
+        return 0
+    total = len(plan.agents) * (len(plan.episodes) + (1 if plan.replay else 0))
+    bar = Progress(
+        total, f"bench {plan.proto.name}{' quick' if args.quick else ''}", enabled=not args.quiet
+    )
+    docs, wall = [], {}
+    for name in plan.agents:
+        t0 = time.perf_counter()
+        docs.append(_evaluate(plan, name, bar, args.quick))
+        wall[name] = time.perf_counter() - t0
+    bar.close()
+    _write(plan.board, docs)
+    print(_summary(docs, wall))
+    kind = "quick run" if args.quick else ("partial run" if plan.partial else "full protocol")
     print(
-        f"{kind} {proto.name}: {len(agents)} agents x {len(tasks)} tasks, "
-        f"{len(episodes)} episodes per agent; wrote {out / 'results'}/, {out / 'README.md'}, "
-        f"{out / 'index.html'}{', ' + str(out / 'replays') + '/' if replay else ''} in "
+        f"{kind} {plan.proto.name}: {len(plan.agents)} agents x {len(plan.tasks)} tasks, "
+        f"{len(plan.episodes)} episodes per agent; wrote {out / 'results'}/, {out / 'README.md'}, "
+        f"{out / 'index.html'}{', ' + str(out / 'replays') + '/' if plan.replay else ''} in "
         f"{time.perf_counter() - t_start:.1f} s"
     )
     return 0
