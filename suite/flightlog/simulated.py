@@ -9,6 +9,8 @@ every tick of the drone's inner loop (100 Hz, the firmware's rate):
   held until the next tick (with an instant motor they are the rotor speeds; with a motor lag
   the rotors follow them with time constant ``rotor.motor_tau_s``). The measured rotor speeds
   at the tick are kept as extras ``rpm_actual1..4``, and ``floor_contact`` (0/1) as well;
+- ``vbat``: the battery voltage under load (V, ``Physics.battery_voltage()``), only when the
+  parameter set has the ``battery`` effect;
 - the belief: ``ex..ez``, ``evx..evz``, ``eqw..eqz`` (the task's estimator).
 
 So a real log (motor commands, motion capture, the onboard estimate) and a simulated one go
@@ -58,6 +60,7 @@ class _Recorder:
                 est.position_m,
                 est.velocity_m_s,
                 est.quaternion,
+                [physics.battery_voltage()],
             ]
         )
         self.rows.append(row)
@@ -66,7 +69,7 @@ class _Recorder:
 _NAMES = (
     "t px py pz qw qx qy qz vx vy vz wx wy wz rpm1 rpm2 rpm3 rpm4 rpm_actual1 "
     "rpm_actual2 rpm_actual3 rpm_actual4 floor_contact ex ey ez evx evy evz eqw eqx eqy "
-    "eqz"
+    "eqz vbat"
 ).split()
 _EXTRAS = {"rpm_actual1", "rpm_actual2", "rpm_actual3", "rpm_actual4", "floor_contact"}
 
@@ -109,9 +112,10 @@ def fly(
     physics.inner_loop = recorder.hook
     recorder.record(physics)  # the state at the end (its input is not flown)
     data = np.array(recorder.rows)
-    cols = {n: data[:, i] for i, n in enumerate(_NAMES) if n not in _EXTRAS}
-    extras = {n: data[:, i] for i, n in enumerate(_NAMES) if n in _EXTRAS}
     p = physics.params
+    names = [n for n in _NAMES if n != "vbat" or p.has("battery")]
+    cols = {n: data[:, _NAMES.index(n)] for n in names if n not in _EXTRAS}
+    extras = {n: data[:, i] for i, n in enumerate(_NAMES) if n in _EXTRAS}
     meta = {
         "flight_id": f"{agent_name}-{task}-seed{seed}",
         "origin": "simulated",

@@ -12,7 +12,7 @@ thrust-coefficient error: kf -> kappa kf. When they do not (NanoBench), the thru
 as right and kappa is a mass error: m -> m0 / kappa. Then ground effect and battery terms are
 fractions of thrust; drag coefficients scale with the mass ratio; the roll-pitch torque
 scale r rescales I_xx, I_yy by 1 / r (with an unknown mass the whole inertia first scales with
-it, I -> I0 / kappa); a yaw term rescales km (its sign flipped when the fit says the rotors
+it, I -> I0 / kappa); the yaw scale rescales km (its sign flipped when the fit says the rotors
 turn the other way); a steady wind is read through the drag coefficients it was fitted with.
 The thrust-relative parameters (ground effect, battery, torque scale, yaw) are reported
 already divided by kappa.
@@ -216,14 +216,20 @@ def _thrust_and_mass(d: _Draft) -> None:
 
 
 def _yaw_torque(d: _Draft) -> None:
-    """km times the fitted yaw factor, the reaction-torque sign flipped if it is negative."""
-    yaw_delta = d.fitted.get("yaw_torque", {}).get("params", {}).get("km_scale_delta")
-    if yaw_delta is None:
+    """km times the fitted yaw scale (times the thrust scale when the mass is known: kf
+    carries it, km does not), the reaction-torque sign flipped if it is negative."""
+    km_scale = d.fitted.get("yaw_torque", {}).get("params", {}).get("km_scale")
+    if km_scale is None:
         return
     rotor = d.doc["rotor"]
-    gain = (1.0 + yaw_delta) * (d.kappa if d.mass_known else 1.0)
+    gain = km_scale * (d.kappa if d.mass_known else 1.0)
     km = float(rotor["km_nm_per_rpm2"]) * abs(gain)
-    d.set("rotor", "km_nm_per_rpm2", km, f"yaw_torque, km times |{gain:.4g}| ({d.tag})")
+    d.set(
+        "rotor",
+        "km_nm_per_rpm2",
+        km,
+        f"km times |{gain:.4g}|, the fitted yaw scale " + d.ci_note("yaw_torque", "km_scale"),
+    )
     if gain < 0:
         d.set(
             "rotor",

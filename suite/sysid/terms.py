@@ -149,8 +149,10 @@ class Term:
 
 
 class Thrust(Term):
-    """Rotor thrust kf_i omega_i^2 at each rotor and the yaw reaction torques, times a
-    common scale (1 = the parameter set; it absorbs a mass or thrust-coefficient error).
+    """Rotor thrust kf_i omega_i^2 at each rotor, times a common scale (1 = the parameter
+    set; it absorbs a mass or thrust-coefficient error). The force only: the roll-pitch
+    torques (:class:`RotorTorque`) and the yaw reaction (:class:`YawTorque`) have scales of
+    their own, since a mass error moves the force and not the torques over the inertia.
     """
 
     name = "thrust"
@@ -176,7 +178,7 @@ class Thrust(Term):
 
     def features(self, s, omega):
         f = self.per_rotor(s, omega).sum(axis=2, keepdims=True)
-        f[:, 3:5] = 0.0  # roll and pitch: RotorTorque
+        f[:, 3:6] = 0.0  # roll and pitch: RotorTorque; yaw: YawTorque
         return f
 
 
@@ -269,13 +271,14 @@ class GroundEffect(Term):
 
 
 class RotorAsymmetry(OnThrust):
-    """One thrust scale per rotor (a weak or strong motor); replaces the common scale."""
+    """One thrust scale per rotor (a weak or strong motor), on the rotor's thrust, torques
+    and yaw reaction; replaces the common thrust, roll-pitch and yaw scales."""
 
     name = "motor_asymmetry"
     params = ("thrust_scale_1", "thrust_scale_2", "thrust_scale_3", "thrust_scale_4")
     units = ("1", "1", "1", "1")
     bounds = ((0.2, 2.0),) * 4
-    replaces = ("thrust", "rotor_torque")
+    replaces = ("thrust", "rotor_torque", "yaw_torque")
 
     @property
     def nominal(self):
@@ -389,14 +392,20 @@ class ComOffset(OnThrust):
 
 
 class YawTorque(Term):
-    """An extra yaw reaction torque delta * sum_i s_i km_i omega_i^2 (km off by a factor)."""
+    """The rotors' yaw reaction torques sum_i s_i km_i omega_i^2 over I_zz, with a scale of
+    their own (1 = the parameter set; a negative scale is a reaction torque of the opposite
+    sign). Relative to the thrust scale, like the roll-pitch torque scale.
+    """
 
     name = "yaw_torque"
-    params = ("km_scale_delta",)
+    params = ("km_scale",)
     units = ("1",)
-    # 1 + delta < 0 is a reaction torque of the opposite sign (the rotors turn the other way)
-    bounds = ((-5.0, 3.0),)
+    bounds = ((-4.0, 4.0),)
     relative = True
+
+    @property
+    def nominal(self):
+        return np.ones(1)
 
     def features(self, s, omega):
         out = np.zeros((len(s), 6, 1))

@@ -5,9 +5,9 @@ The procedure (:func:`identify`, in four steps: :func:`prepare` the data and the
 model, :func:`search` the candidates round by round, :func:`fit` the final model on every
 flight, :func:`document` the result as plain data):
 
-1. *Declared model.* The parameter set's own terms (rotor thrust and yaw torque with a common
-   scale, which absorbs a mass or thrust-coefficient error; the rotors' roll and pitch
-   torques with a scale of their own, which absorbs an inertia error; Eq. 5 drag and the
+1. *Declared model.* The parameter set's own terms (rotor thrust with a scale, which absorbs
+   a mass or thrust-coefficient error; the rotors' roll and pitch torques and their yaw
+   reaction torques with a scale each, which absorb inertia and km errors; Eq. 5 drag and the
    ground effect when declared) are fitted to every flight's window accelerations
    (:mod:`suite.sysid.fit`).
 2. *Tracing.* Every candidate effect of the library (:data:`CANDIDATES`, and the sparse
@@ -77,7 +77,6 @@ CANDIDATES: dict[str, tuple[str, bool]] = {
     "steady_wind": ("a uniform steady wind seen through the drag", True),
     "motor_lag": ("first-order lag between commanded and actual rotor speed", True),
     "com_offset": ("centre of mass off the rotors' centre (x, y)", True),
-    "yaw_torque": ("rotor reaction-torque coefficient off by a factor", True),
     "external_force": ("a constant force in the world frame", False),
     "sindy": ("sparse regression over generic state and input features", False),
 }
@@ -112,10 +111,11 @@ def _declared_spec(
             return mm.thrust_gain(s.vbat)
 
     thrust = T.Thrust(veh, thrust_gain=gain)
-    terms: list = [thrust, T.RotorTorque(veh, thrust)]
+    terms: list = [thrust, T.RotorTorque(veh, thrust), T.YawTorque(veh)]
     priors = {
         "thrust": (np.ones(1), np.array([cfg.prior_rel])),
         "rotor_torque": (np.ones(1), np.array([cfg.prior_rel])),
+        "yaw_torque": (np.ones(1), np.array([cfg.prior_rel])),
     }
     if p.has("drag"):
         d = T.Drag(veh)
@@ -156,7 +156,7 @@ def _candidates(
         Candidate(
             "motor_asymmetry",
             [asym],
-            replaces=("thrust", "rotor_torque"),
+            replaces=("thrust", "rotor_torque", "yaw_torque"),
             priors={"motor_asymmetry": (np.ones(4), np.full(4, cfg.prior_rel))},
         )
     )
@@ -170,7 +170,6 @@ def _candidates(
         skipped["steady_wind"] = "needs a drag model (the parameter set declares none)"
     out.append(Candidate("motor_lag", [], lag=True))
     out.append(Candidate("com_offset", [T.ComOffset(veh, thrust)]))
-    out.append(Candidate("yaw_torque", [T.YawTorque(veh)]))
     out.append(Candidate("external_force", [T.ExternalForce(veh)]))
     out.append(Candidate("sindy", [], sindy=True))
     return out, skipped
@@ -846,6 +845,7 @@ def document(prep: Prepared, found: Search, final: Fit, cfg: SysidConfig) -> dic
 _MEANING = {
     ("thrust", "thrust_scale"): "mass or thrust",
     ("rotor_torque", "torque_scale"): "roll-pitch torque / inertia",
+    ("yaw_torque", "km_scale"): "yaw reaction torque / inertia",
     ("ground_effect", "coeff"): "ground-effect coefficient",
     ("drag", "k_xy_n_s_per_m_rad"): "horizontal rotor drag",
     ("drag", "k_z_n_s_per_m_rad"): "vertical rotor drag",
