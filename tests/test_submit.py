@@ -23,7 +23,7 @@ SMALL = Path(__file__).parent / "data" / "protocol-small.json"
 
 @pytest.fixture(scope="module")
 def bench_file(tmp_path_factory):
-    """Dslpid's results on the small test protocol, written by crazyland bench."""
+    """The dslpid agent's results on the small test protocol, written by crazyland bench."""
     out = tmp_path_factory.mktemp("bench")
     assert (
         main(["bench", "--protocol", str(SMALL), "--out", str(out), "--quiet", "--no-replay"]) == 0
@@ -275,7 +275,7 @@ def test_a_sample_below_the_minimum_is_refused(per_task, board, bench_file, tmp_
 
 
 def _faked_builtin(doc: dict, faked: int = 1) -> dict:
-    """Dslpid's results with the landing errors of the ``faked`` worst land_strong episodes
+    """The dslpid agent's results with the errors of the ``faked`` worst land_strong episodes
     halved, consistently (final position and error), the rest genuine.
     """
     doc = json.loads(json.dumps(doc))

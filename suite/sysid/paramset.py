@@ -168,8 +168,11 @@ def _write_fit(d: _Draft) -> None:
 
 
 def _thrust_and_mass(d: _Draft) -> None:
-    """Kf (thrust stand, or times the thrust scale when the mass is known), else the mass and
-    inertia divided by the thrust scale; per-rotor scales from motor_asymmetry.
+    """The rotors' kf and the mass and inertia, from the thrust scale.
+
+    kf comes from the thrust stand, or is kf times the thrust scale when the mass is known;
+    else the mass and inertia are divided by the thrust scale. Per-rotor scales come from
+    motor_asymmetry.
     """
     rotor, body, kappa, tag = d.doc["rotor"], d.doc["body"], d.kappa, d.tag
     if d.report.get("thrust_stand"):

@@ -272,7 +272,8 @@ class GroundEffect(Term):
 
 class RotorAsymmetry(OnThrust):
     """One thrust scale per rotor (a weak or strong motor), on the rotor's thrust, torques
-    and yaw reaction; replaces the common thrust, roll-pitch and yaw scales."""
+    and yaw reaction; replaces the common thrust, roll-pitch and yaw scales.
+    """
 
     name = "motor_asymmetry"
     params = ("thrust_scale_1", "thrust_scale_2", "thrust_scale_3", "thrust_scale_4")
