@@ -30,7 +30,7 @@ DESCRIPTION = (
 
 
 def law(target, position, velocity, gains, damping) -> np.ndarray:
-    """A = gains * (target - position) - damping * velocity, elementwise (m)."""
+    """The law a = gains * (target - position) - damping * velocity, elementwise (m)."""
     return gains * (np.asarray(target) - np.asarray(position)) - damping * np.asarray(velocity)
 
 

@@ -124,8 +124,9 @@ class PathModel:
 
 
 def _fit_lag(flights, with_drift: bool) -> PathModel:
-    """E = tau v_m (a latency), with Eq. 2 in its 3-parameter form when ``with_drift``; least
-    squares on the calibration flights' whole paths (one sample every PATH_STRIDE_S).
+    """The latency model e = tau v_m, with Eq. 2 in its 3-parameter form when ``with_drift``.
+
+    Least squares on the calibration flights' whole paths (one sample every PATH_STRIDE_S).
     """
     rows, rhs = [], []
     for f in flights:

@@ -290,8 +290,10 @@ def actor_hidden(cfg: dict) -> list[int]:
 def make_actor(
     cfg: dict, interaction: ExplorationType = ExplorationType.RANDOM
 ) -> ProbabilisticActor:
-    """Features -> (loc, scale) -> TanhNormal on [-1, 1]^3, sampled into ``u`` (``interaction``:
-    the default when no exploration type is set; DETERMINISTIC gives u = tanh(loc)).
+    """The actor: features -> (loc, scale) -> TanhNormal on [-1, 1]^3, sampled into ``u``.
+
+    ``interaction`` is the default when no exploration type is set; DETERMINISTIC gives
+    u = tanh(loc).
     """
     init_scale = float(cfg["network"].get("init_scale", 1.0))
     net = nn.Sequential(
@@ -317,7 +319,7 @@ def make_actor(
 
 
 def make_action_map(amap: ActionMap) -> TensorDictModule:
-    """U -> ``action`` (position difference, m) from the believed position."""
+    """The action map: u -> ``action`` (position difference, m) from the believed position."""
 
     def forward(u, position, target, velocity):
         return to_action(u, position, target, amap, xp=torch, velocity_m_s=velocity)
@@ -413,7 +415,7 @@ def make_replay_buffer(cfg: dict) -> TensorDictReplayBuffer:
 
 
 def make_collector(cfg: dict, env, policy) -> Collector:
-    """Torchrl's Collector; the training loop stops it at its episode or frame budget."""
+    """The torchrl Collector; the training loop stops it at its episode or frame budget."""
     return Collector(
         env,
         policy,

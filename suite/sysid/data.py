@@ -80,7 +80,7 @@ class FlightData:
 
 
 def _rest_pz(log: FlightLog) -> float:
-    """Pz of the drone resting on the floor: from the log's metadata (``rest_pz_m``), else
+    """The pz of the drone resting on the floor: from the log's metadata (``rest_pz_m``), else
     the median pz over the first 0.3 s when the drone is still there (it starts on the
     floor), else the lowest pz.
     """
