@@ -29,7 +29,7 @@ from tensordict import TensorDict, TensorDictBase
 from torchrl.data import Bounded, Composite, Unbounded
 from torchrl.envs import EnvBase, TransformedEnv
 
-from baselines.features import OBSERVATION_SHAPES, FeatureNorm
+from baselines.features import N_FEATURES, OBSERVATION_SHAPES, STEP_KEY, FeatureNorm
 from baselines.torchrl_env import INFO_KEYS, default_norm, make_transform
 from suite import termination
 from suite.batched import vector as vec_lib
@@ -135,6 +135,126 @@ class VectorLandingEnv(EnvBase):
         return TensorDict._new_unsafe(out, batch_size=self.batch_size)
 
 
+class FusedVectorLandingEnv(VectorLandingEnv):
+    """:class:`VectorLandingEnv` with the transform of :func:`make_transform` computed inside.
+
+    Its keys, specs, dtypes and values are those of ``TransformedEnv(VectorLandingEnv(...),
+    make_transform(norm, reward_scale))``: float32 observations and reward, ``step_count``,
+    the feature vector under ``"observation"``, ``is_init`` and the scaled reward, made in one
+    place per step from the worlds' numpy arrays (the step counts are kept by the env).
+    """
+
+    def __init__(
+        self,
+        task: str,
+        num_worlds: int,
+        task_kwargs: dict | None = None,
+        nthread: int = 1,
+        seed: int | None = None,
+        norm: FeatureNorm | None = None,
+        reward_scale: float = 1.0,
+    ):
+        super().__init__(task, num_worlds, task_kwargs=task_kwargs, nthread=nthread, seed=seed)
+        self.feature_norm = norm or self.norm
+        self.reward_scale = float(reward_scale)
+        transform = make_transform(self.feature_norm, self.reward_scale)
+        scaling = transform[-1]
+        self._reward_scale_t, self._reward_loc_t = scaling.scale.clone(), scaling.loc.clone()
+        ref = TransformedEnv(self, transform)  # the specs of the transformed env
+        output_spec, input_spec = ref.output_spec.clone(), ref.input_spec.clone()
+        self.observation_spec = output_spec["full_observation_spec"]
+        self.full_reward_spec = output_spec["full_reward_spec"]
+        self.full_done_spec = output_spec["full_done_spec"]
+        self.full_action_spec = input_spec["full_action_spec"]
+        self.full_state_spec = input_spec["full_state_spec"]
+        self.step_counts = np.zeros(len(self.rows), dtype=np.int64)
+        self._feature_loc = np.asarray(self.feature_norm.loc, dtype=np.float32)
+        self._feature_scale = np.asarray(self.feature_norm.scale, dtype=np.float32)
+
+    def _observation(self) -> dict[str, torch.Tensor]:
+        obs = self.vec.observation(self.rows)
+        arr = {k: np.asarray(v, dtype=np.float32) for k, v in obs.items()}
+        out = {k: torch.from_numpy(v) for k, v in arr.items()}
+        steps = torch.from_numpy(self.step_counts.reshape(-1, 1).copy())
+        out[STEP_KEY] = steps
+        out["observation"] = self._features(arr, out["euler"], steps)
+        return out
+
+    def _features(self, arr: dict, euler: torch.Tensor, steps: torch.Tensor) -> torch.Tensor:
+        """:func:`baselines.features.features` of the float32 observations, bit for bit: the
+        sines, cosines and time by torch as there, the rest in numpy (exact float32 ops)."""
+        raw = np.empty((len(self.rows), N_FEATURES), dtype=np.float32)
+        np.subtract(arr["position"], arr["target"], out=raw[:, 0:3])
+        raw[:, 3:6] = arr["velocity"]
+        raw[:, 6:8] = arr["euler"][:, 0:2]
+        yaw = euler[..., 2:3]
+        raw[:, 8:9] = torch.sin(yaw).numpy()
+        raw[:, 9:10] = torch.cos(yaw).numpy()
+        raw[:, 10:13] = arr["angular_velocity"]
+        raw[:, 13:17] = arr["rotor_speeds"]
+        raw[:, 17:18] = (steps.to(torch.float32) / self.feature_norm.max_steps).numpy()
+        np.subtract(raw, self._feature_loc, out=raw)
+        np.divide(raw, self._feature_scale, out=raw)
+        return torch.from_numpy(raw)
+
+    def _reset(self, tensordict: TensorDictBase | None = None, **kwargs) -> TensorDictBase:
+        mask = None if tensordict is None else tensordict.get("_reset", None)
+        n = len(self.rows)
+        if mask is None:
+            self.step_counts[:] = 0
+            is_init = torch.ones((n, 1), dtype=torch.bool)
+        else:
+            self.step_counts[mask.reshape(-1).numpy()] = 0
+            is_init = mask.reshape(n, 1).clone()
+        out = super()._reset(tensordict, **kwargs)
+        out.set("is_init", is_init)
+        return out
+
+    def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
+        self.step_counts += 1
+        out = super()._step(tensordict)
+        out.set("is_init", torch.zeros((len(self.rows), 1), dtype=torch.bool))
+        reward = out.get("reward").to(torch.float32)
+        out.set("reward", reward * self._reward_scale_t + self._reward_loc_t)
+        return out
+
+    def step_and_maybe_reset_direct(
+        self, tensordict: TensorDictBase
+    ) -> tuple[TensorDictBase, TensorDictBase]:
+        """What torchrl's ``step_and_maybe_reset`` returns, without its generic machinery.
+
+        Returns (transition, next root): the input's entries with ``"next"``, and the next
+        step's root, where the finished worlds hold their new episode's first observation
+        (entries that the reset does not write are zero in those worlds, as in torchrl).
+        """
+        nxt = self._step(tensordict)
+        root = {k: v for k, v in tensordict.items() if k != "next"}
+        tensordict.set("next", nxt)
+        full = TensorDict._new_unsafe({**root, "next": nxt}, batch_size=self.batch_size)
+        root.update((k, v) for k, v in nxt.items() if k != "reward")
+        done = nxt.get("done")
+        if bool(done.any()):
+            reset = self._reset(TensorDict._new_unsafe({"_reset": done}, self.batch_size))
+            rows = done.reshape(-1)
+            for k, v in root.items():
+                new = v.clone()
+                r = reset.get(k, None)
+                new[rows] = 0 if r is None else r[rows]
+                root[k] = new
+        return full, TensorDict._new_unsafe(root, batch_size=self.batch_size)
+
+
+class _FusedTransformedEnv(TransformedEnv):
+    """The fused env as a :class:`TransformedEnv`: ``step_and_maybe_reset`` goes straight to
+    :meth:`FusedVectorLandingEnv.step_and_maybe_reset_direct` while no transform is appended
+    (torchrl's generic path otherwise)."""
+
+    def step_and_maybe_reset(self, tensordict):
+        if len(self.transform) == 0:
+            return self.base_env.step_and_maybe_reset_direct(tensordict)
+        return super().step_and_maybe_reset(tensordict)
+
+
 def make_vector_torchrl_env(
     task: str,
     num_worlds: int,
@@ -145,5 +265,13 @@ def make_vector_torchrl_env(
     nthread: int = 1,
 ) -> TransformedEnv:
     """n worlds of a landing task as one transformed torchrl env (the one-world transform)."""
-    base = VectorLandingEnv(task, num_worlds, task_kwargs=task_kwargs, nthread=nthread, seed=seed)
-    return TransformedEnv(base, make_transform(norm or base.norm, reward_scale))
+    base = FusedVectorLandingEnv(
+        task,
+        num_worlds,
+        task_kwargs=task_kwargs,
+        nthread=nthread,
+        seed=seed,
+        norm=norm,
+        reward_scale=reward_scale,
+    )
+    return _FusedTransformedEnv(base)

@@ -108,3 +108,37 @@ def test_torchrl_env_equals_vector_landing():
         for i in np.flatnonzero(nxt["done"].numpy()[:, 0]):
             ref.start(int(i), int(rng.integers(2**31 - 1)))
             ref.metrics[i] = None
+
+
+def test_fused_torchrl_env_equals_the_transformed_env():
+    """Fails if the fused batched env (transforms computed inside, direct
+    ``step_and_maybe_reset``) differs from ``TransformedEnv(VectorLandingEnv, make_transform)``
+    in its specs or in any key, dtype or value of its transitions and next roots (extra input
+    entries included), with a reward scale other than 1, across partial resets."""
+    from torchrl.envs import TransformedEnv
+
+    from baselines.torchrl_env import make_transform
+    from baselines.torchrl_vector_env import VectorLandingEnv, make_vector_torchrl_env
+
+    fused = make_vector_torchrl_env(TASK, N, seed=4, reward_scale=0.01)
+    plain = VectorLandingEnv(TASK, N, seed=4)
+    ref = TransformedEnv(plain, make_transform(plain.norm, 0.01))
+    assert fused.output_spec == ref.output_spec and fused.input_spec == ref.input_spec
+    acts = torch.from_numpy(_actions(float(plain.vec.cfg.action_bound_m))).to(torch.float32)
+    tds = [fused.reset(), ref.reset()]
+    resets = 0
+    for k in range(STEPS):
+        outs = []
+        for i, env in enumerate((fused, ref)):
+            tds[i]["action"] = acts[k]
+            tds[i]["extra"] = torch.ones(N)
+            outs.append(env.step_and_maybe_reset(tds[i]))
+        for a, b in zip(outs[0], outs[1], strict=True):
+            fa, fb = a.flatten_keys("."), b.flatten_keys(".")
+            assert sorted(fa.keys()) == sorted(fb.keys())
+            for key in fa.keys():
+                assert fa[key].dtype == fb[key].dtype, key
+                torch.testing.assert_close(fa[key], fb[key], rtol=0, atol=0, equal_nan=True)
+        resets += int(outs[1][0]["next", "done"].sum())
+        tds = [outs[0][1], outs[1][1]]
+    assert resets >= 2
