@@ -128,10 +128,14 @@ def make_transform(norm: FeatureNorm, reward_scale: float = 1.0) -> Compose:
 
 
 def feature_norm(env) -> FeatureNorm:
-    """The feature normalisation of a env made by :func:`make_torchrl_env`."""
+    """The feature normalisation of a env made by :func:`make_torchrl_env` (or by
+    ``make_vector_torchrl_env``, whose base env computes the features itself)."""
     for t in env.transform:
         if isinstance(t, LandingFeatures):
             return t.norm
+    norm = getattr(getattr(env, "base_env", None), "feature_norm", None)
+    if isinstance(norm, FeatureNorm):
+        return norm
     raise ValueError("this environment has no LandingFeatures transform")
 
 

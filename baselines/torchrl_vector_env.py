@@ -13,6 +13,15 @@ world axis), dtypes and per-episode info entries of the one-world wrapper
 SAC recipe trains on either without change (``collector.envs`` > 1 with
 ``collector.env_kind = "batched"``).
 
+:func:`make_vector_torchrl_env` gives :class:`FusedVectorLandingEnv`, which computes that
+transform itself (float32 observations and reward, ``step_count``, the features, ``is_init``,
+the reward scale) from the worlds' numpy arrays, inside a :class:`~torchrl.envs.TransformedEnv`
+with no transform; its ``step_and_maybe_reset`` steps, resets the finished worlds and merges
+their first observations into the next root directly, without torchrl's generic machinery.
+Its specs and every key, dtype and value of its transitions are those of
+``TransformedEnv(VectorLandingEnv(...), make_transform(...))`` (tested); a transform appended
+later (``append_transform``) runs as usual, through torchrl's generic path.
+
 Episodes: each world's next episode is the task episode of a seed drawn from this env's own
 generator (``numpy.random.default_rng(seed)``, ``set_seed``), so world i's episode with drawn
 seed s is exactly ``crazyland eval``'s episode s of the task (tested); the one-world wrapper

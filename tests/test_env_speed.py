@@ -113,17 +113,19 @@ def test_torchrl_env_equals_vector_landing():
 def test_fused_torchrl_env_equals_the_transformed_env():
     """Fails if the fused batched env (transforms computed inside, direct
     ``step_and_maybe_reset``) differs from ``TransformedEnv(VectorLandingEnv, make_transform)``
-    in its specs or in any key, dtype or value of its transitions and next roots (extra input
-    entries included), with a reward scale other than 1, across partial resets."""
+    in its specs, its feature normalisation or in any key, dtype or value of its transitions
+    and next roots (extra input entries included), with a reward scale other than 1, across
+    partial resets."""
     from torchrl.envs import TransformedEnv
 
-    from baselines.torchrl_env import make_transform
+    from baselines.torchrl_env import feature_norm, make_transform
     from baselines.torchrl_vector_env import VectorLandingEnv, make_vector_torchrl_env
 
     fused = make_vector_torchrl_env(TASK, N, seed=4, reward_scale=0.01)
     plain = VectorLandingEnv(TASK, N, seed=4)
     ref = TransformedEnv(plain, make_transform(plain.norm, 0.01))
     assert fused.output_spec == ref.output_spec and fused.input_spec == ref.input_spec
+    assert feature_norm(fused) == feature_norm(ref) == plain.norm
     acts = torch.from_numpy(_actions(float(plain.vec.cfg.action_bound_m))).to(torch.float32)
     tds = [fused.reset(), ref.reset()]
     resets = 0
