@@ -129,7 +129,8 @@ def make_transform(norm: FeatureNorm, reward_scale: float = 1.0) -> Compose:
 
 def feature_norm(env) -> FeatureNorm:
     """The feature normalisation of a env made by :func:`make_torchrl_env` (or by
-    ``make_vector_torchrl_env``, whose base env computes the features itself)."""
+    ``make_vector_torchrl_env``, whose base env computes the features itself).
+    """
     for t in env.transform:
         if isinstance(t, LandingFeatures):
             return t.norm

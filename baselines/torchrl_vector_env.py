@@ -191,7 +191,8 @@ class FusedVectorLandingEnv(VectorLandingEnv):
 
     def _features(self, arr: dict, euler: torch.Tensor, steps: torch.Tensor) -> torch.Tensor:
         """:func:`baselines.features.features` of the float32 observations, bit for bit: the
-        sines, cosines and time by torch as there, the rest in numpy (exact float32 ops)."""
+        sines, cosines and time by torch as there, the rest in numpy (exact float32 ops).
+        """
         raw = np.empty((len(self.rows), N_FEATURES), dtype=np.float32)
         np.subtract(arr["position"], arr["target"], out=raw[:, 0:3])
         raw[:, 3:6] = arr["velocity"]
@@ -256,7 +257,8 @@ class FusedVectorLandingEnv(VectorLandingEnv):
 class _FusedTransformedEnv(TransformedEnv):
     """The fused env as a :class:`TransformedEnv`: ``step_and_maybe_reset`` goes straight to
     :meth:`FusedVectorLandingEnv.step_and_maybe_reset_direct` while no transform is appended
-    (torchrl's generic path otherwise)."""
+    (torchrl's generic path otherwise).
+    """
 
     def step_and_maybe_reset(self, tensordict):
         if len(self.transform) == 0:
