@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from baselines.pd import law
+from baselines.pd import LinearLanding, law
 
 #: gains chosen by leaderboard/studies/tune_reference.py (docs/benchmark.md)
 KP_PER_S = 2.0
@@ -35,11 +35,10 @@ DESCRIPTION = (
 )
 
 
-class Oracle:
+class Oracle(LinearLanding):
     """The linear law on the true state with wind feed-forward (module docstring)."""
 
     name = "oracle"
-    batched = True  # elementwise maths: row i of a batch is the single-world action
     description = DESCRIPTION
 
     def __init__(
@@ -50,11 +49,9 @@ class Oracle:
         kvz: float = KVZ_S,
         kw: float = KW_S,
     ):
-        for key, v in (("kp", kp), ("kv", kv), ("kz", kz), ("kvz", kvz), ("kw", kw)):
-            if not np.isfinite(v):
-                raise ValueError(f"{key} must be finite, got {v}")
-        self.gains = np.array([kp, kp, kz], dtype=float)
-        self.damping = np.array([kv, kv, kvz], dtype=float)
+        super().__init__(kp, kv, kz, kvz)
+        if not np.isfinite(kw):
+            raise ValueError(f"kw must be finite, got {kw}")
         self.feed_forward = np.array([kw, kw, 0.0], dtype=float)
 
     def reset(self, observation=None, world: int | None = None) -> None:  # noqa: ARG002
@@ -62,14 +59,16 @@ class Oracle:
             _check(observation)
 
     def act(self, observation, worlds=None) -> np.ndarray:  # noqa: ARG002 - stateless
-        _check(observation)
+        try:
+            true_position = observation["true_position"]
+            true_velocity = observation["true_velocity"]
+            wind = observation["wind_velocity"]
+        except KeyError:
+            _check(observation)
+            raise
         return law(
-            observation["target"],
-            observation["true_position"],
-            observation["true_velocity"],
-            self.gains,
-            self.damping,
-        ) - self.feed_forward * np.asarray(observation["wind_velocity"])
+            observation["target"], true_position, true_velocity, self.gains, self.damping
+        ) - self.feed_forward * np.asarray(wind)
 
 
 def _check(observation) -> None:

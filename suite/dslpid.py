@@ -41,7 +41,7 @@ import numpy as np
 
 from suite import _quadrotor
 from suite.dynamics.rotations import mat_to_euler, quat_to_mat, wrap_angle
-from suite.params import RPM_TO_RAD_S, ParameterSet
+from suite.params import DEFAULT_PWM_MAX, DEFAULT_PWM_MIN, RPM_TO_RAD_S, ParameterSet
 
 
 @dataclass(frozen=True)
@@ -59,8 +59,8 @@ class DSLPIDGains:
     torque_limit_pwm: float = 3200.0
     pwm2rpm_scale: float = 0.2685
     pwm2rpm_const: float = 4070.3
-    pwm_min: float = 20000.0
-    pwm_max: float = 65535.0
+    pwm_min: float = DEFAULT_PWM_MIN
+    pwm_max: float = DEFAULT_PWM_MAX
     # rows: rotors 0..3, columns: roll, pitch, yaw torque commands
     mixer: tuple[tuple[float, float, float], ...] = (
         (-0.5, -0.5, -1.0),

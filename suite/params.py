@@ -22,6 +22,10 @@ PARAMS_DIR = Path(__file__).resolve().parent.parent / "assets" / "crazyflie" / "
 NOMINAL = "cf2x_pybullet"
 
 RPM_TO_RAD_S = 2.0 * math.pi / 60.0
+#: the firmware's PWM command limits of a [motor_map] that states none (gym-pybullet-drones
+#: DSLPIDControl's MIN_PWM and MAX_PWM)
+DEFAULT_PWM_MIN = 20000.0
+DEFAULT_PWM_MAX = 65535.0
 
 #: Effects the simulator can apply; a parameter set declares which are on.
 KNOWN_EFFECTS = (
@@ -253,7 +257,8 @@ class ParameterSet:
         """
         if not self.motor_map:
             return None
-        return (self.motor_map.get("pwm_min", 20000.0), self.motor_map.get("pwm_max", 65535.0))
+        mm = self.motor_map
+        return (mm.get("pwm_min", DEFAULT_PWM_MIN), mm.get("pwm_max", DEFAULT_PWM_MAX))
 
     @property
     def max_rotor_speed_rad_s(self) -> float:
@@ -262,7 +267,7 @@ class ParameterSet:
         """
         if self.motor_map:
             mm = self.motor_map
-            pwm_max = mm.get("pwm_max", 65535.0)
+            pwm_max = mm.get("pwm_max", DEFAULT_PWM_MAX)
             return (mm["rpm_const"] + mm["rpm_per_pwm"] * pwm_max) * RPM_TO_RAD_S
         return math.sqrt(self.thrust_to_weight * self.weight_n / (4.0 * self.kf_n_per_rpm2)) * (
             RPM_TO_RAD_S
@@ -403,7 +408,7 @@ def from_dict(raw: dict[str, Any], source: str = "<dict>", sha256: str = "") -> 
         )
 
     mm = values.get("motor_map", {})
-    if mm and mm.get("pwm_min", 20000.0) >= mm.get("pwm_max", 65535.0):
+    if mm and mm.get("pwm_min", DEFAULT_PWM_MIN) >= mm.get("pwm_max", DEFAULT_PWM_MAX):
         raise ParameterError(
             f"{source}: field 'motor_map.pwm_min' must be below 'motor_map.pwm_max'"
         )

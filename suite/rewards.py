@@ -86,3 +86,11 @@ def landing_reward_batch(
 def terminal_reward(step_reward: float, steps_left: int) -> float:
     """Reward of a terminating step: its own plus the same for each of ``steps_left`` steps."""
     return step_reward * (1 + max(0, int(steps_left)))
+
+
+def terminal_reward_batch(step_reward, steps_left, terminates) -> np.ndarray:
+    """:func:`terminal_reward` for n worlds where ``terminates``, the reward as it is elsewhere.
+
+    (n,) arrays in and out; the same arithmetic as the one-world form, element by element.
+    """
+    return np.where(terminates, step_reward * (1 + np.maximum(0, steps_left)), step_reward)

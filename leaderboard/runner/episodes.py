@@ -138,12 +138,10 @@ def run_groups(
     groups = list(groups)
     work = cut(agent, groups)
     per_chunk = run_chunks(work, on_done=on_chunk, **backend)
+    owner = [gi for gi, g in enumerate(groups) for _ in range(0, len(g.seeds), CHUNK_SEEDS)]
     out: list[list[dict[str, Any]]] = [[] for _ in groups]
-    k = 0
-    for gi, g in enumerate(groups):
-        while len(out[gi]) < len(g.seeds):
-            out[gi].extend(per_chunk[k])
-            k += 1
+    for gi, recs in zip(owner, per_chunk, strict=True):
+        out[gi].extend(recs)
     return out
 
 

@@ -31,6 +31,7 @@ import mujoco
 import numpy as np
 from mujoco import batch as mj_batch
 
+from suite import _quadrotor
 from suite import model as model_lib
 from suite.params import ParameterSet
 
@@ -141,7 +142,7 @@ class BatchPhysics:
             - speed * t_s
             - 0.5 * self._max_accel * t_s * t_s
         )
-        air = (clearance > 0.01) & (speed < 50.0)
+        air = (clearance > _quadrotor.CONTACT_MARGIN_M) & (speed < _quadrotor.CONTACT_MAX_SPEED_M_S)
         if (air != self._in_air[rows]).any():
             self._in_air[rows] = air
             pick = (self.model, self._model_air)

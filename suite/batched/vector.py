@@ -362,9 +362,8 @@ class VectorLanding:
             self.p_max,
         )
         oc = self.outcome[rows]
-        term = termination.terminates(oc)
-        steps_left = np.maximum(0, cfg.max_steps - self.step_count[rows])
-        r = np.where(term, r * (1 + steps_left), r)
+        steps_left = cfg.max_steps - self.step_count[rows]
+        r = rewards.terminal_reward_batch(r, steps_left, termination.terminates(oc))
         self.last_reward[rows] = r
         self.ret[rows] += r
         for k, i in enumerate(rows):

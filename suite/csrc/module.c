@@ -158,7 +158,10 @@ static PyObject* py_state_check(PyObject* self, PyObject* args) {
 
 // Collision detection off for the next nstep substeps when no drone geom can reach the floor
 // in that time (exact: there would be no contact to find), on otherwise:
-// CoM height - floor - collision radius - |v| T - a_max T^2 / 2 > 1 cm (and |v| < 50 m/s).
+// CoM height - floor - collision radius - |v| T - a_max T^2 / 2 > CONTACT_MARGIN_M (and
+// |v| < CONTACT_MAX_SPEED_M_S). The batched worlds apply the same rule with these constants.
+#define CONTACT_MARGIN_M 0.01
+#define CONTACT_MAX_SPEED_M_S 50.0
 static PyObject* py_contacts_for(PyObject* self, PyObject* args) {
   (void)self;
   unsigned long long ma, da;
@@ -172,7 +175,7 @@ static PyObject* py_contacts_for(PyObject* self, PyObject* args) {
   const double* v = d->qvel;
   const double speed = sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
   const double clearance = d->qpos[2] - floor_z - radius - speed * T - 0.5 * amax * T * T;
-  if (clearance > 0.01 && speed < 50.0) {
+  if (clearance > CONTACT_MARGIN_M && speed < CONTACT_MAX_SPEED_M_S) {
     m->opt.disableflags |= mjDSBL_CONTACT;
   } else {
     m->opt.disableflags &= ~mjDSBL_CONTACT;
@@ -219,6 +222,8 @@ PyMODINIT_FUNC PyInit__quadrotor(void) {
   }
   PyModule_AddStringConstant(mod, "PLUGIN_NAME", "crazyland.quadrotor");
   PyModule_AddIntConstant(mod, "SLOT", slot);
+  PyModule_AddObject(mod, "CONTACT_MARGIN_M", PyFloat_FromDouble(CONTACT_MARGIN_M));
+  PyModule_AddObject(mod, "CONTACT_MAX_SPEED_M_S", PyFloat_FromDouble(CONTACT_MAX_SPEED_M_S));
   PyModule_AddIntConstant(mod, "QS_DRAG", QS_DRAG);
   PyModule_AddIntConstant(mod, "QS_WIND", QS_WIND);
   PyModule_AddIntConstant(mod, "QS_GROUND", QS_GROUND);
