@@ -77,14 +77,41 @@ def commit() -> dict[str, Any]:
 
 
 def machine() -> dict[str, Any]:
-    """The machine kind (no host names)."""
+    """The machine kind (no host names) and its numerical platform (:func:`numerics`)."""
     return {
         "system": platform.system(),
         "machine": platform.machine(),
         "processor": platform.processor() or "unknown",
         "cpus": os.cpu_count() or 0,
         "python": platform.python_version(),
+        "numerics": numerics(),
     }
+
+
+def numerics() -> str:
+    """What picks numpy's and OpenBLAS's kernels on this machine, as one line: the CPU model
+    and the SIMD targets numpy dispatches to (``"AMD EPYC; numpy X86_V3"``).
+
+    Records are byte-reproducible on one numerical platform; on another (an AVX-512 machine
+    against an AVX2 one, say) numpy's transcendental functions and the BLAS products round
+    differently in the last bits, and re-flown records agree within the protocol's
+    verification tolerance instead.
+    """
+    from numpy._core import _multiarray_umath as umath
+
+    features = umath.__cpu_features__
+    simd = [t for t in umath.__cpu_dispatch__ if features.get(t)]
+    return f"{_cpu_model()}; numpy {' '.join(simd) or 'baseline'}"
+
+
+def _cpu_model() -> str:
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or "unknown"
 
 
 def software() -> dict[str, str]:

@@ -127,16 +127,25 @@ def sample(
     return sorted(out)
 
 
+def _differs(a: float | None, b: float | None, tol: float) -> bool:
+    """Whether two numbers differ by more than ``tol`` times max(1, |a|, |b|): absolute below 1
+    (errors, positions, times), relative above (returns, energies).
+    """
+    if a is None or b is None:
+        return (a is None) != (b is None)
+    return abs(a - b) > tol * max(1.0, abs(a), abs(b))
+
+
 def mismatch(submitted: dict, rerun: dict, tol: float) -> str | None:
     """The first field where a submitted record differs from its re-run, or None."""
     for k in EPISODE_FIELDS:
         a, b = submitted[k], rerun[k]
         if k in NUMERIC:
-            if (a is None) != (b is None) or (a is not None and abs(a - b) > tol):
+            if _differs(a, b, tol):
                 return k
         elif k == "final_position_m":
             for j, (x, y) in enumerate(zip(a, b, strict=True)):
-                if (x is None) != (y is None) or (x is not None and abs(x - y) > tol):
+                if _differs(x, y, tol):
                     return f"{k}[{j}]"
         elif a != b:
             return k

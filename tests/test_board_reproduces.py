@@ -3,12 +3,15 @@
 from __future__ import annotations
 
 import json
+import warnings
 from pathlib import Path
 
 import pytest
 
 from leaderboard import protocol as protocol_lib
+from leaderboard import results as results_lib
 from leaderboard.runner.episodes import AgentSpec, run_episodes
+from leaderboard.verify import mismatch
 
 BOARD = Path(__file__).resolve().parents[1] / "leaderboard" / "results"
 
@@ -18,13 +21,32 @@ BOARD = Path(__file__).resolve().parents[1] / "leaderboard" / "results"
     "agent", ["dslpid", "dslpid+corr", "sac", "sac+corr", "pd", "pd+corr", "oracle"]
 )
 def test_committed_records_reproduce(agent):
-    """Fails if re-flying every protocol episode of a built-in agent (batched worlds) gives any
-    record other than the one committed in leaderboard/results/<agent>.json, byte for byte.
+    """Fails if re-flying every protocol episode of a built-in agent (batched worlds) gives a
+    record other than the one committed in leaderboard/results/<agent>.json: byte for byte on
+    the numerical platform that recorded it (same CPU model and numpy SIMD targets), within the
+    protocol's verification tolerance on any other (a warning says which comparison ran).
     """
     committed = json.loads((BOARD / f"{agent}.json").read_text())
     proto = protocol_lib.load(committed["protocol"]["name"])
     episodes = proto.all_episodes()
     flown = run_episodes(proto, AgentSpec(agent), episodes, backend="vector", worlds=64)
     assert len(flown) == len(committed["episodes"]) == len(episodes)
+    same_platform = committed["machine"].get("numerics") == results_lib.numerics()
+    if not same_platform:
+        warnings.warn(
+            f"{agent}: recorded on {committed['machine'].get('numerics', 'an unrecorded platform')}"
+            f", flown on {results_lib.numerics()}: compared within the verification tolerance",
+            stacklevel=1,
+        )
+    tol = float(proto.verification["tolerance"])
+    differing = 0
     for got, want in zip(flown, committed["episodes"], strict=True):
-        assert json.dumps(got, sort_keys=True) == json.dumps(want, sort_keys=True), got
+        if same_platform:
+            assert json.dumps(got, sort_keys=True) == json.dumps(want, sort_keys=True), got
+        else:
+            assert mismatch(want, got, tol) is None, (got, want)
+            differing += got != want
+    if not same_platform:
+        warnings.warn(
+            f"{agent}: {differing} of {len(flown)} records differ in the last digits", stacklevel=1
+        )
