@@ -295,7 +295,8 @@ def batch_rates(
     rate ``nthread`` idle cores would give is about ``nthread`` times it. With ``before``,
     ``batch_full_before_*`` time the full physics as :class:`~suite.batched.batch.BatchPhysics`
     stepped it before its exact savings (collision detection in every world, the sensors, the
-    rendering-only geoms, cameras and lights), interleaved with the others.
+    rendering-only geoms, sites, cameras and lights, the stages that compute only zeros, MuJoCo's
+    profiler timers), interleaved with the others.
     """
     from suite.batched.batch import STATE_SPEC, BatchPhysics
 
@@ -304,7 +305,13 @@ def batch_rates(
     if before:
         kinds["full_before"] = (
             "full",
-            {"skip_contacts_in_air": False, "sensors": True, "visuals": True},
+            {
+                "skip_contacts_in_air": False,
+                "sensors": True,
+                "visuals": True,
+                "skip_idle_stages": False,
+                "timers": True,
+            },
         )
     runs = {k: [] for k in kinds}
     cpu_runs = {k: [] for k in kinds}

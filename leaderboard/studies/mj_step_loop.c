@@ -10,8 +10,11 @@
 // The bare variant has no plugin: its rotor actuators are plain forces (N), held at the hover
 // thrust m g / 4 each. Prints substeps/s in free flight (1 m up, reset every 1000 substeps, as
 // perf's Python loop), resting on the floor (contacts every substep), and in free flight with
-// collision detection and the sensors off (what the batched worlds run in the air). Each
-// figure is the median of 5 runs, the three kinds interleaved.
+// collision detection and the sensors off, and in free flight with the disable flags the batched
+// worlds run with in the air (suite.batched.batch: contacts, constraint solver, sensors, dampers
+// and Euler's implicit damping off). Each figure is the median of 5 runs, the kinds interleaved,
+// in substeps per wall-clock second and per CPU-second of the process. A C program installs no
+// mjcb_time, so MuJoCo's profiler timers are off here, as in the batch's steps.
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -19,9 +22,9 @@
 
 #include <mujoco/mujoco.h>
 
-static double now_s(void) {
+static double now_s(clockid_t clock) {
   struct timespec t;
-  clock_gettime(CLOCK_MONOTONIC, &t);
+  clock_gettime(clock, &t);
   return t.tv_sec + 1e-9 * t.tv_nsec;
 }
 
@@ -31,16 +34,19 @@ static void reset(const mjModel* m, mjData* d, double z, double thrust) {
   for (int i = 0; i < m->nu; i++) d->ctrl[i] = thrust;
 }
 
-static double rate(mjModel* m, mjData* d, long steps, double z, double thrust, int flags) {
+// substeps per wall-clock second; *cpu_rate gets substeps per CPU-second of the process
+static double rate(mjModel* m, mjData* d, long steps, double z, double thrust, int flags,
+                   double* cpu_rate) {
   int saved = m->opt.disableflags;
   m->opt.disableflags |= flags;
   reset(m, d, z, thrust);
-  double t0 = now_s();
+  double t0 = now_s(CLOCK_MONOTONIC), c0 = now_s(CLOCK_PROCESS_CPUTIME_ID);
   for (long i = 0; i < steps; i++) {
     mj_step(m, d);
     if (i % 1000 == 999) reset(m, d, z, thrust);
   }
-  double r = steps / (now_s() - t0);
+  *cpu_rate = steps / (now_s(CLOCK_PROCESS_CPUTIME_ID) - c0);
+  double r = steps / (now_s(CLOCK_MONOTONIC) - t0);
   m->opt.disableflags = saved;
   return r;
 }
@@ -71,19 +77,24 @@ int main(int argc, char** argv) {
   for (int i = 0; i < 2000; i++) mj_step(m, d);
   double rest_z = d->qpos[2];
   const int quiet = mjDSBL_CONTACT | mjDSBL_SENSOR;
-  double air[5], ground[5], air_quiet[5];
+  const int batch = quiet | mjDSBL_CONSTRAINT | mjDSBL_DAMPER | mjDSBL_EULERDAMP;
+  const char* names[4] = {"air", "ground", "air_no_contact_no_sensor", "air_batch_flags"};
+  double wall[4][5], cpu[4][5];
   for (int k = 0; k < 5; k++) {
-    air[k] = rate(m, d, steps, 1.0, thrust, 0);
-    ground[k] = rate(m, d, steps, rest_z, 0.0, 0);
-    air_quiet[k] = rate(m, d, steps, 1.0, thrust, quiet);
+    wall[0][k] = rate(m, d, steps, 1.0, thrust, 0, &cpu[0][k]);
+    wall[1][k] = rate(m, d, steps, rest_z, 0.0, 0, &cpu[1][k]);
+    wall[2][k] = rate(m, d, steps, 1.0, thrust, quiet, &cpu[2][k]);
+    wall[3][k] = rate(m, d, steps, 1.0, thrust, batch, &cpu[3][k]);
   }
-  qsort(air, 5, sizeof(double), cmp);
-  qsort(ground, 5, sizeof(double), cmp);
-  qsort(air_quiet, 5, sizeof(double), cmp);
-  printf("{\"mujoco\": \"%s\", \"ngeom\": %d, \"steps_per_run\": %ld, "
-         "\"air_steps_per_s\": %.0f, \"ground_steps_per_s\": %.0f, "
-         "\"air_no_contact_no_sensor_steps_per_s\": %.0f}\n",
-         mj_versionString(), (int)m->ngeom, steps, air[2], ground[2], air_quiet[2]);
+  printf("{\"mujoco\": \"%s\", \"ngeom\": %d, \"steps_per_run\": %ld", mj_versionString(),
+         (int)m->ngeom, steps);
+  for (int i = 0; i < 4; i++) {
+    qsort(wall[i], 5, sizeof(double), cmp);
+    qsort(cpu[i], 5, sizeof(double), cmp);
+    printf(", \"%s_steps_per_s\": %.0f, \"%s_steps_per_cpu_s\": %.0f", names[i], wall[i][2],
+           names[i], cpu[i][2]);
+  }
+  printf("}\n");
   mj_deleteData(d);
   mj_deleteModel(m);
   return 0;

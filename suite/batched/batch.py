@@ -21,11 +21,22 @@ out what only rendering uses (the geoms that collide with nothing, the cameras a
 unless ``visuals=True``: the state rows, bodies, sites, contacts and plugin are the model's, and
 the worlds step bit for bit as on the full model (``tests/test_vector.py``,
 ``tests/test_batch.py``).
+
+Three more exact savings (``skip_idle_stages``, ``timers``): stages that compute only zeros on
+this model are disabled (the passive dampers and the Euler integrator's implicit damping when
+no dof, tendon, flex or actuator has damping; in the contact-free model, with no equality,
+limit or friction-loss constraint either, the whole constraint stage), and MuJoCo's profiler
+(``mjData.timer``, which the Python bindings turn on for every process by installing the
+``mjcb_time`` callback: about 28 clock reads per substep) is off while the batch steps; the
+callback is put back after every call.
 """
 
 from __future__ import annotations
 
 import copy
+import ctypes
+import glob
+import os
 
 import mujoco
 import numpy as np
@@ -36,6 +47,41 @@ from suite import model as model_lib
 from suite.params import ParameterSet
 
 STATE_SPEC = mujoco.mjtState.mjSTATE_INTEGRATION
+_DSBL = mujoco.mjtDisableBit
+
+
+def _timer_callback() -> ctypes.c_void_p:
+    """MuJoCo's global ``mjcb_time`` (the profiler's clock), as a writable ctypes pointer into
+    the loaded MuJoCo library.
+    """
+    found = [
+        f
+        for pattern in ("libmujoco.so*", "libmujoco*.dylib", "mujoco.dll")
+        for f in glob.glob(os.path.join(os.path.dirname(mujoco.__file__), pattern))
+    ]
+    if not found:
+        raise RuntimeError(
+            "BatchPhysics(timers=False): MuJoCo's library was not found next to "
+            f"{mujoco.__file__}; pass timers=True to step with MuJoCo's profiler on"
+        )
+    return ctypes.c_void_p.in_dll(ctypes.CDLL(found[0]), "mjcb_time")
+
+
+def idle_stage_flags(m: mujoco.MjModel) -> tuple[int, int]:
+    """(flags for every world, extra flags for the contact-free worlds): the mjtDisableBit bits
+    of stages whose every output is zero on model ``m``, so that disabling them changes no
+    result. The dampers and Euler's implicit damping when nothing has damping; the constraint
+    stage when, contacts off, no equality, joint or tendon limit or friction loss is left.
+    """
+    flags = 0
+    damping = (m.dof_damping, m.tendon_damping, m.actuator_damping, m.flex_damping)
+    if m.nflex == 0 and not any(np.any(a) for a in damping):
+        flags |= int(_DSBL.mjDSBL_DAMPER) | int(_DSBL.mjDSBL_EULERDAMP)
+    air = 0
+    limits = (m.jnt_limited, m.tendon_limited, m.dof_frictionloss, m.tendon_frictionloss)
+    if m.neq == 0 and not any(np.any(a) for a in limits):
+        air |= int(_DSBL.mjDSBL_CONSTRAINT)
+    return flags, air
 
 
 def state_row(physics) -> np.ndarray:
@@ -47,10 +93,12 @@ def state_row(physics) -> np.ndarray:
 
 
 def physics_model(
-    params: ParameterSet, timestep_s: float = 0.002, variant: str = "full"
+    params: ParameterSet, timestep_s: float = 0.002, variant: str = "full", sensors: bool = True
 ) -> mujoco.MjModel:
     """The model without what only rendering uses: geoms that collide with nothing (massless,
-    contype = conaffinity = 0), cameras and lights. Same state layout and dynamics.
+    contype = conaffinity = 0), cameras, lights and the sites that no actuator or sensor uses
+    (the target marker); without ``sensors``, also the sensors and the sites only they use (the
+    IMU). Same state layout and dynamics.
     """
     model_lib.build_model(params, timestep_s=timestep_s, variant=variant)  # checks, errors
     spec = model_lib.build_spec(params, timestep_s, variant)
@@ -59,6 +107,13 @@ def physics_model(
             spec.delete(g)
     for element in [*spec.cameras, *spec.lights]:
         spec.delete(element)
+    if not sensors:
+        for sensor in list(spec.sensors):
+            spec.delete(sensor)
+    used = {a.target for a in spec.actuators} | {s.objname for s in spec.sensors}
+    for site in list(spec.sites):
+        if site.name not in used:
+            spec.delete(site)
     return spec.compile()
 
 
@@ -68,6 +123,10 @@ class BatchPhysics:
     Attributes ``qpos``, ``qvel``, ``act``, ``ctrl``, ``plugin_state``, ``time`` are live
     (nworlds, ...) views of the state rows (writes take effect at the next step); ``ncon`` is
     the number of contacts of each world's last substep.
+
+    The keywords turn the exact savings of the module docstring off one by one (to time them):
+    ``skip_contacts_in_air``, ``sensors``, ``visuals``, ``skip_idle_stages`` (the disable flags
+    of :func:`idle_stage_flags`), ``timers`` (MuJoCo's profiler left on while the batch steps).
     """
 
     def __init__(
@@ -80,6 +139,8 @@ class BatchPhysics:
         skip_contacts_in_air: bool = True,
         sensors: bool = False,
         visuals: bool = False,
+        skip_idle_stages: bool = True,
+        timers: bool = False,
     ):
         if nworlds < 1:
             raise ValueError(f"nworlds must be at least 1, got {nworlds}")
@@ -88,10 +149,16 @@ class BatchPhysics:
         self.model = (
             model_lib.build_model(params, timestep_s=timestep_s, variant=variant)
             if visuals
-            else physics_model(params, timestep_s=timestep_s, variant=variant)
+            else physics_model(params, timestep_s=timestep_s, variant=variant, sensors=sensors)
         )
         if not sensors:
-            self.model.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
+            self.model.opt.disableflags |= int(_DSBL.mjDSBL_SENSOR)
+        self._air_flags = int(_DSBL.mjDSBL_CONTACT)
+        if skip_idle_stages:
+            every, air = idle_stage_flags(self.model)
+            self.model.opt.disableflags |= every
+            self._air_flags |= air
+        self._timer = None if timers else _timer_callback()
         self.batch = mj_batch.Batch(self.model, int(nworlds), nthread=int(nthread))
         self.nworlds = int(nworlds)
         self.skip_contacts_in_air = bool(skip_contacts_in_air)
@@ -121,7 +188,7 @@ class BatchPhysics:
         twr = params.thrust_to_weight if params is not None else 3.0
         self._max_accel = float(np.linalg.norm(m.opt.gravity)) * (1.0 + twr)
         self._model_air = copy.copy(m)
-        self._model_air.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
+        self._model_air.opt.disableflags |= self._air_flags
         self._in_air = np.zeros(self.nworlds, dtype=bool)  # worlds on the contact-free model
         self.batch.set_models([m] * self.nworlds)
 
@@ -160,7 +227,15 @@ class BatchPhysics:
         """Advance worlds (all, or ``ids``) by ``nstep`` substeps."""
         if self.skip_contacts_in_air:
             self._choose_models(ids, int(nstep))
-        self.batch.step(ids=ids, nstep=int(nstep))
+        if self._timer is None:
+            self.batch.step(ids=ids, nstep=int(nstep))
+            return
+        saved = self._timer.value
+        self._timer.value = None
+        try:
+            self.batch.step(ids=ids, nstep=int(nstep))
+        finally:
+            self._timer.value = saved
 
     def status(self) -> np.ndarray:
         """Per world, nonzero when its last call raised an error."""

@@ -255,6 +255,41 @@ static int config_from_model(const mjModel* m, int instance, Config* c) {
 
 // ---- the physics ---------------------------------------------------------------
 
+// 3-vector helpers: MuJoCo's mju_sub3, mju_addTo3, mju_cross, mju_mulMatVec3 and
+// mju_mulMatTVec3 with the same operations in the same order, inlined (the library's are calls
+// through the PLT).
+static inline void sub3(mjtNum r[3], const mjtNum a[3], const mjtNum b[3]) {
+  r[0] = a[0] - b[0];
+  r[1] = a[1] - b[1];
+  r[2] = a[2] - b[2];
+}
+
+static inline void add_to3(mjtNum r[3], const mjtNum a[3]) {
+  r[0] += a[0];
+  r[1] += a[1];
+  r[2] += a[2];
+}
+
+static inline void cross3(mjtNum r[3], const mjtNum a[3], const mjtNum b[3]) {
+  mjtNum r0 = a[1] * b[2] - a[2] * b[1];
+  mjtNum r1 = a[2] * b[0] - a[0] * b[2];
+  mjtNum r2 = a[0] * b[1] - a[1] * b[0];
+  r[0] = r0;
+  r[1] = r1;
+  r[2] = r2;
+}
+
+// r = M v (row = 3, col = 1) or M^T v (row = 1, col = 3) for a row-major 3x3 M
+static inline void mat_vec3(mjtNum r[3], const mjtNum M[9], const mjtNum v[3], int row, int col) {
+  mjtNum out[3];
+  for (int i = 0; i < 3; i++) {
+    out[i] = M[i * row] * v[0] + M[i * row + col] * v[1] + M[i * row + 2 * col] * v[2];
+  }
+  r[0] = out[0];
+  r[1] = out[1];
+  r[2] = out[2];
+}
+
 // Rotor speed (rad/s) that acts during this substep: the activation after the
 // substep's exact filter update when the actuator is actearly, else the current one.
 static mjtNum rotor_speed(const mjModel* m, const mjData* d, int i) {
@@ -369,9 +404,9 @@ static void apply_wrench(const mjModel* m, mjData* d, const Config* c, const mjt
   mjtNum* q = d->qfrc_passive + m->jnt_dofadr[j];
   const mjtNum* R = d->xmat + 9 * c->body;
   mjtNum arm[3], t[3];
-  mju_sub3(arm, p, d->xanchor + 3 * j);
-  mju_cross(t, arm, f);
-  mju_addTo3(t, tau);
+  sub3(arm, p, d->xanchor + 3 * j);
+  cross3(t, arm, f);
+  add_to3(t, tau);
   q[0] += f[0];
   q[1] += f[1];
   q[2] += f[2];
@@ -414,10 +449,10 @@ static void compute(const mjModel* m, mjData* d, int instance, int capability_bi
   // origin (world frame), its angular velocity is in the body frame
   const mjtNum* qv = d->qvel + m->jnt_dofadr[m->body_jntadr[b]];
   mjtNum w_world[3], arm[3], v[3];
-  mju_mulMatVec3(w_world, R, qv + 3);
-  mju_sub3(arm, com, d->xpos + 3 * b);
-  mju_cross(v, w_world, arm);
-  mju_addTo3(v, qv);
+  mat_vec3(w_world, R, qv + 3, 3, 1);
+  sub3(arm, com, d->xpos + 3 * b);
+  cross3(v, w_world, arm);
+  add_to3(v, qv);
 
   // wind at the centre of mass
   mjtNum w[3] = {0, 0, 0};
@@ -433,10 +468,10 @@ static void compute(const mjModel* m, mjData* d, int instance, int capability_bi
     for (int k = 0; k < c->nrotor; k++) osum += fabs(omega[k]);
     mjtNum rel[3] = {v[0] - w[0], v[1] - w[1], v[2] - w[2]};
     mjtNum rel_b[3];
-    mju_mulMatTVec3(rel_b, R, rel);  // R^T rel
+    mat_vec3(rel_b, R, rel, 1, 3);  // R^T rel
     mjtNum f_b[3] = {-c->kxy * osum * rel_b[0], -c->kxy * osum * rel_b[1],
                      -c->kz * osum * rel_b[2]};
-    mju_mulMatVec3(drag, R, f_b);
+    mat_vec3(drag, R, f_b, 3, 1);
   }
   s[QS_DRAG + 0] = drag[0];
   s[QS_DRAG + 1] = drag[1];
@@ -480,9 +515,9 @@ static void compute(const mjModel* m, mjData* d, int instance, int capability_bi
     for (int k = 0; k < c->nrotor; k++) {
       mjtNum f[3] = {gforce[k] * R[2], gforce[k] * R[5], gforce[k] * R[8]};
       mjtNum arm[3], t[3];
-      mju_sub3(arm, d->site_xpos + 3 * c->site[k], com);
-      mju_cross(t, arm, f);
-      mju_addTo3(torque, t);
+      sub3(arm, d->site_xpos + 3 * c->site[k], com);
+      cross3(t, arm, f);
+      add_to3(torque, t);
     }
   }
   apply_wrench(m, d, c, force, torque, com);
