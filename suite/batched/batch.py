@@ -17,8 +17,9 @@ single-world guard ``suite._quadrotor.contacts_for``; the other worlds step on a
 model with ``mjDSBL_CONTACT``, through ``mujoco.batch``'s per-world models), and the sensors
 (a gyro and an accelerometer that no code path reads from a batch; the accelerometer costs
 MuJoCo's post-constraint pass) are off unless ``sensors=True``. The batch's model also leaves
-out what only rendering uses (the geoms that collide with nothing, the cameras and the lights)
-unless ``visuals=True``: the state rows, bodies, sites, contacts and plugin are the model's, and
+out what only rendering uses (the geoms that collide with nothing, the cameras, the lights and
+the sites no actuator or sensor uses; without the sensors, their IMU site too) unless
+``visuals=True``: the state rows, bodies, rotor sites, contacts and plugin are the model's, and
 the worlds step bit for bit as on the full model (``tests/test_vector.py``,
 ``tests/test_batch.py``).
 
