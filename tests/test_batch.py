@@ -94,7 +94,8 @@ def test_idle_stage_flags_follow_the_model(nominal):
 
 def test_timer_callback_off_during_a_step_and_restored(nominal):
     """Fails if MuJoCo's profiler callback (mjcb_time) is still installed while the batch steps,
-    or is not put back after a call, normal or raising.
+    if it is not put back after a call, normal or raising, or if overlapping calls (two threads)
+    put it back before the last one ends.
     """
     from suite.batched.batch import _timer_callback
 
@@ -114,3 +115,10 @@ def test_timer_callback_off_during_a_step_and_restored(nominal):
     with pytest.raises(mj_batch.SimulationError):
         b.step(5)
     assert seen == [None] and slot.value == before
+    from suite.batched.batch import _TIMERS_OFF
+
+    with _TIMERS_OFF:  # batches stepping at once from two threads: the last one restores
+        with _TIMERS_OFF:
+            pass
+        assert slot.value is None
+    assert slot.value == before

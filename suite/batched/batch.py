@@ -36,8 +36,10 @@ from __future__ import annotations
 
 import copy
 import ctypes
+import functools
 import glob
 import os
+import threading
 
 import mujoco
 import numpy as np
@@ -51,6 +53,7 @@ STATE_SPEC = mujoco.mjtState.mjSTATE_INTEGRATION
 _DSBL = mujoco.mjtDisableBit
 
 
+@functools.cache
 def _timer_callback() -> ctypes.c_void_p:
     """MuJoCo's global ``mjcb_time`` (the profiler's clock), as a writable ctypes pointer into
     the loaded MuJoCo library.
@@ -66,6 +69,35 @@ def _timer_callback() -> ctypes.c_void_p:
             f"{mujoco.__file__}; pass timers=True to step with MuJoCo's profiler on"
         )
     return ctypes.c_void_p.in_dll(ctypes.CDLL(found[0]), "mjcb_time")
+
+
+class _TimersOff:
+    """A block in which MuJoCo's profiler callback is cleared, shared by every batch of the
+    process: the first block to enter saves and clears it, the last to leave puts it back, so
+    that batches stepped from several Python threads cannot leave it cleared.
+    """
+
+    def __init__(self):
+        self._lock = threading.Lock()
+        self._depth = 0
+        self._saved = None
+
+    def __enter__(self):
+        with self._lock:
+            if self._depth == 0:
+                slot = _timer_callback()
+                self._saved = slot.value
+                slot.value = None
+            self._depth += 1
+
+    def __exit__(self, *exc):
+        with self._lock:
+            self._depth -= 1
+            if self._depth == 0:
+                _timer_callback().value = self._saved
+
+
+_TIMERS_OFF = _TimersOff()
 
 
 def idle_stage_flags(m: mujoco.MjModel) -> tuple[int, int]:
@@ -231,12 +263,8 @@ class BatchPhysics:
         if self._timer is None:
             self.batch.step(ids=ids, nstep=int(nstep))
             return
-        saved = self._timer.value
-        self._timer.value = None
-        try:
+        with _TIMERS_OFF:
             self.batch.step(ids=ids, nstep=int(nstep))
-        finally:
-            self._timer.value = saved
 
     def status(self) -> np.ndarray:
         """Per world, nonzero when its last call raised an error."""
