@@ -20,7 +20,7 @@ import mujoco
 import numpy as np
 from dm_control import mujoco as dm_mujoco
 
-from suite import _quadrotor, termination
+from suite import _quadrotor, mjtimers, termination
 from suite import model as model_lib
 from suite import plugin as qs
 from suite.dynamics import wind as wind_lib
@@ -127,6 +127,10 @@ class Physics(dm_mujoco.Physics):
         """
         if self.diverged:
             return
+        with mjtimers.OFF:
+            self._step(nstep)
+
+    def _step(self, nstep: int) -> None:
         m, d = self._m, self._d
         ma, da = self._m_addr, self._d_addr
         bad_before = _quadrotor.bad_warnings(da)

@@ -10,6 +10,7 @@ import pytest
 from mujoco import batch as mj_batch
 
 import suite
+from suite import mjtimers
 from suite.batched.batch import BatchPhysics, state_row
 from suite.episode import seed_environment
 
@@ -97,9 +98,7 @@ def test_timer_callback_off_during_a_step_and_restored(nominal):
     if it is not put back after a call, normal or raising, or if overlapping calls (two threads)
     put it back before the last one ends.
     """
-    from suite.batched.batch import _timer_callback
-
-    slot = _timer_callback()
+    slot = mjtimers.timer_callback()
     before = slot.value
     assert before is not None  # the Python bindings install one
     b = BatchPhysics(nominal, 2, nthread=1)
@@ -115,10 +114,30 @@ def test_timer_callback_off_during_a_step_and_restored(nominal):
     with pytest.raises(mj_batch.SimulationError):
         b.step(5)
     assert seen == [None] and slot.value == before
-    from suite.batched.batch import _TIMERS_OFF
-
-    with _TIMERS_OFF:  # batches stepping at once from two threads: the last one restores
-        with _TIMERS_OFF:
+    with mjtimers.OFF:  # batches stepping at once from two threads: the last one restores
+        with mjtimers.OFF:
             pass
         assert slot.value is None
+    assert slot.value == before
+
+
+def test_one_world_steps_without_the_profiler(nominal):
+    """Fails if the dm_control Physics still has MuJoCo's profiler callback installed while it
+    steps (its firmware hook runs inside the step), or does not put it back afterwards.
+    """
+    env = suite.load("crazyflie", "land_calm")
+    env.reset()
+    physics = env.physics
+    slot = mjtimers.timer_callback()
+    before = slot.value
+    seen = []
+    firmware = physics.inner_loop
+
+    def watching_firmware(p, first):
+        seen.append(slot.value)
+        firmware(p, first)
+
+    physics.inner_loop = watching_firmware
+    env.step(env.action_spec().generate_value())
+    assert seen and all(v is None for v in seen)
     assert slot.value == before

@@ -35,69 +35,17 @@ callback is put back after every call.
 from __future__ import annotations
 
 import copy
-import ctypes
-import functools
-import glob
-import os
-import threading
 
 import mujoco
 import numpy as np
 from mujoco import batch as mj_batch
 
-from suite import _quadrotor
+from suite import _quadrotor, mjtimers
 from suite import model as model_lib
 from suite.params import ParameterSet
 
 STATE_SPEC = mujoco.mjtState.mjSTATE_INTEGRATION
 _DSBL = mujoco.mjtDisableBit
-
-
-@functools.cache
-def _timer_callback() -> ctypes.c_void_p:
-    """MuJoCo's global ``mjcb_time`` (the profiler's clock), as a writable ctypes pointer into
-    the loaded MuJoCo library.
-    """
-    found = [
-        f
-        for pattern in ("libmujoco.so*", "libmujoco*.dylib", "mujoco.dll")
-        for f in glob.glob(os.path.join(os.path.dirname(mujoco.__file__), pattern))
-    ]
-    if not found:
-        raise RuntimeError(
-            "BatchPhysics(timers=False): MuJoCo's library was not found next to "
-            f"{mujoco.__file__}; pass timers=True to step with MuJoCo's profiler on"
-        )
-    return ctypes.c_void_p.in_dll(ctypes.CDLL(found[0]), "mjcb_time")
-
-
-class _TimersOff:
-    """A block in which MuJoCo's profiler callback is cleared, shared by every batch of the
-    process: the first block to enter saves and clears it, the last to leave puts it back, so
-    that batches stepped from several Python threads cannot leave it cleared.
-    """
-
-    def __init__(self):
-        self._lock = threading.Lock()
-        self._depth = 0
-        self._saved = None
-
-    def __enter__(self):
-        with self._lock:
-            if self._depth == 0:
-                slot = _timer_callback()
-                self._saved = slot.value
-                slot.value = None
-            self._depth += 1
-
-    def __exit__(self, *exc):
-        with self._lock:
-            self._depth -= 1
-            if self._depth == 0:
-                _timer_callback().value = self._saved
-
-
-_TIMERS_OFF = _TimersOff()
 
 
 def idle_stage_flags(m: mujoco.MjModel) -> tuple[int, int]:
@@ -191,7 +139,7 @@ class BatchPhysics:
             every, air = idle_stage_flags(self.model)
             self.model.opt.disableflags |= every
             self._air_flags |= air
-        self._timer = None if timers else _timer_callback()
+        self._timer = None if timers else mjtimers.timer_callback()
         self.batch = mj_batch.Batch(self.model, int(nworlds), nthread=int(nthread))
         self.nworlds = int(nworlds)
         self.skip_contacts_in_air = bool(skip_contacts_in_air)
@@ -263,7 +211,7 @@ class BatchPhysics:
         if self._timer is None:
             self.batch.step(ids=ids, nstep=int(nstep))
             return
-        with _TIMERS_OFF:
+        with mjtimers.OFF:
             self.batch.step(ids=ids, nstep=int(nstep))
 
     def status(self) -> np.ndarray:
