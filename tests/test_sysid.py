@@ -115,11 +115,30 @@ def test_steady_side_wind_is_found_and_recovered(tmp_params):
     assert r["effects_added"][0]["name"] == "steady_wind"
     w = r["effects_added"][0]["params"]
     assert w["wind_x_m_s"] == pytest.approx(0.8, abs=0.05)
-    assert abs(w["wind_y_m_s"]) < 0.05 and abs(w["wind_z_m_s"]) < 0.05
+    assert abs(w["wind_y_m_s"]) < 0.05
     assert (
         r["regression_heldout_error_identified"]
         <= 0.5 * r["regression_heldout_error_declared_refit"]
     )
+
+
+def test_side_wind_gets_no_vertical_component(tmp_params, tmp_path):
+    """Fails if a steady side wind (0, 0.8, 0) m/s comes back with a vertical component: the
+    vertical wind (its force 0.99 collinear with the thrust, so that a 0.1 % thrust error reads
+    as 0.04 m/s) must earn its own place on held-out flights and does not here, so the written
+    set's W_z is exactly 0 and its (W_x, W_y) within 0.05 m/s of the flown wind.
+    """
+    truth = variant(
+        tmp_params, "side-wind-y", r"^steady_m_s = \[0.0, 0.0, 0.0\]", "steady_m_s = [0.0, 0.8, 0.0]"
+    )
+    result = identify(fly_many(truth), "cf2x_pybullet", CFG)
+    r = result.report
+    assert [e["name"] for e in r["effects_added"]] == ["steady_wind"]
+    ranked = {x["name"]: x["explained_fraction_heldout"] for x in r["effects_ranked"]}
+    assert ranked["vertical_wind"] < CFG.min_explained
+    p = params_lib.load(paramset.write(result, tmp_path / "sw-fit.toml", command="test"))
+    assert p.steady_wind_m_s[2] == 0.0
+    assert p.steady_wind_m_s[:2] == pytest.approx((0.0, 0.8), abs=0.05)
 
 
 def test_nothing_undeclared_adds_nothing(nominal_flights):
@@ -271,6 +290,7 @@ def test_steps_compose_to_identify(nominal_flights, small_result):
     found = trace.search(prep, SMALL)
     doc = trace.document(prep, found, trace.fit(prep, found, SMALL), SMALL)
     doc.update(trace.given_set_replay(nominal_flights[:3], prep, SMALL))
+    doc.update(trace.battery_step(nominal_flights[:3], prep, SMALL))
     want = dict(small_result.report, run_time_s=None)
     assert doc == want
 

@@ -77,6 +77,39 @@ def test_nanobench_parameter_set(nanobench_result, tmp_path):
     assert p.kf_n_per_rpm2 == pytest.approx(2.2e-10, rel=0.1)
 
 
+def test_nanobench_set_is_complete_without_hand_edits(nanobench_result, tmp_path):
+    """Fails if the set sysid writes from real PWM logs lacks what the shipped
+    nanobench-fitted carries: the battery's sag over a flight (effect and [battery], fitted by
+    suite.sysid.battery to the logged vbat, as the result document says), the firmware's PWM
+    clip, and the yaw reaction km (the fitted yaw scale is implausible on these flights, so
+    the firmware's thrustToTorque times the stand's kf, with the reason in the comment).
+    """
+    from suite.sysid import battery
+    from suite.sysid.motor_map import CRAZYFLIE_THRUST_TO_TORQUE_M
+
+    r = nanobench_result.report
+    path = tmp_path / "nb-complete.toml"
+    paramset.write(nanobench_result, path, command="test")
+    p = params_lib.load(path)
+    assert p.has("battery")
+    for key in ("v_start_v", "drain_v_per_s", "sag_v_per_load"):
+        assert p.battery[key] == r["battery"][key]
+    assert 3.7 < p.battery["v_start_v"] < 4.3 and 0.3 < p.battery["sag_v_per_load"] < 1.5
+    # the pipeline's battery is suite.sysid.battery on the same flights and motor map
+    logs = [g for g in flightlog.load_many([NANOBENCH]) if g.flight_id in r["flights"]]
+    m = nanobench_result.model.motor_map
+    again = battery.fit_logs(
+        logs, m, r["battery"]["omega_max_rad_s"], 5, np.random.default_rng(0)
+    )
+    assert again.drain_v_per_s == pytest.approx(r["battery"]["drain_v_per_s"], rel=1e-9)
+    assert p.pwm_limits == (params_lib.DEFAULT_PWM_MIN, params_lib.DEFAULT_PWM_MAX)
+    km_scale = r["fitted"]["yaw_torque"]["params"]["km_scale"]
+    assert km_scale < 0.05  # the logged commands do not predict the yaw accelerations
+    assert p.km_nm_per_rpm2 == pytest.approx(CRAZYFLIE_THRUST_TO_TORQUE_M * p.kf_n_per_rpm2)
+    text = path.read_text()
+    assert "outside [0.002, 0.075] m" in text and "Inherited from cf2x_pybullet" in text
+
+
 def test_fly_and_sysid_commands(tmp_path, capsys):
     """Fails if `crazyland fly` does not write logs in the schema, or `crazyland sysid` does
     not write the JSON fields the issue lists and the report's sections and plots.

@@ -72,6 +72,13 @@ def declared(p: ParameterSet) -> MotorMap:
     )
 
 
+#: The yaw reaction torque per unit rotor thrust (km / kf, m) of the Crazyflie 2.x: the
+#: firmware's thrustToTorque (crazyflie-firmware, src/modules/src/power_distribution_quadrotor.c).
+#: The thrust stand measures thrust and rotor speed, not torque; a set fitted with the stand's
+#: kf takes km = this times kf unless the flights identify the yaw reaction plausibly.
+CRAZYFLIE_THRUST_TO_TORQUE_M = 0.005964552
+
+
 @dataclass(frozen=True)
 class ThrustStandFit:
     kf_n_per_rpm2: float
@@ -85,6 +92,11 @@ class ThrustStandFit:
     def as_dict(self) -> dict:
         return {
             "kf_n_per_rpm2": self.kf_n_per_rpm2,
+            "km_per_kf_m": CRAZYFLIE_THRUST_TO_TORQUE_M,
+            "km_per_kf_source": (
+                "the Crazyflie firmware's thrustToTorque (crazyflie-firmware, "
+                "power_distribution_quadrotor.c); the stand measures no torque"
+            ),
             "kf_rms_n": self.kf_rms_n,
             "pwm_only": self.pwm_only.as_dict(),
             "with_battery": self.with_battery.as_dict(),

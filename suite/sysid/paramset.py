@@ -20,7 +20,9 @@ already divided by kappa.
 
 from __future__ import annotations
 
+import functools
 import json
+import textwrap
 from pathlib import Path
 from typing import Any
 
@@ -40,6 +42,7 @@ SECTION_ORDER = (
     "wind",
     "mujoco_fluid",
     "motor_map",
+    "battery",
 )
 
 
@@ -221,30 +224,60 @@ def _thrust_and_mass(d: _Draft) -> None:
         )
 
 
-def _yaw_torque(d: _Draft) -> None:
-    """The rotors' km times the fitted yaw scale, the reaction-torque sign flipped if negative.
+#: plausible yaw reaction torque per unit thrust of a Crazyflie-size rotor (km / kf, m): a
+#: factor 3 beyond the two published values, the firmware's 0.006 m and gym-pybullet-drones'
+#: 0.0251 m; a yaw fit outside is not written
+KM_PER_KF_PLAUSIBLE_M = (0.002, 0.075)
 
-    The thrust scale multiplies it too when the mass is known (kf carries it, km does not).
+
+def _yaw_torque(d: _Draft) -> None:
+    """The rotors' km: the input set's km times the fitted yaw scale (the reaction-torque sign
+    flipped if negative) when the km / kf it gives is plausible; else the thrust stand's
+    ratio times the written kf when a stand was given (the input set's km otherwise), with a
+    comment saying why.
+
+    The thrust scale multiplies the yaw scale when the mass is known (kf carries it, km does
+    not).
     """
     km_scale = d.fitted.get("yaw_torque", {}).get("params", {}).get("km_scale")
     if km_scale is None:
         return
     rotor = d.doc["rotor"]
+    kf = float(rotor["kf_n_per_rpm2"])
     gain = km_scale * (d.kappa if d.mass_known else 1.0)
     km = float(rotor["km_nm_per_rpm2"]) * abs(gain)
-    d.set(
-        "rotor",
-        "km_nm_per_rpm2",
-        km,
-        f"km times |{gain:.4g}|, the fitted yaw scale " + d.ci_note("yaw_torque", "km_scale"),
-    )
-    if gain < 0:
+    lo, hi = KM_PER_KF_PLAUSIBLE_M
+    if lo <= km / kf <= hi:
         d.set(
             "rotor",
-            "yaw_torque_sign",
-            [-int(s) for s in rotor["yaw_torque_sign"]],
-            "yaw_torque: the fit gives the opposite reaction-torque sign",
+            "km_nm_per_rpm2",
+            km,
+            f"km times |{gain:.4g}|, the fitted yaw scale " + d.ci_note("yaw_torque", "km_scale"),
         )
+        if gain < 0:
+            d.set(
+                "rotor",
+                "yaw_torque_sign",
+                [-int(s) for s in rotor["yaw_torque_sign"]],
+                "yaw_torque: the fit gives the opposite reaction-torque sign",
+            )
+        return
+    why = (
+        f"the fitted yaw scale {gain:.3g} gives km / kf = {km / kf:.3g} m, outside "
+        f"[{lo:g}, {hi:g}] m (the logged commands do not predict the yaw accelerations), "
+        "so it is not written"
+    )
+    stand = d.report.get("thrust_stand")
+    if stand:
+        ratio = float(stand["km_per_kf_m"])
+        d.set(
+            "rotor",
+            "km_nm_per_rpm2",
+            ratio * kf,
+            f"{ratio!r} m ({stand['km_per_kf_source']}) * kf_n_per_rpm2; {why}",
+        )
+    else:
+        d.notes[("rotor", "km_nm_per_rpm2")] = f"as in {d.src_name}; {why}"
 
 
 def _roll_pitch_torque(d: _Draft) -> float | None:
@@ -324,20 +357,38 @@ def _ground_effect(d: _Draft) -> None:
 
 
 def _steady_wind(d: _Draft) -> None:
-    """The steady wind, read through the drag coefficients it was fitted with."""
-    if "steady_wind" not in d.added:
+    """The steady wind (horizontal from steady_wind, vertical from vertical_wind, 0 where not
+    added), read through the drag coefficients it was fitted with.
+    """
+    if "steady_wind" not in d.added and "vertical_wind" not in d.added:
         return
-    w = d.fitted["steady_wind"]["params"]
     kxy_nom, kz_nom = d.p.drag_k_xy, d.p.drag_k_z
     kfit = d.fitted.get("drag", {}).get("params", {})
     fx = kxy_nom / kfit.get("k_xy_n_s_per_m_rad", kxy_nom) if kxy_nom else 1.0
     fz = kz_nom / kfit.get("k_z_n_s_per_m_rad", kz_nom) if kz_nom else 1.0
-    d.set(
-        "wind",
-        "steady_m_s",
-        [float(w["wind_x_m_s"] * fx), float(w["wind_y_m_s"] * fx), float(w["wind_z_m_s"] * fz)],
-        "steady_wind " + d.ci_note("steady_wind", "wind_x_m_s"),
-    )
+    w = [0.0, 0.0, 0.0]
+    notes = []
+    if "steady_wind" in d.added:
+        h = d.fitted["steady_wind"]["params"]
+        w[0], w[1] = float(h["wind_x_m_s"] * fx), float(h["wind_y_m_s"] * fx)
+        ci = [_ci(d.report, "steady_wind", k) for k in ("wind_x_m_s", "wind_y_m_s")]
+        notes.append(
+            f"steady_wind (x, y) {d.tag}"
+            + (
+                f"; 95 % intervals x [{ci[0][0] * fx:.4g}, {ci[0][1] * fx:.4g}], "
+                f"y [{ci[1][0] * fx:.4g}, {ci[1][1] * fx:.4g}]"
+                if ci[0] and ci[1]
+                else ""
+            )
+        )
+    else:
+        notes.append("no horizontal wind identified")
+    if "vertical_wind" in d.added:
+        w[2] = float(d.fitted["vertical_wind"]["params"]["wind_z_m_s"] * fz)
+        notes.append("vertical_wind (z) " + d.ci_note("vertical_wind", "wind_z_m_s"))
+    else:
+        notes.append("no vertical wind identified (z = 0)")
+    d.set("wind", "steady_m_s", w, "; ".join(notes))
     d.doc["effects"]["wind"] = True
 
 
@@ -358,7 +409,9 @@ def _com_offset(d: _Draft, torque: float | None) -> None:
 
 
 def _motor_map(d: _Draft) -> None:
-    """The PWM -> rotor-speed map of PWM logs, with the battery term when it was added."""
+    """The PWM -> rotor-speed map of PWM logs, with the battery term when it was added (or
+    declared), and the firmware's PWM clip.
+    """
     mm = d.report.get("motor_map")
     if mm is None:
         return
@@ -366,17 +419,62 @@ def _motor_map(d: _Draft) -> None:
     battery = "battery_voltage" in d.added
     if battery:
         beta = d.fitted["battery_voltage"]["params"]["thrust_per_volt"]
+        beta_note = "battery_voltage " + d.ci_note("battery_voltage", "thrust_per_volt")
+    elif mm.get("thrust_per_volt"):
+        beta = mm["thrust_per_volt"]
+        beta_note = mm["source"]
+    else:
+        beta_note = "no battery effect identified"
     d.set("motor_map", "rpm_const", float(mm["rpm_const"]), mm["source"])
     d.set("motor_map", "rpm_per_pwm", float(mm["rpm_per_pwm"]), mm["source"])
-    d.set(
-        "motor_map",
-        "thrust_per_volt",
-        float(beta),
-        "battery_voltage " + d.ci_note("battery_voltage", "thrust_per_volt")
-        if battery
-        else "no battery effect identified",
-    )
+    d.set("motor_map", "thrust_per_volt", float(beta), beta_note)
     d.set("motor_map", "vbat_ref_v", float(mm["vbat_ref_v"]), mm["source"])
+    limits = mm.get("pwm_limits")
+    if limits:
+        logged = limits.get("logged")
+        seen = ""
+        if logged:
+            seen = (
+                f"; the logged commands of the samples fitted: 0.1-99.9 percentile "
+                f"{logged['percentile_0_1']:.0f}-{logged['percentile_99_9']:.0f}, "
+                f"{100 * logged['fraction_outside']:.2g} % outside the clip"
+            )
+        for key in ("pwm_min", "pwm_max"):
+            d.set("motor_map", key, float(limits[key]), limits["source"][key] + seen)
+    _battery(d, beta)
+
+
+def _battery(d: _Draft, thrust_per_volt: float) -> None:
+    """The battery's sag over a flight, fitted to the logged vbat traces; written (with the
+    effect) only when the thrust follows the voltage (a thrust per volt is written).
+    """
+    b = d.report.get("battery")
+    if not b or not thrust_per_volt:
+        return
+    ci = b["ci95"]
+    for key, what in (
+        ("v_start_v", "median start voltage"),
+        ("drain_v_per_s", "drain"),
+        ("sag_v_per_load", "sag at full load"),
+    ):
+        d.set(
+            "battery",
+            key,
+            float(b[key]),
+            f"{what} fitted by crazyland sysid to the vbat traces of {b['flights']} flights; "
+            f"95 % interval over flights [{ci[key][0]:.5g}, {ci[key][1]:.5g}]",
+        )
+    d.set(
+        "battery",
+        "fitted_from",
+        f"crazyland sysid (suite.sysid.battery): {b['flights']} flights, {b['samples']} vbat "
+        f"samples, residual rms {1000 * b['residual_rms_v']:.1f} mV",
+        "",
+    )
+    d.doc["effects"]["battery"] = True
+    d.notes[("effects", "battery")] = (
+        "the voltage sags over a flight ([battery]); thrust follows motor_map.thrust_per_volt"
+    )
 
 
 def _record(d: _Draft, name: str, description: str | None, command: str) -> str:
@@ -423,11 +521,22 @@ def _record(d: _Draft, name: str, description: str | None, command: str) -> str:
             d.notes.setdefault((section, key), f"as in {d.src_name} (see its sources)")
     for key in ("name", "description", "version", "fitted_from"):
         d.notes[("meta", key)] = ""
+    inherited, identified = [], []
+    for (section, key), note in d.notes.items():
+        if section in ("meta", "effects") or section not in doc or key not in doc[section]:
+            continue
+        (inherited if note.startswith(f"as in {d.src_name}") else identified).append(
+            f"{section}.{key}"
+        )
+    wrap = functools.partial(textwrap.fill, width=94, break_on_hyphens=False)
     return (
         f"{name}: {doc['meta']['description']}\n\nWritten by `{command}`.\n"
-        "Each value says where it comes from: fitted values carry their 95 % block-"
-        "bootstrap interval;\nthe rest are the input set's, with the sources given "
-        f"there ({d.src_path.name})."
+        "Each value says where it comes from: fitted values carry their 95 % interval over "
+        "flights\n(whole flights resampled); the rest are the input set's, with the sources "
+        f"given there ({d.src_path.name}).\n\n"
+        + wrap("From the logs, the thrust stand or the firmware: " + ", ".join(identified) + ".")
+        + "\n"
+        + wrap(f"Inherited from {d.src_name}: " + ", ".join(inherited) + ".")
     )
 
 

@@ -339,22 +339,48 @@ class RotorDrag(Drag):
         return np.zeros(2)
 
 
+def _drag_matrix(s: State, veh: Vehicle, omega: np.ndarray) -> np.ndarray:
+    """(n, 3, 3) R diag(k_xy, k_xy, k_z) R^T Omega_sum / m: the world acceleration per m/s of
+    a uniform wind through the declared drag.
+    """
+    kxy, kz = veh.drag_k
+    K = np.array([kxy, kxy, kz])
+    osum = np.abs(omega).sum(axis=1)
+    return np.einsum("nij,j,nkj->nik", s.R, K, s.R) * (osum / veh.mass_kg)[:, None, None]
+
+
 class SteadyWind(Term):
-    """A uniform steady wind W seen through the declared drag: + R K R^T W Omega_sum / m."""
+    """A uniform steady horizontal wind (W_x, W_y) seen through the declared drag:
+    + R K R^T W Omega_sum / m. The vertical component is a candidate of its own
+    (:class:`VerticalWind`).
+    """
 
     name = "steady_wind"
-    params = ("wind_x_m_s", "wind_y_m_s", "wind_z_m_s")
-    units = ("m/s", "m/s", "m/s")
-    bounds = ((-10.0, 10.0), (-10.0, 10.0), (-3.0, 3.0))
+    params = ("wind_x_m_s", "wind_y_m_s")
+    units = ("m/s", "m/s")
+    bounds = ((-10.0, 10.0), (-10.0, 10.0))
 
     def features(self, s, omega):
-        kxy, kz = self.veh.drag_k
-        K = np.array([kxy, kxy, kz])
-        osum = np.abs(omega).sum(axis=1)
-        # R diag(K) R^T, per sample
-        M = np.einsum("nij,j,nkj->nik", s.R, K, s.R) * (osum / self.veh.mass_kg)[:, None, None]
-        out = np.zeros((len(s), 6, 3))
-        out[:, 0:3, :] = M
+        out = np.zeros((len(s), 6, 2))
+        out[:, 0:3, :] = _drag_matrix(s, self.veh, omega)[:, :, 0:2]
+        return out
+
+
+class VerticalWind(Term):
+    """A uniform steady vertical wind W_z seen through the declared drag. Level, its force
+    k_z W_z Omega_sum / m points along the thrust and grows with the rotor speeds as the
+    thrust does, so the thrust scale absorbs most of it: a candidate of its own, added only
+    when it explains the held-out residual by itself.
+    """
+
+    name = "vertical_wind"
+    params = ("wind_z_m_s",)
+    units = ("m/s",)
+    bounds = ((-3.0, 3.0),)
+
+    def features(self, s, omega):
+        out = np.zeros((len(s), 6, 1))
+        out[:, 0:3, 0] = _drag_matrix(s, self.veh, omega)[:, :, 2]
         return out
 
 

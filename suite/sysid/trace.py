@@ -74,7 +74,12 @@ CANDIDATES: dict[str, tuple[str, bool]] = {
     "motor_asymmetry": ("one thrust scale per rotor (a weak or strong motor)", True),
     "drag_airspeed": ("drag proportional to the airspeed (constant coefficients)", True),
     "rotor_drag": ("Eq. 5 drag, proportional to airspeed and rotor speed", True),
-    "steady_wind": ("a uniform steady wind seen through the drag", True),
+    "steady_wind": ("a uniform steady horizontal wind seen through the drag", True),
+    "vertical_wind": (
+        "a uniform steady vertical wind seen through the vertical drag (nearly collinear "
+        "with the thrust)",
+        True,
+    ),
     "motor_lag": ("first-order lag between commanded and actual rotor speed", True),
     "com_offset": ("centre of mass off the rotors' centre (x, y)", True),
     "external_force": ("a constant force in the world frame", False),
@@ -165,9 +170,11 @@ def _candidates(
         skipped["rotor_drag"] = "declared by the parameter set (its coefficients are fitted)"
         if max(veh.drag_k) > 0:
             out.append(Candidate("steady_wind", [T.SteadyWind(veh)]))
+            out.append(Candidate("vertical_wind", [T.VerticalWind(veh)]))
     else:
         out.append(Candidate("rotor_drag", [T.RotorDrag(veh)]))
         skipped["steady_wind"] = "needs a drag model (the parameter set declares none)"
+        skipped["vertical_wind"] = "needs a drag model (the parameter set declares none)"
     out.append(Candidate("motor_lag", [], lag=True))
     out.append(Candidate("com_offset", [T.ComOffset(veh, thrust)]))
     out.append(Candidate("external_force", [T.ExternalForce(veh)]))
@@ -398,6 +405,7 @@ class Prepared:
     has_vbat: bool
     candidates: list[Candidate]
     skipped: dict[str, str]  # candidate -> why it is not searched
+    pwm_limits: dict[str, Any] | None = None  # the firmware's PWM clip and the logged range
 
 
 @dataclass
@@ -489,6 +497,7 @@ def identify(
         res_after=final.res_after,
     )
     report.update(given_set_replay(logs, prep, config))
+    report.update(battery_step(logs, prep, config))
     report["run_time_s"] = time.perf_counter() - t_start
     return SysidResult(report, model)
 
@@ -514,6 +523,61 @@ def given_set_replay(logs: list[FlightLog], prep: Prepared, cfg: SysidConfig) ->
         "heldout_error_before": _rms(errors),
         "heldout_error_per_flight": {"before": _per_flight_rms(errors), "after": {}},
     }
+
+
+def battery_step(logs: list[FlightLog], prep: Prepared, cfg: SysidConfig) -> dict:
+    """The battery's sag over a flight (:mod:`suite.sysid.battery`), fitted to the logged vbat
+    traces of PWM logs with the declared motor map and the rotor-speed limit at the
+    firmware's PWM maximum: ``battery`` of the result document (None without PWM and vbat).
+    """
+    from suite.sysid import battery as battery_lib
+
+    if not (prep.pwm and prep.has_vbat and prep.pwm_limits):
+        return {"battery": None}
+    omega_max = float(
+        prep.motor_map.rotor_speed_rad_s(np.array([prep.pwm_limits["pwm_max"]]))[0]
+    )
+    used = {fd.flight_id for fd in prep.flights}
+    fitted = battery_lib.fit_logs(
+        [log for log in logs if log.flight_id in used],
+        prep.motor_map,
+        omega_max,
+        cfg.bootstrap,
+        np.random.default_rng(cfg.seed),
+    )
+    if fitted is None:
+        return {"battery": None}
+    return {"battery": fitted.as_dict() | {"omega_max_rad_s": omega_max}}
+
+
+def _pwm_limits(
+    p: params_lib.ParameterSet, logs: list[FlightLog], flights: list[FlightData]
+) -> dict[str, Any]:
+    """The firmware's PWM clip the new set carries (the set's ``[motor_map]`` limits, else
+    the defaults) and the range of the logged commands on the samples the fit uses.
+    """
+    if p.pwm_limits:
+        lo, hi = p.pwm_limits
+        source = {"pwm_min": f"{p.name} [motor_map]", "pwm_max": f"{p.name} [motor_map]"}
+    else:
+        lo, hi = params_lib.DEFAULT_PWM_MIN, params_lib.DEFAULT_PWM_MAX
+        source = {
+            key: f"gym-pybullet-drones DSLPIDControl {name} (the suite.params default; "
+            f"{p.name} declares no [motor_map])"
+            for key, name in (("pwm_min", "MIN_PWM"), ("pwm_max", "MAX_PWM"))
+        }
+    by_id = {log.flight_id: log for log in logs}
+    used = [by_id[fd.flight_id].pwm[fd.valid] for fd in flights]
+    used = [u for u in used if u.size]
+    logged = None
+    if used:
+        allv = np.concatenate(used)
+        logged = {
+            "percentile_0_1": float(np.percentile(allv, 0.1)),
+            "percentile_99_9": float(np.percentile(allv, 99.9)),
+            "fraction_outside": float(np.mean((allv < lo) | (allv > hi))),
+        }
+    return {"pwm_min": float(lo), "pwm_max": float(hi), "source": source, "logged": logged}
 
 
 def prepare(
@@ -588,6 +652,7 @@ def prepare(
         has_vbat=has_vbat,
         candidates=candidates,
         skipped=skipped,
+        pwm_limits=_pwm_limits(p, logs, flights) if pwm else None,
     )
 
 
@@ -691,7 +756,7 @@ def _first_acceptable(scorer: Scorer, spec, remaining, ranking, current_err, cfg
             break
         cand = next(c for c in remaining if c.name == row["name"])
         if (
-            cand.name in ("steady_wind", "external_force")
+            cand.name in ("steady_wind", "vertical_wind", "external_force")
             and scorer.indoor
             and row["explained_fraction_heldout"] < cfg.indoor_wind_explained
         ):
@@ -780,7 +845,9 @@ def document(prep: Prepared, found: Search, final: Fit, cfg: SysidConfig) -> dic
         "format": "crazyland-sysid-v1",
         "params_in": p.summary() | {"name": p.name},
         "inputs": "pwm" if prep.pwm else "rpm",
-        "motor_map": prep.motor_map.as_dict() if prep.pwm else None,
+        "motor_map": (prep.motor_map.as_dict() | {"pwm_limits": prep.pwm_limits})
+        if prep.pwm
+        else None,
         "thrust_stand": prep.stand.as_dict() if prep.stand else None,
         "flights": [fd.flight_id for fd in prep.flights],
         "flights_dropped": prep.dropped,

@@ -1,0 +1,62 @@
+"""The battery fit of ``crazyland sysid`` (suite.sysid.battery) on traces of a known battery."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from suite.sysid import battery
+
+
+def _traces(rng, flights=12, drain=0.0025, sag=0.8, noise_v=0.02):
+    """Flights of a battery with per-flight start voltages, shared drain and sag, noise."""
+    out = []
+    for f in range(flights):
+        t = np.arange(0.0, 60.0, 0.12)
+        load = 0.7 + 0.1 * np.sin(0.3 * t + f) + 0.02 * rng.standard_normal(t.size)
+        v0 = 4.1 + 0.05 * rng.standard_normal()
+        v = v0 - drain * t - sag * load + noise_v * rng.standard_normal(t.size)
+        out.append(battery.Trace(f"f{f}", t, load, v))
+    return out
+
+
+def test_battery_fit_recovers_drain_and_sag():
+    """Fails if the drain or the sag of a known battery (2.5 mV/s, 0.8 V at full load, 20 mV
+    noise, 12 flights) is missed by more than 10 %, the intervals over flights do not cover
+    them, or the residual is not the noise.
+    """
+    b = battery.fit(_traces(np.random.default_rng(1)), 100, np.random.default_rng(0))
+    assert b.drain_v_per_s == pytest.approx(0.0025, rel=0.1)
+    assert b.sag_v_per_load == pytest.approx(0.8, rel=0.1)
+    for key, truth in (("drain_v_per_s", 0.0025), ("sag_v_per_load", 0.8)):
+        lo, hi = b.ci95[key]
+        assert lo <= truth <= hi
+    assert b.v_start_v == pytest.approx(4.1, abs=0.05)
+    assert b.residual_rms_v == pytest.approx(0.02, rel=0.1)
+    assert b.flights == 12
+
+
+def test_battery_fit_equals_the_joint_least_squares():
+    """Fails if the within-flight solution differs from the joint least squares with one
+    start voltage per flight (the two are the same fit).
+    """
+    traces = _traces(np.random.default_rng(2), flights=4)
+    rows = sum(tr.t_s.size for tr in traces)
+    A = np.zeros((rows, 2 + len(traces)))
+    y = np.zeros(rows)
+    i = 0
+    for k, tr in enumerate(traces):
+        m = tr.t_s.size
+        A[i : i + m, 0], A[i : i + m, 1], A[i : i + m, 2 + k] = -tr.t_s, -tr.load, 1.0
+        y[i : i + m] = tr.vbat_v
+        i += m
+    x, *_ = np.linalg.lstsq(A, y, rcond=None)
+    b = battery.fit(traces, 10, np.random.default_rng(0))
+    assert (b.drain_v_per_s, b.sag_v_per_load) == pytest.approx((x[0], x[1]), rel=1e-9)
+    assert b.v_start_v == pytest.approx(float(np.median(x[2:])), rel=1e-12)
+
+
+def test_battery_fit_needs_two_flights():
+    """Fails if one flight (no spread between flights to resample) is fitted silently."""
+    with pytest.raises(ValueError, match="at least 2 flights"):
+        battery.fit(_traces(np.random.default_rng(3), flights=1), 10, np.random.default_rng(0))
