@@ -58,6 +58,7 @@ def plugin_config(p: params_lib.ParameterSet, mode: str = "full") -> dict[str, s
         "ge_hclip": _fmt(p.ge_h_clip_m),
         "prop_radius": _fmt(p.prop_radius_m),
         "ge_max_tilt": _fmt(p.ge_max_tilt_rad),
+        "ge_shape": p.ge_shape,
         "floor_z": _fmt(p.floor_height_m),
         **({"battery": _battery(p)} if p.has("battery") else {}),
         **(

@@ -18,6 +18,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from suite.dynamics.ground_effect import SHAPES as GROUND_EFFECT_SHAPES
+
 PARAMS_DIR = Path(__file__).resolve().parent.parent / "assets" / "crazyflie" / "params"
 NOMINAL = "cf2x_pybullet"
 
@@ -102,6 +104,15 @@ def _boolean(v: Any) -> bool:
     return v
 
 
+def _choice(*options: str):
+    def check(v: Any) -> str:
+        if v not in options or not isinstance(v, str):
+            raise ValueError(f"must be one of {', '.join(repr(o) for o in options)}")
+        return v
+
+    return check
+
+
 def _integer(v: Any) -> int:
     if isinstance(v, bool) or not isinstance(v, int) or v < 0:
         raise TypeError("expected a non-negative integer")
@@ -143,10 +154,13 @@ _SCHEMA: dict[str, dict[str, tuple[Callable[[Any], Any], bool]]] = {
         "k_xy_n_s_per_m_rad": (_number(0.0, 1e-3), True),
         "k_z_n_s_per_m_rad": (_number(0.0, 1e-3), True),
     },
+    # The extra thrust's shape over height (suite.dynamics.ground_effect): "shi" (default,
+    # Shi et al. 2019 as in gym-pybullet-drones) or "cheeseman" (Cheeseman & Bennett 1955).
     "ground_effect": {
         "coeff": (_number(0.0, 100.0), True),
         "h_clip_m": (_number(0.0, 1.0, lo_open=True), False),
         "max_tilt_rad": (_number(0.0, math.pi, lo_open=True), True),
+        "shape": (_choice(*GROUND_EFFECT_SHAPES), False),
     },
     "wind": {"steady_m_s": (_vector(3, _number(-20.0, 20.0)), True)},
     "mujoco_fluid": {
@@ -222,6 +236,7 @@ class ParameterSet:
     steady_wind_m_s: tuple[float, float, float]
     fluid_density_kg_m3: float = 0.0
     fluid_viscosity_pa_s: float = 0.0
+    ge_shape: str = "shi"  # ground_effect.shape, one of GROUND_EFFECT_SHAPES
     fitted: dict[str, Any] = field(default_factory=dict, compare=False)
     motor_map: dict[str, float] | None = None  # [motor_map], when the set declares one
     battery: dict[str, Any] | None = None  # [battery], when the set declares one
@@ -440,6 +455,14 @@ def from_dict(raw: dict[str, Any], source: str = "<dict>", sha256: str = "") -> 
         # MAX_THRUST = 4 KF MAX_RPM^2 the rpm terms cancel)
         h_clip = 0.25 * rotor["prop_radius_m"] * math.sqrt(15.0 * ge["coeff"] / 4.0)
         h_clip = max(h_clip, 1e-4)
+    shape = ge.get("shape", "shi")
+    q_clip = rotor["prop_radius_m"] / (4.0 * h_clip)
+    if shape == "cheeseman" and not ge["coeff"] * q_clip**2 < 1.0:
+        # the Cheeseman-Bennett ratio 1 / (1 - coeff q^2) is unbounded there
+        raise ParameterError(
+            f"{source}: field 'ground_effect.shape' = 'cheeseman' needs coeff * (prop_radius_m "
+            f"/ (4 h_clip_m))^2 below 1, got {ge['coeff'] * q_clip**2:.4g}"
+        )
 
     body = values["body"]
     ixx, iyy, izz = body["inertia_kg_m2"]
@@ -477,6 +500,7 @@ def from_dict(raw: dict[str, Any], source: str = "<dict>", sha256: str = "") -> 
         steady_wind_m_s=values["wind"]["steady_m_s"],
         fluid_density_kg_m3=fluid.get("density_kg_m3", 0.0),
         fluid_viscosity_pa_s=fluid.get("viscosity_pa_s", 0.0),
+        ge_shape=shape,
         fitted=dict(raw.get("fitted", {})),
         motor_map=values.get("motor_map") or None,
         battery=bat or None,

@@ -112,6 +112,7 @@ class ReferencePhysics(Physics):
                     roll,
                     pitch,
                     p.ge_max_tilt_rad,
+                    p.ge_shape,
                 )
                 for k in range(4):
                     f = extra[k] * z_body

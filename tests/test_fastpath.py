@@ -12,8 +12,11 @@ from suite.dynamics.rotations import euler_to_quat
 from suite.episode import seed_environment
 
 
-def _trajectory(variant: str, task: str, seed: int, reference_controller: bool):
-    env = suite.load("crazyflie", task, {"variant": variant})
+def _trajectory(
+    variant: str, task: str, seed: int, reference_controller: bool, params: str | None = None
+):
+    kwargs = {"variant": variant} if params is None else {"variant": variant, "params": params}
+    env = suite.load("crazyflie", task, kwargs)
     if reference_controller:
         ctrl = None
     agent = make_agent("dslpid")
@@ -53,6 +56,31 @@ def test_full_physics_equals_reference_over_an_episode(task, seed):
     np.testing.assert_allclose(fast[2], ref[2], rtol=1e-9)
     assert fast[3].radial_error_m == pytest.approx(ref[3].radial_error_m, abs=1e-7)
     assert np.abs(fast[1]).max() > 1e-4  # drag was really exercised
+
+
+def test_cheeseman_ground_effect_equals_reference_over_a_landing(tmp_path):
+    """Fails if the C plugin's Cheeseman-Bennett ground effect differs from the Python
+    reference's anywhere along a whole landing (states, touchdown), or the landing never came
+    within the rotor heights where the shape differs from Shi's."""
+    from suite import params as params_lib
+
+    text = (params_lib.PARAMS_DIR / "cf2x_pybullet.toml").read_text()
+    path = tmp_path / "cheeseman.toml"
+    path.write_text(
+        text.replace('name = "cf2x_pybullet"', 'name = "cheeseman"').replace(
+            "[ground_effect]\n", '[ground_effect]\nshape = "cheeseman"\n'
+        )
+    )
+    assert params_lib.load(path).ge_shape == "cheeseman"
+    fast = _trajectory("full", "land_calm", 1, False, str(path))
+    ref = _trajectory("reference", "land_calm", 1, True, str(path))
+    shi = _trajectory("full", "land_calm", 1, False)
+    assert fast[3].outcome == ref[3].outcome == "landed"
+    assert len(fast[0]) == len(ref[0])
+    np.testing.assert_allclose(fast[0], ref[0], rtol=1e-7, atol=1e-7)
+    assert fast[3].radial_error_m == pytest.approx(ref[3].radial_error_m, abs=1e-7)
+    n = min(len(fast[0]), len(shi[0]))
+    assert np.abs(fast[0][:n, :3] - shi[0][:n, :3]).max() > 1e-6  # the shape was flown
 
 
 def test_dslpid_c_equals_numpy_reference(nominal, rng):

@@ -18,10 +18,13 @@
 //     - body damping (optional, attribute "damping" = lin quad): F = -m v (lin + quad |v|) on
 //       the ground velocity of the centre of mass, what pybullet's default link damping does
 //       to a gym-pybullet-drones drone (the parity set only);
-//     - ground effect (Shi et al. 2019 form, as in gym-pybullet-drones), per rotor
-//       along the body z axis at the rotor:
-//         F_i = kf_i omega_i^2 * ge_coeff * (prop_radius / (4 h_i))^2,
-//       h_i = max(rotor height above the floor plane z = floor_z, ge_hclip),
+//     - ground effect, per rotor along the body z axis at the rotor, with
+//       g_i = ge_coeff * (prop_radius / (4 h_i))^2 and
+//       h_i = max(rotor height above the floor plane z = floor_z, ge_hclip):
+//         ge_shape "shi" (default; Shi et al. 2019, as in gym-pybullet-drones):
+//           F_i = kf_i omega_i^2 * g_i,
+//         ge_shape "cheeseman" (Cheeseman & Bennett 1955, T_IGE / T_OGE = 1 / (1 - g_i)):
+//           F_i = kf_i omega_i^2 * g_i / (1 - g_i),
 //       applied only while |roll| and |pitch| are below ge_max_tilt.
 //
 // Battery (optional, attribute "battery" = v_start drain sag thrust_per_volt vbat_ref omega_max):
@@ -66,6 +69,7 @@ static const char* kAttributes[] = {
     "ge_hclip",      // m
     "prop_radius",   // m
     "ge_max_tilt",   // rad
+    "ge_shape",      // "shi" (default) or "cheeseman"
     "floor_z",       // m, world height of the floor plane (ground-effect reference)
     "kf",            // one per rotor actuator, N/(rad/s)^2, actuator order
     "km",            // one per rotor actuator, N m/(rad/s)^2, actuator order
@@ -90,6 +94,7 @@ typedef struct {
   int ground;
   mjtNum ge_coeff, ge_hclip, prop_radius, ge_max_tilt, floor_z;
   mjtNum ge_sin_pitch, ge_cos_roll;  // derived from ge_max_tilt, see tilt_ok
+  int ge_cheeseman;                   // ge_shape is "cheeseman"
   int free_root;  // the body is a root body with one free joint: closed-form wrench
   int damping;
   mjtNum damp_lin, damp_quad, mass;  // 1/s, 1/m, kg (the body's)
@@ -222,6 +227,20 @@ static int config_from_model(const mjModel* m, int instance, Config* c) {
   if (c->ge_hclip <= 0) {
     mju_warning("crazyland.quadrotor: ge_hclip must be positive");
     return -1;
+  }
+  const char* shape = attr(m, instance, "ge_shape");
+  if (shape && strcmp(shape, "shi") && strcmp(shape, "cheeseman")) {
+    mju_warning("crazyland.quadrotor: ge_shape must be 'shi' or 'cheeseman', got '%s'", shape);
+    return -1;
+  }
+  c->ge_cheeseman = shape && !strcmp(shape, "cheeseman");
+  if (c->ge_cheeseman) {
+    mjtNum q = c->prop_radius / (4 * c->ge_hclip);
+    if (!(c->ge_coeff * q * q < 1)) {
+      mju_warning("crazyland.quadrotor: ge_shape 'cheeseman' needs ge_coeff (prop_radius / "
+                  "(4 ge_hclip))^2 below 1");
+      return -1;
+    }
   }
   const char* damp = attr(m, instance, "damping");
   if (damp) {
@@ -455,7 +474,12 @@ static void compute(const mjModel* m, mjData* d, int instance, int capability_bi
         mjtNum h = d->site_xpos[3 * c->site[k] + 2] - c->floor_z;
         if (h < c->ge_hclip) h = c->ge_hclip;
         mjtNum q = c->prop_radius / (4 * h);
-        gforce[k] = c->kf[k] * omega[k] * omega[k] * c->ge_coeff * q * q;
+        if (__builtin_expect(c->ge_cheeseman, 0)) {
+          mjtNum g = c->ge_coeff * q * q;
+          gforce[k] = c->kf[k] * omega[k] * omega[k] * (g / (1 - g));
+        } else {
+          gforce[k] = c->kf[k] * omega[k] * omega[k] * c->ge_coeff * q * q;
+        }
         gsum[0] += gforce[k] * R[2];
         gsum[1] += gforce[k] * R[5];
         gsum[2] += gforce[k] * R[8];
