@@ -164,6 +164,35 @@ def test_simulated_logs_record_the_battery_voltage(battery_set):
     assert "vbat" not in simulated.fly(StraightToTarget(), "land_calm", 0).columns
 
 
+def test_simulated_log_of_a_battery_set_is_a_pwm_log(battery_set, tmp_path):
+    """Fails if a flight of a battery set does not log PWM commands with vbat (and no rotor
+    speeds) by default, the commands are not the firmware's motor map inverted (within its
+    PWM limits, 0 once the motors are cut), the log does not load back through the strict
+    loader as a PWM log, or ``inputs="pwm"`` is accepted for a set without a battery."""
+    from suite import flightlog
+
+    log = simulated.fly(StraightToTarget(), "land_calm", 0, params=battery_set)
+    assert log.input_kind == "pwm" and log.meta["inputs"] == "pwm"
+    assert not any(f"rpm{i}" in log.columns for i in range(1, 5))
+    pwm, cmd = log.pwm, np.column_stack([log.extras[f"rpm_command{i}"] for i in range(1, 5)])
+    on = cmd > 0
+    assert on.any() and (~on).any()  # flown, then cut at touchdown
+    np.testing.assert_allclose(4070.3 + 0.2685 * pwm[on], cmd[on], rtol=1e-12)
+    assert np.all((pwm[on] > 20000.0 - 1e-6) & (pwm[on] < 65535.0 + 1e-6))
+    assert np.all(pwm[~on] == 0)
+    path = tmp_path / "battery.parquet"
+    flightlog.write(log, path)
+    back = flightlog.load(path)
+    assert back.input_kind == "pwm"
+    np.testing.assert_array_equal(back.pwm, pwm)
+    np.testing.assert_array_equal(back["vbat"], log["vbat"])
+    rpm_log = simulated.fly(StraightToTarget(), "land_calm", 0, params=battery_set, inputs="rpm")
+    assert rpm_log.input_kind == "rpm" and "vbat" in rpm_log.columns
+    np.testing.assert_array_equal(rpm_log.position_m, log.position_m)
+    with pytest.raises(ValueError, match="battery"):
+        simulated.fly(StraightToTarget(), "land_calm", 0, inputs="pwm")
+
+
 def test_battery_needs_its_section_and_the_voltage_term(tmp_params):
     """Fails if the battery effect loads without [battery], or [battery] without the motor
     map's thrust_per_volt."""
@@ -324,3 +353,21 @@ def test_identified_set_carries_the_firmware_yaw_reaction():
     fitted, nominal = params_lib.load("nanobench-fitted"), params_lib.load()
     assert fitted.km_nm_per_rpm2 / fitted.kf_n_per_rpm2 == pytest.approx(0.005964552, rel=1e-4)
     assert nominal.km_nm_per_rpm2 / nominal.kf_n_per_rpm2 == pytest.approx(0.0251, abs=1e-4)
+
+
+def test_fly_cli_writes_pwm_logs_and_refuses_pwm_without_a_battery(battery_set, tmp_path, capsys):
+    """Fails if ``crazyland fly --inputs pwm`` does not write a PWM log of a battery set, or
+    asks for PWM inputs of a set without a battery without a one-line error (exit 2) that
+    names the option, before flying."""
+    from leaderboard.cli import main
+    from suite import flightlog
+
+    out = tmp_path / "a.parquet"
+    argv = ["fly", "--agent", "dslpid", "--task", "land_calm", "--log", str(out)]
+    assert main([*argv, "--params", battery_set, "--inputs", "pwm"]) == 0
+    assert flightlog.load(out).input_kind == "pwm"
+    capsys.readouterr()
+    assert main([*argv.copy()[:-1], str(tmp_path / "b.parquet"), "--inputs", "pwm"]) == 2
+    err = capsys.readouterr().err
+    assert "--inputs pwm" in err and "battery" in err and len(err.strip().splitlines()) == 1
+    assert not (tmp_path / "b.parquet").exists()

@@ -44,6 +44,14 @@ def add_arguments(p) -> None:
         help="parameter set name or .toml path the simulator flies (default: the task's)",
     )
     p.add_argument(
+        "--inputs",
+        choices=simulated.INPUTS,
+        default="auto",
+        help="the log's inputs: rotor speeds rpm1..4, or motor commands pwm1..4 with vbat as a "
+        "real Crazyflie logs them (needs a set with the battery effect); auto (default): pwm "
+        "when the set has the battery effect, else rpm",
+    )
+    p.add_argument(
         "--format",
         choices=("parquet", "csv"),
         default="parquet",
@@ -65,7 +73,12 @@ def run(args) -> int:
             raise CLIError(f"--log {out}: with --episodes > 1, give a folder")
         writable_folder(out, "--log")
     kwargs = {} if args.params is None else {"params": args.params}
-    suite.load("crazyflie", args.task, task_kwargs=kwargs)  # the task and parameters, early
+    env = suite.load("crazyflie", args.task, task_kwargs=kwargs)  # the task and parameters, early
+    if args.inputs == "pwm" and not env.physics.params.has("battery"):
+        raise CLIError(
+            f"--inputs pwm: parameter set {env.physics.params.name!r} has no battery effect (a "
+            "PWM log carries vbat); give --inputs rpm or a set with [battery]"
+        )
     baselines.make_agent(args.agent, baselines.AgentContext(task=args.task))  # the agent, early
 
     def target(seed: int) -> Path:
@@ -77,7 +90,9 @@ def run(args) -> int:
         path = target(seed)
         ctx = baselines.AgentContext(task=args.task, seed=seed)
         agent = baselines.make_agent(args.agent, ctx)
-        log = simulated.fly(agent, args.task, seed, agent_name=args.agent, params=args.params)
+        log = simulated.fly(
+            agent, args.task, seed, agent_name=args.agent, params=args.params, inputs=args.inputs
+        )
         flightlog.write(log, path)
         print(f"wrote {path} ({len(log)} samples, {log.t[-1]:.2f} s, {log.meta['outcome']})")
     return 0

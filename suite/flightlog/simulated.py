@@ -5,11 +5,21 @@ every tick of the drone's inner loop (100 Hz, the firmware's rate):
 
 - the truth: centre-of-mass position ``px..pz`` and velocity ``vx..vz`` (world), attitude
   ``qw..qz`` (body to world), body rates ``wx..wz``;
-- the inputs ``rpm1..rpm4``: the rotor speeds the firmware commanded at that tick, which are
-  held until the next tick (with an instant motor they are the rotor speeds; with a motor lag
-  the rotors follow them with time constant ``rotor.motor_tau_s``). The measured rotor speeds
-  at the tick are kept as extras ``rpm_actual1..4``, and ``floor_contact`` (0/1) as well;
-- ``vbat``: the battery voltage under load (V, ``Physics.battery_voltage()``), only when the
+- the inputs, of the kind ``inputs`` names:
+
+  - ``"rpm"``: ``rpm1..rpm4``, the rotor speeds the firmware commanded at that tick, which
+    are held until the next tick (with an instant motor they are the rotor speeds; with a
+    motor lag the rotors follow them with time constant ``rotor.motor_tau_s``);
+  - ``"pwm"``: ``pwm1..pwm4`` (0-65535) and ``vbat``, what a real Crazyflie logs (the
+    NanoBench importer's columns): the firmware's motor commands, its PWM-to-rpm line
+    (:func:`suite.dslpid.gains_for`) inverted, 0 for a stopped motor. The battery turns
+    them into rotor speeds, so the set needs the ``battery`` effect. The commanded rotor
+    speeds are kept as extras ``rpm_command1..4``;
+  - ``"auto"`` (the default): ``"pwm"`` when the set has the ``battery`` effect, else ``"rpm"``.
+
+  The measured rotor speeds at the tick are kept as extras ``rpm_actual1..4``, and
+  ``floor_contact`` (0/1) as well;
+- ``vbat``: the battery voltage under load (V, ``Physics.battery_voltage()``), whenever the
   parameter set has the ``battery`` effect;
 - the belief: ``ex..ez``, ``evx..evz``, ``eqw..eqz`` (the task's estimator).
 
@@ -30,6 +40,9 @@ from suite import crazyflie
 from suite.episode import run_episode
 from suite.flightlog.log import FlightLog, make
 from suite.params import RPM_TO_RAD_S
+
+#: the input kinds :func:`fly` can log (its ``inputs`` argument)
+INPUTS = ("auto", "rpm", "pwm")
 
 
 class _Recorder:
@@ -82,6 +95,7 @@ def fly(
     agent_name: str | None = None,
     params: str | None = None,
     task_kwargs: dict[str, Any] | None = None,
+    inputs: str = "auto",
 ) -> FlightLog:
     """Flies one seeded episode with ``agent`` and returns its log (see the module docstring).
 
@@ -92,11 +106,26 @@ def fly(
         agent_name: what the log's metadata calls the agent (default: its ``name``).
         params: the parameter set the simulator flies (name or path; default the task's).
         task_kwargs: further task arguments.
+        inputs: which inputs the log carries, one of :data:`INPUTS` (see the module docstring).
+
+    Raises:
+        ValueError: ``inputs`` is unknown, or ``"pwm"`` for a set without the battery effect.
     """
+    if inputs not in INPUTS:
+        raise ValueError(f"inputs must be one of {', '.join(INPUTS)}, got {inputs!r}")
     kwargs = dict(task_kwargs or {})
     if params is not None:
         kwargs["params"] = params
     env = suite.load("crazyflie", task, task_kwargs=kwargs)
+    battery = env.physics.params.has("battery")
+    requested = inputs
+    if inputs == "auto":
+        inputs = "pwm" if battery else "rpm"
+    if inputs == "pwm" and not battery:
+        raise ValueError(
+            f"inputs 'pwm' need the battery effect (a PWM log carries vbat); parameter set "
+            f"{env.physics.params.name!r} has none: fly inputs 'rpm'"
+        )
     agent_name = agent_name or getattr(agent, "name", type(agent).__name__)
     recorders: list[_Recorder] = []
 
@@ -116,11 +145,20 @@ def fly(
     names = [n for n in _NAMES if n != "vbat" or p.has("battery")]
     cols = {n: data[:, _NAMES.index(n)] for n in names if n not in _EXTRAS}
     extras = {n: data[:, i] for i, n in enumerate(_NAMES) if n in _EXTRAS}
+    if inputs == "pwm":
+        gains = env.task.controller.gains
+        for i in range(1, 5):
+            rpm = cols.pop(f"rpm{i}")
+            extras[f"rpm_command{i}"] = rpm
+            cols[f"pwm{i}"] = np.where(
+                rpm > 0, (rpm - gains.pwm2rpm_const) / gains.pwm2rpm_scale, 0.0
+            )
     meta = {
         "flight_id": f"{agent_name}-{task}-seed{seed}",
         "origin": "simulated",
         "source": f"crazyland fly --agent {agent_name} --task {task} --seed {seed}"
-        + (f" --params {params}" if params else ""),
+        + (f" --params {params}" if params else "")
+        + (f" --inputs {requested}" if requested != "auto" else ""),
         "vehicle": {
             "mass_kg": p.mass_kg,
             "arm_m": p.arm_m,
@@ -132,6 +170,7 @@ def fly(
         "agent": agent_name,
         "task": crazyflie.task_version(task),
         "seed": int(seed),
+        "inputs": inputs,
         "outcome": metrics.get("outcome"),
         "estimator": env.task.estimator.describe(),
     }
