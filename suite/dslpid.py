@@ -41,7 +41,14 @@ import numpy as np
 
 from suite import _quadrotor
 from suite.dynamics.rotations import mat_to_euler, quat_to_mat, wrap_angle
-from suite.params import DEFAULT_PWM_MAX, DEFAULT_PWM_MIN, RPM_TO_RAD_S, ParameterSet
+from suite.params import (
+    DEFAULT_PWM_MAX,
+    DEFAULT_PWM_MIN,
+    DEFAULT_RPM_CONST,
+    DEFAULT_RPM_PER_PWM,
+    RPM_TO_RAD_S,
+    ParameterSet,
+)
 
 
 @dataclass(frozen=True)
@@ -57,8 +64,8 @@ class DSLPIDGains:
     pos_integral_limit_m_s: tuple[float, float, float] = (2.0, 2.0, 0.15)
     att_integral_limit: tuple[float, float, float] = (1.0, 1.0, 1500.0)
     torque_limit_pwm: float = 3200.0
-    pwm2rpm_scale: float = 0.2685
-    pwm2rpm_const: float = 4070.3
+    pwm2rpm_scale: float = DEFAULT_RPM_PER_PWM
+    pwm2rpm_const: float = DEFAULT_RPM_CONST
     pwm_min: float = DEFAULT_PWM_MIN
     pwm_max: float = DEFAULT_PWM_MAX
     # rows: rotors 0..3, columns: roll, pitch, yaw torque commands
@@ -71,21 +78,17 @@ class DSLPIDGains:
 
 
 def gains_for(params: ParameterSet) -> DSLPIDGains:
-    """gym-pybullet-drones' gains with the parameter set's motor map: its PWM-to-rpm line
-    (``rpm_const``, ``rpm_per_pwm``, at the battery's reference voltage) and PWM limits, when
-    the set declares ``[motor_map]``; gym-pybullet-drones' line otherwise.
+    """gym-pybullet-drones' gains with the parameter set's motor map (``params.motor``): its
+    PWM-to-rpm line (``rpm_const``, ``rpm_per_pwm``, at the battery's reference voltage) and
+    PWM limits, which are gym-pybullet-drones' own when the set declares no ``[motor_map]``.
     """
-    g = DSLPIDGains()
-    mm = params.motor_map
-    if not mm:
-        return g
-    pwm_min, pwm_max = params.pwm_limits
+    mm = params.motor
     return dataclasses.replace(
-        g,
-        pwm2rpm_scale=float(mm["rpm_per_pwm"]),
-        pwm2rpm_const=float(mm["rpm_const"]),
-        pwm_min=float(pwm_min),
-        pwm_max=float(pwm_max),
+        DSLPIDGains(),
+        pwm2rpm_scale=float(mm.rpm_per_pwm),
+        pwm2rpm_const=float(mm.rpm_const),
+        pwm_min=float(mm.pwm_min),
+        pwm_max=float(mm.pwm_max),
     )
 
 

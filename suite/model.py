@@ -71,15 +71,15 @@ def plugin_config(p: params_lib.ParameterSet, mode: str = "full") -> dict[str, s
 
 def _battery(p: params_lib.ParameterSet) -> str:
     """The plugin's battery attribute: v_start drain sag thrust_per_volt vbat_ref omega_max."""
-    b, mm = p.battery, p.motor_map
+    b, mm = p.battery, p.motor
     return _fmt(
         [
             b["v_start_v"],
             b["drain_v_per_s"],
             b["sag_v_per_load"],
-            mm["thrust_per_volt"],
-            mm.get("vbat_ref_v", 3.7),
-            p.max_rotor_speed_rad_s,
+            mm.thrust_per_volt,
+            mm.vbat_ref_v,
+            mm.max_rotor_speed_rad_s,
         ]
     )
 

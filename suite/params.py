@@ -15,8 +15,11 @@ import math
 import tomllib
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from functools import cached_property
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 from suite.dynamics.ground_effect import SHAPES as GROUND_EFFECT_SHAPES
 
@@ -28,6 +31,13 @@ RPM_TO_RAD_S = 2.0 * math.pi / 60.0
 #: DSLPIDControl's MIN_PWM and MAX_PWM)
 DEFAULT_PWM_MIN = 20000.0
 DEFAULT_PWM_MAX = 65535.0
+#: the PWM-to-rpm line of a set without [motor_map] (gym-pybullet-drones DSLPIDControl's
+#: PWM2RPM_CONST, rev/min, and PWM2RPM_SCALE, rev/min per PWM count)
+DEFAULT_RPM_CONST = 4070.3
+DEFAULT_RPM_PER_PWM = 0.2685
+#: the battery voltage at which a motor map's thrust has no voltage term, when the map states
+#: none (a 1S LiPo's nominal cell voltage, V)
+DEFAULT_VBAT_REF_V = 3.7
 
 #: Effects the simulator can apply; a parameter set declares which are on.
 KNOWN_EFFECTS = (
@@ -203,6 +213,68 @@ _OPTIONAL_SECTIONS = {"mujoco_fluid", "fitted", "motor_map", "battery", "pybulle
 
 
 @dataclass(frozen=True)
+class MotorMap:
+    """A set's motor map: from a motor command (PWM, 0-65535) and the battery voltage to rotor
+    speed, and the firmware's PWM limits.
+
+    rpm(pwm) = rpm_const + rpm_per_pwm * pwm (0 for a command of 0 or below, a stopped motor);
+    the battery multiplies the thrust kf rpm^2 by 1 + thrust_per_volt * (vbat - vbat_ref_v),
+    which is the rotor speed times the square root of that gain. Built by
+    :attr:`ParameterSet.motor` (from ``[motor_map]``, or gym-pybullet-drones' line).
+    """
+
+    rpm_const: float  # rev/min, the line at PWM 0
+    rpm_per_pwm: float  # rev/min per PWM count
+    thrust_per_volt: float = 0.0  # 1/V, fractional thrust change per volt of battery
+    vbat_ref_v: float = DEFAULT_VBAT_REF_V  # V
+    source: str = ""  # where the numbers come from
+    pwm_min: float = DEFAULT_PWM_MIN  # the firmware's PWM command limits
+    pwm_max: float = DEFAULT_PWM_MAX
+    #: the simulator's rotor-speed limit (rad/s) when it is not the line at pwm_max (a set
+    #: without [motor_map] keeps gym-pybullet-drones' thrust-to-weight limit)
+    rotor_speed_limit_rad_s: float | None = None
+
+    @property
+    def max_rotor_speed_rad_s(self) -> float:
+        """The simulator's rotor-speed limit (rad/s): the line at pwm_max unless overridden."""
+        if self.rotor_speed_limit_rad_s is not None:
+            return self.rotor_speed_limit_rad_s
+        return (self.rpm_const + self.rpm_per_pwm * self.pwm_max) * RPM_TO_RAD_S
+
+    def thrust_gain(self, vbat_v) -> np.ndarray:
+        """Multiplier on kf omega^2 from the battery voltage (V; 1 at vbat_ref_v)."""
+        return 1.0 + self.thrust_per_volt * (np.asarray(vbat_v, dtype=float) - self.vbat_ref_v)
+
+    def rotor_speed_rad_s(self, pwm, vbat_v=None) -> np.ndarray:
+        """Rotor speed (rad/s) of PWM commands; with ``vbat_v`` (V) it carries the battery's
+        voltage term (times sqrt(thrust_gain)), without it the thrust does (thrust_gain).
+        """
+        pwm = np.asarray(pwm, dtype=float)
+        rpm = np.where(pwm > 0, self.rpm_const + self.rpm_per_pwm * np.clip(pwm, 0, 65535), 0.0)
+        omega = np.maximum(rpm, 0.0) * RPM_TO_RAD_S
+        if vbat_v is None:
+            return omega
+        return omega * np.sqrt(np.maximum(self.thrust_gain(vbat_v), 0.0))
+
+    def pwm(self, rpm) -> np.ndarray:
+        """The PWM commands whose line gives ``rpm`` (rev/min; 0 for a stopped motor)."""
+        rpm = np.asarray(rpm, dtype=float)
+        return np.where(rpm > 0, (rpm - self.rpm_const) / self.rpm_per_pwm, 0.0)
+
+    def as_dict(self) -> dict:
+        """The map's numbers and source (what a report records)."""
+        return {
+            "rpm_const": self.rpm_const,
+            "rpm_per_pwm": self.rpm_per_pwm,
+            "thrust_per_volt": self.thrust_per_volt,
+            "vbat_ref_v": self.vbat_ref_v,
+            "source": self.source,
+            "pwm_min": self.pwm_min,
+            "pwm_max": self.pwm_max,
+        }
+
+
+@dataclass(frozen=True)
 class ParameterSet:
     """One airframe's physical constants, SI units, rotor speeds in rad/s.
 
@@ -265,6 +337,31 @@ class ParameterSet:
         """Rotor speed at which the nominal rotors (scale 1) carry the weight."""
         return math.sqrt(self.weight_n / (4.0 * self.kf_n_per_rpm2)) * RPM_TO_RAD_S
 
+    @cached_property
+    def motor(self) -> MotorMap:
+        """The set's motor map: ``[motor_map]`` (its PWM limits default to 20000, 65535), or,
+        when the set declares none, gym-pybullet-drones' line (DSLPIDControl's PWM2RPM, no
+        battery term) with the thrust-to-weight rotor-speed limit (gym-pybullet-drones MAX_RPM).
+        """
+        mm = self.motor_map
+        if not mm:
+            limit = math.sqrt(self.thrust_to_weight * self.weight_n / (4.0 * self.kf_n_per_rpm2))
+            return MotorMap(
+                DEFAULT_RPM_CONST,
+                DEFAULT_RPM_PER_PWM,
+                source="gym-pybullet-drones DSLPIDControl PWM2RPM (no battery term)",
+                rotor_speed_limit_rad_s=limit * RPM_TO_RAD_S,
+            )
+        return MotorMap(
+            mm["rpm_const"],
+            mm["rpm_per_pwm"],
+            mm.get("thrust_per_volt", 0.0),
+            mm.get("vbat_ref_v", DEFAULT_VBAT_REF_V),
+            f"{self.name} [motor_map]",
+            mm.get("pwm_min", DEFAULT_PWM_MIN),
+            mm.get("pwm_max", DEFAULT_PWM_MAX),
+        )
+
     @property
     def pwm_limits(self) -> tuple[float, float] | None:
         """The firmware's PWM command limits from [motor_map] (defaults 20000, 65535), or None
@@ -272,21 +369,14 @@ class ParameterSet:
         """
         if not self.motor_map:
             return None
-        mm = self.motor_map
-        return (mm.get("pwm_min", DEFAULT_PWM_MIN), mm.get("pwm_max", DEFAULT_PWM_MAX))
+        return (self.motor.pwm_min, self.motor.pwm_max)
 
     @property
     def max_rotor_speed_rad_s(self) -> float:
         """Rotor speed limit (rad/s): the motor map at its PWM maximum when the set declares a
         map, else from the thrust-to-weight ratio (gym-pybullet-drones MAX_RPM).
         """
-        if self.motor_map:
-            mm = self.motor_map
-            pwm_max = mm.get("pwm_max", DEFAULT_PWM_MAX)
-            return (mm["rpm_const"] + mm["rpm_per_pwm"] * pwm_max) * RPM_TO_RAD_S
-        return math.sqrt(self.thrust_to_weight * self.weight_n / (4.0 * self.kf_n_per_rpm2)) * (
-            RPM_TO_RAD_S
-        )
+        return self.motor.max_rotor_speed_rad_s
 
     @property
     def hover_margin(self) -> float:

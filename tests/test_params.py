@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from suite import params as params_lib
@@ -179,3 +180,80 @@ def test_a_set_is_parsed_once_until_its_file_changes(tmp_path, monkeypatch):
     assert len(calls) == 1
     path.write_text(NOMINAL_FILE.read_text().replace("mass_kg = 0.027", "mass_kg = 0.0300"))
     assert params_lib.load(path).mass_kg == 0.03 and len(calls) == 2
+
+
+# ---- the motor map ------------------------------------------------------------------------
+
+
+def test_motor_map_of_a_set_without_one_is_gym_pybullet_drones_line(nominal):
+    """Fails if a set without [motor_map] does not get DSLPID's PWM2RPM line, PWM limits and
+    no battery term, or its rotor-speed limit stops being the thrust-to-weight one (21702.6
+    rpm, not the line's 21666.5 at PWM 65535), or a replaced set keeps a stale map."""
+    import dataclasses
+
+    mm = nominal.motor
+    assert (mm.rpm_const, mm.rpm_per_pwm, mm.pwm_min, mm.pwm_max) == (
+        4070.3,
+        0.2685,
+        20000.0,
+        65535.0,
+    )
+    assert mm.thrust_per_volt == 0.0 and nominal.pwm_limits is None
+    assert mm.max_rotor_speed_rad_s / params_lib.RPM_TO_RAD_S == pytest.approx(21702.6, abs=0.1)
+    assert nominal.motor is nominal.motor  # built once
+    heavy = dataclasses.replace(nominal, mass_kg=2 * nominal.mass_kg)
+    assert heavy.motor.max_rotor_speed_rad_s == pytest.approx(
+        math.sqrt(2) * mm.max_rotor_speed_rad_s
+    )
+
+
+def test_motor_map_maps_pwm_and_voltage_to_rotor_speed():
+    """Fails if the declared map's rotor speed is not rpm_const + rpm_per_pwm pwm (0 for a
+    command of 0), its battery term is not sqrt(1 + thrust_per_volt (vbat - vbat_ref)) on the
+    speed, pwm() is not the line's inverse, or the limit is not the line at pwm_max."""
+    p = params_lib.load("nanobench-fitted")
+    mm, raw = p.motor, p.motor_map
+    assert (mm.rpm_const, mm.rpm_per_pwm) == (raw["rpm_const"], raw["rpm_per_pwm"])
+    assert mm.source == "nanobench-fitted [motor_map]"
+    pwm = np.array([0.0, 30000.0, 50000.0, 65535.0])
+    line = raw["rpm_const"] + raw["rpm_per_pwm"] * pwm
+    line[0] = 0.0
+    np.testing.assert_allclose(mm.rotor_speed_rad_s(pwm), line * params_lib.RPM_TO_RAD_S)
+    gain = 1 + raw["thrust_per_volt"] * (3.9 - raw["vbat_ref_v"])
+    np.testing.assert_allclose(
+        mm.rotor_speed_rad_s(pwm, 3.9), line * params_lib.RPM_TO_RAD_S * np.sqrt(gain)
+    )
+    assert mm.thrust_gain(raw["vbat_ref_v"]) == 1.0
+    np.testing.assert_allclose(mm.pwm(line), pwm, atol=1e-9)
+    assert mm.max_rotor_speed_rad_s == p.max_rotor_speed_rad_s
+    assert mm.max_rotor_speed_rad_s == pytest.approx(line[-1] * params_lib.RPM_TO_RAD_S)
+
+
+@pytest.mark.parametrize("name", ["cf2x_pybullet", "nanobench-fitted"])
+def test_firmware_simulator_and_sysid_read_one_motor_map(name):
+    """Fails if the firmware's line and PWM limits (suite.dslpid.gains_for), the simulator's
+    rotor-speed limit (the actuators' control range) or sysid's declared map differ from the
+    set's MotorMap."""
+    import suite
+    from suite.dslpid import gains_for
+    from suite.sysid.motor_map import declared
+
+    p = params_lib.load(name)
+    mm = p.motor
+    g = gains_for(p)
+    assert (g.pwm2rpm_const, g.pwm2rpm_scale, g.pwm_min, g.pwm_max) == (
+        mm.rpm_const,
+        mm.rpm_per_pwm,
+        mm.pwm_min,
+        mm.pwm_max,
+    )
+    m = suite.load("crazyflie", "land_calm", task_kwargs={"params": p.source}).physics.model
+    assert np.all(m.actuator_ctrlrange[:, 1] == mm.max_rotor_speed_rad_s)
+    d = declared(p)
+    assert (d.rpm_const, d.rpm_per_pwm, d.thrust_per_volt, d.vbat_ref_v, d.source) == (
+        mm.rpm_const,
+        mm.rpm_per_pwm,
+        mm.thrust_per_volt,
+        mm.vbat_ref_v,
+        mm.source,
+    )

@@ -11,10 +11,10 @@ every tick of the drone's inner loop (100 Hz, the firmware's rate):
     are held until the next tick (with an instant motor they are the rotor speeds; with a
     motor lag the rotors follow them with time constant ``rotor.motor_tau_s``);
   - ``"pwm"``: ``pwm1..pwm4`` (0-65535) and ``vbat``, what a real Crazyflie logs (the
-    NanoBench importer's columns): the firmware's motor commands, its PWM-to-rpm line
-    (:func:`suite.dslpid.gains_for`) inverted, 0 for a stopped motor. The battery turns
-    them into rotor speeds, so the set needs the ``battery`` effect. The commanded rotor
-    speeds are kept as extras ``rpm_command1..4``;
+    NanoBench importer's columns): the firmware's motor commands, the set's PWM-to-rpm line
+    (``ParameterSet.motor``, which the firmware flies) inverted, 0 for a stopped motor. The
+    battery turns them into rotor speeds, so the set needs the ``battery`` effect. The
+    commanded rotor speeds are kept as extras ``rpm_command1..4``;
   - ``"auto"`` (the default): ``"pwm"`` when the set has the ``battery`` effect, else ``"rpm"``.
 
   The measured rotor speeds at the tick are kept as extras ``rpm_actual1..4``, and
@@ -146,13 +146,10 @@ def fly(
     cols = {n: data[:, _NAMES.index(n)] for n in names if n not in _EXTRAS}
     extras = {n: data[:, i] for i, n in enumerate(_NAMES) if n in _EXTRAS}
     if inputs == "pwm":
-        gains = env.task.controller.gains
         for i in range(1, 5):
             rpm = cols.pop(f"rpm{i}")
             extras[f"rpm_command{i}"] = rpm
-            cols[f"pwm{i}"] = np.where(
-                rpm > 0, (rpm - gains.pwm2rpm_const) / gains.pwm2rpm_scale, 0.0
-            )
+            cols[f"pwm{i}"] = p.motor.pwm(rpm)
     meta = {
         "flight_id": f"{agent_name}-{task}-seed{seed}",
         "origin": "simulated",

@@ -19,7 +19,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from suite.dslpid import DSLPIDGains
 from suite.params import RPM_TO_RAD_S, ParameterSet
 
 
@@ -52,24 +51,11 @@ class MotorMap:
 
 
 def declared(p: ParameterSet) -> MotorMap:
-    """The parameter set's motor map, or DSLPID's PWM-to-rpm line when it declares none."""
-    mm = getattr(p, "motor_map", None)
-    if mm:
-        return MotorMap(
-            mm["rpm_const"],
-            mm["rpm_per_pwm"],
-            mm.get("thrust_per_volt", 0.0),
-            mm.get("vbat_ref_v", 3.7),
-            f"{p.name} [motor_map]",
-        )
-    g = DSLPIDGains()
-    return MotorMap(
-        g.pwm2rpm_const,
-        g.pwm2rpm_scale,
-        0.0,
-        3.7,
-        "gym-pybullet-drones DSLPIDControl PWM2RPM (no battery term)",
-    )
+    """The parameter set's motor map (:attr:`ParameterSet.motor`: its ``[motor_map]``, or
+    DSLPID's PWM-to-rpm line when it declares none).
+    """
+    mm = p.motor
+    return MotorMap(mm.rpm_const, mm.rpm_per_pwm, mm.thrust_per_volt, mm.vbat_ref_v, mm.source)
 
 
 @dataclass(frozen=True)
