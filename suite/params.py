@@ -15,8 +15,13 @@ import math
 import tomllib
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from functools import cached_property
 from pathlib import Path
 from typing import Any
+
+import numpy as np
+
+from suite.dynamics.ground_effect import SHAPES as GROUND_EFFECT_SHAPES
 
 PARAMS_DIR = Path(__file__).resolve().parent.parent / "assets" / "crazyflie" / "params"
 NOMINAL = "cf2x_pybullet"
@@ -26,6 +31,13 @@ RPM_TO_RAD_S = 2.0 * math.pi / 60.0
 #: DSLPIDControl's MIN_PWM and MAX_PWM)
 DEFAULT_PWM_MIN = 20000.0
 DEFAULT_PWM_MAX = 65535.0
+#: the PWM-to-rpm line of a set without [motor_map] (gym-pybullet-drones DSLPIDControl's
+#: PWM2RPM_CONST, rev/min, and PWM2RPM_SCALE, rev/min per PWM count)
+DEFAULT_RPM_CONST = 4070.3
+DEFAULT_RPM_PER_PWM = 0.2685
+#: the battery voltage at which a motor map's thrust has no voltage term, when the map states
+#: none (a 1S LiPo's nominal cell voltage, V)
+DEFAULT_VBAT_REF_V = 3.7
 
 #: Effects the simulator can apply; a parameter set declares which are on.
 KNOWN_EFFECTS = (
@@ -102,6 +114,15 @@ def _boolean(v: Any) -> bool:
     return v
 
 
+def _choice(*options: str):
+    def check(v: Any) -> str:
+        if v not in options or not isinstance(v, str):
+            raise ValueError(f"must be one of {', '.join(repr(o) for o in options)}")
+        return v
+
+    return check
+
+
 def _integer(v: Any) -> int:
     if isinstance(v, bool) or not isinstance(v, int) or v < 0:
         raise TypeError("expected a non-negative integer")
@@ -143,10 +164,13 @@ _SCHEMA: dict[str, dict[str, tuple[Callable[[Any], Any], bool]]] = {
         "k_xy_n_s_per_m_rad": (_number(0.0, 1e-3), True),
         "k_z_n_s_per_m_rad": (_number(0.0, 1e-3), True),
     },
+    # The extra thrust's shape over height (suite.dynamics.ground_effect): "shi" (default,
+    # Shi et al. 2019 as in gym-pybullet-drones) or "cheeseman" (Cheeseman & Bennett 1955).
     "ground_effect": {
         "coeff": (_number(0.0, 100.0), True),
         "h_clip_m": (_number(0.0, 1.0, lo_open=True), False),
         "max_tilt_rad": (_number(0.0, math.pi, lo_open=True), True),
+        "shape": (_choice(*GROUND_EFFECT_SHAPES), False),
     },
     "wind": {"steady_m_s": (_vector(3, _number(-20.0, 20.0)), True)},
     "mujoco_fluid": {
@@ -189,6 +213,68 @@ _OPTIONAL_SECTIONS = {"mujoco_fluid", "fitted", "motor_map", "battery", "pybulle
 
 
 @dataclass(frozen=True)
+class MotorMap:
+    """A set's motor map: from a motor command (PWM, 0-65535) and the battery voltage to rotor
+    speed, and the firmware's PWM limits.
+
+    rpm(pwm) = rpm_const + rpm_per_pwm * pwm (0 for a command of 0 or below, a stopped motor);
+    the battery multiplies the thrust kf rpm^2 by 1 + thrust_per_volt * (vbat - vbat_ref_v),
+    which is the rotor speed times the square root of that gain. Built by
+    :attr:`ParameterSet.motor` (from ``[motor_map]``, or gym-pybullet-drones' line).
+    """
+
+    rpm_const: float  # rev/min, the line at PWM 0
+    rpm_per_pwm: float  # rev/min per PWM count
+    thrust_per_volt: float = 0.0  # 1/V, fractional thrust change per volt of battery
+    vbat_ref_v: float = DEFAULT_VBAT_REF_V  # V
+    source: str = ""  # where the numbers come from
+    pwm_min: float = DEFAULT_PWM_MIN  # the firmware's PWM command limits
+    pwm_max: float = DEFAULT_PWM_MAX
+    #: the simulator's rotor-speed limit (rad/s) when it is not the line at pwm_max (a set
+    #: without [motor_map] keeps gym-pybullet-drones' thrust-to-weight limit)
+    rotor_speed_limit_rad_s: float | None = None
+
+    @property
+    def max_rotor_speed_rad_s(self) -> float:
+        """The simulator's rotor-speed limit (rad/s): the line at pwm_max unless overridden."""
+        if self.rotor_speed_limit_rad_s is not None:
+            return self.rotor_speed_limit_rad_s
+        return (self.rpm_const + self.rpm_per_pwm * self.pwm_max) * RPM_TO_RAD_S
+
+    def thrust_gain(self, vbat_v) -> np.ndarray:
+        """Multiplier on kf omega^2 from the battery voltage (V; 1 at vbat_ref_v)."""
+        return 1.0 + self.thrust_per_volt * (np.asarray(vbat_v, dtype=float) - self.vbat_ref_v)
+
+    def rotor_speed_rad_s(self, pwm, vbat_v=None) -> np.ndarray:
+        """Rotor speed (rad/s) of PWM commands; with ``vbat_v`` (V) it carries the battery's
+        voltage term (times sqrt(thrust_gain)), without it the thrust does (thrust_gain).
+        """
+        pwm = np.asarray(pwm, dtype=float)
+        rpm = np.where(pwm > 0, self.rpm_const + self.rpm_per_pwm * np.clip(pwm, 0, 65535), 0.0)
+        omega = np.maximum(rpm, 0.0) * RPM_TO_RAD_S
+        if vbat_v is None:
+            return omega
+        return omega * np.sqrt(np.maximum(self.thrust_gain(vbat_v), 0.0))
+
+    def pwm(self, rpm) -> np.ndarray:
+        """The PWM commands whose line gives ``rpm`` (rev/min; 0 for a stopped motor)."""
+        rpm = np.asarray(rpm, dtype=float)
+        return np.where(rpm > 0, (rpm - self.rpm_const) / self.rpm_per_pwm, 0.0)
+
+    def as_dict(self) -> dict:
+        """The map's numbers and source (what a report records)."""
+        return {
+            "rpm_const": self.rpm_const,
+            "rpm_per_pwm": self.rpm_per_pwm,
+            "thrust_per_volt": self.thrust_per_volt,
+            "vbat_ref_v": self.vbat_ref_v,
+            "source": self.source,
+            "pwm_min": self.pwm_min,
+            "pwm_max": self.pwm_max,
+        }
+
+
+@dataclass(frozen=True)
 class ParameterSet:
     """One airframe's physical constants, SI units, rotor speeds in rad/s.
 
@@ -222,6 +308,7 @@ class ParameterSet:
     steady_wind_m_s: tuple[float, float, float]
     fluid_density_kg_m3: float = 0.0
     fluid_viscosity_pa_s: float = 0.0
+    ge_shape: str = "shi"  # ground_effect.shape, one of GROUND_EFFECT_SHAPES
     fitted: dict[str, Any] = field(default_factory=dict, compare=False)
     motor_map: dict[str, float] | None = None  # [motor_map], when the set declares one
     battery: dict[str, Any] | None = None  # [battery], when the set declares one
@@ -250,6 +337,31 @@ class ParameterSet:
         """Rotor speed at which the nominal rotors (scale 1) carry the weight."""
         return math.sqrt(self.weight_n / (4.0 * self.kf_n_per_rpm2)) * RPM_TO_RAD_S
 
+    @cached_property
+    def motor(self) -> MotorMap:
+        """The set's motor map: ``[motor_map]`` (its PWM limits default to 20000, 65535), or,
+        when the set declares none, gym-pybullet-drones' line (DSLPIDControl's PWM2RPM, no
+        battery term) with the thrust-to-weight rotor-speed limit (gym-pybullet-drones MAX_RPM).
+        """
+        mm = self.motor_map
+        if not mm:
+            limit = math.sqrt(self.thrust_to_weight * self.weight_n / (4.0 * self.kf_n_per_rpm2))
+            return MotorMap(
+                DEFAULT_RPM_CONST,
+                DEFAULT_RPM_PER_PWM,
+                source="gym-pybullet-drones DSLPIDControl PWM2RPM (no battery term)",
+                rotor_speed_limit_rad_s=limit * RPM_TO_RAD_S,
+            )
+        return MotorMap(
+            mm["rpm_const"],
+            mm["rpm_per_pwm"],
+            mm.get("thrust_per_volt", 0.0),
+            mm.get("vbat_ref_v", DEFAULT_VBAT_REF_V),
+            f"{self.name} [motor_map]",
+            mm.get("pwm_min", DEFAULT_PWM_MIN),
+            mm.get("pwm_max", DEFAULT_PWM_MAX),
+        )
+
     @property
     def pwm_limits(self) -> tuple[float, float] | None:
         """The firmware's PWM command limits from [motor_map] (defaults 20000, 65535), or None
@@ -257,21 +369,14 @@ class ParameterSet:
         """
         if not self.motor_map:
             return None
-        mm = self.motor_map
-        return (mm.get("pwm_min", DEFAULT_PWM_MIN), mm.get("pwm_max", DEFAULT_PWM_MAX))
+        return (self.motor.pwm_min, self.motor.pwm_max)
 
     @property
     def max_rotor_speed_rad_s(self) -> float:
         """Rotor speed limit (rad/s): the motor map at its PWM maximum when the set declares a
         map, else from the thrust-to-weight ratio (gym-pybullet-drones MAX_RPM).
         """
-        if self.motor_map:
-            mm = self.motor_map
-            pwm_max = mm.get("pwm_max", DEFAULT_PWM_MAX)
-            return (mm["rpm_const"] + mm["rpm_per_pwm"] * pwm_max) * RPM_TO_RAD_S
-        return math.sqrt(self.thrust_to_weight * self.weight_n / (4.0 * self.kf_n_per_rpm2)) * (
-            RPM_TO_RAD_S
-        )
+        return self.motor.max_rotor_speed_rad_s
 
     @property
     def hover_margin(self) -> float:
@@ -440,6 +545,14 @@ def from_dict(raw: dict[str, Any], source: str = "<dict>", sha256: str = "") -> 
         # MAX_THRUST = 4 KF MAX_RPM^2 the rpm terms cancel)
         h_clip = 0.25 * rotor["prop_radius_m"] * math.sqrt(15.0 * ge["coeff"] / 4.0)
         h_clip = max(h_clip, 1e-4)
+    shape = ge.get("shape", "shi")
+    q_clip = rotor["prop_radius_m"] / (4.0 * h_clip)
+    if shape == "cheeseman" and not ge["coeff"] * q_clip**2 < 1.0:
+        # the Cheeseman-Bennett ratio 1 / (1 - coeff q^2) is unbounded there
+        raise ParameterError(
+            f"{source}: field 'ground_effect.shape' = 'cheeseman' needs coeff * (prop_radius_m "
+            f"/ (4 h_clip_m))^2 below 1, got {ge['coeff'] * q_clip**2:.4g}"
+        )
 
     body = values["body"]
     ixx, iyy, izz = body["inertia_kg_m2"]
@@ -477,6 +590,7 @@ def from_dict(raw: dict[str, Any], source: str = "<dict>", sha256: str = "") -> 
         steady_wind_m_s=values["wind"]["steady_m_s"],
         fluid_density_kg_m3=fluid.get("density_kg_m3", 0.0),
         fluid_viscosity_pa_s=fluid.get("viscosity_pa_s", 0.0),
+        ge_shape=shape,
         fitted=dict(raw.get("fitted", {})),
         motor_map=values.get("motor_map") or None,
         battery=bat or None,
