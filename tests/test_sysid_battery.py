@@ -60,3 +60,54 @@ def test_battery_fit_needs_two_flights():
     """Fails if one flight (no spread between flights to resample) is fitted silently."""
     with pytest.raises(ValueError, match="at least 2 flights"):
         battery.fit(_traces(np.random.default_rng(3), flights=1), 10, np.random.default_rng(0))
+
+
+BATTERY_SET = """
+[motor_map]
+rpm_const = 4070.3
+rpm_per_pwm = 0.2685
+thrust_per_volt = 0.43
+vbat_ref_v = 3.7
+
+[battery]
+v_start_v = 4.14
+drain_v_per_s = 0.0023
+sag_v_per_load = 0.84
+"""
+
+
+def test_battery_round_trip_through_sysid(tmp_path):
+    """Fails if, on simulated flights of a set with a sagging battery (PWM commands and vbat
+    logged, the set under test without a battery), sysid does not add battery_voltage with
+    the flown thrust per volt (0.43, within 2 %), does not recover the flown start voltage,
+    drain and sag (within 1 %), reports a declared parameter as moved (the battery's share of
+    the torques would show as a yaw or roll-pitch finding), or the written set does not
+    replay the held-out flights through the simulator 10 times closer than the given set.
+    """
+    import re
+    from pathlib import Path
+
+    from baselines.dslpid import StraightToTarget
+    from suite import params as params_lib
+    from suite.flightlog import simulated
+    from suite.sysid import SysidConfig, validate
+
+    text = (Path(params_lib.PARAMS_DIR) / "cf2x_pybullet.toml").read_text()
+    text = text.replace('name = "cf2x_pybullet"', 'name = "battery-truth"')
+    text = re.sub(r"^motor_lag = (true|false)", r"\g<0>\nbattery = true", text, count=1, flags=re.M)
+    truth = tmp_path / "battery-truth.toml"
+    truth.write_text(text + BATTERY_SET)
+    logs = [simulated.fly(StraightToTarget(), "land_calm", s, params=str(truth)) for s in range(8)]
+    assert {g.input_kind for g in logs} == {"pwm"} and all(g.has("vbat") for g in logs)
+    v = validate.validate(logs, "cf2x_pybullet", SysidConfig(bootstrap=30), holdout_fraction=0.25)
+    r = v.result.report
+    assert [e["name"] for e in r["effects_added"]] == ["battery_voltage"]
+    assert r["effects_added"][0]["params"]["thrust_per_volt"] == pytest.approx(0.43, rel=0.02)
+    assert r["declared_moved"] == []
+    b = v.identified.battery
+    assert (b["v_start_v"], b["drain_v_per_s"], b["sag_v_per_load"]) == pytest.approx(
+        (4.14, 0.0023, 0.84), rel=0.01
+    )
+    assert v.identified.has("battery")
+    val = r["validation"]
+    assert val["simulator_identified"] < 0.1 * val["simulator_given"]

@@ -2,8 +2,9 @@
 
 Model, per flight f (t from the first sample with every motor running; load = the rotors'
 thrust as a fraction of their maximum, sum_i omega_i^2 / (4 omega_max^2), with omega_i the
-rotor speed the motor map gives the logged command and omega_max the set's rotor-speed
-limit, as the simulator's battery computes it)::
+rotor speed the motor map gives the command held before the voltage sample, under which it
+was measured, and omega_max the set's rotor-speed limit, as the simulator's battery computes
+it)::
 
     vbat = a_f - drain_v_per_s * t - sag_v_per_load * load
 
@@ -50,11 +51,13 @@ def flight_trace(log: FlightLog, mm: MotorMap, omega_max_rad_s: float) -> Trace 
     if running.sum() < MIN_SAMPLES:
         return None
     fresh = np.r_[True, np.diff(vbat) != 0]
-    keep = running & fresh
+    # a voltage sample is measured under the command held before it (sample k - 1's)
+    keep = np.r_[False, running[1:] & running[:-1]] & fresh
     t0 = log.t[np.argmax(running)]
     omega = mm.rotor_speed_rad_s(pwm)
     load = np.mean((omega / omega_max_rad_s) ** 2, axis=1)
-    return Trace(log.flight_id, log.t[keep] - t0, load[keep], vbat[keep])
+    load_before = np.r_[load[0], load[:-1]]
+    return Trace(log.flight_id, log.t[keep] - t0, load_before[keep], vbat[keep])
 
 
 @dataclass(frozen=True)

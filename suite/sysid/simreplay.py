@@ -9,13 +9,15 @@ distance between the simulated and the logged centre of mass at the end is the e
 
 The commands are what the parameter set makes of the log's inputs: rotor speeds as logged
 (rpm), or PWM and the logged battery voltage through the set's motor map
-(:func:`command_rad_s`). Everything else (mass, inertia, centre of mass, per-rotor thrust
+(:func:`command_rad_s`; the set's battery model is not flown, the logged voltage is the
+input). Everything else (mass, inertia, centre of mass, per-rotor thrust
 scales, yaw torque, motor lag, drag, steady wind, ground effect, the rotor-speed limit) is
 whatever the simulator builds from the set; nothing is added here.
 """
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import mujoco
@@ -52,14 +54,19 @@ def command_rad_s(p: params_lib.ParameterSet, log: FlightLog) -> np.ndarray:
 
     Rotor-speed logs: the logged rpm. PWM logs: the set's ``[motor_map]`` (or DSLPID's line
     when it declares none); its battery term scales thrust by ``1 + thrust_per_volt (vbat -
-    vbat_ref_v)``, applied as the rotor-speed factor whose square it is.
+    vbat_ref_v)``, applied as the rotor-speed factor whose square it is, with the voltage
+    logged at the end of each sample interval (measured under that interval's command).
     """
     if log.input_kind == "rpm":
         return log.rpm * (2.0 * np.pi / 60.0)
     mm = declared(p)
     omega = mm.rotor_speed_rad_s(log.pwm)
     if mm.thrust_per_volt and log.has("vbat"):
-        gain = np.maximum(mm.thrust_gain(log["vbat"]), 0.0)
+        # a voltage sample is measured under the command held before it: the voltage over
+        # the interval from sample k is the one logged at sample k + 1
+        vbat = np.asarray(log["vbat"], dtype=float)
+        vbat = np.r_[vbat[1:], vbat[-1:]]
+        gain = np.maximum(mm.thrust_gain(vbat), 0.0)
         omega = omega * np.sqrt(gain)[:, None]
     return omega
 
@@ -73,7 +80,10 @@ class Simulator:
 
         n = max(1, int(np.ceil(sample_dt_s / SUBSTEP_S - 1e-9)))
         self.timestep_s = sample_dt_s / n
-        self.physics = make_physics(p, timestep_s=self.timestep_s)
+        # the battery voltage is a logged input (command_rad_s applies it): the set's own
+        # battery model, which would scale the rotor speeds a second time, is not flown
+        flown = dataclasses.replace(p, effects=p.effects - {"battery"})
+        self.physics = make_physics(flown, timestep_s=self.timestep_s)
         m = self.physics.model.ptr
         self.m, self.d = m, self.physics.data.ptr
         body = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, model_lib.BODY)

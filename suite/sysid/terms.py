@@ -290,14 +290,18 @@ class RotorAsymmetry(OnThrust):
 
 
 class Battery(Term):
-    """Thrust changing with the battery voltage: (1 + b (vbat - v_ref)) kf omega^2 (the
-    force; the torques' share is left to the torque scale).
+    """Thrust and rotor torques changing with the battery voltage: kf omega^2 (1 + b (vbat -
+    v_ref)) at a given command. The simulator scales every rotor's speed, so the rotor's force,
+    roll-pitch torque and yaw reaction alike; the three have a coefficient each here (the
+    torques' beside the force's), since the declared roll-pitch and yaw scales are fitted apart
+    from the thrust scale and a torque share tied to the force's would bias them.
+    ``thrust_per_volt`` is the set's ``motor_map.thrust_per_volt``.
     """
 
     name = "battery_voltage"
-    params = ("thrust_per_volt",)
-    units = ("1/V",)
-    bounds = ((-1.0, 2.0),)
+    params = ("thrust_per_volt", "roll_pitch_torque_per_volt", "yaw_torque_per_volt")
+    units = ("1/V", "1/V", "1/V")
+    bounds = ((-1.0, 2.0), (-5.0, 5.0), (-5.0, 5.0))
     relative = True
 
     def __init__(self, veh: Vehicle, thrust: Thrust, vbat_ref_v: float):
@@ -306,7 +310,12 @@ class Battery(Term):
         self.vbat_ref_v = vbat_ref_v
 
     def features(self, s, omega):
-        return self.thrust.features(s, omega) * (s.vbat - self.vbat_ref_v)[:, None, None]
+        f = self.thrust.per_rotor(s, omega).sum(axis=2) * (s.vbat - self.vbat_ref_v)[:, None]
+        out = np.zeros((len(s), 6, 3))
+        out[:, 0:3, 0] = f[:, 0:3]
+        out[:, 3:5, 1] = f[:, 3:5]
+        out[:, 5, 2] = f[:, 5]
+        return out
 
 
 class LinearDrag(Term):
