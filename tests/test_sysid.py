@@ -392,3 +392,56 @@ def test_two_flights_are_too_few_to_name_an_effect(tmp_params):
     assert r["effects_added"] == []
     assert r["too_few_flights"]
     assert "too few flights" in r["rounds"][-1]["stop"]
+
+
+def _undeclared_mass(logs):
+    """The logs without their vehicle mass (the payload is not declared)."""
+    for g in logs:
+        g.meta["vehicle"]["mass_kg"] = None
+    return logs
+
+
+def test_payload_moves_only_the_thrust_scale(tmp_params, tmp_path):
+    """Fails if a 4 g payload (mass undeclared in the logs) is reported as more than the one
+    finding "mass or thrust: -13 %", or pulls the ground-effect coefficient or the vertical drag
+    of the written set more than 1 % / 2 % off the flown ones (one coefficient for the ground
+    effect's force and torques was pulled by the mass error to +15 %, the vertical drag to
+    +30 %, with it).
+    """
+    truth = variant(tmp_params, "payload-u", r"^mass_kg = 0.027", "mass_kg = 0.031")
+    result = identify(_undeclared_mass(fly_many(truth)), "cf2x_pybullet", CFG)
+    r = result.report
+    assert [m["finding"] for m in r["declared_moved"]] == ["mass or thrust: -13 %"]
+    p = params_lib.load(paramset.write(result, tmp_path / "payload-u-fit.toml", command="test"))
+    nominal = params_lib.load()
+    assert p.mass_kg == pytest.approx(0.031, rel=0.005)
+    assert p.ge_coeff == pytest.approx(nominal.ge_coeff, rel=0.01)
+    assert p.drag_k_z == pytest.approx(nominal.drag_k_z, rel=0.02)
+
+
+def test_payload_and_a_ground_effect_of_the_other_shape_are_both_found(tmp_path):
+    """Fails if flights of a 31 g drone with a Cheeseman-Bennett ground effect (the set under
+    test: 27 g, Shi's shape, neither declared in the logs) do not give both findings (the
+    thrust scale, and the shape with its coefficient), the written set does not carry both
+    (mass within 1 %, shape "cheeseman", coefficient within 2 %), or it does not replay the
+    held-out flights through the simulator at least 20 times closer than the given set.
+    """
+    from suite.sysid import validate
+
+    text = NOMINAL.read_text().replace('name = "cf2x_pybullet"', 'name = "payload-cb"')
+    text = re.sub(r"^mass_kg = 0.027", "mass_kg = 0.031", text, flags=re.M)
+    text = re.sub(r"^(coeff = .*)$", r'\1\nshape = "cheeseman"', text, count=1, flags=re.M)
+    truth = tmp_path / "payload-cb.toml"
+    truth.write_text(text)
+    logs = _undeclared_mass(fly_many(str(truth), 10))
+    v = validate.validate(logs, "cf2x_pybullet", CFG, holdout_fraction=0.3)
+    r = v.result.report
+    findings = [m["finding"] for m in r["declared_moved"]]
+    assert findings[0] == "mass or thrust: -13 %"
+    assert any(f.startswith("ground-effect shape: shi -> cheeseman") for f in findings)
+    assert [e["name"] for e in r["effects_added"]] == ["ground_effect_shape"]
+    p = v.identified
+    assert p.mass_kg == pytest.approx(0.031, rel=0.01)
+    assert p.ge_shape == "cheeseman" and p.ge_coeff == pytest.approx(11.36859, rel=0.02)
+    val = r["validation"]
+    assert val["simulator_identified"] < 0.05 * val["simulator_given"]

@@ -11,11 +11,12 @@ constants as follows. When the logs state the vehicle mass (simulated flights), 
 thrust-coefficient error: kf -> kappa kf. When they do not (NanoBench), the thrust map is taken
 as right and kappa is a mass error: m -> m0 / kappa. Then ground effect and battery terms are
 fractions of thrust; drag coefficients scale with the mass ratio; the roll-pitch torque
-scale r rescales I_xx, I_yy by 1 / r (with an unknown mass the whole inertia first scales with
-it, I -> I0 / kappa); the yaw scale rescales km (its sign flipped when the fit says the rotors
-turn the other way); a steady wind is read through the drag coefficients it was fitted with.
-The thrust-relative parameters (ground effect, battery, torque scale, yaw) are reported
-already divided by kappa.
+scale r (the set's kf arm / I) sets I_xx, I_yy = I0 kappa_kf / r, kappa_kf the kf change (1
+with an unknown mass); when r is not plausible, I_xx, I_yy stay the set's, scaled with an
+unknown mass (I0 / kappa); the yaw scale y (the set's km / I_zz) sets km = y km0 I_zz / I0_zz
+(its sign flipped when the fit says the rotors turn the other way); a steady wind is read
+through the drag coefficients it was fitted with. The thrust-relative parameters (ground
+effect, battery) are reported already divided by kappa.
 """
 
 from __future__ import annotations
@@ -110,6 +111,7 @@ class _Draft:
         self.src_path = Path(result.model.params_path)
         raw = tomllib.loads(self.src_path.read_text())
         self.doc = {k: dict(v) for k, v in raw.items() if k != "fitted"}
+        self.src_doc = {k: dict(v) for k, v in raw.items()}
         self.notes: dict[tuple[str, str], str] = {}
         self.src_name = self.report["params_in"]["name"]
         self.fitted = self.report["fitted"]
@@ -244,7 +246,7 @@ def _yaw_torque(d: _Draft) -> None:
         return
     rotor = d.doc["rotor"]
     kf = float(rotor["kf_n_per_rpm2"])
-    gain = km_scale * (d.kappa if d.mass_known else 1.0)
+    gain = km_scale * (1.0 if d.mass_known else 1.0 / d.kappa)  # I_zz scales with the mass
     km = float(rotor["km_nm_per_rpm2"]) * abs(gain)
     lo, hi = KM_PER_KF_PLAUSIBLE_M
     if lo <= km / kf <= hi:
@@ -281,30 +283,43 @@ def _yaw_torque(d: _Draft) -> None:
 
 
 def _roll_pitch_torque(d: _Draft) -> float | None:
-    """I_xx, I_yy divided by the fitted roll-pitch torque scale when it is plausible (else a
-    comment says why not); returns the scale.
+    """I_xx, I_yy = I0 kappa_kf / r for the fitted roll-pitch torque scale r when it is
+    plausible (else a comment says why not); returns r when written.
     """
     torque = d.fitted.get("rotor_torque", {}).get("params", {}).get("torque_scale")
     if torque is None:
         return None
     lo, hi = 1.0 / 3.0, 2.0
-    inertia = list(d.doc["body"]["inertia_kg_m2"])
+    inertia = list(d.src_doc["body"]["inertia_kg_m2"])
+    kappa_kf = d.kappa if d.mass_known and d.scales is None else 1.0
     if lo <= torque <= hi:
         d.set(
             "body",
             "inertia_kg_m2",
-            [inertia[0] / torque, inertia[1] / torque, inertia[2]],
-            f"I_xx, I_yy / fitted roll-pitch torque scale {torque:.4g} "
-            + d.ci_note("rotor_torque", "torque_scale"),
+            [
+                inertia[0] * kappa_kf / torque,
+                inertia[1] * kappa_kf / torque,
+                d.doc["body"]["inertia_kg_m2"][2],
+            ],
+            f"I_xx, I_yy: {d.src_name}'s"
+            + (f" times the kf change {kappa_kf:.5g}" if kappa_kf != 1.0 else "")
+            + f" / the fitted roll-pitch torque scale {torque:.4g} "
+            + d.ci_note("rotor_torque", "torque_scale")
+            + (
+                f"; I_zz: {d.src_name}'s / fitted thrust scale {d.kappa:.5g} (scaled with "
+                "the mass)"
+                if not d.mass_known
+                else ""
+            ),
         )
-    else:
-        d.notes[("body", "inertia_kg_m2")] = (
-            d.notes.get(("body", "inertia_kg_m2"), f"as in {d.src_name}")
-            + f"; the fitted roll-pitch torque scale {torque:.3g} is outside [{lo:.2f}, "
-            f"{hi:g}] (the logged commands do not predict the angular accelerations), "
-            "so it is not written"
-        )
-    return torque
+        return torque
+    d.notes[("body", "inertia_kg_m2")] = (
+        d.notes.get(("body", "inertia_kg_m2"), f"as in {d.src_name}")
+        + f"; the fitted roll-pitch torque scale {torque:.3g} is outside [{lo:.2f}, "
+        f"{hi:g}] (the logged commands do not predict the angular accelerations), "
+        "so it is not written"
+    )
+    return None
 
 
 def _drag(d: _Draft) -> None:
@@ -342,11 +357,21 @@ def _drag(d: _Draft) -> None:
 
 
 def _ground_effect(d: _Draft) -> None:
-    """The fitted ground-effect coefficient (at least 0) and the clip height it used."""
-    if "ground_effect" not in d.fitted:
+    """The fitted ground-effect coefficient (at least 0), its shape when another shape than
+    the set's was found, and the clip height the fit used.
+    """
+    key = "ground_effect_shape" if "ground_effect_shape" in d.added else "ground_effect"
+    if key not in d.fitted:
         return
-    c = d.fitted["ground_effect"]["params"]["coeff"]
-    d.set("ground_effect", "coeff", float(max(c, 0.0)), d.ci_note("ground_effect", "coeff"))
+    c = d.fitted[key]["params"]["coeff"]
+    d.set("ground_effect", "coeff", float(max(c, 0.0)), f"{key} " + d.ci_note(key, "coeff"))
+    if key == "ground_effect_shape":
+        d.set(
+            "ground_effect",
+            "shape",
+            d.fitted[key]["shape"],
+            f"ground_effect_shape: found in place of {d.src_name}'s {d.p.ge_shape!r} ({d.tag})",
+        )
     d.doc["effects"]["ground_effect"] = True
     d.set(
         "ground_effect",
@@ -398,8 +423,9 @@ def _com_offset(d: _Draft, torque: float | None) -> None:
         return
     c = d.fitted["com_offset"]["params"]
     # alpha = c T / I: c_true = c_fit (T_0 / T_true) (I_true / I_0) = c_fit / (the
-    # roll-pitch torque scale), whether kappa is a thrust-coefficient or a mass error
-    factor = 1.0 / (d.kappa * torque) if torque else 1.0 / d.kappa
+    # roll-pitch torque scale), whether kappa is a thrust-coefficient or a mass error; with
+    # the inertia not identified, I_true / I_0 = T_true / T_0 / kappa
+    factor = 1.0 / torque if torque else 1.0 / d.kappa
     d.set(
         "body",
         "com_offset_m",

@@ -56,6 +56,7 @@ class Vehicle:
     ge_coeff: float
     ge_h_clip_m: float
     ge_max_tilt_rad: float
+    ge_shape: str
     drag_k: tuple[float, float]  # k_xy, k_z
     steady_wind_m_s: np.ndarray
     floor_m: float
@@ -76,6 +77,7 @@ class Vehicle:
             p.ge_coeff,
             p.ge_h_clip_m,
             p.ge_max_tilt_rad,
+            p.ge_shape,
             (p.drag_k_xy, p.drag_k_z),
             np.asarray(p.steady_wind_m_s, dtype=float) if p.has("wind") else np.zeros(3),
             p.floor_height_m,
@@ -133,6 +135,8 @@ class Term:
     #: the parameters are fractions of the rotor thrust: their physical values are the fitted
     #: coefficients divided by the thrust scale (reported so; bounds apply to those)
     relative = False
+    #: parameters that only absorb a part of the model (not findings, not written)
+    nuisance: tuple[str, ...] = ()
 
     def __init__(self, veh: Vehicle):
         self.veh = veh
@@ -193,14 +197,14 @@ class OnThrust(Term):
 class RotorTorque(OnThrust):
     """The rotors' roll and pitch torques (thrust times arm), with their own scale: the
     angular response to the same thrusts identifies arm / inertia, apart from the thrust to
-    mass ratio the force channels identify. Relative to the thrust scale: I -> I / scale.
+    mass ratio the force channels identify: the scale is the set's kf arm / I_xx's, I_xx, I_yy
+    -> I / scale with the set's kf.
     """
 
     name = "rotor_torque"
     params = ("torque_scale",)
     units = ("1",)
     bounds = ((0.33, 2.0),)  # I_xx, I_yy between 0.5 and 3 times the parameter set's
-    relative = True
 
     @property
     def nominal(self):
@@ -243,28 +247,78 @@ def shi_gain(h: np.ndarray, prop_radius_m: float, h_clip_m: float) -> np.ndarray
     return (prop_radius_m / (4.0 * np.maximum(h, h_clip_m))) ** 2
 
 
+def ground_effect_basis(
+    h: np.ndarray, prop_radius_m: float, h_clip_m: float, shape: str, coeff_ref: float
+) -> np.ndarray:
+    """The extra thrust fraction per unit coefficient of a ground-effect shape, linear in the
+    coefficient c at ``coeff_ref``: q^2 for ``"shi"`` (g = c q^2, exact), q^2 / (1 - c_ref
+    q^2) for ``"cheeseman"`` (g = c q^2 / (1 - c q^2), exact at c = c_ref), q = r_p / (4 h).
+    """
+    q2 = shi_gain(h, prop_radius_m, h_clip_m)
+    if shape == "shi":
+        return q2
+    if shape == "cheeseman":
+        return q2 / (1.0 - coeff_ref * q2)
+    raise ValueError(f"unknown ground-effect shape {shape!r}")
+
+
 class GroundEffect(Term):
-    """Shi et al. ground effect: extra thrust kf omega_i^2 coeff (r_p / 4 h_i)^2 per rotor."""
+    """Ground effect: extra thrust kf omega_i^2 g(h_i) per rotor, g of the parameter set's
+    shape (:func:`ground_effect_basis`). The rotors' extra forces act at the rotors, so the
+    term has a force part (``coeff``, the set's coefficient, a fraction of the thrust like the
+    thrust scale) and a roll-pitch torque part (``torque_coeff``, a nuisance: the torques over
+    the inertia scale apart from the force over the mass, as the torque scale does, so one
+    coefficient for both would be pulled by a mass error).
+    """
 
     name = "ground_effect"
-    params = ("coeff",)
-    units = ("1",)
-    bounds = ((0.0, 100.0),)
+    params = ("coeff", "torque_coeff")
+    units = ("1", "1")
+    bounds = ((0.0, 100.0), (-1000.0, 1000.0))
+    nuisance = ("torque_coeff",)
     relative = True
 
-    def __init__(self, veh: Vehicle, h_clip_m: float | None = None, declared: bool = True):
+    def __init__(
+        self,
+        veh: Vehicle,
+        h_clip_m: float | None = None,
+        declared: bool = True,
+        shape: str | None = None,
+        coeff_ref: float | None = None,
+    ):
         super().__init__(veh)
         self.h_clip_m = veh.ge_h_clip_m if h_clip_m is None else h_clip_m
         self.declared = declared
+        self.shape = veh.ge_shape if shape is None else shape
+        self.coeff_ref = veh.ge_coeff if coeff_ref is None else coeff_ref
 
     @property
     def nominal(self):
-        return np.array([self.veh.ge_coeff if self.declared else 0.0])
+        c = self.veh.ge_coeff if self.declared else 0.0
+        return np.array([c, c])
 
     def features(self, s, omega):
-        gain = shi_gain(s.h, self.veh.prop_radius_m, self.h_clip_m) * s.level[:, None]
-        thrust = self.veh.kf * omega**2 * gain
-        return rotor_force_features(s, self.veh, thrust).sum(axis=2, keepdims=True)
+        gain = ground_effect_basis(
+            s.h, self.veh.prop_radius_m, self.h_clip_m, self.shape, self.coeff_ref
+        )
+        thrust = self.veh.kf * omega**2 * gain * s.level[:, None]
+        f = rotor_force_features(s, self.veh, thrust).sum(axis=2)
+        out = np.zeros((len(s), 6, 2))
+        out[:, 0:3, 0] = f[:, 0:3]
+        out[:, 3:5, 1] = f[:, 3:5]
+        return out
+
+
+class GroundEffectShape(GroundEffect):
+    """The ground effect of another shape than the set's (:func:`ground_effect_basis` at
+    ``coeff_ref``), replacing the declared one: the coefficient's search grid is the
+    candidate's (:func:`suite.sysid.trace.shape_candidate`).
+    """
+
+    name = "ground_effect_shape"
+
+    def __init__(self, veh: Vehicle, shape: str, coeff_ref: float):
+        super().__init__(veh, declared=False, shape=shape, coeff_ref=coeff_ref)
 
 
 # ---- candidate effects --------------------------------------------------------------------
@@ -430,14 +484,13 @@ class ComOffset(OnThrust):
 class YawTorque(Term):
     """The rotors' yaw reaction torques sum_i s_i km_i omega_i^2 over I_zz, with a scale of
     their own (1 = the parameter set; a negative scale is a reaction torque of the opposite
-    sign). Relative to the thrust scale, like the roll-pitch torque scale.
+    sign): the scale is the set's km / I_zz's.
     """
 
     name = "yaw_torque"
     params = ("km_scale",)
     units = ("1",)
     bounds = ((-4.0, 4.0),)
-    relative = True
 
     @property
     def nominal(self):

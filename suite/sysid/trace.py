@@ -65,11 +65,20 @@ class SysidConfig:
     min_flights: int = 4  # fewer cannot separate candidates on held-out flights
     indoor_wind_explained: float = 0.8  # what a steady wind must explain on mocap flights
     moved_rel: float = 0.05  # a declared parameter moved by more (interval excluding the prior)
+    shape_grid_points: int = 9  # coefficient grid of a nonlinear ground-effect shape
+    #: a candidate explaining this much of the held-out residual is added without the rollout
+    #: cut, unless it raises the rollout error (which may sit at its integration floor)
+    strong_explained: float = 0.5
 
 
 #: Candidate effects: name -> (what it is, whether the simulator can express it)
 CANDIDATES: dict[str, tuple[str, bool]] = {
     "ground_effect": ("Shi et al. ground effect, extra thrust c (r_p / 4h)^2 per rotor", True),
+    "ground_effect_shape": (
+        "the ground effect of the other shape (Shi et al. c q^2 or Cheeseman & Bennett "
+        "c q^2 / (1 - c q^2), q = r_p / 4h), replacing the declared one",
+        True,
+    ),
     "battery_voltage": ("thrust changing with the battery voltage at a given command", True),
     "motor_asymmetry": ("one thrust scale per rotor (a weak or strong motor)", True),
     "drag_airspeed": ("drag proportional to the airspeed (constant coefficients)", True),
@@ -95,6 +104,43 @@ class Candidate:
     lag: bool = False  # a motor time constant searched on lag_grid_s
     sindy: bool = False
     priors: dict = field(default_factory=dict)
+    #: a coefficient searched on a grid: value -> the candidate's terms at that value
+    make: Any = None
+    grid: tuple[float, ...] = ()
+    _built: dict = field(default_factory=dict, repr=False)
+
+    def at(self, value: float) -> Candidate:
+        """The candidate with its terms built at a grid coefficient (terms kept per value,
+        so that the design's feature cache holds across folds).
+        """
+        if value not in self._built:
+            self._built[value] = self.make(value)
+        return dataclasses.replace(self, terms=self._built[value], make=None, grid=())
+
+
+def shape_candidate(veh: T.Vehicle, cfg: SysidConfig) -> Candidate:
+    """The ground effect of the other shape, replacing the declared one. Shi's shape is
+    linear in its coefficient (one term); Cheeseman & Bennett's is searched on a grid of
+    coefficients below its singularity at the clip height, each term linear about its grid
+    value.
+    """
+    other = "cheeseman" if veh.ge_shape == "shi" else "shi"
+    if other == "shi":
+        return Candidate(
+            "ground_effect_shape",
+            [T.GroundEffectShape(veh, "shi", 1.0)],
+            replaces=("ground_effect",),
+        )
+    q_clip2 = (veh.prop_radius_m / (4.0 * veh.ge_h_clip_m)) ** 2
+    top = 0.9 / q_clip2
+    grid = tuple(float(x) for x in np.geomspace(top / 64.0, top, cfg.shape_grid_points))
+    return Candidate(
+        "ground_effect_shape",
+        [],
+        replaces=("ground_effect",),
+        make=lambda c, veh=veh: [T.GroundEffectShape(veh, "cheeseman", c)],
+        grid=grid,
+    )
 
 
 # ---- setting up -----------------------------------------------------------------------------
@@ -146,7 +192,9 @@ def _candidates(
     out, skipped = [], {}
     if p.has("ground_effect"):
         skipped["ground_effect"] = "declared by the parameter set (its coefficient is fitted)"
+        out.append(shape_candidate(veh, cfg))
     else:
+        skipped["ground_effect_shape"] = "no ground effect declared (ground_effect is searched)"
         out.append(Candidate("ground_effect", [T.GroundEffect(veh, declared=False)]))
     if pwm and has_vbat and not mm.thrust_per_volt:
         out.append(Candidate("battery_voltage", [T.Battery(veh, thrust, mm.vbat_ref_v)]))
@@ -253,6 +301,10 @@ class Scorer:
                 tau = self._best_lag(base_spec, cand, k, scales)
                 spec = _combine(base_spec, cand, tau)
                 taus.append(tau)
+            elif cand.grid:
+                value = self.best_grid_value(base_spec, cand, self.train[k], scales)
+                spec = _combine(base_spec, cand.at(value))
+                taus.append(value)
             else:
                 spec = _combine(base_spec, cand)
             sse, theta = self.heldout_sse(spec, k, scales)
@@ -261,7 +313,34 @@ class Scorer:
         out = {"explained_fraction_heldout": 1.0 - sse_c / sse_b if sse_b > 0 else 0.0}
         if cand.lag:
             out["motor_tau_s_per_fold"] = taus
+        if cand.grid:
+            out["grid_value_per_fold"] = taus
         return out
+
+    def best_grid_value(self, base_spec, cand: Candidate, flights, scales) -> float:
+        """The candidate's grid coefficient with the least residual on ``flights``."""
+        sse = []
+        for value in cand.grid:
+            spec = _combine(base_spec, cand.at(value))
+            theta, _, X, r0 = self.fit(spec, flights, scales)
+            sse.append(fit_lib.weighted_sse(fit_lib.residual(X, r0, theta), scales))
+        return float(cand.grid[int(np.argmin(sse))])
+
+    def refine_grid_value(self, base_spec, cand: Candidate, value: float, rounds: int = 4):
+        """A self-consistent coefficient near a grid value on every flight: the term is
+        rebuilt about the coefficient its fit gives until the two agree (``rounds`` at most).
+        """
+        everyone = list(range(len(self.design.flights)))
+        lo, hi = min(cand.grid), max(cand.grid)
+        for _ in range(rounds):
+            spec = _combine(base_spec, cand.at(value))
+            theta = self.fit(spec, everyone, cache=False)[0]
+            fitted = float(physical(spec, theta)[spec.slices()[cand.name]][0])
+            new = float(np.clip(fitted, lo, hi))
+            if abs(new - value) <= 1e-4 * abs(value):
+                break
+            value = new
+        return value
 
     def _best_lag(self, base_spec, cand, fold: int, scales) -> float:
         """The motor time constant with the least training residual: the best point of the
@@ -776,6 +855,12 @@ def _first_acceptable(scorer: Scorer, spec, remaining, ranking, current_err, cfg
         if cand.lag:
             taus = [float(x) for x in row["motor_tau_s_per_fold"]]
             tau = float(np.median(taus))
+        if cand.grid:
+            value = scorer.refine_grid_value(
+                spec, cand, float(np.median(row["grid_value_per_fold"]))
+            )
+            row["grid_value"] = value
+            cand = cand.at(value)
         new_spec = _combine(spec, cand, tau)
         theta_all = scorer.fit(new_spec, everyone)[0]
         bad = _out_of_bounds(new_spec, theta_all, [t.name for t in cand.terms])
@@ -784,11 +869,15 @@ def _first_acceptable(scorer: Scorer, spec, remaining, ranking, current_err, cfg
             continue
         err = _rms(scorer.rollout(new_spec, scorer.fold_thetas(new_spec)))
         row["heldout_error_with_m"] = err
-        if not err < (1.0 - cfg.min_error_reduction) * current_err:
+        strong = row["explained_fraction_heldout"] >= cfg.strong_explained
+        if not err < (1.0 - cfg.min_error_reduction) * current_err and not (
+            strong and err <= current_err
+        ):
             row["rejected"] = (
                 f"held-out rollout error {1000 * current_err:.2f} -> "
                 f"{1000 * err:.2f} mm, not a {cfg.min_error_reduction:.0%} "
                 "cut"
+                + (" (explaining most of the held-out residual, it may not raise it)" if strong else "")
             )
             continue
         return cand, new_spec, err, taus
@@ -835,11 +924,17 @@ def document(prep: Prepared, found: Search, final: Fit, cfg: SysidConfig) -> dic
             "params": fitted.get(cand.name, {}).get("params", {}),
             "params_ci": fitted.get(cand.name, {}).get("params_ci", {}),
             "units": fitted.get(cand.name, {}).get("units", {}),
+            **({"shape": fitted[cand.name]["shape"]} if "shape" in fitted.get(cand.name, {}) else {}),
         }
         for cand in found.added
     ]
     decl = prep.declared_spec
     decl_phys = physical(decl, final.declared_theta)
+    moved = _declared_moved(
+        decl, fitted, cfg, 1.0 if prep.mass_known else 1.0 / thrust_scale(spec, final.theta)
+    )
+    if "ground_effect_shape" in fitted:
+        moved.append(_shape_finding(p, fitted["ground_effect_shape"]))
     before, after = _rms(found.before), _rms(final.after)
     result = {
         "format": "crazyland-sysid-v1",
@@ -870,7 +965,7 @@ def document(prep: Prepared, found: Search, final: Fit, cfg: SysidConfig) -> dic
             }
             for r in found.rounds[0]["ranking"]
         ],
-        "declared_moved": _declared_moved(decl, fitted, cfg),
+        "declared_moved": moved,
         "too_few_flights": len(prep.flights) < cfg.min_flights,
         "indoor_mocap": prep.scorer.indoor,
         "interval_method": "95 % bootstrap over flights (whole flights resampled)",
@@ -919,19 +1014,24 @@ _MEANING = {
 }
 
 
-def _declared_moved(decl, fitted: dict, cfg: SysidConfig) -> list[dict]:
+def _declared_moved(decl, fitted: dict, cfg: SysidConfig, mass_ratio: float = 1.0) -> list[dict]:
     """Declared parameters the fit moves from the set's value: by more than ``moved_rel``
     with the interval over flights excluding the set's value. Each is a finding, written into
-    the new set.
+    the new set. The drag coefficients are compared as written (times ``mass_ratio``, the
+    identified over the set's mass when the logs do not state it), so that a mass error is
+    one finding, not three.
     """
     out = []
     for term in decl.terms:
         entry = fitted.get(term.name)
         if entry is None:
             continue
+        scale = mass_ratio if term.name == "drag" else 1.0
         for pname, prior in zip(term.params, np.atleast_1d(term.nominal), strict=True):
-            value = entry["params"][pname]
-            lo, hi = entry["params_ci"][pname]
+            if pname in term.nuisance:
+                continue
+            value = entry["params"][pname] * scale
+            lo, hi = (x * scale for x in entry["params_ci"][pname])
             if prior == 0 or not np.isfinite(value):
                 continue
             change = value / prior - 1.0
@@ -951,6 +1051,22 @@ def _declared_moved(decl, fitted: dict, cfg: SysidConfig) -> list[dict]:
     return out
 
 
+def _shape_finding(p: params_lib.ParameterSet, entry: dict) -> dict:
+    """The finding that the ground effect has another shape than the set declares."""
+    c = entry["params"]["coeff"]
+    lo, hi = entry["params_ci"]["coeff"]
+    return {
+        "term": "ground_effect",
+        "param": "shape",
+        "declared": float(p.ge_coeff),
+        "fitted": float(c),
+        "ci95": [float(lo), float(hi)],
+        "change_rel": float(c / p.ge_coeff - 1.0) if p.ge_coeff else float("nan"),
+        "finding": f"ground-effect shape: {p.ge_shape} -> {entry['shape']} (coefficient "
+        f"{p.ge_coeff:.4g} -> {c:.4g})",
+    }
+
+
 def _fitted_terms(spec, final: Fit, lag_taus: list[float]) -> dict[str, dict]:
     """Per term of the final model: physical parameters, 95 % intervals, units."""
     sl = spec.slices()
@@ -965,6 +1081,8 @@ def _fitted_terms(spec, final: Fit, lag_taus: list[float]) -> dict[str, dict]:
             },
             "units": dict(zip(term.params, term.units, strict=True)),
         }
+        if isinstance(term, T.GroundEffect):
+            fitted[term.name]["shape"] = term.shape
     if spec.tau_s and lag_taus:
         fitted["motor_lag"] = {
             "params": {"motor_tau_s": spec.tau_s},
