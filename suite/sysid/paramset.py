@@ -155,8 +155,9 @@ def build(
 def _write_fit(d: _Draft) -> None:
     """Writes every identified value into the draft, section by section."""
     _thrust_and_mass(d)
-    _yaw_torque(d)
     torque = _roll_pitch_torque(d)
+    _yaw_inertia(d)
+    _yaw_torque(d)
     _drag(d)
     _ground_effect(d)
     _steady_wind(d)
@@ -246,7 +247,8 @@ def _yaw_torque(d: _Draft) -> None:
         return
     rotor = d.doc["rotor"]
     kf = float(rotor["kf_n_per_rpm2"])
-    gain = km_scale * (1.0 if d.mass_known else 1.0 / d.kappa)  # I_zz scales with the mass
+    # km / I_zz is what the yaw channel gives: km follows the written I_zz
+    gain = km_scale * d.doc["body"]["inertia_kg_m2"][2] / d.src_doc["body"]["inertia_kg_m2"][2]
     km = float(rotor["km_nm_per_rpm2"]) * abs(gain)
     lo, hi = KM_PER_KF_PLAUSIBLE_M
     if lo <= km / kf <= hi:
@@ -280,6 +282,52 @@ def _yaw_torque(d: _Draft) -> None:
         )
     else:
         d.notes[("rotor", "km_nm_per_rpm2")] = f"as in {d.src_name}; {why}"
+
+
+def _yaw_inertia(d: _Draft) -> None:
+    """I_zz = the fitted I_zz / I_xx times the written I_xx when the fit moved it (a
+    finding: the flights turned about z while rolling or pitching); else a comment gives the
+    fitted ratio and why it is not written.
+    """
+    entry = d.fitted.get("yaw_inertia")
+    if entry is None:
+        return
+    rho = entry["params"]["izz_over_ixx"]
+    lo, hi = entry["params_ci"]["izz_over_ixx"]
+    inertia = list(d.doc["body"]["inertia_kg_m2"])
+    moved = any(m["term"] == "yaw_inertia" for m in d.report.get("declared_moved", []))
+    torque = d.fitted.get("rotor_torque", {}).get("params", {}).get("torque_scale")
+    if moved and torque is not None and not 1.0 / 3.0 <= torque <= 2.0:
+        d.notes[("body", "inertia_kg_m2")] = (
+            d.notes.get(("body", "inertia_kg_m2"), f"as in {d.src_name}")
+            + f"; the fitted I_zz / I_xx {rho:.3g} [{lo:.3g}, {hi:.3g}] comes from the roll "
+            "and pitch channels, whose torque scale is implausible: not written"
+        )
+        return
+    if moved and rho * inertia[0] > inertia[0] + inertia[1]:
+        d.notes[("body", "inertia_kg_m2")] = (
+            d.notes.get(("body", "inertia_kg_m2"), f"as in {d.src_name}")
+            + f"; the fitted I_zz / I_xx {rho:.3g} breaks I_zz <= I_xx + I_yy, not written"
+        )
+        return
+    if moved:
+        inertia[2] = rho * inertia[0]
+        d.set(
+            "body",
+            "inertia_kg_m2",
+            inertia,
+            d.notes.get(("body", "inertia_kg_m2"), f"as in {d.src_name}")
+            + f"; I_zz = the fitted I_zz / I_xx {rho:.4g} [{lo:.4g}, {hi:.4g}] (95 % over "
+            "flights) times I_xx",
+        )
+        return
+    support = d.report.get("declared_support", {}).get("yaw_inertia.izz_over_ixx")
+    d.notes[("body", "inertia_kg_m2")] = (
+        d.notes.get(("body", "inertia_kg_m2"), f"as in {d.src_name}")
+        + f"; I_zz / I_xx fitted {rho:.3g} [{lo:.3g}, {hi:.3g}]"
+        + (f" (the flights' precision {support:.3g} x the prior's)" if support is not None else "")
+        + ": not moved from the set's, I_zz not written"
+    )
 
 
 def _roll_pitch_torque(d: _Draft) -> float | None:

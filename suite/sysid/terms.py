@@ -99,11 +99,14 @@ def make_state(p, v, R, w, vehicle: Vehicle, vbat=None) -> State:
 
 
 def fixed_part(s: State, veh: Vehicle) -> np.ndarray:
-    """(n, 6): gravity and the gyroscopic term, which have no free parameter."""
+    """(n, 6): gravity and the gyroscopic term -I^-1 (w x I w) without its I_zz part in the
+    roll and pitch channels, which :class:`YawInertia` carries.
+    """
     out = np.zeros((len(s), 6))
     out[:, 2] = -veh.gravity_m_s2
     inertia = veh.inertia_kg_m2
-    out[:, 3:] = -np.cross(s.w, s.w * inertia) / inertia
+    no_zz = np.array([inertia[0], inertia[1], 0.0])
+    out[:, 3:] = -np.cross(s.w, s.w * no_zz) / inertia
     return out
 
 
@@ -478,6 +481,31 @@ class ComOffset(OnThrust):
         out = np.zeros((len(s), 6, 2))
         out[:, 4, 0] = total / inertia[1]  # c_x: torque_y = +c_x T
         out[:, 3, 1] = -total / inertia[0]  # c_y: torque_x = -c_y T
+        return out
+
+
+class YawInertia(Term):
+    """The yaw inertia's part of the gyroscopic coupling of roll and pitch: -w_y w_z I_zz /
+    I_xx and + w_x w_z I_zz / I_yy, with ``izz_over_ixx`` = I_zz / I_xx (the set's I_xx /
+    I_yy ratio kept). The yaw channel gives only km / I_zz (:class:`YawTorque`); this term is
+    what tells I_zz apart, when the flights turn about z while they roll or pitch.
+    """
+
+    name = "yaw_inertia"
+    params = ("izz_over_ixx",)
+    units = ("1",)
+    bounds = ((0.3, 2.0),)  # I_zz <= I_xx + I_yy
+
+    @property
+    def nominal(self):
+        inertia = self.veh.inertia_kg_m2
+        return np.array([inertia[2] / inertia[0]])
+
+    def features(self, s, omega):
+        inertia = self.veh.inertia_kg_m2
+        out = np.zeros((len(s), 6, 1))
+        out[:, 3, 0] = -s.w[:, 1] * s.w[:, 2]
+        out[:, 4, 0] = s.w[:, 0] * s.w[:, 2] * inertia[0] / inertia[1]
         return out
 
 

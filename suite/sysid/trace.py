@@ -162,11 +162,13 @@ def _declared_spec(
             return mm.thrust_gain(s.vbat)
 
     thrust = T.Thrust(veh, thrust_gain=gain)
-    terms: list = [thrust, T.RotorTorque(veh, thrust), T.YawTorque(veh)]
+    yaw_inertia = T.YawInertia(veh)
+    terms: list = [thrust, T.RotorTorque(veh, thrust), T.YawTorque(veh), yaw_inertia]
     priors = {
         "thrust": (np.ones(1), np.array([cfg.prior_rel])),
         "rotor_torque": (np.ones(1), np.array([cfg.prior_rel])),
         "yaw_torque": (np.ones(1), np.array([cfg.prior_rel])),
+        "yaw_inertia": (yaw_inertia.nominal, cfg.prior_rel * yaw_inertia.nominal),
     }
     if p.has("drag"):
         d = T.Drag(veh)
@@ -511,6 +513,7 @@ class Fit:
     res_after: np.ndarray  # (windows, 6) of the final model
     after: dict[str, np.ndarray]  # held-out rollout errors per flight, final model, m
     sindy_terms: list[dict]
+    support: dict[str, float] = field(default_factory=dict)  # see _support
 
 
 @dataclass
@@ -909,7 +912,25 @@ def fit(prep: Prepared, found: Search, cfg: SysidConfig) -> Fit:
         res_after=res_after,
         after=after,
         sindy_terms=scorer.sindy_terms(spec, prep.has_vbat),
+        support=_support(spec, X, scales),
     )
+
+
+def _support(spec, X: np.ndarray, scales: np.ndarray) -> dict[str, float]:
+    """Per parameter with a prior (``term.param``): the data's precision over the prior's,
+    sum of its squared scaled feature over the windows times sigma^2. Far above 1, the flights
+    set the value; near or below 1, the prior does (the flights do not excite it).
+    """
+    out = {}
+    sl = spec.slices()
+    for term in spec.terms:
+        if term.name not in spec.priors:
+            continue
+        _, sigma = spec.priors[term.name]
+        for j, pname in enumerate(term.params):
+            col = X[:, :, sl[term.name].start + j] / scales[None, :]
+            out[f"{term.name}.{pname}"] = float(np.sum(col**2) * sigma[j] ** 2)
+    return out
 
 
 def document(prep: Prepared, found: Search, final: Fit, cfg: SysidConfig) -> dict[str, Any]:
@@ -966,6 +987,7 @@ def document(prep: Prepared, found: Search, final: Fit, cfg: SysidConfig) -> dic
             for r in found.rounds[0]["ranking"]
         ],
         "declared_moved": moved,
+        "declared_support": final.support,
         "too_few_flights": len(prep.flights) < cfg.min_flights,
         "indoor_mocap": prep.scorer.indoor,
         "interval_method": "95 % bootstrap over flights (whole flights resampled)",
@@ -1008,6 +1030,7 @@ _MEANING = {
     ("thrust", "thrust_scale"): "mass or thrust",
     ("rotor_torque", "torque_scale"): "roll-pitch torque / inertia",
     ("yaw_torque", "km_scale"): "yaw reaction torque / inertia",
+    ("yaw_inertia", "izz_over_ixx"): "yaw inertia I_zz / I_xx",
     ("ground_effect", "coeff"): "ground-effect coefficient",
     ("drag", "k_xy_n_s_per_m_rad"): "horizontal rotor drag",
     ("drag", "k_z_n_s_per_m_rad"): "vertical rotor drag",
