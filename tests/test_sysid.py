@@ -129,7 +129,10 @@ def test_side_wind_gets_no_vertical_component(tmp_params, tmp_path):
     set's W_z is exactly 0 and its (W_x, W_y) within 0.05 m/s of the flown wind.
     """
     truth = variant(
-        tmp_params, "side-wind-y", r"^steady_m_s = \[0.0, 0.0, 0.0\]", "steady_m_s = [0.0, 0.8, 0.0]"
+        tmp_params,
+        "side-wind-y",
+        r"^steady_m_s = \[0.0, 0.0, 0.0\]",
+        "steady_m_s = [0.0, 0.8, 0.0]",
     )
     result = identify(fly_many(truth), "cf2x_pybullet", CFG)
     r = result.report
@@ -379,8 +382,9 @@ def test_payload_is_a_moved_declared_parameter_reported_and_written(tmp_params, 
 
 
 def test_two_flights_are_too_few_to_name_an_effect(tmp_params):
-    """Fails if the loop names an effect from two flights of a weak motor (one per fold:
-    candidates cannot be separated) instead of saying that the flights are too few.
+    """Fails if the loop names an effect, or reports a moved declared parameter as a finding,
+    from two flights of a weak motor (one per fold: candidates cannot be separated) instead
+    of saying that the flights are too few.
     """
     truth = variant(
         tmp_params,
@@ -392,6 +396,8 @@ def test_two_flights_are_too_few_to_name_an_effect(tmp_params):
     assert r["effects_added"] == []
     assert r["too_few_flights"]
     assert "too few flights" in r["rounds"][-1]["stop"]
+    # nor a declared parameter: an interval over two flights is no interval
+    assert r["declared_moved"] == [] and r["declared_moved_unconfirmed"]
 
 
 def _undeclared_mass(logs):

@@ -98,9 +98,7 @@ def test_nanobench_set_is_complete_without_hand_edits(nanobench_result, tmp_path
     # the pipeline's battery is suite.sysid.battery on the same flights and motor map
     logs = [g for g in flightlog.load_many([NANOBENCH]) if g.flight_id in r["flights"]]
     m = nanobench_result.model.motor_map
-    again = battery.fit_logs(
-        logs, m, r["battery"]["omega_max_rad_s"], 5, np.random.default_rng(0)
-    )
+    again = battery.fit_logs(logs, m, r["battery"]["omega_max_rad_s"], 5, np.random.default_rng(0))
     assert again.drain_v_per_s == pytest.approx(r["battery"]["drain_v_per_s"], rel=1e-9)
     assert p.pwm_limits == (params_lib.DEFAULT_PWM_MIN, params_lib.DEFAULT_PWM_MAX)
     km_scale = r["fitted"]["yaw_torque"]["params"]["km_scale"]

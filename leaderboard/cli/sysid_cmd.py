@@ -198,6 +198,11 @@ def run(args) -> int:
             f"{m['declared']:.5g} -> {m['fitted']:.5g} [{m['ci95'][0]:.5g}, "
             f"{m['ci95'][1]:.5g}] by flight)"
         )
+    for m in doc.get("declared_moved_unconfirmed", []):
+        print(
+            f"declared parameter moved on too few flights, not a finding: {m['finding']} "
+            f"({m['term']}.{m['param']})"
+        )
     if doc["too_few_flights"]:
         print(f"too few flights: {doc['rounds'][-1].get('stop', '')}")
     ratio = doc["regression_heldout_error_ratio"]

@@ -91,9 +91,7 @@ def _solve(st: _Stats, counts: np.ndarray) -> tuple[float, float, np.ndarray, fl
         np.einsum("f,fij->ij", counts, st.sxx), np.einsum("f,fi->i", counts, st.sxy)
     )
     starts = st.mean[:, 2] + theta[0] * st.mean[:, 0] + theta[1] * st.mean[:, 1]
-    sse = counts @ (
-        st.syy - 2.0 * st.sxy @ theta + np.einsum("i,fij,j->f", theta, st.sxx, theta)
-    )
+    sse = counts @ (st.syy - 2.0 * st.sxy @ theta + np.einsum("i,fij,j->f", theta, st.sxx, theta))
     rms = float(np.sqrt(max(sse, 0.0) / float(counts @ st.n)))
     return float(theta[0]), float(theta[1]), np.repeat(starts, counts.astype(int)), rms
 

@@ -354,8 +354,7 @@ def _roll_pitch_torque(d: _Draft) -> float | None:
             + f" / the fitted roll-pitch torque scale {torque:.4g} "
             + d.ci_note("rotor_torque", "torque_scale")
             + (
-                f"; I_zz: {d.src_name}'s / fitted thrust scale {d.kappa:.5g} (scaled with "
-                "the mass)"
+                f"; I_zz: {d.src_name}'s / fitted thrust scale {d.kappa:.5g} (scaled with the mass)"
                 if not d.mass_known
                 else ""
             ),

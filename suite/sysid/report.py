@@ -175,6 +175,13 @@ def markdown(result: dict) -> str:
                 f"{m['fitted']:.6g} | [{m['ci95'][0]:.6g}, {m['ci95'][1]:.6g}] |"
             )
         lines.append("")
+    if r.get("declared_moved_unconfirmed"):
+        lines += [
+            f"Declared parameters the fit moves on {len(r['flights'])} flights, too few for an "
+            "interval over flights, so not findings and not written: "
+            + "; ".join(m["finding"] for m in r["declared_moved_unconfirmed"]),
+            "",
+        ]
     if r.get("indoor_mocap"):
         lines += [
             "Indoor flights under motion capture: a steady wind (or constant force) is only "

@@ -616,9 +616,7 @@ def battery_step(logs: list[FlightLog], prep: Prepared, cfg: SysidConfig) -> dic
 
     if not (prep.pwm and prep.has_vbat and prep.pwm_limits):
         return {"battery": None}
-    omega_max = float(
-        prep.motor_map.rotor_speed_rad_s(np.array([prep.pwm_limits["pwm_max"]]))[0]
-    )
+    omega_max = float(prep.motor_map.rotor_speed_rad_s(np.array([prep.pwm_limits["pwm_max"]]))[0])
     used = {fd.flight_id for fd in prep.flights}
     fitted = battery_lib.fit_logs(
         [log for log in logs if log.flight_id in used],
@@ -880,7 +878,11 @@ def _first_acceptable(scorer: Scorer, spec, remaining, ranking, current_err, cfg
                 f"held-out rollout error {1000 * current_err:.2f} -> "
                 f"{1000 * err:.2f} mm, not a {cfg.min_error_reduction:.0%} "
                 "cut"
-                + (" (explaining most of the held-out residual, it may not raise it)" if strong else "")
+                + (
+                    " (explaining most of the held-out residual, it may not raise it)"
+                    if strong
+                    else ""
+                )
             )
             continue
         return cand, new_spec, err, taus
@@ -945,7 +947,11 @@ def document(prep: Prepared, found: Search, final: Fit, cfg: SysidConfig) -> dic
             "params": fitted.get(cand.name, {}).get("params", {}),
             "params_ci": fitted.get(cand.name, {}).get("params_ci", {}),
             "units": fitted.get(cand.name, {}).get("units", {}),
-            **({"shape": fitted[cand.name]["shape"]} if "shape" in fitted.get(cand.name, {}) else {}),
+            **(
+                {"shape": fitted[cand.name]["shape"]}
+                if "shape" in fitted.get(cand.name, {})
+                else {}
+            ),
         }
         for cand in found.added
     ]
@@ -986,7 +992,9 @@ def document(prep: Prepared, found: Search, final: Fit, cfg: SysidConfig) -> dic
             }
             for r in found.rounds[0]["ranking"]
         ],
-        "declared_moved": moved,
+        # with too few flights an interval over flights means nothing: no finding
+        "declared_moved": [] if len(prep.flights) < cfg.min_flights else moved,
+        "declared_moved_unconfirmed": moved if len(prep.flights) < cfg.min_flights else [],
         "declared_support": final.support,
         "too_few_flights": len(prep.flights) < cfg.min_flights,
         "indoor_mocap": prep.scorer.indoor,
