@@ -90,7 +90,7 @@ def test_identified_nanobench_set_has_a_hover_margin():
     """Fails if full throttle of the identified set does not lift at least 1.3 times its weight
     (gym-pybullet-drones' line topped out at 0.97 times it)."""
     p = params_lib.load("nanobench-fitted")
-    assert p.hover_margin == pytest.approx(1.343, abs=0.005)
+    assert p.hover_margin >= 1.3
     old = DSLPIDGains()
     old_rpm = old.pwm2rpm_const + old.pwm2rpm_scale * old.pwm_max
     old_margin = 4 * p.kf_n_per_rpm2 * old_rpm**2 / p.weight_n

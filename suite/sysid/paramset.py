@@ -11,9 +11,9 @@ constants as follows. When the logs state the vehicle mass (simulated flights), 
 thrust-coefficient error: kf -> kappa kf. When they do not (NanoBench), the thrust map is taken
 as right and kappa is a mass error: m -> m0 / kappa. Then ground effect and battery terms are
 fractions of thrust; drag coefficients scale with the mass ratio; the roll-pitch torque
-scale r (the set's kf arm / I) sets I_xx, I_yy = I0 kappa_kf / r, kappa_kf the kf change (1
-with an unknown mass); when r is not plausible, I_xx, I_yy stay the set's, scaled with an
-unknown mass (I0 / kappa); the yaw scale y (the set's km / I_zz) sets km = y km0 I_zz / I0_zz
+scale r (the set's kf arm / I) sets I = I0 kappa_kf / r, kappa_kf the kf change (1 with an
+unknown mass; I_zz keeps the set's I_zz / I_xx unless the yaw inertia is identified); when r
+is not plausible, the inertia stays the set's, scaled with an unknown mass (I0 / kappa); the yaw scale y (the set's km / I_zz) sets km = y km0 I_zz / I0_zz
 (its sign flipped when the fit says the rotors turn the other way); a steady wind is read
 through the drag coefficients it was fitted with. The thrust-relative parameters (ground
 effect, battery) are reported already divided by kappa.
@@ -331,8 +331,9 @@ def _yaw_inertia(d: _Draft) -> None:
 
 
 def _roll_pitch_torque(d: _Draft) -> float | None:
-    """I_xx, I_yy = I0 kappa_kf / r for the fitted roll-pitch torque scale r when it is
-    plausible (else a comment says why not); returns r when written.
+    """I = I0 kappa_kf / r for the fitted roll-pitch torque scale r when it is plausible (I_zz
+    with I_xx, keeping the set's I_zz / I_xx until :func:`_yaw_inertia`; else a comment says
+    why not); returns r when written.
     """
     torque = d.fitted.get("rotor_torque", {}).get("params", {}).get("torque_scale")
     if torque is None:
@@ -344,20 +345,12 @@ def _roll_pitch_torque(d: _Draft) -> float | None:
         d.set(
             "body",
             "inertia_kg_m2",
-            [
-                inertia[0] * kappa_kf / torque,
-                inertia[1] * kappa_kf / torque,
-                d.doc["body"]["inertia_kg_m2"][2],
-            ],
-            f"I_xx, I_yy: {d.src_name}'s"
+            [x * kappa_kf / torque for x in inertia],
+            f"{d.src_name}'s"
             + (f" times the kf change {kappa_kf:.5g}" if kappa_kf != 1.0 else "")
             + f" / the fitted roll-pitch torque scale {torque:.4g} "
             + d.ci_note("rotor_torque", "torque_scale")
-            + (
-                f"; I_zz: {d.src_name}'s / fitted thrust scale {d.kappa:.5g} (scaled with the mass)"
-                if not d.mass_known
-                else ""
-            ),
+            + " (I_zz with I_xx: the set's I_zz / I_xx)",
         )
         return torque
     d.notes[("body", "inertia_kg_m2")] = (
