@@ -13,10 +13,11 @@ as right and kappa is a mass error: m -> m0 / kappa. Then ground effect and batt
 fractions of thrust; drag coefficients scale with the mass ratio; the roll-pitch torque
 scale r (the set's kf arm / I) sets I = I0 kappa_kf / r, kappa_kf the kf change (1 with an
 unknown mass; I_zz keeps the set's I_zz / I_xx unless the yaw inertia is identified); when r
-is not plausible, the inertia stays the set's, scaled with an unknown mass (I0 / kappa); the yaw scale y (the set's km / I_zz) sets km = y km0 I_zz / I0_zz
-(its sign flipped when the fit says the rotors turn the other way); a steady wind is read
-through the drag coefficients it was fitted with. The thrust-relative parameters (ground
-effect, battery) are reported already divided by kappa.
+is not plausible, the inertia stays the set's, scaled with an unknown mass (I0 / kappa); the
+yaw scale y (the set's km / I_zz) sets km = y km0 I_zz / I0_zz (its sign flipped when the
+fit says the rotors turn the other way); a steady wind is read through the drag
+coefficients it was fitted with. The thrust-relative parameters (ground effect, battery) are
+reported already divided by kappa.
 """
 
 from __future__ import annotations

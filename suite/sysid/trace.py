@@ -38,6 +38,7 @@ import numpy as np
 
 from suite import params as params_lib
 from suite.flightlog import FlightLog
+from suite.sysid import battery as battery_lib
 from suite.sysid import data as data_lib
 from suite.sysid import fit as fit_lib
 from suite.sysid import rollout as rollout_lib
@@ -612,8 +613,6 @@ def battery_step(logs: list[FlightLog], prep: Prepared, cfg: SysidConfig) -> dic
     traces of PWM logs with the declared motor map and the rotor-speed limit at the
     firmware's PWM maximum: ``battery`` of the result document (None without PWM and vbat).
     """
-    from suite.sysid import battery as battery_lib
-
     if not (prep.pwm and prep.has_vbat and prep.pwm_limits):
         return {"battery": None}
     omega_max = float(prep.motor_map.rotor_speed_rad_s(np.array([prep.pwm_limits["pwm_max"]]))[0])
