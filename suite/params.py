@@ -261,18 +261,6 @@ class MotorMap:
         rpm = np.asarray(rpm, dtype=float)
         return np.where(rpm > 0, (rpm - self.rpm_const) / self.rpm_per_pwm, 0.0)
 
-    def as_dict(self) -> dict:
-        """The map's numbers and source (what a report records)."""
-        return {
-            "rpm_const": self.rpm_const,
-            "rpm_per_pwm": self.rpm_per_pwm,
-            "thrust_per_volt": self.thrust_per_volt,
-            "vbat_ref_v": self.vbat_ref_v,
-            "source": self.source,
-            "pwm_min": self.pwm_min,
-            "pwm_max": self.pwm_max,
-        }
-
 
 @dataclass(frozen=True)
 class ParameterSet:
