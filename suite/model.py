@@ -58,6 +58,7 @@ def plugin_config(p: params_lib.ParameterSet, mode: str = "full") -> dict[str, s
         "ge_hclip": _fmt(p.ge_h_clip_m),
         "prop_radius": _fmt(p.prop_radius_m),
         "ge_max_tilt": _fmt(p.ge_max_tilt_rad),
+        "ge_shape": p.ge_shape,
         "floor_z": _fmt(p.floor_height_m),
         **({"battery": _battery(p)} if p.has("battery") else {}),
         **(
@@ -70,15 +71,15 @@ def plugin_config(p: params_lib.ParameterSet, mode: str = "full") -> dict[str, s
 
 def _battery(p: params_lib.ParameterSet) -> str:
     """The plugin's battery attribute: v_start drain sag thrust_per_volt vbat_ref omega_max."""
-    b, mm = p.battery, p.motor_map
+    b, mm = p.battery, p.motor
     return _fmt(
         [
             b["v_start_v"],
             b["drain_v_per_s"],
             b["sag_v_per_load"],
-            mm["thrust_per_volt"],
-            mm.get("vbat_ref_v", 3.7),
-            p.max_rotor_speed_rad_s,
+            mm.thrust_per_volt,
+            mm.vbat_ref_v,
+            mm.max_rotor_speed_rad_s,
         ]
     )
 

@@ -115,11 +115,33 @@ def test_steady_side_wind_is_found_and_recovered(tmp_params):
     assert r["effects_added"][0]["name"] == "steady_wind"
     w = r["effects_added"][0]["params"]
     assert w["wind_x_m_s"] == pytest.approx(0.8, abs=0.05)
-    assert abs(w["wind_y_m_s"]) < 0.05 and abs(w["wind_z_m_s"]) < 0.05
+    assert abs(w["wind_y_m_s"]) < 0.05
     assert (
         r["regression_heldout_error_identified"]
         <= 0.5 * r["regression_heldout_error_declared_refit"]
     )
+
+
+def test_side_wind_gets_no_vertical_component(tmp_params, tmp_path):
+    """Fails if a steady side wind (0, 0.8, 0) m/s comes back with a vertical component: the
+    vertical wind (its force 0.99 collinear with the thrust, so that a 0.1 % thrust error reads
+    as 0.04 m/s) must earn its own place on held-out flights and does not here, so the written
+    set's W_z is exactly 0 and its (W_x, W_y) within 0.05 m/s of the flown wind.
+    """
+    truth = variant(
+        tmp_params,
+        "side-wind-y",
+        r"^steady_m_s = \[0.0, 0.0, 0.0\]",
+        "steady_m_s = [0.0, 0.8, 0.0]",
+    )
+    result = identify(fly_many(truth), "cf2x_pybullet", CFG)
+    r = result.report
+    assert [e["name"] for e in r["effects_added"]] == ["steady_wind"]
+    ranked = {x["name"]: x["explained_fraction_heldout"] for x in r["effects_ranked"]}
+    assert ranked["vertical_wind"] < CFG.min_explained
+    p = params_lib.load(paramset.write(result, tmp_path / "sw-fit.toml", command="test"))
+    assert p.steady_wind_m_s[2] == 0.0
+    assert p.steady_wind_m_s[:2] == pytest.approx((0.0, 0.8), abs=0.05)
 
 
 def test_nothing_undeclared_adds_nothing(nominal_flights):
@@ -271,6 +293,7 @@ def test_steps_compose_to_identify(nominal_flights, small_result):
     found = trace.search(prep, SMALL)
     doc = trace.document(prep, found, trace.fit(prep, found, SMALL), SMALL)
     doc.update(trace.given_set_replay(nominal_flights[:3], prep, SMALL))
+    doc.update(trace.battery_step(nominal_flights[:3], prep, SMALL))
     want = dict(small_result.report, run_time_s=None)
     assert doc == want
 
@@ -359,8 +382,9 @@ def test_payload_is_a_moved_declared_parameter_reported_and_written(tmp_params, 
 
 
 def test_two_flights_are_too_few_to_name_an_effect(tmp_params):
-    """Fails if the loop names an effect from two flights of a weak motor (one per fold:
-    candidates cannot be separated) instead of saying that the flights are too few.
+    """Fails if the loop names an effect, or reports a moved declared parameter as a finding,
+    from two flights of a weak motor (one per fold: candidates cannot be separated) instead
+    of saying that the flights are too few.
     """
     truth = variant(
         tmp_params,
@@ -372,3 +396,58 @@ def test_two_flights_are_too_few_to_name_an_effect(tmp_params):
     assert r["effects_added"] == []
     assert r["too_few_flights"]
     assert "too few flights" in r["rounds"][-1]["stop"]
+    # nor a declared parameter: an interval over two flights is no interval
+    assert r["declared_moved"] == [] and r["declared_moved_unconfirmed"]
+
+
+def _undeclared_mass(logs):
+    """The logs without their vehicle mass (the payload is not declared)."""
+    for g in logs:
+        g.meta["vehicle"]["mass_kg"] = None
+    return logs
+
+
+def test_payload_moves_only_the_thrust_scale(tmp_params, tmp_path):
+    """Fails if a 4 g payload (mass undeclared in the logs) is reported as more than the one
+    finding "mass or thrust: -13 %", or pulls the ground-effect coefficient or the vertical drag
+    of the written set more than 1 % / 2 % off the flown ones (one coefficient for the ground
+    effect's force and torques was pulled by the mass error to +15 %, the vertical drag to
+    +30 %, with it).
+    """
+    truth = variant(tmp_params, "payload-u", r"^mass_kg = 0.027", "mass_kg = 0.031")
+    result = identify(_undeclared_mass(fly_many(truth)), "cf2x_pybullet", CFG)
+    r = result.report
+    assert [m["finding"] for m in r["declared_moved"]] == ["mass or thrust: -13 %"]
+    p = params_lib.load(paramset.write(result, tmp_path / "payload-u-fit.toml", command="test"))
+    nominal = params_lib.load()
+    assert p.mass_kg == pytest.approx(0.031, rel=0.005)
+    assert p.ge_coeff == pytest.approx(nominal.ge_coeff, rel=0.01)
+    assert p.drag_k_z == pytest.approx(nominal.drag_k_z, rel=0.02)
+
+
+def test_payload_and_a_ground_effect_of_the_other_shape_are_both_found(tmp_path):
+    """Fails if flights of a 31 g drone with a Cheeseman-Bennett ground effect (the set under
+    test: 27 g, Shi's shape, neither declared in the logs) do not give both findings (the
+    thrust scale, and the shape with its coefficient), the written set does not carry both
+    (mass within 1 %, shape "cheeseman", coefficient within 2 %), or it does not replay the
+    held-out flights through the simulator at least 20 times closer than the given set.
+    """
+    from suite.sysid import validate
+
+    text = NOMINAL.read_text().replace('name = "cf2x_pybullet"', 'name = "payload-cb"')
+    text = re.sub(r"^mass_kg = 0.027", "mass_kg = 0.031", text, flags=re.M)
+    text = re.sub(r"^(coeff = .*)$", r'\1\nshape = "cheeseman"', text, count=1, flags=re.M)
+    truth = tmp_path / "payload-cb.toml"
+    truth.write_text(text)
+    logs = _undeclared_mass(fly_many(str(truth), 10))
+    v = validate.validate(logs, "cf2x_pybullet", CFG, holdout_fraction=0.3)
+    r = v.result.report
+    findings = [m["finding"] for m in r["declared_moved"]]
+    assert findings[0] == "mass or thrust: -13 %"
+    assert any(f.startswith("ground-effect shape: shi -> cheeseman") for f in findings)
+    assert [e["name"] for e in r["effects_added"]] == ["ground_effect_shape"]
+    p = v.identified
+    assert p.mass_kg == pytest.approx(0.031, rel=0.01)
+    assert p.ge_shape == "cheeseman" and p.ge_coeff == pytest.approx(11.36859, rel=0.02)
+    val = r["validation"]
+    assert val["simulator_identified"] < 0.05 * val["simulator_given"]

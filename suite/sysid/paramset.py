@@ -11,16 +11,20 @@ constants as follows. When the logs state the vehicle mass (simulated flights), 
 thrust-coefficient error: kf -> kappa kf. When they do not (NanoBench), the thrust map is taken
 as right and kappa is a mass error: m -> m0 / kappa. Then ground effect and battery terms are
 fractions of thrust; drag coefficients scale with the mass ratio; the roll-pitch torque
-scale r rescales I_xx, I_yy by 1 / r (with an unknown mass the whole inertia first scales with
-it, I -> I0 / kappa); the yaw scale rescales km (its sign flipped when the fit says the rotors
-turn the other way); a steady wind is read through the drag coefficients it was fitted with.
-The thrust-relative parameters (ground effect, battery, torque scale, yaw) are reported
-already divided by kappa.
+scale r (the set's kf arm / I) sets I = I0 kappa_kf / r, kappa_kf the kf change (1 with an
+unknown mass; I_zz keeps the set's I_zz / I_xx unless the yaw inertia is identified); when r
+is not plausible, the inertia stays the set's, scaled with an unknown mass (I0 / kappa); the
+yaw scale y (the set's km / I_zz) sets km = y km0 I_zz / I0_zz (its sign flipped when the
+fit says the rotors turn the other way); a steady wind is read through the drag
+coefficients it was fitted with. The thrust-relative parameters (ground effect, battery) are
+reported already divided by kappa.
 """
 
 from __future__ import annotations
 
+import functools
 import json
+import textwrap
 from pathlib import Path
 from typing import Any
 
@@ -40,6 +44,7 @@ SECTION_ORDER = (
     "wind",
     "mujoco_fluid",
     "motor_map",
+    "battery",
 )
 
 
@@ -107,6 +112,7 @@ class _Draft:
         self.src_path = Path(result.model.params_path)
         raw = tomllib.loads(self.src_path.read_text())
         self.doc = {k: dict(v) for k, v in raw.items() if k != "fitted"}
+        self.src_doc = {k: dict(v) for k, v in raw.items()}
         self.notes: dict[tuple[str, str], str] = {}
         self.src_name = self.report["params_in"]["name"]
         self.fitted = self.report["fitted"]
@@ -150,8 +156,9 @@ def build(
 def _write_fit(d: _Draft) -> None:
     """Writes every identified value into the draft, section by section."""
     _thrust_and_mass(d)
-    _yaw_torque(d)
     torque = _roll_pitch_torque(d)
+    _yaw_inertia(d)
+    _yaw_torque(d)
     _drag(d)
     _ground_effect(d)
     _steady_wind(d)
@@ -221,57 +228,139 @@ def _thrust_and_mass(d: _Draft) -> None:
         )
 
 
-def _yaw_torque(d: _Draft) -> None:
-    """The rotors' km times the fitted yaw scale, the reaction-torque sign flipped if negative.
+#: plausible yaw reaction torque per unit thrust of a Crazyflie-size rotor (km / kf, m): a
+#: factor 3 beyond the two published values, the firmware's 0.006 m and gym-pybullet-drones'
+#: 0.0251 m; a yaw fit outside is not written
+KM_PER_KF_PLAUSIBLE_M = (0.002, 0.075)
 
-    The thrust scale multiplies it too when the mass is known (kf carries it, km does not).
+
+def _yaw_torque(d: _Draft) -> None:
+    """The rotors' km: the input set's km times the fitted yaw scale (the reaction-torque sign
+    flipped if negative) when the km / kf it gives is plausible; else the thrust stand's
+    ratio times the written kf when a stand was given (the input set's km otherwise), with a
+    comment saying why.
+
+    The thrust scale multiplies the yaw scale when the mass is known (kf carries it, km does
+    not).
     """
     km_scale = d.fitted.get("yaw_torque", {}).get("params", {}).get("km_scale")
     if km_scale is None:
         return
     rotor = d.doc["rotor"]
-    gain = km_scale * (d.kappa if d.mass_known else 1.0)
+    kf = float(rotor["kf_n_per_rpm2"])
+    # km / I_zz is what the yaw channel gives: km follows the written I_zz
+    gain = km_scale * d.doc["body"]["inertia_kg_m2"][2] / d.src_doc["body"]["inertia_kg_m2"][2]
     km = float(rotor["km_nm_per_rpm2"]) * abs(gain)
-    d.set(
-        "rotor",
-        "km_nm_per_rpm2",
-        km,
-        f"km times |{gain:.4g}|, the fitted yaw scale " + d.ci_note("yaw_torque", "km_scale"),
-    )
-    if gain < 0:
+    lo, hi = KM_PER_KF_PLAUSIBLE_M
+    if lo <= km / kf <= hi:
         d.set(
             "rotor",
-            "yaw_torque_sign",
-            [-int(s) for s in rotor["yaw_torque_sign"]],
-            "yaw_torque: the fit gives the opposite reaction-torque sign",
+            "km_nm_per_rpm2",
+            km,
+            f"km times |{gain:.4g}|, the fitted yaw scale " + d.ci_note("yaw_torque", "km_scale"),
         )
+        if gain < 0:
+            d.set(
+                "rotor",
+                "yaw_torque_sign",
+                [-int(s) for s in rotor["yaw_torque_sign"]],
+                "yaw_torque: the fit gives the opposite reaction-torque sign",
+            )
+        return
+    why = (
+        f"the fitted yaw scale {gain:.3g} gives km / kf = {km / kf:.3g} m, outside "
+        f"[{lo:g}, {hi:g}] m (the logged commands do not predict the yaw accelerations), "
+        "so it is not written"
+    )
+    stand = d.report.get("thrust_stand")
+    if stand:
+        ratio = float(stand["km_per_kf_m"])
+        d.set(
+            "rotor",
+            "km_nm_per_rpm2",
+            ratio * kf,
+            f"{ratio!r} m ({stand['km_per_kf_source']}) * kf_n_per_rpm2; {why}",
+        )
+    else:
+        d.notes[("rotor", "km_nm_per_rpm2")] = f"as in {d.src_name}; {why}"
+
+
+def _yaw_inertia(d: _Draft) -> None:
+    """I_zz = the fitted I_zz / I_xx times the written I_xx when the fit moved it (a
+    finding: the flights turned about z while rolling or pitching); else a comment gives the
+    fitted ratio and why it is not written.
+    """
+    entry = d.fitted.get("yaw_inertia")
+    if entry is None:
+        return
+    rho = entry["params"]["izz_over_ixx"]
+    lo, hi = entry["params_ci"]["izz_over_ixx"]
+    inertia = list(d.doc["body"]["inertia_kg_m2"])
+    moved = any(m["term"] == "yaw_inertia" for m in d.report.get("declared_moved", []))
+    torque = d.fitted.get("rotor_torque", {}).get("params", {}).get("torque_scale")
+    if moved and torque is not None and not 1.0 / 3.0 <= torque <= 2.0:
+        d.notes[("body", "inertia_kg_m2")] = (
+            d.notes.get(("body", "inertia_kg_m2"), f"as in {d.src_name}")
+            + f"; the fitted I_zz / I_xx {rho:.3g} [{lo:.3g}, {hi:.3g}] comes from the roll "
+            "and pitch channels, whose torque scale is implausible: not written"
+        )
+        return
+    if moved and rho * inertia[0] > inertia[0] + inertia[1]:
+        d.notes[("body", "inertia_kg_m2")] = (
+            d.notes.get(("body", "inertia_kg_m2"), f"as in {d.src_name}")
+            + f"; the fitted I_zz / I_xx {rho:.3g} breaks I_zz <= I_xx + I_yy, not written"
+        )
+        return
+    if moved:
+        inertia[2] = rho * inertia[0]
+        d.set(
+            "body",
+            "inertia_kg_m2",
+            inertia,
+            d.notes.get(("body", "inertia_kg_m2"), f"as in {d.src_name}")
+            + f"; I_zz = the fitted I_zz / I_xx {rho:.4g} [{lo:.4g}, {hi:.4g}] (95 % over "
+            "flights) times I_xx",
+        )
+        return
+    support = d.report.get("declared_support", {}).get("yaw_inertia.izz_over_ixx")
+    d.notes[("body", "inertia_kg_m2")] = (
+        d.notes.get(("body", "inertia_kg_m2"), f"as in {d.src_name}")
+        + f"; I_zz / I_xx fitted {rho:.3g} [{lo:.3g}, {hi:.3g}]"
+        + (f" (the flights' precision {support:.3g} x the prior's)" if support is not None else "")
+        + ": not moved from the set's, I_zz not written"
+    )
 
 
 def _roll_pitch_torque(d: _Draft) -> float | None:
-    """I_xx, I_yy divided by the fitted roll-pitch torque scale when it is plausible (else a
-    comment says why not); returns the scale.
+    """I = I0 kappa_kf / r for the fitted roll-pitch torque scale r when it is plausible (I_zz
+    with I_xx, keeping the set's I_zz / I_xx until :func:`_yaw_inertia`; else a comment says
+    why not); returns r when written.
     """
     torque = d.fitted.get("rotor_torque", {}).get("params", {}).get("torque_scale")
     if torque is None:
         return None
     lo, hi = 1.0 / 3.0, 2.0
-    inertia = list(d.doc["body"]["inertia_kg_m2"])
+    inertia = list(d.src_doc["body"]["inertia_kg_m2"])
+    kappa_kf = d.kappa if d.mass_known and d.scales is None else 1.0
     if lo <= torque <= hi:
         d.set(
             "body",
             "inertia_kg_m2",
-            [inertia[0] / torque, inertia[1] / torque, inertia[2]],
-            f"I_xx, I_yy / fitted roll-pitch torque scale {torque:.4g} "
-            + d.ci_note("rotor_torque", "torque_scale"),
+            [x * kappa_kf / torque for x in inertia],
+            f"{d.src_name}'s"
+            + (f" times the kf change {kappa_kf:.5g}" if kappa_kf != 1.0 else "")
+            + f" / the fitted roll-pitch torque scale {torque:.4g} "
+            + d.ci_note("rotor_torque", "torque_scale")
+            + " (I_zz with I_xx: the set's I_zz / I_xx)",
         )
-    else:
-        d.notes[("body", "inertia_kg_m2")] = (
-            d.notes.get(("body", "inertia_kg_m2"), f"as in {d.src_name}")
-            + f"; the fitted roll-pitch torque scale {torque:.3g} is outside [{lo:.2f}, "
-            f"{hi:g}] (the logged commands do not predict the angular accelerations), "
-            "so it is not written"
-        )
-    return torque
+        return torque
+    d.notes[("body", "inertia_kg_m2")] = (
+        d.notes.get(("body", "inertia_kg_m2"), f"as in {d.src_name}")
+        + f"; the fitted roll-pitch torque scale {torque:.3g} is outside [{lo:.2f}, "
+        f"{hi:g}] (the logged commands do not predict the angular accelerations), "
+        "so it is not written"
+    )
+    return None
 
 
 def _drag(d: _Draft) -> None:
@@ -309,11 +398,21 @@ def _drag(d: _Draft) -> None:
 
 
 def _ground_effect(d: _Draft) -> None:
-    """The fitted ground-effect coefficient (at least 0) and the clip height it used."""
-    if "ground_effect" not in d.fitted:
+    """The fitted ground-effect coefficient (at least 0), its shape when another shape than
+    the set's was found, and the clip height the fit used.
+    """
+    key = "ground_effect_shape" if "ground_effect_shape" in d.added else "ground_effect"
+    if key not in d.fitted:
         return
-    c = d.fitted["ground_effect"]["params"]["coeff"]
-    d.set("ground_effect", "coeff", float(max(c, 0.0)), d.ci_note("ground_effect", "coeff"))
+    c = d.fitted[key]["params"]["coeff"]
+    d.set("ground_effect", "coeff", float(max(c, 0.0)), f"{key} " + d.ci_note(key, "coeff"))
+    if key == "ground_effect_shape":
+        d.set(
+            "ground_effect",
+            "shape",
+            d.fitted[key]["shape"],
+            f"ground_effect_shape: found in place of {d.src_name}'s {d.p.ge_shape!r} ({d.tag})",
+        )
     d.doc["effects"]["ground_effect"] = True
     d.set(
         "ground_effect",
@@ -324,20 +423,38 @@ def _ground_effect(d: _Draft) -> None:
 
 
 def _steady_wind(d: _Draft) -> None:
-    """The steady wind, read through the drag coefficients it was fitted with."""
-    if "steady_wind" not in d.added:
+    """The steady wind (horizontal from steady_wind, vertical from vertical_wind, 0 where not
+    added), read through the drag coefficients it was fitted with.
+    """
+    if "steady_wind" not in d.added and "vertical_wind" not in d.added:
         return
-    w = d.fitted["steady_wind"]["params"]
     kxy_nom, kz_nom = d.p.drag_k_xy, d.p.drag_k_z
     kfit = d.fitted.get("drag", {}).get("params", {})
     fx = kxy_nom / kfit.get("k_xy_n_s_per_m_rad", kxy_nom) if kxy_nom else 1.0
     fz = kz_nom / kfit.get("k_z_n_s_per_m_rad", kz_nom) if kz_nom else 1.0
-    d.set(
-        "wind",
-        "steady_m_s",
-        [float(w["wind_x_m_s"] * fx), float(w["wind_y_m_s"] * fx), float(w["wind_z_m_s"] * fz)],
-        "steady_wind " + d.ci_note("steady_wind", "wind_x_m_s"),
-    )
+    w = [0.0, 0.0, 0.0]
+    notes = []
+    if "steady_wind" in d.added:
+        h = d.fitted["steady_wind"]["params"]
+        w[0], w[1] = float(h["wind_x_m_s"] * fx), float(h["wind_y_m_s"] * fx)
+        ci = [_ci(d.report, "steady_wind", k) for k in ("wind_x_m_s", "wind_y_m_s")]
+        notes.append(
+            f"steady_wind (x, y) {d.tag}"
+            + (
+                f"; 95 % intervals x [{ci[0][0] * fx:.4g}, {ci[0][1] * fx:.4g}], "
+                f"y [{ci[1][0] * fx:.4g}, {ci[1][1] * fx:.4g}]"
+                if ci[0] and ci[1]
+                else ""
+            )
+        )
+    else:
+        notes.append("no horizontal wind identified")
+    if "vertical_wind" in d.added:
+        w[2] = float(d.fitted["vertical_wind"]["params"]["wind_z_m_s"] * fz)
+        notes.append("vertical_wind (z) " + d.ci_note("vertical_wind", "wind_z_m_s"))
+    else:
+        notes.append("no vertical wind identified (z = 0)")
+    d.set("wind", "steady_m_s", w, "; ".join(notes))
     d.doc["effects"]["wind"] = True
 
 
@@ -347,8 +464,9 @@ def _com_offset(d: _Draft, torque: float | None) -> None:
         return
     c = d.fitted["com_offset"]["params"]
     # alpha = c T / I: c_true = c_fit (T_0 / T_true) (I_true / I_0) = c_fit / (the
-    # roll-pitch torque scale), whether kappa is a thrust-coefficient or a mass error
-    factor = 1.0 / (d.kappa * torque) if torque else 1.0 / d.kappa
+    # roll-pitch torque scale), whether kappa is a thrust-coefficient or a mass error; with
+    # the inertia not identified, I_true / I_0 = T_true / T_0 / kappa
+    factor = 1.0 / torque if torque else 1.0 / d.kappa
     d.set(
         "body",
         "com_offset_m",
@@ -358,7 +476,9 @@ def _com_offset(d: _Draft, torque: float | None) -> None:
 
 
 def _motor_map(d: _Draft) -> None:
-    """The PWM -> rotor-speed map of PWM logs, with the battery term when it was added."""
+    """The PWM -> rotor-speed map of PWM logs, with the battery term when it was added (or
+    declared), and the firmware's PWM clip.
+    """
     mm = d.report.get("motor_map")
     if mm is None:
         return
@@ -366,17 +486,62 @@ def _motor_map(d: _Draft) -> None:
     battery = "battery_voltage" in d.added
     if battery:
         beta = d.fitted["battery_voltage"]["params"]["thrust_per_volt"]
+        beta_note = "battery_voltage " + d.ci_note("battery_voltage", "thrust_per_volt")
+    elif mm.get("thrust_per_volt"):
+        beta = mm["thrust_per_volt"]
+        beta_note = mm["source"]
+    else:
+        beta_note = "no battery effect identified"
     d.set("motor_map", "rpm_const", float(mm["rpm_const"]), mm["source"])
     d.set("motor_map", "rpm_per_pwm", float(mm["rpm_per_pwm"]), mm["source"])
-    d.set(
-        "motor_map",
-        "thrust_per_volt",
-        float(beta),
-        "battery_voltage " + d.ci_note("battery_voltage", "thrust_per_volt")
-        if battery
-        else "no battery effect identified",
-    )
+    d.set("motor_map", "thrust_per_volt", float(beta), beta_note)
     d.set("motor_map", "vbat_ref_v", float(mm["vbat_ref_v"]), mm["source"])
+    limits = mm.get("pwm_limits")
+    if limits:
+        logged = limits.get("logged")
+        seen = ""
+        if logged:
+            seen = (
+                f"; the logged commands of the samples fitted: 0.1-99.9 percentile "
+                f"{logged['percentile_0_1']:.0f}-{logged['percentile_99_9']:.0f}, "
+                f"{100 * logged['fraction_outside']:.2g} % outside the clip"
+            )
+        for key in ("pwm_min", "pwm_max"):
+            d.set("motor_map", key, float(limits[key]), limits["source"][key] + seen)
+    _battery(d, beta)
+
+
+def _battery(d: _Draft, thrust_per_volt: float) -> None:
+    """The battery's sag over a flight, fitted to the logged vbat traces; written (with the
+    effect) only when the thrust follows the voltage (a thrust per volt is written).
+    """
+    b = d.report.get("battery")
+    if not b or not thrust_per_volt:
+        return
+    ci = b["ci95"]
+    for key, what in (
+        ("v_start_v", "median start voltage"),
+        ("drain_v_per_s", "drain"),
+        ("sag_v_per_load", "sag at full load"),
+    ):
+        d.set(
+            "battery",
+            key,
+            float(b[key]),
+            f"{what} fitted by crazyland sysid to the vbat traces of {b['flights']} flights; "
+            f"95 % interval over flights [{ci[key][0]:.5g}, {ci[key][1]:.5g}]",
+        )
+    d.set(
+        "battery",
+        "fitted_from",
+        f"crazyland sysid (suite.sysid.battery): {b['flights']} flights, {b['samples']} vbat "
+        f"samples, residual rms {1000 * b['residual_rms_v']:.1f} mV",
+        "",
+    )
+    d.doc["effects"]["battery"] = True
+    d.notes[("effects", "battery")] = (
+        "the voltage sags over a flight ([battery]); thrust follows motor_map.thrust_per_volt"
+    )
 
 
 def _record(d: _Draft, name: str, description: str | None, command: str) -> str:
@@ -423,11 +588,22 @@ def _record(d: _Draft, name: str, description: str | None, command: str) -> str:
             d.notes.setdefault((section, key), f"as in {d.src_name} (see its sources)")
     for key in ("name", "description", "version", "fitted_from"):
         d.notes[("meta", key)] = ""
+    inherited, identified = [], []
+    for (section, key), note in d.notes.items():
+        if section in ("meta", "effects") or section not in doc or key not in doc[section]:
+            continue
+        (inherited if note.startswith(f"as in {d.src_name}") else identified).append(
+            f"{section}.{key}"
+        )
+    wrap = functools.partial(textwrap.fill, width=94, break_on_hyphens=False)
     return (
         f"{name}: {doc['meta']['description']}\n\nWritten by `{command}`.\n"
-        "Each value says where it comes from: fitted values carry their 95 % block-"
-        "bootstrap interval;\nthe rest are the input set's, with the sources given "
-        f"there ({d.src_path.name})."
+        "Each value says where it comes from: fitted values carry their 95 % interval over "
+        "flights\n(whole flights resampled); the rest are the input set's, with the sources "
+        f"given there ({d.src_path.name}).\n\n"
+        + wrap("From the logs, the thrust stand or the firmware: " + ", ".join(identified) + ".")
+        + "\n"
+        + wrap(f"Inherited from {d.src_name}: " + ", ".join(inherited) + ".")
     )
 
 

@@ -56,6 +56,7 @@ class Vehicle:
     ge_coeff: float
     ge_h_clip_m: float
     ge_max_tilt_rad: float
+    ge_shape: str
     drag_k: tuple[float, float]  # k_xy, k_z
     steady_wind_m_s: np.ndarray
     floor_m: float
@@ -76,6 +77,7 @@ class Vehicle:
             p.ge_coeff,
             p.ge_h_clip_m,
             p.ge_max_tilt_rad,
+            p.ge_shape,
             (p.drag_k_xy, p.drag_k_z),
             np.asarray(p.steady_wind_m_s, dtype=float) if p.has("wind") else np.zeros(3),
             p.floor_height_m,
@@ -97,11 +99,14 @@ def make_state(p, v, R, w, vehicle: Vehicle, vbat=None) -> State:
 
 
 def fixed_part(s: State, veh: Vehicle) -> np.ndarray:
-    """(n, 6): gravity and the gyroscopic term, which have no free parameter."""
+    """(n, 6): gravity and the gyroscopic term -I^-1 (w x I w) without its I_zz part in the
+    roll and pitch channels, which :class:`YawInertia` carries.
+    """
     out = np.zeros((len(s), 6))
     out[:, 2] = -veh.gravity_m_s2
     inertia = veh.inertia_kg_m2
-    out[:, 3:] = -np.cross(s.w, s.w * inertia) / inertia
+    no_zz = np.array([inertia[0], inertia[1], 0.0])
+    out[:, 3:] = -np.cross(s.w, s.w * no_zz) / inertia
     return out
 
 
@@ -133,6 +138,8 @@ class Term:
     #: the parameters are fractions of the rotor thrust: their physical values are the fitted
     #: coefficients divided by the thrust scale (reported so; bounds apply to those)
     relative = False
+    #: parameters that only absorb a part of the model (not findings, not written)
+    nuisance: tuple[str, ...] = ()
 
     def __init__(self, veh: Vehicle):
         self.veh = veh
@@ -193,14 +200,14 @@ class OnThrust(Term):
 class RotorTorque(OnThrust):
     """The rotors' roll and pitch torques (thrust times arm), with their own scale: the
     angular response to the same thrusts identifies arm / inertia, apart from the thrust to
-    mass ratio the force channels identify. Relative to the thrust scale: I -> I / scale.
+    mass ratio the force channels identify: the scale is the set's kf arm / I_xx's, I_xx, I_yy
+    -> I / scale with the set's kf.
     """
 
     name = "rotor_torque"
     params = ("torque_scale",)
     units = ("1",)
     bounds = ((0.33, 2.0),)  # I_xx, I_yy between 0.5 and 3 times the parameter set's
-    relative = True
 
     @property
     def nominal(self):
@@ -243,28 +250,78 @@ def shi_gain(h: np.ndarray, prop_radius_m: float, h_clip_m: float) -> np.ndarray
     return (prop_radius_m / (4.0 * np.maximum(h, h_clip_m))) ** 2
 
 
+def ground_effect_basis(
+    h: np.ndarray, prop_radius_m: float, h_clip_m: float, shape: str, coeff_ref: float
+) -> np.ndarray:
+    """The extra thrust fraction per unit coefficient of a ground-effect shape, linear in the
+    coefficient c at ``coeff_ref``: q^2 for ``"shi"`` (g = c q^2, exact), q^2 / (1 - c_ref
+    q^2) for ``"cheeseman"`` (g = c q^2 / (1 - c q^2), exact at c = c_ref), q = r_p / (4 h).
+    """
+    q2 = shi_gain(h, prop_radius_m, h_clip_m)
+    if shape == "shi":
+        return q2
+    if shape == "cheeseman":
+        return q2 / (1.0 - coeff_ref * q2)
+    raise ValueError(f"unknown ground-effect shape {shape!r}")
+
+
 class GroundEffect(Term):
-    """Shi et al. ground effect: extra thrust kf omega_i^2 coeff (r_p / 4 h_i)^2 per rotor."""
+    """Ground effect: extra thrust kf omega_i^2 g(h_i) per rotor, g of the parameter set's
+    shape (:func:`ground_effect_basis`). The rotors' extra forces act at the rotors, so the
+    term has a force part (``coeff``, the set's coefficient, a fraction of the thrust like the
+    thrust scale) and a roll-pitch torque part (``torque_coeff``, a nuisance: the torques over
+    the inertia scale apart from the force over the mass, as the torque scale does, so one
+    coefficient for both would be pulled by a mass error).
+    """
 
     name = "ground_effect"
-    params = ("coeff",)
-    units = ("1",)
-    bounds = ((0.0, 100.0),)
+    params = ("coeff", "torque_coeff")
+    units = ("1", "1")
+    bounds = ((0.0, 100.0), (-1000.0, 1000.0))
+    nuisance = ("torque_coeff",)
     relative = True
 
-    def __init__(self, veh: Vehicle, h_clip_m: float | None = None, declared: bool = True):
+    def __init__(
+        self,
+        veh: Vehicle,
+        h_clip_m: float | None = None,
+        declared: bool = True,
+        shape: str | None = None,
+        coeff_ref: float | None = None,
+    ):
         super().__init__(veh)
         self.h_clip_m = veh.ge_h_clip_m if h_clip_m is None else h_clip_m
         self.declared = declared
+        self.shape = veh.ge_shape if shape is None else shape
+        self.coeff_ref = veh.ge_coeff if coeff_ref is None else coeff_ref
 
     @property
     def nominal(self):
-        return np.array([self.veh.ge_coeff if self.declared else 0.0])
+        c = self.veh.ge_coeff if self.declared else 0.0
+        return np.array([c, c])
 
     def features(self, s, omega):
-        gain = shi_gain(s.h, self.veh.prop_radius_m, self.h_clip_m) * s.level[:, None]
-        thrust = self.veh.kf * omega**2 * gain
-        return rotor_force_features(s, self.veh, thrust).sum(axis=2, keepdims=True)
+        gain = ground_effect_basis(
+            s.h, self.veh.prop_radius_m, self.h_clip_m, self.shape, self.coeff_ref
+        )
+        thrust = self.veh.kf * omega**2 * gain * s.level[:, None]
+        f = rotor_force_features(s, self.veh, thrust).sum(axis=2)
+        out = np.zeros((len(s), 6, 2))
+        out[:, 0:3, 0] = f[:, 0:3]
+        out[:, 3:5, 1] = f[:, 3:5]
+        return out
+
+
+class GroundEffectShape(GroundEffect):
+    """The ground effect of another shape than the set's (:func:`ground_effect_basis` at
+    ``coeff_ref``), replacing the declared one: the coefficient's search grid is the
+    candidate's (:func:`suite.sysid.trace.shape_candidate`).
+    """
+
+    name = "ground_effect_shape"
+
+    def __init__(self, veh: Vehicle, shape: str, coeff_ref: float):
+        super().__init__(veh, declared=False, shape=shape, coeff_ref=coeff_ref)
 
 
 # ---- candidate effects --------------------------------------------------------------------
@@ -290,14 +347,18 @@ class RotorAsymmetry(OnThrust):
 
 
 class Battery(Term):
-    """Thrust changing with the battery voltage: (1 + b (vbat - v_ref)) kf omega^2 (the
-    force; the torques' share is left to the torque scale).
+    """Thrust and rotor torques changing with the battery voltage: kf omega^2 (1 + b (vbat -
+    v_ref)) at a given command. The simulator scales every rotor's speed, so the rotor's force,
+    roll-pitch torque and yaw reaction alike; the three have a coefficient each here (the
+    torques' beside the force's), since the declared roll-pitch and yaw scales are fitted apart
+    from the thrust scale and a torque share tied to the force's would bias them.
+    ``thrust_per_volt`` is the set's ``motor_map.thrust_per_volt``.
     """
 
     name = "battery_voltage"
-    params = ("thrust_per_volt",)
-    units = ("1/V",)
-    bounds = ((-1.0, 2.0),)
+    params = ("thrust_per_volt", "roll_pitch_torque_per_volt", "yaw_torque_per_volt")
+    units = ("1/V", "1/V", "1/V")
+    bounds = ((-1.0, 2.0), (-5.0, 5.0), (-5.0, 5.0))
     relative = True
 
     def __init__(self, veh: Vehicle, thrust: Thrust, vbat_ref_v: float):
@@ -306,7 +367,12 @@ class Battery(Term):
         self.vbat_ref_v = vbat_ref_v
 
     def features(self, s, omega):
-        return self.thrust.features(s, omega) * (s.vbat - self.vbat_ref_v)[:, None, None]
+        f = self.thrust.per_rotor(s, omega).sum(axis=2) * (s.vbat - self.vbat_ref_v)[:, None]
+        out = np.zeros((len(s), 6, 3))
+        out[:, 0:3, 0] = f[:, 0:3]
+        out[:, 3:5, 1] = f[:, 3:5]
+        out[:, 5, 2] = f[:, 5]
+        return out
 
 
 class LinearDrag(Term):
@@ -339,22 +405,48 @@ class RotorDrag(Drag):
         return np.zeros(2)
 
 
+def _drag_matrix(s: State, veh: Vehicle, omega: np.ndarray) -> np.ndarray:
+    """(n, 3, 3) R diag(k_xy, k_xy, k_z) R^T Omega_sum / m: the world acceleration per m/s of
+    a uniform wind through the declared drag.
+    """
+    kxy, kz = veh.drag_k
+    K = np.array([kxy, kxy, kz])
+    osum = np.abs(omega).sum(axis=1)
+    return np.einsum("nij,j,nkj->nik", s.R, K, s.R) * (osum / veh.mass_kg)[:, None, None]
+
+
 class SteadyWind(Term):
-    """A uniform steady wind W seen through the declared drag: + R K R^T W Omega_sum / m."""
+    """A uniform steady horizontal wind (W_x, W_y) seen through the declared drag:
+    + R K R^T W Omega_sum / m. The vertical component is a candidate of its own
+    (:class:`VerticalWind`).
+    """
 
     name = "steady_wind"
-    params = ("wind_x_m_s", "wind_y_m_s", "wind_z_m_s")
-    units = ("m/s", "m/s", "m/s")
-    bounds = ((-10.0, 10.0), (-10.0, 10.0), (-3.0, 3.0))
+    params = ("wind_x_m_s", "wind_y_m_s")
+    units = ("m/s", "m/s")
+    bounds = ((-10.0, 10.0), (-10.0, 10.0))
 
     def features(self, s, omega):
-        kxy, kz = self.veh.drag_k
-        K = np.array([kxy, kxy, kz])
-        osum = np.abs(omega).sum(axis=1)
-        # R diag(K) R^T, per sample
-        M = np.einsum("nij,j,nkj->nik", s.R, K, s.R) * (osum / self.veh.mass_kg)[:, None, None]
-        out = np.zeros((len(s), 6, 3))
-        out[:, 0:3, :] = M
+        out = np.zeros((len(s), 6, 2))
+        out[:, 0:3, :] = _drag_matrix(s, self.veh, omega)[:, :, 0:2]
+        return out
+
+
+class VerticalWind(Term):
+    """A uniform steady vertical wind W_z seen through the declared drag. Level, its force
+    k_z W_z Omega_sum / m points along the thrust and grows with the rotor speeds as the
+    thrust does, so the thrust scale absorbs most of it: a candidate of its own, added only
+    when it explains the held-out residual by itself.
+    """
+
+    name = "vertical_wind"
+    params = ("wind_z_m_s",)
+    units = ("m/s",)
+    bounds = ((-3.0, 3.0),)
+
+    def features(self, s, omega):
+        out = np.zeros((len(s), 6, 1))
+        out[:, 0:3, 0] = _drag_matrix(s, self.veh, omega)[:, :, 2]
         return out
 
 
@@ -392,17 +484,41 @@ class ComOffset(OnThrust):
         return out
 
 
+class YawInertia(Term):
+    """The yaw inertia's part of the gyroscopic coupling of roll and pitch: -w_y w_z I_zz /
+    I_xx and + w_x w_z I_zz / I_yy, with ``izz_over_ixx`` = I_zz / I_xx (the set's I_xx /
+    I_yy ratio kept). The yaw channel gives only km / I_zz (:class:`YawTorque`); this term is
+    what tells I_zz apart, when the flights turn about z while they roll or pitch.
+    """
+
+    name = "yaw_inertia"
+    params = ("izz_over_ixx",)
+    units = ("1",)
+    bounds = ((0.3, 2.0),)  # I_zz <= I_xx + I_yy
+
+    @property
+    def nominal(self):
+        inertia = self.veh.inertia_kg_m2
+        return np.array([inertia[2] / inertia[0]])
+
+    def features(self, s, omega):
+        inertia = self.veh.inertia_kg_m2
+        out = np.zeros((len(s), 6, 1))
+        out[:, 3, 0] = -s.w[:, 1] * s.w[:, 2]
+        out[:, 4, 0] = s.w[:, 0] * s.w[:, 2] * inertia[0] / inertia[1]
+        return out
+
+
 class YawTorque(Term):
     """The rotors' yaw reaction torques sum_i s_i km_i omega_i^2 over I_zz, with a scale of
     their own (1 = the parameter set; a negative scale is a reaction torque of the opposite
-    sign). Relative to the thrust scale, like the roll-pitch torque scale.
+    sign): the scale is the set's km / I_zz's.
     """
 
     name = "yaw_torque"
     params = ("km_scale",)
     units = ("1",)
     bounds = ((-4.0, 4.0),)
-    relative = True
 
     @property
     def nominal(self):
