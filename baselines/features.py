@@ -17,8 +17,17 @@ checkpoint's manifest)::
     rotor_0 .. rotor_3           rotor speeds, rad/s (loc: the hover speed)
     time_frac                    control steps taken / the task's max_steps (0 at the first
                                  decision): the agent's own step counter, not an observation
+    dist_x, dist_y               (only with a :class:`Disturbance` in the norm) the onboard
+                                 disturbance estimate, world frame, m/s^2 (below)
 
     feature = (raw - loc) / scale
+
+The disturbance estimate is what pushes the drone besides its own thrust, from what the agent
+observes only: the change of the believed velocity over a control step minus the thrust's
+acceleration (believed attitude, rotor speeds), low-passed (:func:`disturbance_step`, a pure
+function of the last state and the new observation). The agent, the batched torchrl env and
+the torchrl transform keep its state per episode and call the same numpy functions on the
+same float32 observations.
 
 Why time: a landing's terminal reward is its final reward times the control steps left, so
 the value of a state depends on the time remaining (Pardo et al. 2018, "Time Limits in
@@ -32,8 +41,12 @@ of the action near the target forces precision"; this form is ours) and an optio
     d = ||position - target||                      (m, believed)
     s = clip(d / radius_m, min_scale, 1)           (1 when rescaling is off)
     prior = prior_fraction * (target - position)   ("dslpid" prior)
-    prior_xy = kp (target - position)_xy - kv velocity_xy,  prior_z = kz (target - position)_z
-                                                   ("linear" prior; 0 with prior "none")
+    prior_xy = kp (target - position)_xy - kv velocity_xy,
+    prior_z = kz (target - position)_z - kvz velocity_z
+                                                   ("linear" prior, the law of
+                                                   baselines.pd.law; 0 with prior "none")
+    prior_xy -= kd_s2 * disturbance_xy             ("linear" with kd_s2 > 0: a feed-forward
+                                                   of the disturbance estimate)
     action = clip(prior + u_scale_m * s * u, +-action_bound_m)     (m, world frame)
 
 Far from the pad (d >= radius_m) u spans +-u_scale_m; closer in, that box shrinks in proportion
@@ -42,8 +55,8 @@ proportionally finer set-points, and a full-scale output near the pad can no lon
 drone off it. With the "dslpid" prior the network learns a residual on the straight-to-target
 baseline (residual policy learning, Silver et al. 2018, arXiv:1812.06298): u = 0 flies exactly
 ``dslpid``. The "linear" prior is a position-and-velocity law in the same action space (gains
-``kp`` (m/m), ``kv`` (s: m of set-point per m/s of believed velocity) and ``kz`` (m/m)); u = 0
-flies that law.
+``kp`` (m/m), ``kv`` (s: m of set-point per m/s of believed velocity), ``kz`` (m/m) and ``kvz``
+(s)); it is :func:`baselines.pd.law`, so with the ``pd`` agent's gains u = 0 flies ``pd``.
 """
 
 from __future__ import annotations
@@ -51,6 +64,8 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass
 
 import numpy as np
+
+from baselines.pd import law
 
 #: the task's observation keys and shapes that the features read
 OBSERVATION_SHAPES: dict[str, tuple[int, ...]] = {
@@ -89,20 +104,73 @@ ACTION_DIM = 3
 
 
 @dataclass(frozen=True)
+class Disturbance:
+    """Settings of the onboard disturbance estimate (:func:`disturbance_step`).
+
+    The estimate is the believed acceleration (the change of the belief's velocity over a
+    control step) minus the acceleration the rotors' thrust gives along the body z axis (from
+    the believed attitude and the rotor speeds: thrust / mass = g * mean(w^2) / w_hover^2,
+    since hover thrust is the weight), low-passed with time constant ``tau_s``: what pushes the
+    drone besides its own thrust (the wind's drag, mostly), world frame, x and y, m/s^2.
+    """
+
+    tau_s: float  # low-pass time constant (s)
+    control_dt_s: float  # the agent's control step (s)
+    gravity_m_s2: float  # the airframe's parameter set
+    hover_rotor_speed_rad_s: float  # rotor speed whose thrust is the weight (rad/s)
+
+    def __post_init__(self):
+        for key in ("tau_s", "control_dt_s", "gravity_m_s2", "hover_rotor_speed_rad_s"):
+            v = getattr(self, key)
+            if not np.isfinite(v) or v <= 0:
+                raise ValueError(f"disturbance {key} must be a positive number, got {v}")
+
+    @property
+    def alpha(self) -> float:
+        """The low-pass filter's gain per control step, dt / (tau + dt)."""
+        return self.control_dt_s / (self.tau_s + self.control_dt_s)
+
+
+#: the disturbance estimate's features (appended after time_frac when a norm has one)
+DISTURBANCE_NAMES: tuple[str, ...] = ("dist_x_m_s2", "dist_y_m_s2")
+#: the observation-dict key the features read the estimate from ((2,) or (n, 2))
+DISTURBANCE_KEY = "disturbance"
+#: the estimate's state per world: estimate (2), last velocity_xy (2), last thrust accel_xy (2)
+DISTURBANCE_STATE_SIZE = 6
+
+
+@dataclass(frozen=True)
 class FeatureNorm:
-    """Fixed affine normalisation of the features (not learned: the same at train and eval)."""
+    """Fixed affine normalisation of the features (not learned: the same at train and eval).
+
+    With ``disturbance`` set, the features end with the disturbance estimate
+    (:data:`DISTURBANCE_NAMES`), which the caller keeps per episode (:func:`disturbance_start`,
+    :func:`disturbance_step`) and passes under :data:`DISTURBANCE_KEY`.
+    """
 
     loc: tuple[float, ...]
     scale: tuple[float, ...]
     max_steps: int = 500  # the task's time limit in control steps (time_frac's denominator)
+    disturbance: Disturbance | None = None
 
     def __post_init__(self):
-        if len(self.loc) != N_FEATURES or len(self.scale) != N_FEATURES:
-            raise ValueError(f"FeatureNorm needs {N_FEATURES} loc and scale values")
+        n = self.n_features
+        if len(self.loc) != n or len(self.scale) != n:
+            raise ValueError(f"FeatureNorm needs {n} loc and scale values")
         if not all(s > 0 for s in self.scale):
             raise ValueError("every feature scale must be positive")
         if self.max_steps < 1:
             raise ValueError("max_steps must be at least 1")
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        """The feature names, in order."""
+        return FEATURE_NAMES + (DISTURBANCE_NAMES if self.disturbance else ())
+
+    @property
+    def n_features(self) -> int:
+        """How many features (the networks' input size)."""
+        return len(self.names)
 
     @classmethod
     def for_landing(
@@ -114,6 +182,8 @@ class FeatureNorm:
         angle_scale_rad: float = 0.3,
         rate_scale_rad_s: float = 3.0,
         rotor_scale_rad_s: float = 300.0,
+        disturbance: Disturbance | None = None,
+        disturbance_scale_m_s2: float = 1.0,
     ):
         loc = [0.0] * 13 + [float(hover_rotor_speed_rad_s)] * 4 + [0.0]
         scale = (
@@ -125,15 +195,32 @@ class FeatureNorm:
             + [rotor_scale_rad_s] * 4
             + [1.0]
         )
-        return cls(tuple(loc), tuple(float(s) for s in scale), int(max_steps))
+        if disturbance is not None:
+            loc += [0.0, 0.0]
+            scale += [disturbance_scale_m_s2] * 2
+        return cls(tuple(loc), tuple(float(s) for s in scale), int(max_steps), disturbance)
+
+    @classmethod
+    def from_dict(cls, d: dict) -> FeatureNorm:
+        """The norm of a manifest's ``observation.features`` table (:meth:`as_dict`)."""
+        dist = d.get("disturbance")
+        return cls(
+            tuple(d["loc"]),
+            tuple(d["scale"]),
+            int(d["max_steps"]),
+            None if dist is None else Disturbance(**dist),
+        )
 
     def as_dict(self) -> dict:
-        return {
-            "names": list(FEATURE_NAMES),
+        out = {
+            "names": list(self.names),
             "loc": list(self.loc),
             "scale": list(self.scale),
             "max_steps": self.max_steps,
         }
+        if self.disturbance is not None:
+            out["disturbance"] = asdict(self.disturbance)
+        return out
 
 
 @dataclass(frozen=True)
@@ -150,6 +237,8 @@ class ActionMap:
     kp: float = 2.0
     kv: float = 0.4
     kz: float = 1.0
+    kvz: float = 0.0
+    kd_s2: float = 0.0  # "linear": set-point_xy -= kd_s2 * disturbance estimate_xy (m per m/s^2)
 
     def __post_init__(self):
         if self.action_bound_m <= 0 or self.u_scale_m <= 0:
@@ -160,8 +249,8 @@ class ActionMap:
             raise ValueError(f"prior must be one of {', '.join(PRIORS)}, got {self.prior!r}")
         if not 0 < self.prior_fraction <= 1:
             raise ValueError("prior_fraction must be in (0, 1]")
-        if self.kp < 0 or self.kv < 0 or self.kz < 0:
-            raise ValueError("kp, kv and kz must be >= 0")
+        if min(self.kp, self.kv, self.kz, self.kvz, self.kd_s2) < 0:
+            raise ValueError("kp, kv, kz, kvz and kd_s2 must be >= 0")
 
     def as_dict(self) -> dict:
         return asdict(self)
@@ -178,7 +267,8 @@ def _cat(xp, parts):
 
 def features(obs, norm: FeatureNorm, xp=np):
     """The normalised feature vector(s) of an observation dict ((k,) or (n, k) arrays) with the
-    agent's step counter under :data:`STEP_KEY` ((1,) or (n, 1)).
+    agent's step counter under :data:`STEP_KEY` ((1,) or (n, 1)) and, when the norm has a
+    disturbance estimate, the estimate under :data:`DISTURBANCE_KEY` ((2,) or (n, 2)).
     """
     rel = obs["position"] - obs["target"]
     euler = obs["euler"]
@@ -196,6 +286,7 @@ def features(obs, norm: FeatureNorm, xp=np):
             obs["angular_velocity"],
             obs["rotor_speeds"],
             t,
+            *([obs[DISTURBANCE_KEY]] if norm.disturbance else []),
         ],
     )
     if xp is np:
@@ -218,8 +309,12 @@ def action_scale(rel_position_m, amap: ActionMap, xp=np):
     return s
 
 
-def prior_action(position_m, target_m, velocity_m_s, amap: ActionMap, xp=np):
-    """The prior's position difference (m, world frame) before the clip; None for "none"."""
+def prior_action(position_m, target_m, velocity_m_s, amap: ActionMap, xp=np, disturbance_m_s2=None):
+    """The prior's position difference (m, world frame) before the clip; None for "none".
+
+    With ``kd_s2`` > 0 the "linear" prior adds the feed-forward -kd_s2 * estimate_xy of the
+    disturbance estimate ``disturbance_m_s2`` ((..., 2), :func:`disturbance_of`).
+    """
     rel = position_m - target_m
     if amap.prior == "dslpid":
         return -amap.prior_fraction * rel
@@ -227,20 +322,99 @@ def prior_action(position_m, target_m, velocity_m_s, amap: ActionMap, xp=np):
         return None
     if velocity_m_s is None:
         raise ValueError('the "linear" prior needs the believed velocity')
-    xy = -amap.kp * rel[..., 0:2] - amap.kv * velocity_m_s[..., 0:2]
-    return _cat(xp, [xy, -amap.kz * rel[..., 2:3]])
+    gains = (amap.kp, amap.kp, amap.kz)
+    damping = (amap.kv, amap.kv, amap.kvz)
+    if xp is np:
+        g, h = np.asarray(gains, dtype=rel.dtype), np.asarray(damping, dtype=rel.dtype)
+    else:
+        g = xp.as_tensor(gains, dtype=rel.dtype, device=rel.device)
+        h = xp.as_tensor(damping, dtype=rel.dtype, device=rel.device)
+    a = law(target_m, position_m, velocity_m_s, g, h)
+    if amap.kd_s2 == 0:
+        return a
+    if disturbance_m_s2 is None:
+        raise ValueError("a prior with kd_s2 > 0 needs the disturbance estimate")
+    ff = -amap.kd_s2 * disturbance_m_s2[..., 0:2]
+    return a + _cat(xp, [ff, xp.zeros_like(ff[..., 0:1])])
 
 
-def to_action(u, position_m, target_m, amap: ActionMap, xp=np, velocity_m_s=None):
-    """Position difference (m) from the network's u in [-1, 1]^3, the believed position and
-    (for the "linear" prior) the believed velocity (m/s, world frame).
+def disturbance_of(feats, norm: FeatureNorm, xp=np):
+    """The disturbance estimate (m/s^2, (..., 2)) back from a feature vector (None when the
+    norm has none): the action map's input, taken from the features in every path alike.
+    """
+    if norm.disturbance is None:
+        return None
+    n = len(FEATURE_NAMES)
+    x = feats[..., n : n + 2]
+    if xp is np:
+        scale = np.asarray(norm.scale[n : n + 2], dtype=x.dtype)
+        loc = np.asarray(norm.loc[n : n + 2], dtype=x.dtype)
+    else:
+        scale = xp.as_tensor(norm.scale[n : n + 2], dtype=x.dtype, device=x.device)
+        loc = xp.as_tensor(norm.loc[n : n + 2], dtype=x.dtype, device=x.device)
+    return x * scale + loc
+
+
+def to_action(
+    u, position_m, target_m, amap: ActionMap, xp=np, velocity_m_s=None, disturbance_m_s2=None
+):
+    """Position difference (m) from the network's u in [-1, 1]^3, the believed position,
+    (for the "linear" prior) the believed velocity (m/s, world frame) and (with ``kd_s2`` > 0)
+    the disturbance estimate (m/s^2, world x and y).
     """
     rel = position_m - target_m
     a = amap.u_scale_m * u
     if amap.rescale:
         a = a * action_scale(rel, amap, xp)
-    prior = prior_action(position_m, target_m, velocity_m_s, amap, xp)
+    prior = prior_action(position_m, target_m, velocity_m_s, amap, xp, disturbance_m_s2)
     if prior is not None:
         a = a + prior
     b = amap.action_bound_m
     return np.clip(a, -b, b) if xp is np else xp.clamp(a, -b, b)
+
+
+def thrust_acceleration_xy(euler_rad, rotor_speeds_rad_s, dist: Disturbance) -> np.ndarray:
+    """The x and y (world) of the thrust's acceleration, g * mean(w^2) / w_hover^2 * R e_z
+    (m/s^2), from the believed roll, pitch, yaw (R = Rz Ry Rx) and the rotor speeds; numpy,
+    in the inputs' dtype.
+    """
+    roll, pitch, yaw = euler_rad[..., 0], euler_rad[..., 1], euler_rad[..., 2]
+    cr, sr, sp = np.cos(roll), np.sin(roll), np.sin(pitch)
+    cy, sy = np.cos(yaw), np.sin(yaw)
+    bx = cy * sp * cr + sy * sr
+    by = sy * sp * cr - cy * sr
+    w = rotor_speeds_rad_s / dist.hover_rotor_speed_rad_s
+    f = dist.gravity_m_s2 * np.mean(w * w, axis=-1)
+    return np.stack([f * bx, f * by], axis=-1)
+
+
+def disturbance_start(obs, dist: Disturbance) -> np.ndarray:
+    """The estimate's state at an episode's first observation: estimate 0, this velocity and
+    thrust acceleration as the last ones ((6,) or (n, 6), the observation's dtype).
+    """
+    v = np.asarray(obs["velocity"])[..., 0:2]
+    f = thrust_acceleration_xy(np.asarray(obs["euler"]), np.asarray(obs["rotor_speeds"]), dist)
+    return np.concatenate([np.zeros_like(v), v, f.astype(v.dtype)], axis=-1)
+
+
+def disturbance_step(state, obs, dist: Disturbance) -> np.ndarray:
+    """The estimate's state after the next control step's observation (a pure function).
+
+    measured = (v - v_last) / dt - (f + f_last) / 2     (believed minus thrust acceleration,
+                                                         the thrust averaged over the step)
+    estimate <- estimate + alpha (measured - estimate)   (alpha = dt / (tau + dt))
+
+    ``state`` is :func:`disturbance_start`'s or this function's ((6,) or (n, 6)); numpy, in
+    the observation's dtype, so the agent, the batched env and the torchrl transform, which
+    all call it on float32 observations, compute the same bits.
+    """
+    state = np.asarray(state)
+    v = np.asarray(obs["velocity"])[..., 0:2]
+    f = thrust_acceleration_xy(
+        np.asarray(obs["euler"]), np.asarray(obs["rotor_speeds"]), dist
+    ).astype(v.dtype)
+    est, v_last, f_last = state[..., 0:2], state[..., 2:4], state[..., 4:6]
+    dt = v.dtype.type(dist.control_dt_s)
+    measured = (v - v_last) / dt - (f + f_last) * v.dtype.type(0.5)
+    est = est + v.dtype.type(dist.alpha) * (measured - est)
+    return np.concatenate([est, v, f], axis=-1)

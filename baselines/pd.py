@@ -29,9 +29,13 @@ DESCRIPTION = (
 )
 
 
-def law(target, position, velocity, gains, damping) -> np.ndarray:
-    """The law a = gains * (target - position) - damping * velocity, elementwise (m)."""
-    return gains * (np.asarray(target) - np.asarray(position)) - damping * np.asarray(velocity)
+def law(target, position, velocity, gains, damping):
+    """The law a = gains * (target - position) - damping * velocity, elementwise (m).
+
+    Works on numpy arrays and torch tensors alike (elementwise operators only); the SAC
+    action map's "linear" prior (:mod:`baselines.features`) is this function.
+    """
+    return gains * (target - position) - damping * velocity
 
 
 class LinearLanding:
@@ -60,9 +64,9 @@ class LinearLanding:
 
     def act(self, observation, worlds=None) -> np.ndarray:  # noqa: ARG002 - stateless
         return law(
-            observation["target"],
-            observation["position"],
-            observation["velocity"],
+            np.asarray(observation["target"]),
+            np.asarray(observation["position"]),
+            np.asarray(observation["velocity"]),
             self.gains,
             self.damping,
         )

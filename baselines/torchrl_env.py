@@ -48,10 +48,13 @@ from torchrl.envs.libs.dm_control import DMControlWrapper
 
 import suite
 from baselines.features import (
-    N_FEATURES,
+    DISTURBANCE_KEY,
     OBSERVATION_SHAPES,
     STEP_KEY,
+    Disturbance,
     FeatureNorm,
+    disturbance_start,
+    disturbance_step,
     features,
 )
 
@@ -85,34 +88,76 @@ class LandingDMControlWrapper(DMControlWrapper):
 
 
 class LandingFeatures(Transform):
-    """Writes the normalised feature vector (:func:`baselines.features.features`)."""
+    """Writes the normalised feature vector (:func:`baselines.features.features`).
+
+    With a norm that has a disturbance estimate, the transform keeps its state (one row per
+    world of a batched env): started at each (partial) reset's first observation, stepped at
+    every step, with the numpy functions the agent uses, on the float32 observations.
+    """
 
     def __init__(self, norm: FeatureNorm, out_key: str = "observation"):
         super().__init__(in_keys=[*OBSERVATION_SHAPES, STEP_KEY], out_keys=[out_key])
         self.norm = norm
+        self._state: np.ndarray | None = None
+
+    def _obs_numpy(self, td: TensorDictBase) -> dict:
+        return {k: td.get(k).detach().cpu().numpy() for k in ("velocity", "euler", "rotor_speeds")}
+
+    def _features(self, td: TensorDictBase) -> TensorDictBase:
+        obs = {k: td.get(k) for k in self.in_keys}
+        if self.norm.disturbance is not None:
+            ref = obs["position"]
+            obs[DISTURBANCE_KEY] = torch.as_tensor(self._state[..., 0:2], device=ref.device)
+        td.set(self.out_keys[0], features(obs, self.norm, xp=torch))
+        return td
 
     def _call(self, next_tensordict: TensorDictBase) -> TensorDictBase:
-        obs = {k: next_tensordict.get(k) for k in self.in_keys}
-        next_tensordict.set(self.out_keys[0], features(obs, self.norm, xp=torch))
-        return next_tensordict
+        dist = self.norm.disturbance
+        if dist is not None:
+            self._state = disturbance_step(self._state, self._obs_numpy(next_tensordict), dist)
+        return self._features(next_tensordict)
 
     def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase):
-        return self._call(tensordict_reset)
+        dist = self.norm.disturbance
+        if dist is not None:
+            start = disturbance_start(self._obs_numpy(tensordict_reset), dist)
+            mask = None if tensordict is None else tensordict.get("_reset", None)
+            if mask is None or self._state is None or self._state.shape != start.shape:
+                self._state = start
+            else:
+                rows = mask.reshape(start.shape[:-1]).cpu().numpy()
+                self._state = np.where(rows[..., None], start, self._state)
+        return self._features(tensordict_reset)
 
     def transform_observation_spec(self, observation_spec: Composite) -> Composite:
         ref = observation_spec[self.in_keys[0]]
         observation_spec[self.out_keys[0]] = Unbounded(
-            (*ref.shape[:-1], N_FEATURES), dtype=torch.float32, device=ref.device
+            (*ref.shape[:-1], self.norm.n_features), dtype=torch.float32, device=ref.device
         )
         return observation_spec
 
 
-def default_norm(dm_env) -> FeatureNorm:
+def default_norm(
+    dm_env, disturbance_tau_s: float = 0.0, disturbance_scale_m_s2: float = 1.0
+) -> FeatureNorm:
     """The feature normalisation for a task (rotor speeds about its airframe's hover speed,
-    time over its time limit).
+    time over its time limit; with ``disturbance_tau_s`` > 0 the disturbance estimate with
+    that time constant, the task's control step and the airframe's gravity).
     """
+    params = dm_env.physics.params
+    dist = None
+    if disturbance_tau_s > 0:
+        dist = Disturbance(
+            tau_s=float(disturbance_tau_s),
+            control_dt_s=float(dm_env.task.config.control_dt_s),
+            gravity_m_s2=float(params.gravity_m_s2),
+            hover_rotor_speed_rad_s=float(params.hover_rotor_speed_rad_s),
+        )
     return FeatureNorm.for_landing(
-        dm_env.physics.params.hover_rotor_speed_rad_s, dm_env.task.config.max_steps
+        params.hover_rotor_speed_rad_s,
+        dm_env.task.config.max_steps,
+        disturbance=dist,
+        disturbance_scale_m_s2=disturbance_scale_m_s2,
     )
 
 

@@ -104,11 +104,15 @@ def sac_policy(checkpoint=None) -> TensorDictSequential:
     tensors = ckpt.read_tensors(manifest, ckpt.POLICY_FILE)
     checked = NumpyPolicy(manifest, tensors)  # every consistency check of the numpy path
     net = manifest["network"]
-    cfg = {"network": {"hidden": list(net["hidden"]), "activation": net["activation"]}}
+    dist = checked.norm.disturbance
+    cfg = {
+        "network": {"hidden": list(net["hidden"]), "activation": net["activation"]},
+        "features": {"disturbance_tau_s": 0.0 if dist is None else dist.tau_s},
+    }
     actor = utils.make_actor(cfg, interaction=ExplorationType.DETERMINISTIC)
     utils.load_actor_tensors(actor, tensors)
     actor.eval()
-    return utils.make_policy(actor, checked.action_map)
+    return utils.make_policy(actor, checked.action_map, checked.norm)
 
 
 def make_torchrl_policy(name: str, context=None):

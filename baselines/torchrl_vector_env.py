@@ -38,7 +38,14 @@ from tensordict import TensorDict, TensorDictBase
 from torchrl.data import Bounded, Composite, Unbounded
 from torchrl.envs import EnvBase, TransformedEnv
 
-from baselines.features import N_FEATURES, OBSERVATION_SHAPES, STEP_KEY, FeatureNorm
+from baselines.features import (
+    DISTURBANCE_STATE_SIZE,
+    OBSERVATION_SHAPES,
+    STEP_KEY,
+    FeatureNorm,
+    disturbance_start,
+    disturbance_step,
+)
 from baselines.torchrl_env import INFO_KEYS, default_norm, make_transform
 from suite import termination
 from suite.batched import vector as vec_lib
@@ -150,7 +157,8 @@ class FusedVectorLandingEnv(VectorLandingEnv):
     Its keys, specs, dtypes and values are those of ``TransformedEnv(VectorLandingEnv(...),
     make_transform(norm, reward_scale))``: float32 observations and reward, ``step_count``,
     the feature vector under ``"observation"``, ``is_init`` and the scaled reward, made in one
-    place per step from the worlds' numpy arrays (the step counts are kept by the env).
+    place per step from the worlds' numpy arrays (the step counts, and with a norm that has one
+    the disturbance estimate's state, are kept by the env).
     """
 
     def __init__(
@@ -177,6 +185,10 @@ class FusedVectorLandingEnv(VectorLandingEnv):
         self.full_action_spec = input_spec["full_action_spec"]
         self.full_state_spec = input_spec["full_state_spec"]
         self.step_counts = np.zeros(len(self.rows), dtype=np.int64)
+        #: the disturbance estimate's state per world (when the norm has one); what the next
+        #: observation does to it: ("step", None) or ("start", worlds)
+        self.disturbance = np.zeros((len(self.rows), DISTURBANCE_STATE_SIZE), dtype=np.float32)
+        self._disturbance_update: tuple[str, np.ndarray | None] = ("start", self.rows)
         self._feature_loc = np.asarray(self.feature_norm.loc, dtype=np.float32)
         self._feature_scale = np.asarray(self.feature_norm.scale, dtype=np.float32)
 
@@ -186,6 +198,13 @@ class FusedVectorLandingEnv(VectorLandingEnv):
         out = {k: torch.from_numpy(v) for k, v in arr.items()}
         steps = torch.from_numpy(self.step_counts.reshape(-1, 1).copy())
         out[STEP_KEY] = steps
+        dist = self.feature_norm.disturbance
+        if dist is not None:
+            kind, worlds = self._disturbance_update
+            if kind == "step":
+                self.disturbance = disturbance_step(self.disturbance, arr, dist)
+            else:
+                self.disturbance[worlds] = disturbance_start(arr, dist)[worlds]
         out["observation"] = self._features(arr, out["euler"], steps)
         return out
 
@@ -193,7 +212,7 @@ class FusedVectorLandingEnv(VectorLandingEnv):
         """:func:`baselines.features.features` of the float32 observations, bit for bit: the
         sines, cosines and time by torch as there, the rest in numpy (exact float32 ops).
         """
-        raw = np.empty((len(self.rows), N_FEATURES), dtype=np.float32)
+        raw = np.empty((len(self.rows), self.feature_norm.n_features), dtype=np.float32)
         np.subtract(arr["position"], arr["target"], out=raw[:, 0:3])
         raw[:, 3:6] = arr["velocity"]
         raw[:, 6:8] = arr["euler"][:, 0:2]
@@ -203,6 +222,8 @@ class FusedVectorLandingEnv(VectorLandingEnv):
         raw[:, 10:13] = arr["angular_velocity"]
         raw[:, 13:17] = arr["rotor_speeds"]
         raw[:, 17:18] = (steps.to(torch.float32) / self.feature_norm.max_steps).numpy()
+        if self.feature_norm.disturbance is not None:
+            raw[:, 18:20] = self.disturbance[:, 0:2]
         np.subtract(raw, self._feature_loc, out=raw)
         np.divide(raw, self._feature_scale, out=raw)
         return torch.from_numpy(raw)
@@ -213,15 +234,18 @@ class FusedVectorLandingEnv(VectorLandingEnv):
         if mask is None:
             self.step_counts[:] = 0
             is_init = torch.ones((n, 1), dtype=torch.bool)
+            self._disturbance_update = ("start", self.rows)
         else:
             self.step_counts[mask.reshape(-1).numpy()] = 0
             is_init = mask.reshape(n, 1).clone()
+            self._disturbance_update = ("start", np.flatnonzero(mask.reshape(-1).numpy()))
         out = super()._reset(tensordict, **kwargs)
         out.set("is_init", is_init)
         return out
 
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
         self.step_counts += 1
+        self._disturbance_update = ("step", None)
         out = super()._step(tensordict)
         out.set("is_init", torch.zeros((len(self.rows), 1), dtype=torch.bool))
         reward = out.get("reward").to(torch.float32)

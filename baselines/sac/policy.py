@@ -15,11 +15,14 @@ import numpy as np
 
 from baselines.features import (
     ACTION_DIM,
-    FEATURE_NAMES,
-    N_FEATURES,
+    DISTURBANCE_KEY,
+    DISTURBANCE_STATE_SIZE,
     STEP_KEY,
     ActionMap,
     FeatureNorm,
+    disturbance_of,
+    disturbance_start,
+    disturbance_step,
     features,
     to_action,
 )
@@ -32,7 +35,7 @@ ACTIVATIONS = {
 }
 
 
-def _network_layers(manifest: dict) -> list[tuple[str, int, int]]:
+def _network_layers(manifest: dict, n_features: int) -> list[tuple[str, int, int]]:
     """(name, inputs, outputs) of each linear layer the manifest's network implies."""
     net = manifest.get("network")
     if not isinstance(net, dict):
@@ -48,10 +51,10 @@ def _network_layers(manifest: dict) -> list[tuple[str, int, int]]:
         raise ckpt.CheckpointError(
             f"{manifest['_folder']}: unknown activation {act!r}; valid: {', '.join(ACTIVATIONS)}"
         )
-    if sizes[0] != N_FEATURES or sizes[-1] != 2 * ACTION_DIM:
+    if sizes[0] != n_features or sizes[-1] != 2 * ACTION_DIM:
         raise ckpt.CheckpointError(
-            f"{manifest['_folder']}: network maps {sizes[0]} -> {sizes[-1]}, this version reads "
-            f"{N_FEATURES} features and writes {2 * ACTION_DIM} (mismatched checkpoint)"
+            f"{manifest['_folder']}: network maps {sizes[0]} -> {sizes[-1]}, its features are "
+            f"{n_features} and this version writes {2 * ACTION_DIM} (mismatched checkpoint)"
         )
     return [(f"layer{i}", sizes[i], sizes[i + 1]) for i in range(len(sizes) - 1)]
 
@@ -62,7 +65,28 @@ class NumpyPolicy:
     def __init__(self, manifest: dict, tensors: dict[str, np.ndarray]):
         self.manifest = manifest
         folder = manifest["_folder"]
-        layers = _network_layers(manifest)
+        try:
+            obs = manifest["observation"]
+            self.norm = FeatureNorm.from_dict(obs["features"])
+            if list(obs["features"]["names"]) != list(self.norm.names):
+                raise ckpt.CheckpointError(
+                    f"{folder}: feature names differ from this version's (mismatched checkpoint)"
+                )
+            self.observation_shapes = {k: tuple(v) for k, v in obs["keys"].items()}
+            self.action_map = ActionMap(**manifest["action"]["map"])
+        except ckpt.CheckpointError:
+            raise
+        except (KeyError, TypeError, ValueError) as e:
+            raise ckpt.CheckpointError(
+                f"{folder}/{ckpt.MANIFEST}: malformed observation or "
+                f"action table ({type(e).__name__}: {e})"
+            ) from None
+        if self.action_map.kd_s2 > 0 and self.norm.disturbance is None:
+            raise ckpt.CheckpointError(
+                f"{folder}/{ckpt.MANIFEST}: the action map's kd_s2 needs the disturbance "
+                "estimate, which the features do not have (malformed)"
+            )
+        layers = _network_layers(manifest, self.norm.n_features)
         expected = {
             f"{n}.{k}": (o, i) if k == "weight" else (o,)
             for n, i, o in layers
@@ -89,26 +113,6 @@ class NumpyPolicy:
             self.weights.append(np.ascontiguousarray(w.T))
             self.biases.append(b)
         self.activation = ACTIVATIONS[manifest["network"]["activation"]]
-        try:
-            obs = manifest["observation"]
-            if list(obs["features"]["names"]) != list(FEATURE_NAMES):
-                raise ckpt.CheckpointError(
-                    f"{folder}: feature names differ from this version's (mismatched checkpoint)"
-                )
-            self.norm = FeatureNorm(
-                tuple(obs["features"]["loc"]),
-                tuple(obs["features"]["scale"]),
-                int(obs["features"]["max_steps"]),
-            )
-            self.observation_shapes = {k: tuple(v) for k, v in obs["keys"].items()}
-            self.action_map = ActionMap(**manifest["action"]["map"])
-        except ckpt.CheckpointError:
-            raise
-        except (KeyError, TypeError, ValueError) as e:
-            raise ckpt.CheckpointError(
-                f"{folder}/{ckpt.MANIFEST}: malformed observation or "
-                f"action table ({type(e).__name__}: {e})"
-            ) from None
 
     @classmethod
     def load(cls, path: str | os.PathLike) -> NumpyPolicy:
@@ -146,35 +150,55 @@ class NumpyPolicy:
                 x = self.activation(x)
         return x.reshape(*lead, x.shape[-1])
 
-    def _inputs(self, observation, steps) -> dict:
-        obs = {k: np.asarray(observation[k], dtype=np.float32) for k in self.observation_shapes}
+    def float_observation(self, observation) -> dict:
+        """The observation keys the policy reads, as float32 arrays (what it computes on)."""
+        return {k: np.asarray(observation[k], dtype=np.float32) for k in self.observation_shapes}
+
+    def _inputs(self, observation, steps, disturbance=None) -> dict:
+        obs = self.float_observation(observation)
         lead = obs["position"].shape[:-1]
         obs[STEP_KEY] = np.broadcast_to(
             np.asarray(steps, dtype=np.float32).reshape((-1, 1) if np.ndim(steps) else (1,)),
             (*lead, 1),
         )
+        if self.norm.disturbance is not None:
+            if disturbance is None:
+                raise ValueError(
+                    f"{self.manifest['_folder']}: this policy reads the disturbance estimate; "
+                    "pass it (SACAgent keeps it per episode)"
+                )
+            obs[DISTURBANCE_KEY] = np.asarray(disturbance, dtype=np.float32)[..., 0:2]
         return obs
 
-    def u(self, observation, steps=0) -> np.ndarray:
+    def u(self, observation, steps=0, disturbance=None) -> np.ndarray:
         """The deterministic network action u in [-1, 1]^3, ``steps`` control steps into the
-        episode (an int, or one per row of a batch).
+        episode (an int, or one per row of a batch); ``disturbance``: the estimate's state
+        (:func:`baselines.features.disturbance_step`) when the policy reads it.
         """
-        obs = self._inputs(observation, steps)
+        obs = self._inputs(observation, steps, disturbance)
         return np.tanh(self.network_output(features(obs, self.norm))[..., :ACTION_DIM])
 
-    def act(self, observation, steps=0) -> np.ndarray:
+    def act(self, observation, steps=0, disturbance=None) -> np.ndarray:
         """Position difference (m), (3,) or (n, 3), computed in float32, returned as float64."""
-        obs = self._inputs(observation, steps)
-        u = np.tanh(self.network_output(features(obs, self.norm))[..., :ACTION_DIM])
+        obs = self._inputs(observation, steps, disturbance)
+        feats = features(obs, self.norm)
+        u = np.tanh(self.network_output(feats)[..., :ACTION_DIM])
         a = to_action(
-            u, obs["position"], obs["target"], self.action_map, velocity_m_s=obs["velocity"]
+            u,
+            obs["position"],
+            obs["target"],
+            self.action_map,
+            velocity_m_s=obs["velocity"],
+            disturbance_m_s2=disturbance_of(feats, self.norm),
         )
         return a.astype(np.float64)
 
 
 class SACAgent:
-    """The crazyland agent around a :class:`NumpyPolicy` (deterministic). Its only state is the
-    count of control steps since ``reset`` (the features' time input).
+    """The crazyland agent around a :class:`NumpyPolicy` (deterministic). Its state is the
+    count of control steps since ``reset`` (the features' time input) and, for a policy that
+    reads it, the disturbance estimate (:func:`baselines.features.disturbance_step`), started
+    at the episode's first observation and stepped at every later one.
 
     Batched (:mod:`suite.batched.vector`): ``reset(obs, world=i)`` starts world i's episode and
     ``act(obs, worlds=rows)`` acts for the stacked observations of those worlds in one forward
@@ -186,27 +210,51 @@ class SACAgent:
 
     def __init__(self, policy: NumpyPolicy):
         self.policy = policy
+        self.dist = policy.norm.disturbance
         self.steps = 0
+        self._state = None  # the disturbance estimate's state (None: the episode's first step)
         self._world_steps = np.zeros(0, dtype=np.int64)
+        self._world_state = np.zeros((0, DISTURBANCE_STATE_SIZE), dtype=np.float32)
 
     def reset(self, observation=None, world: int | None = None) -> None:
         if observation is not None:
             self.policy.check_observation(observation)
         if world is None:
             self.steps = 0
+            self._state = None
             return
         if world >= len(self._world_steps):
             grown = np.zeros(world + 1, dtype=np.int64)
             grown[: len(self._world_steps)] = self._world_steps
             self._world_steps = grown
+            state = np.zeros((world + 1, DISTURBANCE_STATE_SIZE), dtype=np.float32)
+            state[: len(self._world_state)] = self._world_state
+            self._world_state = state
         self._world_steps[world] = 0
+
+    def _disturbance(self, observation, first, state):
+        """The estimate's state after this observation (started where ``first``)."""
+        obs = self.policy.float_observation(observation)
+        if state is None:
+            return disturbance_start(obs, self.dist)
+        stepped = disturbance_step(state, obs, self.dist)
+        if first is None:
+            return stepped
+        return np.where(first[:, None], disturbance_start(obs, self.dist), stepped)
 
     def act(self, observation, worlds=None) -> np.ndarray:
         if worlds is None:
-            a = self.policy.act(observation, self.steps)
+            if self.dist is not None:
+                self._state = self._disturbance(observation, None, self._state)
+            a = self.policy.act(observation, self.steps, self._state)
             self.steps += 1
             return a
         worlds = np.asarray(worlds, dtype=np.int64)
-        a = self.policy.act(observation, self._world_steps[worlds])
+        steps = self._world_steps[worlds]
+        state = None
+        if self.dist is not None:
+            state = self._disturbance(observation, steps == 0, self._world_state[worlds])
+            self._world_state[worlds] = state
+        a = self.policy.act(observation, steps, state)
         self._world_steps[worlds] += 1
         return a

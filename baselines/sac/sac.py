@@ -355,7 +355,7 @@ def make_sac_parts(cfg: dict, seed: int) -> SACParts:
         target_updater=target_updater,
         opts=utils.make_sac_optimizer(cfg, loss),
         buffer=utils.make_replay_buffer(cfg),
-        policy=utils.make_policy(actor, amap),
+        policy=utils.make_policy(actor, amap, norm),
     )
 
 
@@ -554,7 +554,12 @@ def record_batch(run: Run, parts: SACParts, state: TrainState, batch) -> list[tu
     """
     n_envs, scale = parts.n_envs, float(run.cfg["env"]["reward_scale"])
     state.counters["frames"] += batch.numel()
-    parts.buffer.extend(batch.select(*utils.BUFFER_KEYS).reshape(-1))
+    n_steps = int(run.cfg["optim"]["n_steps"])
+    if n_steps == 1:
+        parts.buffer.extend(batch.select(*utils.BUFFER_KEYS).reshape(-1))
+    else:
+        gamma = float(run.cfg["optim"]["gamma"])
+        parts.buffer.extend(utils.n_step_transitions(batch, n_steps, gamma))
     keys = ("reward", "done", "radial_error_m", "landed", "episode_w_max_per_s")
     rewards, dones, errs, landed, w_max = (_per_env(batch, n_envs, k) for k in keys)
     finished = []

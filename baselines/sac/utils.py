@@ -34,8 +34,16 @@ from torchrl.envs.utils import ExplorationType
 from torchrl.modules import MLP, ProbabilisticActor, TanhNormal, ValueOperator
 from torchrl.objectives import SACLoss, SoftUpdate
 
-from baselines.features import ACTION_DIM, N_FEATURES, ActionMap, FeatureNorm, to_action
-from baselines.torchrl_env import make_torchrl_env
+from baselines.features import (
+    ACTION_DIM,
+    DISTURBANCE_NAMES,
+    N_FEATURES,
+    ActionMap,
+    FeatureNorm,
+    disturbance_of,
+    to_action,
+)
+from baselines.torchrl_env import default_norm, make_torchrl_env
 
 CONFIG_PATH = Path(__file__).with_name("config.toml")
 ACTIVATIONS = {"relu": nn.ReLU, "tanh": nn.Tanh, "elu": nn.ELU}
@@ -48,6 +56,63 @@ BUFFER_KEYS = (
     ("next", "done"),
     ("next", "terminated"),
 )
+
+
+#: the root key of an n-step transition's step count (torchrl's value estimators read it and
+#: discount the bootstrap by gamma ** steps)
+STEPS_KEY = "steps_to_next_obs"
+
+
+def n_step_transitions(batch, n: int, gamma: float):
+    """The buffer entries of a collector batch with n-step returns (a pure function).
+
+    For each step t of each environment (``batch`` is (T,) or (envs, T), time last) the
+    transition keeps its ``observation`` and ``u`` and gets, over the m = min(n, steps to the
+    episode's end, steps left in the batch) steps from t on,
+
+        reward = sum_{k < m} gamma^k r_{t+k},   next observation, done, terminated of step
+        t + m - 1,   steps_to_next_obs = m
+
+    so the target r + gamma^m Q(next) is the m-step return (the window stops at a done step and
+    never crosses into the next episode). Returns a (envs * T,) tensordict of
+    :data:`BUFFER_KEYS` and :data:`STEPS_KEY`.
+    """
+    from tensordict import TensorDict
+
+    td = batch.select(*BUFFER_KEYS)
+    if td.ndim == 1:
+        td = td.unsqueeze(0)
+    envs, steps = td.shape
+    reward = td.get(("next", "reward"))
+    done = td.get(("next", "done")).reshape(envs, steps)
+    t = torch.arange(steps).expand(envs, steps)
+    rows = torch.arange(envs).reshape(-1, 1).expand(envs, steps)
+    total = torch.zeros_like(reward)
+    last = t.clone()
+    alive = torch.ones((envs, steps), dtype=torch.bool)
+    for k in range(int(n)):
+        idx = t + k
+        valid = alive & (idx < steps)
+        at = idx.clamp(max=steps - 1)
+        total = total + torch.where(valid[..., None], reward[rows, at] * gamma**k, 0.0)
+        last = torch.where(valid, idx, last)
+        alive = valid & ~done[rows, at]
+    nxt = td.get("next")
+    out = TensorDict(
+        {
+            "observation": td.get("observation"),
+            "u": td.get("u"),
+            "next": {
+                "observation": nxt.get("observation")[rows, last],
+                "reward": total,
+                "done": nxt.get("done")[rows, last],
+                "terminated": nxt.get("terminated")[rows, last],
+            },
+            STEPS_KEY: (last - t + 1).reshape(envs, steps, 1).to(reward.dtype),
+        },
+        batch_size=[envs, steps],
+    )
+    return out.reshape(-1)
 
 
 class ConfigError(ValueError):
@@ -123,6 +188,9 @@ def _check_tasks_and_network(cfg: dict, path: str) -> None:
         "must be positive integers ([]: a linear actor)",
     )
     _need(net["init_scale"] > 0, path, "network.init_scale", "must be positive")
+    f = cfg["features"]
+    _need(f["disturbance_tau_s"] >= 0, path, "features.disturbance_tau_s", "must be >= 0")
+    _need(f["disturbance_scale_m_s2"] > 0, path, "features.disturbance_scale_m_s2", "must be > 0")
     _need(
         net["activation"] in ACTIVATIONS,
         path,
@@ -148,6 +216,12 @@ def _check_collector_and_optim(cfg: dict, path: str) -> None:
     for key in ("batch_size", "lr", "utd_ratio"):
         _need(o[key] > 0, path, f"optim.{key}", "must be positive")
     _need(0 < o["gamma"] <= 1, path, "optim.gamma", "must be in (0, 1]")
+    _need(
+        isinstance(o["n_steps"], int) and o["n_steps"] >= 1,
+        path,
+        "optim.n_steps",
+        "must be an integer >= 1",
+    )
     _need(0 <= o["policy_ema"] < 1, path, "optim.policy_ema", "must be in [0, 1)")
     _need(o["actor_lr"] >= 0, path, "optim.actor_lr", "must be >= 0 (0: optim.lr)")
     losses = ("l2", "smooth_l1", "l1")
@@ -180,6 +254,12 @@ def check_config(cfg: dict, path: str) -> None:
         action_map(cfg, 1.0)
     except ValueError as e:
         raise ConfigError(f"{path}: [action] {e}") from None
+    _need(
+        cfg["action"]["kd_s2"] == 0 or cfg["features"]["disturbance_tau_s"] > 0,
+        path,
+        "action.kd_s2",
+        "needs features.disturbance_tau_s > 0 (the estimate it feeds forward)",
+    )
 
 
 def task_kwargs(cfg: dict) -> dict:
@@ -188,7 +268,27 @@ def task_kwargs(cfg: dict) -> dict:
     return {"w_max_range_per_s": (float(rng[0]), float(rng[1]))} if rng else {}
 
 
+def n_features(cfg: dict) -> int:
+    """The networks' feature count: 18, plus the disturbance estimate's 2 when configured."""
+    on = float(cfg.get("features", {}).get("disturbance_tau_s", 0.0)) > 0
+    return N_FEATURES + (len(DISTURBANCE_NAMES) if on else 0)
+
+
 # ---- the make_* functions ----
+def make_feature_norm(cfg: dict, task: str | None = None) -> FeatureNorm:
+    """The feature normalisation of the config's task (``[features]``: the disturbance
+    estimate's time constant, 0 for none, and scale).
+    """
+    import suite
+
+    f = cfg["features"]
+    return default_norm(
+        suite.load("crazyflie", task or cfg["env"]["task"]),
+        disturbance_tau_s=float(f["disturbance_tau_s"]),
+        disturbance_scale_m_s2=float(f["disturbance_scale_m_s2"]),
+    )
+
+
 def make_environment(
     cfg: dict, seed: int | None = None, task: str | None = None, train: bool = True
 ):
@@ -199,6 +299,7 @@ def make_environment(
         task or cfg["env"]["task"],
         task_kwargs=task_kwargs(cfg) if train else None,
         seed=seed,
+        norm=make_feature_norm(cfg, task),
         reward_scale=cfg["env"]["reward_scale"],
     )
     return with_train_reward(cfg, env) if train else env
@@ -239,6 +340,7 @@ def make_parallel_environment(cfg: dict, seed: int | None = None):
             n,
             task_kwargs=task_kwargs(cfg),
             seed=seed,
+            norm=make_feature_norm(cfg),
             reward_scale=cfg["env"]["reward_scale"],
         )
         return with_train_reward(cfg, env)
@@ -269,6 +371,8 @@ def action_map(cfg: dict, action_bound_m: float) -> ActionMap:
         kp=float(a["kp"]),
         kv=float(a["kv"]),
         kz=float(a["kz"]),
+        kvz=float(a["kvz"]),
+        kd_s2=float(a["kd_s2"]),
     )
 
 
@@ -297,7 +401,7 @@ def make_actor(
     """
     init_scale = float(cfg["network"].get("init_scale", 1.0))
     net = nn.Sequential(
-        _mlp(cfg, N_FEATURES, 2 * ACTION_DIM, actor_hidden(cfg)),
+        _mlp(cfg, n_features(cfg), 2 * ACTION_DIM, actor_hidden(cfg)),
         NormalParamExtractor(scale_mapping=f"biased_softplus_{init_scale}", scale_lb=1e-4),
     )
     if cfg["network"].get("zero_last", False):
@@ -318,26 +422,37 @@ def make_actor(
     )
 
 
-def make_action_map(amap: ActionMap) -> TensorDictModule:
-    """The action map: u -> ``action`` (position difference, m) from the believed position."""
+def make_action_map(amap: ActionMap, norm: FeatureNorm | None = None) -> TensorDictModule:
+    """The action map: u -> ``action`` (position difference, m) from the believed position
+    and velocity, and (``kd_s2`` > 0) the disturbance estimate read back from the features.
+    """
 
-    def forward(u, position, target, velocity):
-        return to_action(u, position, target, amap, xp=torch, velocity_m_s=velocity)
+    def forward(u, position, target, velocity, observation):
+        dist = None if norm is None else disturbance_of(observation, norm, xp=torch)
+        return to_action(
+            u, position, target, amap, xp=torch, velocity_m_s=velocity, disturbance_m_s2=dist
+        )
 
     return TensorDictModule(
-        forward, in_keys=["u", "position", "target", "velocity"], out_keys=["action"]
+        forward,
+        in_keys=["u", "position", "target", "velocity", "observation"],
+        out_keys=["action"],
     )
 
 
-def make_policy(actor: ProbabilisticActor, amap: ActionMap) -> TensorDictSequential:
-    """The acting policy on the torchrl env: actor, then the action map."""
-    return TensorDictSequential(actor, make_action_map(amap))
+def make_policy(
+    actor: ProbabilisticActor, amap: ActionMap, norm: FeatureNorm | None = None
+) -> TensorDictSequential:
+    """The acting policy on the torchrl env: actor, then the action map (``norm``: the
+    features' normalisation, needed when the map reads the disturbance estimate).
+    """
+    return TensorDictSequential(actor, make_action_map(amap, norm))
 
 
 def make_critic(cfg: dict) -> ValueOperator:
     """Q(features, u): one critic; SACLoss keeps two independent copies (twin Q)."""
     return ValueOperator(
-        _mlp(cfg, N_FEATURES + ACTION_DIM, 1),
+        _mlp(cfg, n_features(cfg) + ACTION_DIM, 1),
         in_keys=["observation", "u"],
         out_keys=["state_action_value"],
     )

@@ -23,7 +23,7 @@ def measure(checkpoint=None, batch: int = 1, rounds: int = 15, calls: int = 400)
     import torch
     from tensordict import TensorDict
 
-    from baselines.features import OBSERVATION_SHAPES, STEP_KEY, features
+    from baselines.features import DISTURBANCE_KEY, OBSERVATION_SHAPES, STEP_KEY, features
     from baselines.sac.policy import NumpyPolicy
     from baselines.torchrl_policies import sac_policy
 
@@ -40,12 +40,16 @@ def measure(checkpoint=None, batch: int = 1, rounds: int = 15, calls: int = 400)
     obs["target"] = np.zeros_like(obs["target"])
     tobs = {k: torch.as_tensor(v, dtype=torch.float32) for k, v in obs.items()}
     tobs[STEP_KEY] = torch.full((*shape, 1), 10)
+    dist = None  # the disturbance estimate's state, for a policy that reads it
+    if npol.norm.disturbance is not None:
+        dist = np.zeros((*shape, 6), dtype=np.float32)
+        tobs[DISTURBANCE_KEY] = torch.zeros((*shape, 2))
     td = TensorDict(tobs, batch_size=list(shape))
     mlp = tpol[0].module[0].module  # the actor's nn.Sequential (MLP + NormalParamExtractor)
     x = features(tobs, npol.norm, xp=torch)
 
     def f_numpy():
-        npol.act(obs, 10)
+        npol.act(obs, 10, dist)
 
     def f_torchrl():
         t = td.clone(False)
