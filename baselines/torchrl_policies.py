@@ -7,12 +7,15 @@
   (``action = fraction * (target - position)``, batched like any torch module);
 - :func:`pd_policy`: the classical reference ``pd`` (:mod:`baselines.pd`) in torch, computed in
   float64 like the numpy agent (``action = g (target - position) - h velocity``);
+- :class:`DisturbanceObserverPolicy`: ``pd_dob`` (:mod:`baselines.pd_dob`), the numpy agent's
+  batched path on each row of the tensordict (one disturbance estimate per row, restarted where
+  ``is_init``), in float64 like the numpy agent, the action in the observation's dtype;
 - :func:`sac_policy`: a SAC checkpoint on the torch path: the same actor module that training
   uses, in deterministic mode, followed by the checkpoint's action map;
 - :class:`AgentPolicy`: any registered crazyland agent (``reset``/``act`` on observation dicts),
   e.g. the ``+corr`` agents, called with numpy arrays; it resets the agent on ``is_init``.
 
-:func:`make_torchrl_policy` picks the native module where there is one (dslpid, pd, sac),
+:func:`make_torchrl_policy` picks the native module where there is one (dslpid, pd, pd_dob, sac),
 else ``AgentPolicy``.
 """
 
@@ -92,6 +95,42 @@ def _pd_agent(kp, kv, kz, kvz):
     )
 
 
+class DisturbanceObserverPolicy(TensorDictModuleBase):
+    """``pd_dob`` as a torchrl policy writing ``action``: every row of the tensordict is one
+    world of the numpy agent's batched path, its estimate restarted where ``is_init`` is set
+    (the :class:`~torchrl.envs.transforms.InitTracker` of the torchrl-wrapped tasks).
+    """
+
+    OBS = ("position", "velocity", "target", "euler", "rotor_speeds")
+
+    def __init__(self, agent=None):
+        super().__init__()
+        from baselines import pd_dob
+
+        self.agent = agent if agent is not None else pd_dob.make(None)
+        self.in_keys = [*self.OBS, "is_init"]
+        self.out_keys = ["action"]
+
+    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
+        ref = tensordict.get("position")
+        obs = {
+            k: tensordict.get(k).detach().cpu().numpy().astype(np.float64).reshape(-1, dim)
+            for k, dim in zip(self.OBS, (3, 3, 3, 3, 4), strict=True)
+        }
+        init = tensordict.get("is_init", None)
+        if init is None:
+            raise ValueError(
+                "the pd_dob policy needs is_init (episode starts) in the tensordict: wrap the "
+                "env with torchrl's InitTracker, as make_torchrl_env does"
+            )
+        for i in np.flatnonzero(init.detach().cpu().numpy().reshape(-1)):
+            self.agent.reset(world=int(i))
+        a = self.agent.act(obs, worlds=np.arange(len(obs["position"])))
+        out = torch.as_tensor(a.reshape(ref.shape), device=ref.device).to(ref.dtype)
+        tensordict.set("action", out)
+        return tensordict
+
+
 def sac_policy(checkpoint=None) -> TensorDictSequential:
     """A SAC checkpoint (default: the shipped one) as a deterministic torch policy."""
     from torchrl.envs.utils import ExplorationType
@@ -116,7 +155,7 @@ def sac_policy(checkpoint=None) -> TensorDictSequential:
 
 
 def make_torchrl_policy(name: str, context=None):
-    """The torchrl policy of a registered agent (native module for dslpid, pd and sac)."""
+    """The torchrl policy of a registered agent (native module for dslpid, pd, pd_dob, sac)."""
     import baselines
 
     context = context or baselines.AgentContext()
@@ -124,6 +163,8 @@ def make_torchrl_policy(name: str, context=None):
         return dslpid_policy()
     if name == "pd":
         return pd_policy()
+    if name == "pd_dob":
+        return DisturbanceObserverPolicy()
     if name == "sac":
         return sac_policy(context.checkpoint)
     return AgentPolicy(baselines.make_agent(name, context))

@@ -14,7 +14,8 @@ The episodes of a task (:meth:`Protocol.episodes`): episode ``i`` (0-based) has 
 The same index is the same start point and vortex draw on every task, so the tasks pair up.
 
 The reference agents of a shipped protocol (:data:`REFERENCE_AGENTS`; for crazyland-v1 the
-classical reference ``pd``, its ``+corr`` twin and the unranked ``oracle``) are benched beside
+classical reference ``pd``, its disturbance-observer variant ``pd_dob``, their ``+corr`` twins and
+the unranked ``oracle``) are benched beside
 the file's agents on the same episodes with the same score (:attr:`Protocol.bench_agents`):
 they add rows to the board, not a new protocol, so the file, its sha256 and every result made
 under it stay as they are (docs/benchmark.md, "Reference agents").
@@ -33,7 +34,9 @@ CURRENT = "crazyland-v1"
 
 #: per shipped protocol (by name), the built-in reference agents benched on its episodes beside
 #: the agents its file lists (they change no episode, score or result of the file's agents)
-REFERENCE_AGENTS: dict[str, tuple[str, ...]] = {"crazyland-v1": ("pd", "pd+corr", "oracle")}
+REFERENCE_AGENTS: dict[str, tuple[str, ...]] = {
+    "crazyland-v1": ("pd", "pd+corr", "pd_dob", "pd_dob+corr", "oracle")
+}
 
 
 class ProtocolError(ValueError):

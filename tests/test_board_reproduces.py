@@ -18,7 +18,18 @@ BOARD = Path(__file__).resolve().parents[1] / "leaderboard" / "results"
 
 @pytest.mark.slow
 @pytest.mark.parametrize(
-    "agent", ["dslpid", "dslpid+corr", "sac", "sac+corr", "pd", "pd+corr", "oracle"]
+    "agent",
+    [
+        "dslpid",
+        "dslpid+corr",
+        "sac",
+        "sac+corr",
+        "pd",
+        "pd+corr",
+        "pd_dob",
+        "pd_dob+corr",
+        "oracle",
+    ],
 )
 def test_committed_records_reproduce(agent):
     """Fails if re-flying every protocol episode of a built-in agent (batched worlds) gives a

@@ -120,7 +120,7 @@ def test_registry_marks_the_oracle_unranked_and_privileged():
     (g,) = protocol_groups(proto, AgentSpec("pd"), eps)
     assert g.task_kwargs == {"airframe": 100}
     assert proto.agents == ("dslpid", "dslpid+corr", "sac", "sac+corr")  # the file unchanged
-    assert proto.bench_agents[4:] == ("pd", "pd+corr", "oracle")
+    assert proto.bench_agents[4:] == ("pd", "pd+corr", "pd_dob", "pd_dob+corr", "oracle")
 
 
 @pytest.mark.parametrize("agent", ["pd", "oracle"])

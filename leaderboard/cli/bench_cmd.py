@@ -2,8 +2,8 @@
 
 Reads the protocol (``leaderboard/protocol/crazyland-v1.json``), evaluates every built-in
 agent it names and the reference agents (:attr:`leaderboard.protocol.Protocol.bench_agents`:
-``pd``, ``pd+corr`` and the unranked ``oracle``) on every episode of every task (one progress
-bar over the whole run), writes
+``pd``, ``pd_dob``, their ``+corr`` twins and the unranked ``oracle``) on every episode of
+every task (one progress bar over the whole run), writes
 ``results/<agent>.json`` (status ``verified``: produced here), one rerun replay per agent
 (``replays/<agent>.rrd``, the protocol's replay episode) and regenerates ``README.md`` and
 ``index.html`` of a leaderboard folder, under its file lock: ``bench-results/`` (untracked) by
@@ -44,7 +44,7 @@ def add_arguments(p) -> None:
         "--agents",
         default=None,
         help="comma-separated agents (default: the protocol's built-in agents and the reference "
-        "agents pd, pd+corr, oracle)",
+        "agents pd, pd+corr, pd_dob, pd_dob+corr, oracle)",
     )
     p.add_argument(
         "--tasks",

@@ -12,6 +12,13 @@ kz = 1, kvz = 0, then a finer (kp, kv) grid around the best, then (kz, kvz) at t
 observations), adds the wind feed-forward kw, then re-tunes (kp, kv) with it. Prints each
 stage's table (Markdown) and the chosen gains; the figures are in docs/benchmark.md, the gains
 are the constants of baselines/pd.py and baselines/oracle.py.
+
+    .venv/bin/python -m leaderboard.studies.tune_reference --dob [--first-seed 1000] [--seeds 100]
+
+``--dob`` tunes only the disturbance-observer gain kd of ``pd_dob`` (:mod:`baselines.pd_dob`,
+``pd``'s gains fixed) over a small grid, on task seeds first-seed..first-seed+N-1 (default
+1000..1099: clear of seeds 0..99, which ``crazyland eval --seed 0`` flies, and of the
+protocol's); the same score on the same five tasks.
 """
 
 from __future__ import annotations
@@ -24,7 +31,8 @@ import time
 import numpy as np
 
 from baselines.oracle import Oracle
-from baselines.pd import LinearLanding
+from baselines.pd import KP_PER_S, KV_S, KVZ_S, KZ, LinearLanding
+from baselines.pd_dob import DisturbanceObserverLanding, onboard_disturbance
 from suite.batched.vector import VectorLanding
 
 TASKS = ("land_calm", "land_light", "land_moderate", "land_strong", "land_extreme")
@@ -45,10 +53,10 @@ def _score(recs) -> tuple[float, float]:
 class Tuner:
     """Flies agents on the training seeds of every task, one VectorLanding per task."""
 
-    def __init__(self, seeds: int, worlds: int, privileged: bool):
+    def __init__(self, seeds: int, worlds: int, privileged: bool, first_seed: int = 0):
         kw = {"privileged": True} if privileged else {}
         self.vecs = {t: VectorLanding(t, nworlds=worlds, task_kwargs=kw) for t in TASKS}
-        self.seeds = list(range(seeds))
+        self.seeds = list(range(first_seed, first_seed + seeds))
 
     def evaluate(self, agent) -> dict:
         per_task, allrecs = {}, []
@@ -95,16 +103,48 @@ def _stage(tuner, make, base: dict, grid: dict, title: str):
     return best
 
 
+#: the kd grid of ``--dob`` (set-point m per m/s^2 of the disturbance estimate)
+KD_GRID = (0.0, 0.02, 0.03, 0.04, 0.05, 0.06, 0.07, 0.1)
+
+
+def tune_dob(seeds: int, worlds: int, first_seed: int) -> dict:
+    """The kd stage of ``pd_dob`` (``pd``'s gains fixed); prints its table, returns the best."""
+    print(f"training seeds {first_seed}..{first_seed + seeds - 1} on {', '.join(TASKS)}")
+    tuner = Tuner(seeds, worlds, privileged=False, first_seed=first_seed)
+    dist = onboard_disturbance()
+    dob = lambda g: DisturbanceObserverLanding(  # noqa: E731
+        dist, g["kp"], g["kv"], g["kz"], g["kvz"], g["kd"]
+    )
+    base = {"kp": KP_PER_S, "kv": KV_S, "kz": KZ, "kvz": KVZ_S, "kd": 0.0}
+    g, r = _stage(tuner, dob, base, {"kd": list(KD_GRID)}, "pd_dob: kd (pd's gains)")
+    print(f"\nchosen pd_dob kd: {g['kd']:g} -> {1000 * r['mean_m']:.1f} mm on the training seeds")
+    return g
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--seeds", type=int, default=50, help="training seeds 0..N-1 per task")
+    ap.add_argument(
+        "--seeds", type=int, default=None, help="training seeds per task (50; --dob 100)"
+    )
+    ap.add_argument("--first-seed", type=int, default=None, help="the first (0; --dob 1000)")
     ap.add_argument("--worlds", type=int, default=50)
+    ap.add_argument("--dob", action="store_true", help="tune only pd_dob's kd")
     args = ap.parse_args(argv)
-    if not 1 <= args.seeds <= 100000:
-        raise SystemExit("tune_reference: error: --seeds must be in 1..100000 (training seeds)")
+    seeds = args.seeds if args.seeds is not None else (100 if args.dob else 50)
+    first = args.first_seed if args.first_seed is not None else (1000 if args.dob else 0)
+    if not (seeds >= 1 and first >= 0 and first + seeds <= 100000):
+        raise SystemExit(
+            "tune_reference: error: --first-seed and --seeds must keep the seeds in 0..99999 "
+            "(training seeds)"
+        )
+    if args.dob:
+        t0 = time.perf_counter()
+        tune_dob(seeds, args.worlds, first)
+        print(f"\n{time.perf_counter() - t0:.0f} s")
+        return 0
     t0 = time.perf_counter()
-    print(f"training seeds 0..{args.seeds - 1} on {', '.join(TASKS)}")
-    ref = Tuner(args.seeds, args.worlds, privileged=False)
+    print(f"training seeds {first}..{first + seeds - 1} on {', '.join(TASKS)}")
+    ref = Tuner(seeds, args.worlds, privileged=False, first_seed=first)
     pd = lambda g: LinearLanding(g["kp"], g["kv"], g["kz"], g["kvz"])  # noqa: E731
     dslpid = ref.evaluate(LinearLanding(0.5, 0.0, 0.5, 0.0))
     print(f"\ndslpid (kp 0.5, kv 0, kz 0.5, kvz 0): {1000 * dslpid['mean_m']:.1f} mm")
@@ -131,7 +171,7 @@ def main(argv=None) -> int:
         ref, pd, g, {"kz": [0.5, 1.0, 1.5, 2.0], "kvz": [0.0, 0.2, 0.4]}, "pd, stage 3: (kz, kvz)"
     )
     print(f"\nchosen pd gains: {g} -> {1000 * r['mean_m']:.1f} mm on the training seeds")
-    orc = Tuner(args.seeds, args.worlds, privileged=True)
+    orc = Tuner(seeds, args.worlds, privileged=True, first_seed=first)
     om = lambda h: Oracle(h["kp"], h["kv"], h["kz"], h["kvz"], h["kw"])  # noqa: E731
     h = {**g, "kw": 0.0}
     h, _ = _stage(

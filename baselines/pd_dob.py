@@ -1,0 +1,143 @@
+"""``pd_dob``: the classical reference with a disturbance observer, from onboard data only.
+
+The law of :mod:`baselines.pd` on the belief, with the set-point moved against the onboard
+disturbance estimate d (:func:`baselines.features.disturbance_step`: the change of the believed
+velocity over a control step minus the rotors' thrust acceleration, low-passed with
+``tau_s``; world frame, x and y, m/s^2):
+
+    a_xy = kp (T - p)_xy - kv v_xy - kd d_xy,        a_z = kz (T_z - p_z) - kvz v_z
+
+(the task clips a to its action bound). This is the SAC action map's "linear" prior with
+``kd_s2`` = kd (:func:`baselines.features.prior_action`), flown with u = 0; kd = 0 flies ``pd``.
+The estimate reads only the belief and the rotor speeds, so the agent is ranked. kd is tuned
+on training seeds only by ``leaderboard/studies/tune_reference.py --dob``; its grid is in
+docs/benchmark.md. The estimate's state is kept per episode (one row per world when batched),
+started at the episode's first observation and stepped at every later one.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from baselines import pd
+from baselines.features import (
+    DISTURBANCE_STATE_SIZE,
+    ActionMap,
+    Disturbance,
+    disturbance_start,
+    disturbance_step,
+    prior_action,
+)
+
+#: the feed-forward gain chosen by leaderboard/studies/tune_reference.py --dob (docs/benchmark.md)
+KD_S2 = 0.05  # set-point m per m/s^2 of the disturbance estimate
+#: the estimate's low-pass time constant (s), the SAC feature's (docs/sac.md, round 3)
+TAU_S = 0.1
+
+DESCRIPTION = (
+    "The classical reference with a disturbance observer: pd's law on the belief minus kd times "
+    "an onboard disturbance estimate (believed minus thrust acceleration, low-passed; belief "
+    "and rotor speeds only), kd tuned on training seeds by leaderboard/studies/tune_reference.py"
+)
+
+
+def onboard_disturbance(tau_s: float = TAU_S) -> Disturbance:
+    """The estimate's settings for the landing tasks: their control step (s), and the gravity
+    (m/s^2) and hover rotor speed (rad/s) of their parameter set (every crazyland task flies
+    :class:`suite.landing.LandingConfig`'s defaults).
+    """
+    from suite import params as params_lib
+    from suite.landing import LandingConfig
+
+    cfg = LandingConfig()
+    p = params_lib.load(cfg.params)
+    return Disturbance(
+        tau_s=float(tau_s),
+        control_dt_s=float(cfg.control_dt_s),
+        gravity_m_s2=float(p.gravity_m_s2),
+        hover_rotor_speed_rad_s=float(p.hover_rotor_speed_rad_s),
+    )
+
+
+class DisturbanceObserverLanding:
+    """``pd``'s law plus the feed-forward of the onboard disturbance estimate (module docstring).
+
+    Batched (:mod:`suite.batched.vector`): ``reset(obs, world=i)`` starts world i's episode and
+    ``act(obs, worlds=rows)`` acts for the stacked observations of those worlds, each with its
+    own estimate; row k equals what world ``rows[k]`` alone would get (elementwise maths).
+    """
+
+    name = "pd_dob"
+    batched = True
+    description = DESCRIPTION
+
+    def __init__(
+        self,
+        dist: Disturbance,
+        kp: float = pd.KP_PER_S,
+        kv: float = pd.KV_S,
+        kz: float = pd.KZ,
+        kvz: float = pd.KVZ_S,
+        kd: float = KD_S2,
+    ):
+        pd.LinearLanding(kp, kv, kz, kvz)  # validates the gains as pd does
+        if not np.isfinite(kd) or kd < 0:
+            raise ValueError(f"kd must be a finite number >= 0, got {kd}")
+        self.dist = dist
+        self.action_map = ActionMap(prior="linear", kp=kp, kv=kv, kz=kz, kvz=kvz, kd_s2=float(kd))
+        self._state: np.ndarray | None = None  # None: the episode's first step
+        self._world_state = np.zeros((0, DISTURBANCE_STATE_SIZE))
+        self._world_first = np.zeros(0, dtype=bool)
+
+    @property
+    def kd(self) -> float:
+        """The feed-forward gain (set-point m per m/s^2 of the estimate)."""
+        return self.action_map.kd_s2
+
+    def reset(self, observation=None, world: int | None = None) -> None:  # noqa: ARG002
+        if world is None:
+            self._state = None
+            return
+        if world >= len(self._world_first):
+            n = world + 1
+            state = np.zeros((n, DISTURBANCE_STATE_SIZE))
+            state[: len(self._world_state)] = self._world_state
+            first = np.zeros(n, dtype=bool)
+            first[: len(self._world_first)] = self._world_first
+            self._world_state, self._world_first = state, first
+        self._world_first[world] = True
+
+    def _estimate(self, obs: dict, first, state) -> np.ndarray:
+        """The estimate's state after this observation (started where ``first``)."""
+        if state is None:
+            return disturbance_start(obs, self.dist)
+        stepped = disturbance_step(state, obs, self.dist)
+        if first is None:
+            return stepped
+        return np.where(first[:, None], disturbance_start(obs, self.dist), stepped)
+
+    def act(self, observation, worlds=None) -> np.ndarray:
+        obs = {k: np.asarray(observation[k]) for k in ("velocity", "euler", "rotor_speeds")}
+        if worlds is None:
+            self._state = self._estimate(obs, None, self._state)
+            state = self._state
+        else:
+            worlds = np.asarray(worlds, dtype=np.int64)
+            first = self._world_first[worlds]
+            state = self._estimate(
+                obs, first, self._world_state[worlds].astype(obs["velocity"].dtype)
+            )
+            self._world_state[worlds] = state
+            self._world_first[worlds] = False
+        return prior_action(
+            np.asarray(observation["position"]),
+            np.asarray(observation["target"]),
+            obs["velocity"],
+            self.action_map,
+            disturbance_m_s2=state[..., 0:2],
+        )
+
+
+def make(context) -> DisturbanceObserverLanding:  # noqa: ARG001 - needs nothing from the context
+    """The ``pd_dob`` agent with ``pd``'s gains and the tuned kd (the context changes nothing)."""
+    return DisturbanceObserverLanding(onboard_disturbance())
