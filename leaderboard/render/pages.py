@@ -228,7 +228,8 @@ def _headroom_md(protocol: Protocol, entries: list[dict], refs: list[dict]) -> l
         "## Headroom per task: mean radial error (mm) and share of the oracle-to-dslpid gap",
         "",
         f"(dslpid - agent) / (dslpid - oracle) on each task's mean error: 0 % is `dslpid`, "
-        f"100 % the oracle. `{md_text(names[0])}` is told the true state and wind (not ranked).",
+        f"100 % the oracle, over 100 % a lower mean than the oracle's. `{md_text(names[0])}` is "
+        "told the true state and wind (not ranked).",
         "",
         "| task | " + " | ".join(md_code(n) for n in names) + " |",
         "|" + "---|" * (1 + len(names)),
@@ -630,7 +631,8 @@ def _headroom_html(room: dict) -> str:
         "<h2>Headroom per task</h2>"
         '<p class="small">Mean radial error (mm) [bootstrap 95 %] and, in bold, the share of '
         "the oracle-to-dslpid gap each agent closes, (dslpid - agent) / (dslpid - oracle): "
-        f"0 % is dslpid, 100 % the oracle ({escape(room['names'][0])}, not ranked).</p>"
+        f"0 % is dslpid, 100 % the oracle ({escape(room['names'][0])}, not ranked), over "
+        "100 % a lower mean than the oracle's.</p>"
         + _table_html(["task"] + [escape(n) for n in room["names"]], rows, "headroom")
     )
 
