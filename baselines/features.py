@@ -418,3 +418,16 @@ def disturbance_step(state, obs, dist: Disturbance) -> np.ndarray:
     measured = (v - v_last) / dt - (f + f_last) * v.dtype.type(0.5)
     est = est + v.dtype.type(dist.alpha) * (measured - est)
     return np.concatenate([est, v, f], axis=-1)
+
+
+def disturbance_update(state, obs, dist: Disturbance, first=None) -> np.ndarray:
+    """The estimate's state after an observation: :func:`disturbance_start` when ``state`` is
+    None (an episode's first observation), else :func:`disturbance_step`, restarted in the rows
+    where the boolean ``first`` ((n,), batches only) is set.
+    """
+    if state is None:
+        return disturbance_start(obs, dist)
+    stepped = disturbance_step(state, obs, dist)
+    if first is None:
+        return stepped
+    return np.where(first[:, None], disturbance_start(obs, dist), stepped)

@@ -24,10 +24,11 @@ from baselines.features import (
     DISTURBANCE_STATE_SIZE,
     ActionMap,
     Disturbance,
-    disturbance_start,
-    disturbance_step,
+    disturbance_update,
     prior_action,
 )
+from suite import params as params_lib
+from suite.landing import LandingConfig
 
 #: the feed-forward gain chosen by leaderboard/studies/tune_reference.py --dob (docs/benchmark.md)
 KD_S2 = 0.05  # set-point m per m/s^2 of the disturbance estimate
@@ -46,9 +47,6 @@ def onboard_disturbance(tau_s: float = TAU_S) -> Disturbance:
     (m/s^2) and hover rotor speed (rad/s) of their parameter set (every crazyland task flies
     :class:`suite.landing.LandingConfig`'s defaults).
     """
-    from suite import params as params_lib
-    from suite.landing import LandingConfig
-
     cfg = LandingConfig()
     p = params_lib.load(cfg.params)
     return Disturbance(
@@ -107,26 +105,16 @@ class DisturbanceObserverLanding:
             self._world_state, self._world_first = state, first
         self._world_first[world] = True
 
-    def _estimate(self, obs: dict, first, state) -> np.ndarray:
-        """The estimate's state after this observation (started where ``first``)."""
-        if state is None:
-            return disturbance_start(obs, self.dist)
-        stepped = disturbance_step(state, obs, self.dist)
-        if first is None:
-            return stepped
-        return np.where(first[:, None], disturbance_start(obs, self.dist), stepped)
-
     def act(self, observation, worlds=None) -> np.ndarray:
         obs = {k: np.asarray(observation[k]) for k in ("velocity", "euler", "rotor_speeds")}
         if worlds is None:
-            self._state = self._estimate(obs, None, self._state)
+            self._state = disturbance_update(self._state, obs, self.dist)
             state = self._state
         else:
             worlds = np.asarray(worlds, dtype=np.int64)
             first = self._world_first[worlds]
-            state = self._estimate(
-                obs, first, self._world_state[worlds].astype(obs["velocity"].dtype)
-            )
+            last = self._world_state[worlds].astype(obs["velocity"].dtype)
+            state = disturbance_update(last, obs, self.dist, first)
             self._world_state[worlds] = state
             self._world_first[worlds] = False
         return prior_action(

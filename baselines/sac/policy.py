@@ -21,8 +21,7 @@ from baselines.features import (
     ActionMap,
     FeatureNorm,
     disturbance_of,
-    disturbance_start,
-    disturbance_step,
+    disturbance_update,
     features,
     to_action,
 )
@@ -234,13 +233,9 @@ class SACAgent:
 
     def _disturbance(self, observation, first, state):
         """The estimate's state after this observation (started where ``first``)."""
-        obs = self.policy.float_observation(observation)
-        if state is None:
-            return disturbance_start(obs, self.dist)
-        stepped = disturbance_step(state, obs, self.dist)
-        if first is None:
-            return stepped
-        return np.where(first[:, None], disturbance_start(obs, self.dist), stepped)
+        return disturbance_update(
+            state, self.policy.float_observation(observation), self.dist, first
+        )
 
     def act(self, observation, worlds=None) -> np.ndarray:
         if worlds is None:
