@@ -26,7 +26,7 @@ every tick of the drone's inner loop (100 Hz, the firmware's rate):
 So a real log (motor commands, motion capture, the onboard estimate) and a simulated one go
 through the same pipeline. The metadata names the vehicle (mass, arm, rotor layout, parameter
 set), the agent, the task (with its version) and the seed, and ``rest_pz_m``: the ``pz`` of
-the drone standing on the floor.
+the drone standing on the floor, and ``physics_step_s``: the simulator's physics step (s).
 """
 
 from __future__ import annotations
@@ -164,6 +164,7 @@ def fly(
             "params_sha256": p.sha256,
         },
         "rest_pz_m": physics.rest_height(),
+        "physics_step_s": float(physics.timestep()),
         "agent": agent_name,
         "task": crazyflie.task_version(task),
         "seed": int(seed),

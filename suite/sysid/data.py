@@ -14,6 +14,15 @@ form used by weak SINDy, Messenger & Bortz 2021): over a window [t_a, t_b]
 
 so that no measured signal is differentiated: noise in v and w enters once per window, not
 once per sample divided by dt.
+
+Logs of the crazyland simulator state its physics step ``physics_step_s`` (metadata). MuJoCo's
+Euler step of length h takes the accelerations at the start of the step (a left sum), and its
+rotor actuators (``actearly``) act with the rotor speed at the end of the step. For such logs
+the model is integrated the same way: over a sample interval of length dt, the left sum of the
+h-steps is, to second order, the trapezoid minus h/2 times the change of the acceleration over
+the interval (Euler-Maclaurin), so the interval's start and end values are weighted
+(dt + h) / 2 and (dt - h) / 2; and the rotor speeds are taken h later. For a log without it
+(a real flight: continuous physics) h is 0: the trapezoid.
 """
 
 from __future__ import annotations
@@ -53,6 +62,7 @@ class FlightData:
     windows: np.ndarray  # (m, 2) sample index pairs [a, b]
     excluded: dict = field(default_factory=dict)  # samples not used, by reason
     source: str = ""
+    step_s: float = 0.0  # the simulator's physics step the log states, 0 for continuous physics
 
     @property
     def interval_valid(self) -> np.ndarray:
@@ -62,7 +72,8 @@ class FlightData:
         """Rotor speeds at the start and the end of every sample interval (n-1, 4), rad/s.
 
         With ``tau_s`` 0 the rotors follow the command at once (held over the interval);
-        otherwise by the exact first-order lag from a settled start.
+        otherwise by the exact first-order lag from a settled start, taken ``step_s`` later
+        (the speeds a simulator step of that length acts with, see the module docstring).
         """
         if tau_s <= 0.0:
             u = self.cmd[:-1]
@@ -73,7 +84,13 @@ class FlightData:
         omega[0] = self.cmd[0]
         for k in range(dt.size):
             omega[k + 1] = self.cmd[k] + (omega[k] - self.cmd[k]) * decay[k]
-        return omega[:-1], omega[1:]
+        if self.step_s <= 0.0:
+            return omega[:-1], omega[1:]
+        held = self.cmd[:-1]
+        early = np.exp(-self.step_s / tau_s)
+        start = held + (omega[:-1] - held) * early
+        end = held + (omega[1:] - held) * early
+        return start, end
 
     def states(self, veh: Vehicle) -> State:
         return make_state(self.p, self.v, self.R, self.w, veh, self.vbat)
@@ -188,6 +205,7 @@ def prepare(
         windows,
         excluded,
         str(log.meta.get("source", "")),
+        float(log.meta.get("physics_step_s") or 0.0),
     )
 
 
@@ -216,11 +234,15 @@ def window_average(fd: FlightData, start_values: np.ndarray, end_values: np.ndar
     """Window means of an interval quantity given at both ends of every interval.
 
     ``start_values``/``end_values``: (n-1, ...) at the start and end of each sample interval;
-    returns (m, ...), the trapezoid mean over each window.
+    returns (m, ...), the mean over each window: the trapezoid, corrected to the left sum of
+    the simulator's steps when the log states one (``fd.step_s``, see the module docstring).
     """
     dt = np.diff(fd.t)
     shape = (-1,) + (1,) * (start_values.ndim - 1)
-    mid = 0.5 * (start_values + end_values) * dt.reshape(shape)
+    h = min(fd.step_s, float(np.min(dt))) if dt.size else 0.0
+    w_start = (0.5 * (dt + h)).reshape(shape)
+    w_end = (0.5 * (dt - h)).reshape(shape)
+    mid = start_values * w_start + end_values * w_end
     # intervals outside every window may hold non-finite values: they must not reach the sums
     mid = np.where(fd.interval_valid.reshape(shape), mid, 0.0)
     csum = np.concatenate([np.zeros((1,) + mid.shape[1:]), np.cumsum(mid, axis=0)])

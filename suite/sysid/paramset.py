@@ -190,6 +190,15 @@ def _thrust_and_mass(d: _Draft) -> None:
             "Bitcraze thrust stand (assets/data/bitcraze-thrust-stand), kf rpm^2 fit",
         )
     if d.mass_known:
+        logged = d.report.get("mass_from_logs")
+        if logged:
+            d.set(
+                "body",
+                "mass_kg",
+                float(logged["logged_kg"]),
+                f"the logs' vehicle mass (metadata vehicle.mass_kg; {d.src_name} had "
+                f"{logged['declared_kg']:.6g})",
+            )
         if d.scales is not None:
             d.set(
                 "rotor",

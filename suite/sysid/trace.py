@@ -488,6 +488,7 @@ class Prepared:
     candidates: list[Candidate]
     skipped: dict[str, str]  # candidate -> why it is not searched
     pwm_limits: dict[str, Any] | None = None  # the firmware's PWM clip and the logged range
+    mass_from_logs: dict[str, float] | None = None  # the logged mass where it replaced the set's
 
 
 @dataclass
@@ -671,7 +672,7 @@ def prepare(
     """
     params_path = params_lib.resolve_path(params).resolve()
     p = params_lib.load(params_path)
-    mass_known = all(log.meta.get("vehicle", {}).get("mass_kg") is not None for log in logs)
+    p, mass_known, mass_from_logs = _logged_mass(p, logs)
     if len(logs) < 2:
         raise SysidError(
             f"need at least 2 flights for a flight-wise held-out split, got {len(logs)}"
@@ -722,6 +723,7 @@ def prepare(
         motor_map=mm,
         stand=stand,
         mass_known=mass_known,
+        mass_from_logs=mass_from_logs,
         flights=flights,
         dropped=dropped,
         design=design,
@@ -733,6 +735,29 @@ def prepare(
         skipped=skipped,
         pwm_limits=_pwm_limits(p, logs, flights) if pwm else None,
     )
+
+
+def _logged_mass(
+    p: params_lib.ParameterSet, logs: list[FlightLog]
+) -> tuple[params_lib.ParameterSet, bool, dict[str, float] | None]:
+    """(set, mass known, replacement): when every log states the vehicle mass, that mass is the
+    vehicle's (the set's replaced, its inertia kept); raises :class:`SysidError` when the logs
+    state different masses.
+    """
+    logged = [log.meta.get("vehicle", {}).get("mass_kg") for log in logs]
+    if not logged or any(m is None for m in logged):
+        return p, False, None
+    masses = np.asarray(logged, dtype=float)
+    if np.ptp(masses) > 1e-3 * float(np.mean(masses)):
+        raise SysidError(
+            f"the logs state different vehicle masses (metadata field 'vehicle.mass_kg': "
+            f"{masses.min():.6g} to {masses.max():.6g} kg); identify each vehicle on its own"
+        )
+    mass = float(np.mean(masses))
+    if abs(mass / p.mass_kg - 1.0) < 1e-9:
+        return p, True, None
+    replaced = {"declared_kg": float(p.mass_kg), "logged_kg": mass}
+    return dataclasses.replace(p, mass_kg=mass), True, replaced
 
 
 def _dropped_note(dropped: dict[str, str], most: int = 3) -> str:
@@ -961,6 +986,8 @@ def document(prep: Prepared, found: Search, final: Fit, cfg: SysidConfig) -> dic
     )
     if "ground_effect_shape" in fitted:
         moved.append(_shape_finding(p, fitted["ground_effect_shape"]))
+    if prep.mass_from_logs is not None:
+        moved.insert(0, _logged_mass_finding(prep.mass_from_logs))
     before, after = _rms(found.before), _rms(final.after)
     result = {
         "format": "crazyland-sysid-v1",
@@ -1029,6 +1056,7 @@ def document(prep: Prepared, found: Search, final: Fit, cfg: SysidConfig) -> dic
         "config": dataclasses.asdict(cfg),
         "run_time_s": None,
         "mass_known": prep.mass_known,
+        "mass_from_logs": prep.mass_from_logs,
     }
     return plain(result)
 
@@ -1079,6 +1107,22 @@ def _declared_moved(decl, fitted: dict, cfg: SysidConfig, mass_ratio: float = 1.
                     }
                 )
     return out
+
+
+def _logged_mass_finding(m: dict[str, float]) -> dict:
+    """The finding of a logged mass that replaced the set's (stated, so its interval is a point)."""
+    declared, logged = m["declared_kg"], m["logged_kg"]
+    change = logged / declared - 1.0
+    return {
+        "term": "body",
+        "param": "mass_kg",
+        "declared": float(declared),
+        "fitted": float(logged),
+        "ci95": [float(logged), float(logged)],
+        "change_rel": float(change),
+        "finding": f"mass (stated in the logs): {100 * change:+.0f} % "
+        f"({1000 * declared:.1f} -> {1000 * logged:.1f} g)",
+    }
 
 
 def _shape_finding(p: params_lib.ParameterSet, entry: dict) -> dict:
