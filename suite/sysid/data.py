@@ -63,6 +63,7 @@ class FlightData:
     excluded: dict = field(default_factory=dict)  # samples not used, by reason
     source: str = ""
     step_s: float = 0.0  # the simulator's physics step the log states, 0 for continuous physics
+    omega0: np.ndarray | None = None  # (4,) rad/s, the rotor speeds measured at the first sample
 
     @property
     def interval_valid(self) -> np.ndarray:
@@ -72,8 +73,10 @@ class FlightData:
         """Rotor speeds at the start and the end of every sample interval (n-1, 4), rad/s.
 
         With ``tau_s`` 0 the rotors follow the command at once (held over the interval);
-        otherwise by the exact first-order lag from a settled start, taken ``step_s`` later
-        (the speeds a simulator step of that length acts with, see the module docstring).
+        otherwise by the exact first-order lag, taken ``step_s`` later (the speeds a
+        simulator step of that length acts with, see the module docstring), from the rotor
+        speeds measured at the first sample where the log has them (``rpm_actual1..4``),
+        else from a settled start (the rotors at the first command).
         """
         if tau_s <= 0.0:
             u = self.cmd[:-1]
@@ -81,7 +84,7 @@ class FlightData:
         dt = np.diff(self.t)
         decay = np.exp(-dt / tau_s)
         omega = np.empty_like(self.cmd)
-        omega[0] = self.cmd[0]
+        omega[0] = self.cmd[0] if self.omega0 is None else self.omega0
         for k in range(dt.size):
             omega[k + 1] = self.cmd[k] + (omega[k] - self.cmd[k]) * decay[k]
         if self.step_s <= 0.0:
@@ -206,7 +209,19 @@ def prepare(
         excluded,
         str(log.meta.get("source", "")),
         float(log.meta.get("physics_step_s") or 0.0),
+        _first_rotor_speeds(log),
     )
+
+
+def _first_rotor_speeds(log: FlightLog) -> np.ndarray | None:
+    """(4,) rad/s: the measured rotor speeds at the log's first sample (extras
+    ``rpm_actual1..4``), or None where the log has none or they are not finite.
+    """
+    names = [f"rpm_actual{i}" for i in range(1, 5)]
+    if not all(n in log.extras for n in names):
+        return None
+    first = np.array([float(np.asarray(log.extras[n], dtype=float)[0]) for n in names])
+    return first * (2.0 * np.pi / 60.0) if np.isfinite(first).all() else None
 
 
 def make_windows(t: np.ndarray, good: np.ndarray, window_s: float) -> np.ndarray:

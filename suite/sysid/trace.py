@@ -62,6 +62,7 @@ class SysidConfig:
     min_height_m: float = 0.01
     prior_rel: float = 1.0  # prior std of declared parameters, relative to their value
     lag_grid_s: tuple[float, ...] = (0.0, 0.01, 0.02, 0.03, 0.045, 0.06, 0.08, 0.1, 0.13)
+    lag_refine_s: float = 0.002  # half-width of the second parabola about the grid's estimate
     sindy_threshold: float = 0.05
     min_flights: int = 4  # fewer cannot separate candidates on held-out flights
     indoor_wind_explained: float = 0.8  # what a steady wind must explain on mocap flights
@@ -347,21 +348,31 @@ class Scorer:
 
     def _best_lag(self, base_spec, cand, fold: int, scales) -> float:
         """The motor time constant with the least training residual: the best point of the
-        grid, refined by a parabola through it and its neighbours.
+        grid, refined by a parabola through it and its neighbours, then by a parabola through
+        that and two points ``lag_refine_s`` either side of it.
         """
-        grid = list(self.cfg.lag_grid_s)
-        sse = []
-        for tau in grid:
+
+        def sse_at(tau: float) -> float:
             spec = _combine(base_spec, cand, tau)
             theta, _, X, r0 = self.fit(spec, self.train[fold], scales, cache=tau == 0.0)
-            sse.append(fit_lib.weighted_sse(fit_lib.residual(X, r0, theta), scales))
+            return fit_lib.weighted_sse(fit_lib.residual(X, r0, theta), scales)
+
+        grid = list(self.cfg.lag_grid_s)
+        sse = [sse_at(tau) for tau in grid]
         j = int(np.argmin(sse))
-        if 0 < j < len(grid) - 1:
-            x, y = np.array(grid[j - 1 : j + 2]), np.array(sse[j - 1 : j + 2])
-            a, b, _ = np.polyfit(x, y, 2)
-            if a > 0:
-                return float(np.clip(-b / (2 * a), x[0], x[2]))
-        return float(grid[j])
+        if not 0 < j < len(grid) - 1:
+            return float(grid[j])
+        x, y = np.array(grid[j - 1 : j + 2]), np.array(sse[j - 1 : j + 2])
+        a, b, _ = np.polyfit(x, y, 2)
+        if a <= 0:
+            return float(grid[j])
+        tau = float(np.clip(-b / (2 * a), x[0], x[2]))
+        d = self.cfg.lag_refine_s
+        if d <= 0 or tau - d <= 0:
+            return tau
+        x = np.array([tau - d, tau, tau + d])
+        a, b, _ = np.polyfit(x, [sse_at(float(t)) for t in x], 2)
+        return float(np.clip(-b / (2 * a), x[0], x[2])) if a > 0 else tau
 
     def _score_sindy(self, base_spec, base) -> dict[str, Any]:
         d = self.design
