@@ -101,6 +101,53 @@ def test_weak_motor_is_found_and_recovered(tmp_params):
         r["regression_heldout_error_identified"]
         <= 0.5 * r["regression_heldout_error_declared_refit"]
     )
+    # the windows integrate as the simulator steps: its discretisation is no drag finding
+    assert r["declared_moved"] == []
+
+
+def test_windows_take_the_left_sum_of_the_stated_physics_step():
+    """Fails if a flight whose log states a physics step equal to its sample period is not
+    integrated as a left sum (the simulator's Euler step), or one without it not by the
+    trapezoid.
+    """
+    from suite.sysid.data import FlightData, window_average
+
+    n = 11
+    t = np.arange(n) * 0.002
+    z3, q = np.zeros((n, 3)), np.tile([1.0, 0, 0, 0], (n, 1))
+    fd = FlightData(
+        "f", t, z3, z3, q, np.tile(np.eye(3), (n, 1, 1)), z3, np.zeros((n, 4)), None, "rpm",
+        np.ones(n, bool), np.array([[0, 10]]),
+    )
+    f = t**2  # a quantity growing along the flight
+    exact_left = float(np.sum(f[:-1]) * 0.002 / 0.02)
+    trapezoid = float(np.sum(0.5 * (f[:-1] + f[1:])) * 0.002 / 0.02)
+    assert window_average(fd, f[:-1], f[1:])[0] == pytest.approx(trapezoid, rel=1e-12)
+    fd.step_s = 0.002
+    assert window_average(fd, f[:-1], f[1:])[0] == pytest.approx(exact_left, rel=1e-12)
+
+
+def test_lagged_rotor_speeds_are_the_simulators(tmp_params):
+    """Fails if the rotor speeds the windows use for a 30 ms motor lag are not the simulator's:
+    at every tick the logged rotor speeds (from the speeds at the log's start, not from a
+    settled start: a land_calm flight starts in the air), and within each 2 ms step the speed
+    at its end (MuJoCo's exact filter with actearly).
+    """
+    from suite.params import RPM_TO_RAD_S
+    from suite.sysid import data as data_lib
+    from suite.sysid.motor_map import declared
+    from suite.sysid.terms import Vehicle
+
+    truth = variant(tmp_params, "lag-speeds", r"^motor_tau_s = 0.0", "motor_tau_s = 0.03")
+    log = simulated.fly(StraightToTarget(), "land_calm", 0, params=truth)
+    p = params_lib.load(truth)
+    fd = data_lib.prepare(log, Vehicle.from_params(p), declared(p), 0.0, 0.05, 0.05)
+    measured = np.stack([log.extras[f"rpm_actual{i}"] for i in range(1, 5)], 1) * RPM_TO_RAD_S
+    start, end = fd.rotor_speeds(0.03)
+    held, early = fd.cmd[:-1], np.exp(-0.002 / 0.03)
+    assert fd.step_s == 0.002
+    np.testing.assert_allclose(start, held + (measured[:-1] - held) * early, rtol=1e-9)
+    np.testing.assert_allclose(end, held + (measured[1:] - held) * early, rtol=1e-9)
 
 
 def test_steady_side_wind_is_found_and_recovered(tmp_params):
@@ -241,17 +288,20 @@ def test_centre_of_mass_offset_is_found(tmp_params):
 
 def test_motor_lag_is_found(tmp_params):
     """Fails if a 30 ms motor time constant behind the logged commands is not named
-    motor_lag, its time constant is off by more than 3 ms, or the held-out error does not
-    fall (it falls by about half: what is left is not traced here).
+    motor_lag, its time constant is off by more than 1 ms, the held-out error does not fall
+    10-fold, or a declared parameter is reported moved (the vertical drag and the ground
+    effect took up the lag's start transient and its discretisation before).
     """
     truth = variant(tmp_params, "motor-lag", r"^motor_tau_s = 0.0", "motor_tau_s = 0.03")
     r = identify(fly_many(truth), "cf2x_pybullet", CFG).report
     assert r["effects_added"][0]["name"] == "motor_lag"
-    assert r["motor_tau_s"] == pytest.approx(0.03, abs=0.003)
+    assert r["motor_tau_s"] == pytest.approx(0.03, abs=0.001)
     assert (
         r["regression_heldout_error_identified"]
-        < 0.7 * r["regression_heldout_error_declared_refit"]
+        < 0.1 * r["regression_heldout_error_declared_refit"]
     )
+    # the lag explains the vertical dynamics: the declared drag and ground effect stay
+    assert r["declared_moved"] == []
 
 
 def _live_objects(x, path="report") -> list[str]:
@@ -360,10 +410,11 @@ def test_validation_needs_three_flights(nominal_flights):
 
 
 def test_payload_is_a_moved_declared_parameter_reported_and_written(tmp_params, tmp_path):
-    """Fails if a 4 g payload (flights of a 31 g drone identified with the 27 g set) is not
-    reported as a moved declared parameter ("mass or thrust: -13 %"), is not written into
-    the new set, or the identified set's simulator replay of held-out flights is not far
-    closer to the logs than the set as given.
+    """Fails if a 4 g payload (flights of a 31 g drone identified with the 27 g set, the logs
+    stating 31 g) is not reported as the one finding, the logged mass replacing the set's
+    ("mass (stated in the logs): +15 %"; it was read as a kf error with two drag findings),
+    is not written into the new set, or the identified set's simulator replay of held-out
+    flights is not far closer to the logs than the set as given.
     """
     from suite.sysid import validate
 
@@ -371,12 +422,15 @@ def test_payload_is_a_moved_declared_parameter_reported_and_written(tmp_params, 
     v = validate.validate(fly_many(truth, 6), "cf2x_pybullet", CFG, holdout_fraction=0.34)
     r = v.result.report
     moved = {(m["term"], m["param"]): m for m in r["declared_moved"]}
-    m = moved[("thrust", "thrust_scale")]
-    assert m["change_rel"] == pytest.approx(27 / 31 - 1, abs=0.01)
-    assert m["finding"].startswith("mass or thrust: -13 %")
-    # the set carries it: kf times the thrust scale (the logs state the mass)
+    m = moved[("body", "mass_kg")]
+    assert m["change_rel"] == pytest.approx(31 / 27 - 1, abs=1e-9)
+    # the logged mass replaces the set's: the one finding, no thrust or drag moves
+    assert [m["finding"] for m in r["declared_moved"]] == [
+        "mass (stated in the logs): +15 % (27.0 -> 31.0 g)"
+    ]
     nominal = params_lib.load("cf2x_pybullet")
-    assert v.identified.kf_n_per_rpm2 == pytest.approx(nominal.kf_n_per_rpm2 * 27 / 31, rel=0.01)
+    assert v.identified.mass_kg == pytest.approx(0.031, rel=1e-9)
+    assert v.identified.kf_n_per_rpm2 == pytest.approx(nominal.kf_n_per_rpm2, rel=0.01)
     val = r["validation"]
     assert val["simulator_identified"] < 0.1 * val["simulator_given"]
 
