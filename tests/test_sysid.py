@@ -193,7 +193,10 @@ def test_side_wind_gets_no_vertical_component(tmp_params, tmp_path):
 
 def test_nothing_undeclared_adds_nothing(nominal_flights):
     """Fails if the loop adds an effect to flights of the very model under test (the null
-    case), or reports a different error after than before.
+    case), reports a different error after than before, or the windows of the true model
+    leave more than 1 mm/s^2 RMS in an acceleration channel (the trapezoid against MuJoCo's
+    left sum left 3-4 mm/s^2). A candidate may explain up to 15 % of that floor (vertical wind
+    explains 8 % of 0.1-0.4 mm/s^2, with a 1 % rollout cut: rejected).
     """
     r = identify(nominal_flights, "cf2x_pybullet", CFG).report
     assert r["effects_added"] == []
@@ -201,7 +204,9 @@ def test_nothing_undeclared_adds_nothing(nominal_flights):
     # the set as given, replayed through the simulator, reproduces its own flights exactly
     assert r["heldout_error_before"] < 1e-9
     best = max(x["explained_fraction_heldout"] for x in r["effects_ranked"] if x["expressible"])
-    assert best < CFG.min_explained
+    assert best < 0.15
+    rms = r["residual_rms"]["before"]
+    assert max(rms["ax_world"], rms["ay_world"], rms["az_world"]) < 1e-3
     # the declared fit recovers the simulator's own constants
     assert r["declared_fit"]["thrust"]["params"]["thrust_scale"] == pytest.approx(1.0, abs=1e-3)
     assert r["declared_fit"]["ground_effect"]["params"]["coeff"] == pytest.approx(11.37, rel=0.02)
