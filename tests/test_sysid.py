@@ -116,8 +116,18 @@ def test_windows_take_the_left_sum_of_the_stated_physics_step():
     t = np.arange(n) * 0.002
     z3, q = np.zeros((n, 3)), np.tile([1.0, 0, 0, 0], (n, 1))
     fd = FlightData(
-        "f", t, z3, z3, q, np.tile(np.eye(3), (n, 1, 1)), z3, np.zeros((n, 4)), None, "rpm",
-        np.ones(n, bool), np.array([[0, 10]]),
+        "f",
+        t,
+        z3,
+        z3,
+        q,
+        np.tile(np.eye(3), (n, 1, 1)),
+        z3,
+        np.zeros((n, 4)),
+        None,
+        "rpm",
+        np.ones(n, bool),
+        np.array([[0, 10]]),
     )
     f = t**2  # a quantity growing along the flight
     exact_left = float(np.sum(f[:-1]) * 0.002 / 0.02)
