@@ -290,6 +290,30 @@ def test_sidecar_vehicle_string_is_exit_2_naming_file_and_field(three_flights, t
     assert "internal error" not in err
 
 
+def test_bad_physics_step_or_mixed_masses_are_exit_2_naming_the_field(
+    three_flights, tmp_path, capsys
+):
+    """Fails if `crazyland sysid` on a log whose sidecar's ``physics_step_s`` is a string, or
+    on logs stating different vehicle masses, ends in an internal error (or runs) instead of
+    one line naming the field, exit 2.
+    """
+    a = files.write(three_flights[0], tmp_path / "a.csv")
+    b = files.write(three_flights[1], tmp_path / "b.csv")
+    side = files.sidecar_path(a)
+    meta = json.loads(side.read_text())
+    meta["physics_step_s"] = "2 ms"
+    side.write_text(json.dumps(meta))
+    assert main(["sysid", str(a), str(b), "--quiet"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "'physics_step_s'" in err and "\n" not in err and "internal error" not in err
+    meta["physics_step_s"] = 0.002
+    meta["vehicle"]["mass_kg"] = 0.031
+    side.write_text(json.dumps(meta))
+    assert main(["sysid", str(a), str(b), "--quiet"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "'vehicle.mass_kg'" in err and "different" in err and "\n" not in err
+
+
 def test_sysid_validate_on_the_shipped_flights(tmp_path, capsys):
     """Fails if `crazyland sysid --validate` on the five shipped NanoBench flights does not
     hold out a flight, replay it through the simulator with the given and the identified set

@@ -208,9 +208,24 @@ def prepare(
         windows,
         excluded,
         str(log.meta.get("source", "")),
-        float(log.meta.get("physics_step_s") or 0.0),
+        _physics_step(log),
         _first_rotor_speeds(log),
     )
+
+
+def _physics_step(log: FlightLog) -> float:
+    """The log's ``physics_step_s`` (s), 0 where it states none; raises :class:`SysidError`
+    naming the log and the field when it is not a positive number.
+    """
+    step = log.meta.get("physics_step_s")
+    if step is None:
+        return 0.0
+    if isinstance(step, bool) or not isinstance(step, int | float) or not 0 < step < 1:
+        raise SysidError(
+            f"{log.flight_id}: metadata field 'physics_step_s' must be a positive number of "
+            f"seconds below 1 (or absent), got {step!r:.40}"
+        )
+    return float(step)
 
 
 def _first_rotor_speeds(log: FlightLog) -> np.ndarray | None:
