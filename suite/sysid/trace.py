@@ -62,7 +62,7 @@ class SysidConfig:
     min_height_m: float = 0.01
     prior_rel: float = 1.0  # prior std of declared parameters, relative to their value
     lag_grid_s: tuple[float, ...] = (0.0, 0.01, 0.02, 0.03, 0.045, 0.06, 0.08, 0.1, 0.13)
-    lag_refine_s: float = 0.002  # half-width of the second parabola about the grid's estimate
+    lag_refine_s: float = 0.002  # half-width of the second parabola about an accepted lag
     sindy_threshold: float = 0.05
     min_flights: int = 4  # fewer cannot separate candidates on held-out flights
     indoor_wind_explained: float = 0.8  # what a steady wind must explain on mocap flights
@@ -348,30 +348,33 @@ class Scorer:
 
     def _best_lag(self, base_spec, cand, fold: int, scales) -> float:
         """The motor time constant with the least training residual: the best point of the
-        grid, refined by a parabola through it and its neighbours, then by a parabola through
-        that and two points ``lag_refine_s`` either side of it.
+        grid, refined by a parabola through it and its neighbours.
         """
-
-        def sse_at(tau: float) -> float:
-            spec = _combine(base_spec, cand, tau)
-            theta, _, X, r0 = self.fit(spec, self.train[fold], scales, cache=tau == 0.0)
-            return fit_lib.weighted_sse(fit_lib.residual(X, r0, theta), scales)
-
         grid = list(self.cfg.lag_grid_s)
-        sse = [sse_at(tau) for tau in grid]
+        sse = [self._lag_sse(base_spec, cand, fold, scales, tau) for tau in grid]
         j = int(np.argmin(sse))
-        if not 0 < j < len(grid) - 1:
-            return float(grid[j])
-        x, y = np.array(grid[j - 1 : j + 2]), np.array(sse[j - 1 : j + 2])
-        a, b, _ = np.polyfit(x, y, 2)
-        if a <= 0:
-            return float(grid[j])
-        tau = float(np.clip(-b / (2 * a), x[0], x[2]))
+        if 0 < j < len(grid) - 1:
+            x, y = np.array(grid[j - 1 : j + 2]), np.array(sse[j - 1 : j + 2])
+            a, b, _ = np.polyfit(x, y, 2)
+            if a > 0:
+                return float(np.clip(-b / (2 * a), x[0], x[2]))
+        return float(grid[j])
+
+    def _lag_sse(self, base_spec, cand, fold: int, scales, tau: float) -> float:
+        spec = _combine(base_spec, cand, tau)
+        theta, _, X, r0 = self.fit(spec, self.train[fold], scales, cache=tau == 0.0)
+        return fit_lib.weighted_sse(fit_lib.residual(X, r0, theta), scales)
+
+    def refine_lag(self, base_spec, cand, fold: int, scales, tau: float) -> float:
+        """The motor time constant of :meth:`_best_lag` refined by a parabola through it and
+        two points ``lag_refine_s`` either side (the grid's parabola spans 10-15 ms).
+        """
         d = self.cfg.lag_refine_s
         if d <= 0 or tau - d <= 0:
             return tau
         x = np.array([tau - d, tau, tau + d])
-        a, b, _ = np.polyfit(x, [sse_at(float(t)) for t in x], 2)
+        y = [self._lag_sse(base_spec, cand, fold, scales, float(t)) for t in x]
+        a, b, _ = np.polyfit(x, y, 2)
         return float(np.clip(-b / (2 * a), x[0], x[2])) if a > 0 else tau
 
     def _score_sindy(self, base_spec, base) -> dict[str, Any]:
@@ -889,7 +892,12 @@ def _first_acceptable(scorer: Scorer, spec, remaining, ranking, current_err, cfg
         tau = None
         taus: list[float] = []
         if cand.lag:
-            taus = [float(x) for x in row["motor_tau_s_per_fold"]]
+            base = scorer.baseline(spec)
+            taus = [
+                scorer.refine_lag(spec, cand, k, base[k][0], float(x))
+                for k, x in enumerate(row["motor_tau_s_per_fold"])
+            ]
+            row["motor_tau_s_per_fold"] = taus
             tau = float(np.median(taus))
         if cand.grid:
             value = scorer.refine_grid_value(
