@@ -62,6 +62,7 @@ class SysidConfig:
     min_height_m: float = 0.01
     prior_rel: float = 1.0  # prior std of declared parameters, relative to their value
     lag_grid_s: tuple[float, ...] = (0.0, 0.01, 0.02, 0.03, 0.045, 0.06, 0.08, 0.1, 0.13)
+    lag_refine_s: float = 0.002  # half-width of the second parabola about an accepted lag
     sindy_threshold: float = 0.05
     min_flights: int = 4  # fewer cannot separate candidates on held-out flights
     indoor_wind_explained: float = 0.8  # what a steady wind must explain on mocap flights
@@ -350,11 +351,7 @@ class Scorer:
         grid, refined by a parabola through it and its neighbours.
         """
         grid = list(self.cfg.lag_grid_s)
-        sse = []
-        for tau in grid:
-            spec = _combine(base_spec, cand, tau)
-            theta, _, X, r0 = self.fit(spec, self.train[fold], scales, cache=tau == 0.0)
-            sse.append(fit_lib.weighted_sse(fit_lib.residual(X, r0, theta), scales))
+        sse = [self._lag_sse(base_spec, cand, fold, scales, tau) for tau in grid]
         j = int(np.argmin(sse))
         if 0 < j < len(grid) - 1:
             x, y = np.array(grid[j - 1 : j + 2]), np.array(sse[j - 1 : j + 2])
@@ -362,6 +359,23 @@ class Scorer:
             if a > 0:
                 return float(np.clip(-b / (2 * a), x[0], x[2]))
         return float(grid[j])
+
+    def _lag_sse(self, base_spec, cand, fold: int, scales, tau: float) -> float:
+        spec = _combine(base_spec, cand, tau)
+        theta, _, X, r0 = self.fit(spec, self.train[fold], scales, cache=tau == 0.0)
+        return fit_lib.weighted_sse(fit_lib.residual(X, r0, theta), scales)
+
+    def refine_lag(self, base_spec, cand, fold: int, scales, tau: float) -> float:
+        """The motor time constant of :meth:`_best_lag` refined by a parabola through it and
+        two points ``lag_refine_s`` either side (the grid's parabola spans 10-15 ms).
+        """
+        d = self.cfg.lag_refine_s
+        if d <= 0 or tau - d <= 0:
+            return tau
+        x = np.array([tau - d, tau, tau + d])
+        y = [self._lag_sse(base_spec, cand, fold, scales, float(t)) for t in x]
+        a, b, _ = np.polyfit(x, y, 2)
+        return float(np.clip(-b / (2 * a), x[0], x[2])) if a > 0 else tau
 
     def _score_sindy(self, base_spec, base) -> dict[str, Any]:
         d = self.design
@@ -488,6 +502,7 @@ class Prepared:
     candidates: list[Candidate]
     skipped: dict[str, str]  # candidate -> why it is not searched
     pwm_limits: dict[str, Any] | None = None  # the firmware's PWM clip and the logged range
+    mass_from_logs: dict[str, float] | None = None  # the logged mass where it replaced the set's
 
 
 @dataclass
@@ -671,7 +686,7 @@ def prepare(
     """
     params_path = params_lib.resolve_path(params).resolve()
     p = params_lib.load(params_path)
-    mass_known = all(log.meta.get("vehicle", {}).get("mass_kg") is not None for log in logs)
+    p, mass_known, mass_from_logs = _logged_mass(p, logs)
     if len(logs) < 2:
         raise SysidError(
             f"need at least 2 flights for a flight-wise held-out split, got {len(logs)}"
@@ -722,6 +737,7 @@ def prepare(
         motor_map=mm,
         stand=stand,
         mass_known=mass_known,
+        mass_from_logs=mass_from_logs,
         flights=flights,
         dropped=dropped,
         design=design,
@@ -733,6 +749,29 @@ def prepare(
         skipped=skipped,
         pwm_limits=_pwm_limits(p, logs, flights) if pwm else None,
     )
+
+
+def _logged_mass(
+    p: params_lib.ParameterSet, logs: list[FlightLog]
+) -> tuple[params_lib.ParameterSet, bool, dict[str, float] | None]:
+    """(set, mass known, replacement): when every log states the vehicle mass, that mass is the
+    vehicle's (the set's replaced, its inertia kept); raises :class:`SysidError` when the logs
+    state different masses.
+    """
+    logged = [log.meta.get("vehicle", {}).get("mass_kg") for log in logs]
+    if not logged or any(m is None for m in logged):
+        return p, False, None
+    masses = np.asarray(logged, dtype=float)
+    if np.ptp(masses) > 1e-3 * float(np.mean(masses)):
+        raise SysidError(
+            f"the logs state different vehicle masses (metadata field 'vehicle.mass_kg': "
+            f"{masses.min():.6g} to {masses.max():.6g} kg); identify each vehicle on its own"
+        )
+    mass = float(np.mean(masses))
+    if abs(mass / p.mass_kg - 1.0) < 1e-9:
+        return p, True, None
+    replaced = {"declared_kg": float(p.mass_kg), "logged_kg": mass}
+    return dataclasses.replace(p, mass_kg=mass), True, replaced
 
 
 def _dropped_note(dropped: dict[str, str], most: int = 3) -> str:
@@ -853,7 +892,12 @@ def _first_acceptable(scorer: Scorer, spec, remaining, ranking, current_err, cfg
         tau = None
         taus: list[float] = []
         if cand.lag:
-            taus = [float(x) for x in row["motor_tau_s_per_fold"]]
+            base = scorer.baseline(spec)
+            taus = [
+                scorer.refine_lag(spec, cand, k, base[k][0], float(x))
+                for k, x in enumerate(row["motor_tau_s_per_fold"])
+            ]
+            row["motor_tau_s_per_fold"] = taus
             tau = float(np.median(taus))
         if cand.grid:
             value = scorer.refine_grid_value(
@@ -961,6 +1005,8 @@ def document(prep: Prepared, found: Search, final: Fit, cfg: SysidConfig) -> dic
     )
     if "ground_effect_shape" in fitted:
         moved.append(_shape_finding(p, fitted["ground_effect_shape"]))
+    if prep.mass_from_logs is not None:
+        moved.insert(0, _logged_mass_finding(prep.mass_from_logs))
     before, after = _rms(found.before), _rms(final.after)
     result = {
         "format": "crazyland-sysid-v1",
@@ -1029,6 +1075,7 @@ def document(prep: Prepared, found: Search, final: Fit, cfg: SysidConfig) -> dic
         "config": dataclasses.asdict(cfg),
         "run_time_s": None,
         "mass_known": prep.mass_known,
+        "mass_from_logs": prep.mass_from_logs,
     }
     return plain(result)
 
@@ -1079,6 +1126,22 @@ def _declared_moved(decl, fitted: dict, cfg: SysidConfig, mass_ratio: float = 1.
                     }
                 )
     return out
+
+
+def _logged_mass_finding(m: dict[str, float]) -> dict:
+    """The finding of a logged mass that replaced the set's (stated, so its interval is a point)."""
+    declared, logged = m["declared_kg"], m["logged_kg"]
+    change = logged / declared - 1.0
+    return {
+        "term": "body",
+        "param": "mass_kg",
+        "declared": float(declared),
+        "fitted": float(logged),
+        "ci95": [float(logged), float(logged)],
+        "change_rel": float(change),
+        "finding": f"mass (stated in the logs): {100 * change:+.0f} % "
+        f"({1000 * declared:.1f} -> {1000 * logged:.1f} g)",
+    }
 
 
 def _shape_finding(p: params_lib.ParameterSet, entry: dict) -> dict:
