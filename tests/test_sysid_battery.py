@@ -111,3 +111,33 @@ def test_battery_round_trip_through_sysid(tmp_path):
     assert v.identified.has("battery")
     val = r["validation"]
     assert val["simulator_identified"] < 0.1 * val["simulator_given"]
+
+
+def test_motor_map_error_is_found_and_replayed(tmp_path):
+    """Fails if, on PWM logs of a vehicle whose PWM-to-rpm slope is 7 % below the declared
+    set's (both with the same battery), sysid reports no moved thrust ("mass or thrust"), or
+    the written set does not replay the held-out flights through the simulator 10 times closer
+    than the given set. (The slope itself is not separated from kf, torques and drag: flights
+    alone do not tell them apart; docs/sysid.md, "A wrong motor map".)
+    """
+    import re
+    from pathlib import Path
+
+    from baselines.dslpid import StraightToTarget
+    from suite import params as params_lib
+    from suite.flightlog import simulated
+    from suite.sysid import SysidConfig, validate
+
+    text = (Path(params_lib.PARAMS_DIR) / "cf2x_pybullet.toml").read_text()
+    text = re.sub(r"^motor_lag = (true|false)", r"\g<0>\nbattery = true", text, count=1, flags=re.M)
+    given, truth = tmp_path / "given.toml", tmp_path / "truth.toml"
+    given.write_text(text.replace('name = "cf2x_pybullet"', 'name = "given"') + BATTERY_SET)
+    slow_map = BATTERY_SET.replace("rpm_per_pwm = 0.2685", "rpm_per_pwm = 0.2500")
+    truth.write_text(text.replace('name = "cf2x_pybullet"', 'name = "truth"') + slow_map)
+    logs = [simulated.fly(StraightToTarget(), "land_calm", s, params=str(truth)) for s in range(8)]
+    v = validate.validate(logs, str(given), SysidConfig(bootstrap=30), holdout_fraction=0.25)
+    r = v.result.report
+    thrust = [m for m in r["declared_moved"] if m["term"] == "thrust"]
+    assert thrust and thrust[0]["change_rel"] == pytest.approx(-0.10, abs=0.02)
+    val = r["validation"]
+    assert val["simulator_identified"] < 0.1 * val["simulator_given"]
