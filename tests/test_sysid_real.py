@@ -274,16 +274,21 @@ def test_excluded_samples_line_says_the_parts_overlap(three_flights, tmp_path, c
     assert "not flight (on_or_near_floor" in rest
 
 
+def _edit_sidecar(log_path, edit) -> None:
+    """Rewrites the JSON sidecar of a written CSV log after ``edit(meta)`` changed it in place."""
+    side = files.sidecar_path(log_path)
+    meta = json.loads(side.read_text())
+    edit(meta)
+    side.write_text(json.dumps(meta))
+
+
 def test_sidecar_vehicle_string_is_exit_2_naming_file_and_field(three_flights, tmp_path, capsys):
     """Fails if `crazyland sysid` on a CSV log whose sidecar's ``vehicle`` is a string ends
     in an internal error (exit 1) instead of one line naming the sidecar and the field, exit
     2.
     """
     path = files.write(three_flights[0], tmp_path / "a.csv")
-    side = files.sidecar_path(path)
-    meta = json.loads(side.read_text())
-    meta["vehicle"] = "cf2"
-    side.write_text(json.dumps(meta))
+    _edit_sidecar(path, lambda meta: meta.update(vehicle="cf2"))
     assert main(["sysid", str(path), str(path), "--quiet"]) == 2
     err = capsys.readouterr().err.strip()
     assert "a.json" in err and "'vehicle'" in err and "\n" not in err
@@ -299,16 +304,16 @@ def test_bad_physics_step_or_mixed_masses_are_exit_2_naming_the_field(
     """
     a = files.write(three_flights[0], tmp_path / "a.csv")
     b = files.write(three_flights[1], tmp_path / "b.csv")
-    side = files.sidecar_path(a)
-    meta = json.loads(side.read_text())
-    meta["physics_step_s"] = "2 ms"
-    side.write_text(json.dumps(meta))
+    _edit_sidecar(a, lambda meta: meta.update(physics_step_s="2 ms"))
     assert main(["sysid", str(a), str(b), "--quiet"]) == 2
     err = capsys.readouterr().err.strip()
     assert "'physics_step_s'" in err and "\n" not in err and "internal error" not in err
-    meta["physics_step_s"] = 0.002
-    meta["vehicle"]["mass_kg"] = 0.031
-    side.write_text(json.dumps(meta))
+
+    def another_mass(meta):
+        meta["physics_step_s"] = 0.002
+        meta["vehicle"]["mass_kg"] = 0.031
+
+    _edit_sidecar(a, another_mass)
     assert main(["sysid", str(a), str(b), "--quiet"]) == 2
     err = capsys.readouterr().err.strip()
     assert "'vehicle.mass_kg'" in err and "different" in err and "\n" not in err
