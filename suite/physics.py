@@ -68,6 +68,9 @@ class Physics(dm_mujoco.Physics):
         self.legacy_step = False
         self._body = m.name2id(model_lib.BODY, "body")
         self._m, self._d = m.ptr, self.data.ptr  # raw mujoco objects for the hot paths
+        # views of the free joint's state in this MjData (rebound with it on a reload)
+        self._qpos7, self._qvel6 = self._d.qpos[0:7], self._d.qvel[0:6]
+        self._quat, self._omega = self._qpos7[3:7], self._qvel6[3:6]
         # their addresses, for the C guards of step() (suite._quadrotor: bad_warnings,
         # state_check, contacts_for; contact skipping is exact: collision detection goes off
         # only for substeps in which no drone geom can reach the floor)
@@ -184,7 +187,6 @@ class Physics(dm_mujoco.Physics):
         """A snapshot of the true rigid-body state (fresh arrays, computed from qpos/qvel by
         the same C code as batched worlds use, :func:`suite._quadrotor.kinematics`).
         """
-        d = self._d
         pos, vel, rot, eul, tilt = (
             np.empty(3),
             np.empty(3),
@@ -192,10 +194,8 @@ class Physics(dm_mujoco.Physics):
             np.empty(3),
             np.empty(1),
         )
-        _quadrotor.kinematics(1, d.qpos[0:7], d.qvel[0:6], self._com_body, pos, vel, rot, eul, tilt)
-        return Kinematics(
-            pos, vel, d.qpos[3:7].copy(), rot, eul, d.qvel[3:6].copy(), float(tilt[0])
-        )
+        _quadrotor.kinematics(1, self._qpos7, self._qvel6, self._com_body, pos, vel, rot, eul, tilt)
+        return Kinematics(pos, vel, self._quat.copy(), rot, eul, self._omega.copy(), float(tilt[0]))
 
     def position(self) -> np.ndarray:
         """Centre-of-mass position, world frame, m."""
