@@ -223,7 +223,7 @@ class Physics(dm_mujoco.Physics):
 
     def angular_velocity(self) -> np.ndarray:
         """Angular velocity, body frame, rad/s."""
-        return self._d.qvel[3:6].copy()
+        return self._omega.copy()
 
     def rotor_speeds(self) -> np.ndarray:
         """Rotor speeds (rad/s): the motors' state, in mixer order."""

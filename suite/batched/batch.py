@@ -34,6 +34,7 @@ callback is put back after every call.
 
 from __future__ import annotations
 
+import contextlib
 import copy
 
 import mujoco
@@ -139,7 +140,9 @@ class BatchPhysics:
             every, air = idle_stage_flags(self.model)
             self.model.opt.disableflags |= every
             self._air_flags |= air
-        self._timer = None if timers else mjtimers.timer_callback()
+        if not timers:
+            mjtimers.timer_callback()  # MuJoCo's library found now, not at the first step
+        self._timers_block = contextlib.nullcontext() if timers else mjtimers.OFF
         self.batch = mj_batch.Batch(self.model, int(nworlds), nthread=int(nthread))
         self.nworlds = int(nworlds)
         self.skip_contacts_in_air = bool(skip_contacts_in_air)
@@ -208,10 +211,7 @@ class BatchPhysics:
         """Advance worlds (all, or ``ids``) by ``nstep`` substeps."""
         if self.skip_contacts_in_air:
             self._choose_models(ids, int(nstep))
-        if self._timer is None:
-            self.batch.step(ids=ids, nstep=int(nstep))
-            return
-        with mjtimers.OFF:
+        with self._timers_block:
             self.batch.step(ids=ids, nstep=int(nstep))
 
     def status(self) -> np.ndarray:
