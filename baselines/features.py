@@ -428,6 +428,12 @@ def disturbance_update(state, obs, dist: Disturbance, first=None) -> np.ndarray:
     if state is None:
         return disturbance_start(obs, dist)
     stepped = disturbance_step(state, obs, dist)
-    if first is None:
-        return stepped
-    return np.where(first[:, None], disturbance_start(obs, dist), stepped)
+    if first is not None and first.any():
+        rows = np.flatnonzero(first)
+        stepped[rows] = disturbance_start(disturbance_rows(obs, rows), dist)
+    return stepped
+
+
+def disturbance_rows(obs, rows) -> dict[str, np.ndarray]:
+    """The rows ``rows`` of the observations the disturbance estimate reads (a batch's)."""
+    return {k: np.asarray(obs[k])[rows] for k in ("velocity", "euler", "rotor_speeds")}

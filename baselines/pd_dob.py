@@ -87,11 +87,6 @@ class DisturbanceObserverLanding:
         self._world_state = np.zeros((0, DISTURBANCE_STATE_SIZE))
         self._world_first = np.zeros(0, dtype=bool)
 
-    @property
-    def kd(self) -> float:
-        """The feed-forward gain (set-point m per m/s^2 of the estimate)."""
-        return self.action_map.kd_s2
-
     def reset(self, observation=None, world: int | None = None) -> None:  # noqa: ARG002
         if world is None:
             self._state = None

@@ -43,6 +43,7 @@ from baselines.features import (
     OBSERVATION_SHAPES,
     STEP_KEY,
     FeatureNorm,
+    disturbance_rows,
     disturbance_start,
     disturbance_step,
 )
@@ -204,7 +205,7 @@ class FusedVectorLandingEnv(VectorLandingEnv):
             if kind == "step":
                 self.disturbance = disturbance_step(self.disturbance, arr, dist)
             else:
-                self.disturbance[worlds] = disturbance_start(arr, dist)[worlds]
+                self.disturbance[worlds] = disturbance_start(disturbance_rows(arr, worlds), dist)
         out["observation"] = self._features(arr, out["euler"], steps)
         return out
 

@@ -7,11 +7,11 @@ import warnings
 from pathlib import Path
 
 import pytest
+from records import assert_reproduces, same_platform
 
 from leaderboard import protocol as protocol_lib
 from leaderboard import results as results_lib
 from leaderboard.runner.episodes import AgentSpec, run_episodes
-from leaderboard.verify import mismatch
 
 BOARD = Path(__file__).resolve().parents[1] / "leaderboard" / "results"
 
@@ -42,22 +42,18 @@ def test_committed_records_reproduce(agent):
     episodes = proto.all_episodes()
     flown = run_episodes(proto, AgentSpec(agent), episodes, backend="vector", worlds=64)
     assert len(flown) == len(committed["episodes"]) == len(episodes)
-    same_platform = committed["machine"].get("numerics") == results_lib.numerics()
-    if not same_platform:
+    same = same_platform(committed)
+    if not same:
         warnings.warn(
             f"{agent}: recorded on {committed['machine'].get('numerics', 'an unrecorded platform')}"
             f", flown on {results_lib.numerics()}: compared within the verification tolerance",
             stacklevel=1,
         )
     tol = float(proto.verification["tolerance"])
-    differing = 0
     for got, want in zip(flown, committed["episodes"], strict=True):
-        if same_platform:
-            assert json.dumps(got, sort_keys=True) == json.dumps(want, sort_keys=True), got
-        else:
-            assert mismatch(want, got, tol) is None, (got, want)
-            differing += got != want
-    if not same_platform:
+        assert_reproduces(got, want, committed, tol)
+    if not same:
+        differing = sum(got != want for got, want in zip(flown, committed["episodes"], strict=True))
         warnings.warn(
             f"{agent}: {differing} of {len(flown)} records differ in the last digits", stacklevel=1
         )

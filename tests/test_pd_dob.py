@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from records import assert_reproduces
 
 import baselines
 from baselines import pd, pd_dob
@@ -109,15 +110,17 @@ def test_deterministic_and_batched_equals_one_world_at_a_time():
 @pytest.mark.parametrize("agent", ["pd_dob"])
 def test_reproduces_its_protocol_records(agent):
     """Fails if pd_dob, re-run on a few protocol episodes, does not give the committed board's
-    records exactly (the agent changed, or the board is stale)."""
+    records, byte for byte on the platform that recorded them (the agent changed, or the board
+    is stale)."""
     doc = json.loads((RESULTS / f"{agent}.json").read_text())
     proto = protocol_lib.load()
     assert doc["protocol"]["sha256"] == proto.sha256
     want = {(e["task"], e["seed"]): e for e in doc["episodes"]}
     eps = proto.episodes("land_calm")[:2]
     got = run_episodes(proto, AgentSpec(agent), eps, backend="vector", worlds=2)
+    tol = float(proto.verification["tolerance"])
     for e, r in zip(eps, got, strict=True):
-        assert r == want[(e.task, e.seed)], (e.task, e.seed)
+        assert_reproduces(r, want[(e.task, e.seed)], doc, tol)
 
 
 def test_torchrl_policy_gives_the_agents_actions_on_the_torchrl_env():

@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
+from records import assert_reproduces
 from tensordict import TensorDict
 
 import baselines
@@ -134,8 +135,9 @@ def test_reference_agents_reproduce_their_protocol_records(agent):
     want = {(e["task"], e["seed"]): e for e in doc["episodes"]}
     eps = proto.episodes("land_extreme")[:2] + proto.episodes("land_strong_drift")[:1]
     got = run_episodes(proto, AgentSpec(agent), eps, backend="local")
+    tol = float(proto.verification["tolerance"])
     for e, r in zip(eps, got, strict=True):
-        assert r == want[(e.task, e.seed)], (e.task, e.seed)
+        assert_reproduces(r, want[(e.task, e.seed)], doc, tol)
 
 
 def _doc(name: str, means: dict, iqm: float) -> dict:

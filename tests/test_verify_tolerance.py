@@ -5,12 +5,13 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+from leaderboard import protocol as protocol_lib
 from leaderboard.verify import mismatch
 
 RECORD = json.loads(
     (Path(__file__).resolve().parents[1] / "leaderboard" / "results" / "pd+corr.json").read_text()
 )["episodes"][0]
-TOL = 1e-6
+TOL = float(protocol_lib.load().verification["tolerance"])
 
 
 def _with(**changes) -> dict:
@@ -19,7 +20,7 @@ def _with(**changes) -> dict:
 
 def test_last_bits_of_a_large_return_pass():
     """Fails if a return that differs in its ninth significant digit (what another numerical
-    platform gives, measured on the pd+corr board: 1.3e-5 on -2482.8) counts as a mismatch.
+    platform gives: docs/benchmark.md) counts as a mismatch.
     """
     r = RECORD["episode_return"]
     assert abs(r) > 100

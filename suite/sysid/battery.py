@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from suite.flightlog import FlightLog
-from suite.sysid.motor_map import MotorMap
+from suite.params import MotorMap
 
 #: fewer running samples than this and a flight's trace is not used
 MIN_SAMPLES = 50

@@ -33,7 +33,7 @@ import numpy as np
 
 from suite.dynamics.rotations import quat_to_mat
 from suite.flightlog import FlightLog, quality
-from suite.sysid.motor_map import MotorMap
+from suite.params import MotorMap
 from suite.sysid.terms import State, Vehicle, make_state
 
 

@@ -19,43 +19,25 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from suite.params import RPM_TO_RAD_S, ParameterSet
+from suite.params import MotorMap, ParameterSet
 
 
-@dataclass(frozen=True)
-class MotorMap:
-    rpm_const: float
-    rpm_per_pwm: float
-    thrust_per_volt: float = 0.0  # fractional thrust change per volt of battery
-    vbat_ref_v: float = 3.7
-    source: str = ""
-
-    def rotor_speed_rad_s(self, pwm: np.ndarray) -> np.ndarray:
-        """Rotor speed (rad/s) of a PWM command (the voltage acts on thrust, see thrust_gain)."""
-        pwm = np.asarray(pwm, dtype=float)
-        rpm = np.where(pwm > 0, self.rpm_const + self.rpm_per_pwm * np.clip(pwm, 0, 65535), 0.0)
-        return np.maximum(rpm, 0.0) * RPM_TO_RAD_S
-
-    def thrust_gain(self, vbat_v: np.ndarray) -> np.ndarray:
-        """Multiplier on kf omega^2 from the battery voltage (1 at vbat_ref_v)."""
-        return 1.0 + self.thrust_per_volt * (np.asarray(vbat_v, dtype=float) - self.vbat_ref_v)
-
-    def as_dict(self) -> dict:
-        return {
-            "rpm_const": self.rpm_const,
-            "rpm_per_pwm": self.rpm_per_pwm,
-            "thrust_per_volt": self.thrust_per_volt,
-            "vbat_ref_v": self.vbat_ref_v,
-            "source": self.source,
-        }
+def map_dict(mm: MotorMap) -> dict:
+    """A motor map as the sysid report writes it (the line, the battery term, the source)."""
+    return {
+        "rpm_const": mm.rpm_const,
+        "rpm_per_pwm": mm.rpm_per_pwm,
+        "thrust_per_volt": mm.thrust_per_volt,
+        "vbat_ref_v": mm.vbat_ref_v,
+        "source": mm.source,
+    }
 
 
 def declared(p: ParameterSet) -> MotorMap:
     """The parameter set's motor map (:attr:`ParameterSet.motor`: its ``[motor_map]``, or
     DSLPID's PWM-to-rpm line when it declares none).
     """
-    mm = p.motor
-    return MotorMap(mm.rpm_const, mm.rpm_per_pwm, mm.thrust_per_volt, mm.vbat_ref_v, mm.source)
+    return p.motor
 
 
 #: The yaw reaction torque per unit rotor thrust (km / kf, m) of the Crazyflie 2.x: the
@@ -84,8 +66,8 @@ class ThrustStandFit:
                 "power_distribution_quadrotor.c); the stand measures no torque"
             ),
             "kf_rms_n": self.kf_rms_n,
-            "pwm_only": self.pwm_only.as_dict(),
-            "with_battery": self.with_battery.as_dict(),
+            "pwm_only": map_dict(self.pwm_only),
+            "with_battery": map_dict(self.with_battery),
             "rpm_rms": self.rpm_rms,
             "samples": self.samples,
             "files": list(self.files),

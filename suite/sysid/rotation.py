@@ -31,7 +31,7 @@ import numpy as np
 
 from suite import params as params_lib
 from suite.flightlog import FlightLog
-from suite.sysid.motor_map import MotorMap
+from suite.params import MotorMap
 from suite.sysid.simreplay import _lagged
 
 

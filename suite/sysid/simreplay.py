@@ -60,15 +60,13 @@ def command_rad_s(p: params_lib.ParameterSet, log: FlightLog) -> np.ndarray:
     if log.input_kind == "rpm":
         return log.rpm * (2.0 * np.pi / 60.0)
     mm = declared(p)
-    omega = mm.rotor_speed_rad_s(log.pwm)
-    if mm.thrust_per_volt and log.has("vbat"):
-        # a voltage sample is measured under the command held before it: the voltage over
-        # the interval from sample k is the one logged at sample k + 1
-        vbat = np.asarray(log["vbat"], dtype=float)
-        vbat = np.r_[vbat[1:], vbat[-1:]]
-        gain = np.maximum(mm.thrust_gain(vbat), 0.0)
-        omega = omega * np.sqrt(gain)[:, None]
-    return omega
+    if not (mm.thrust_per_volt and log.has("vbat")):
+        return mm.rotor_speed_rad_s(log.pwm)
+    # a voltage sample is measured under the command held before it: the voltage over the
+    # interval from sample k is the one logged at sample k + 1
+    vbat = np.asarray(log["vbat"], dtype=float)
+    vbat = np.r_[vbat[1:], vbat[-1:]]
+    return mm.rotor_speed_rad_s(log.pwm, vbat[:, None])
 
 
 class Simulator:

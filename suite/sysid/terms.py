@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from suite.dynamics.ground_effect import ground_effect_gain
 from suite.params import RPM_TO_RAD_S, ParameterSet
 
 CHANNELS = ("ax_world", "ay_world", "az_world", "wdot_x_body", "wdot_y_body", "wdot_z_body")
@@ -247,7 +248,7 @@ class Drag(Term):
 
 def shi_gain(h: np.ndarray, prop_radius_m: float, h_clip_m: float) -> np.ndarray:
     """(r_p / (4 max(h, h_clip)))^2: the Shi et al. ground-effect shape, per unit coefficient."""
-    return (prop_radius_m / (4.0 * np.maximum(h, h_clip_m))) ** 2
+    return ground_effect_gain(h, 1.0, prop_radius_m, h_clip_m, "shi")
 
 
 def ground_effect_basis(

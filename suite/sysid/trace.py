@@ -38,14 +38,16 @@ import numpy as np
 
 from suite import params as params_lib
 from suite.flightlog import FlightLog
+from suite.params import MotorMap
 from suite.sysid import battery as battery_lib
 from suite.sysid import data as data_lib
 from suite.sysid import fit as fit_lib
+from suite.sysid import motor_map as motor_map_lib
 from suite.sysid import rollout as rollout_lib
 from suite.sysid import sindy as sindy_lib
 from suite.sysid import terms as T
 from suite.sysid.data import FlightData, SysidError
-from suite.sysid.motor_map import MotorMap, ThrustStandFit, declared, fit_thrust_stand
+from suite.sysid.motor_map import ThrustStandFit, declared, fit_thrust_stand
 
 
 @dataclass(frozen=True)
@@ -650,11 +652,10 @@ def _pwm_limits(
     """The firmware's PWM clip the new set carries (the set's ``[motor_map]`` limits, else
     the defaults) and the range of the logged commands on the samples the fit uses.
     """
-    if p.pwm_limits:
-        lo, hi = p.pwm_limits
+    lo, hi = p.motor.pwm_min, p.motor.pwm_max
+    if p.motor_map:
         source = {"pwm_min": f"{p.name} [motor_map]", "pwm_max": f"{p.name} [motor_map]"}
     else:
-        lo, hi = params_lib.DEFAULT_PWM_MIN, params_lib.DEFAULT_PWM_MAX
         source = {
             key: f"gym-pybullet-drones DSLPIDControl {name} (the suite.params default; "
             f"{p.name} declares no [motor_map])"
@@ -1012,7 +1013,7 @@ def document(prep: Prepared, found: Search, final: Fit, cfg: SysidConfig) -> dic
         "format": "crazyland-sysid-v1",
         "params_in": p.summary() | {"name": p.name},
         "inputs": "pwm" if prep.pwm else "rpm",
-        "motor_map": (prep.motor_map.as_dict() | {"pwm_limits": prep.pwm_limits})
+        "motor_map": (motor_map_lib.map_dict(prep.motor_map) | {"pwm_limits": prep.pwm_limits})
         if prep.pwm
         else None,
         "thrust_stand": prep.stand.as_dict() if prep.stand else None,
