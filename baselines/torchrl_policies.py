@@ -7,13 +7,14 @@
   (``action = fraction * (target - position)``, batched like any torch module);
 - :func:`pd_policy`: the classical reference ``pd`` (:mod:`baselines.pd`) in torch, computed in
   float64 like the numpy agent (``action = g (target - position) - h velocity``);
-- :class:`DisturbanceObserverPolicy`: ``pd_dob`` (:mod:`baselines.pd_dob`), the numpy agent's
-  batched path on each row of the tensordict (one disturbance estimate per row, restarted where
-  ``is_init``), in float64 like the numpy agent, the action in the observation's dtype;
+- :class:`DisturbanceObserverPolicy`: ``pd_dob`` (:mod:`baselines.pd_dob`) through
+  :class:`AgentPolicy` on its observation keys (one disturbance estimate per row, restarted
+  where ``is_init``), in float64 like the numpy agent, the action in the observation's dtype;
 - :func:`sac_policy`: a SAC checkpoint on the torch path: the same actor module that training
   uses, in deterministic mode, followed by the checkpoint's action map;
 - :class:`AgentPolicy`: any registered crazyland agent (``reset``/``act`` on observation dicts),
-  e.g. the ``+corr`` agents, called with numpy arrays; it resets the agent on ``is_init``.
+  e.g. the ``+corr`` agents, called with numpy arrays; it resets the agent (each row's world of
+  a batched tensordict) on ``is_init``.
 
 :func:`make_torchrl_policy` picks the native module where there is one (dslpid, pd, pd_dob, sac),
 else ``AgentPolicy``.
@@ -32,7 +33,16 @@ OBS_KEYS = tuple(OBSERVATION_SHAPES)
 
 
 class AgentPolicy(TensorDictModuleBase):
-    """A crazyland agent (numpy ``reset``/``act``) as a torchrl policy writing ``action``."""
+    """A crazyland agent (numpy ``reset``/``act`` on observation dicts) as a torchrl policy
+    writing ``action``.
+
+    An unbatched tensordict is the agent's single path: ``reset(obs)`` where ``is_init`` is
+    set, then ``act(obs)``. A tensordict with batch dimensions (the batched torchrl env) is the
+    agent's batched path, one world per row: ``reset(obs_i, world=i)`` for each row i where
+    ``is_init`` is set, then ``act(obs, worlds=rows)``, so every world keeps its own state
+    (:mod:`suite.batched.vector` drives agents the same way). The observations go to the agent
+    in float64; the action comes back in the observation's dtype.
+    """
 
     def __init__(self, agent, keys=OBS_KEYS):
         super().__init__()
@@ -42,15 +52,36 @@ class AgentPolicy(TensorDictModuleBase):
         self.out_keys = ["action"]
 
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
+        init = tensordict.get("is_init", None)
+        if init is None:
+            raise ValueError(
+                f"the {getattr(self.agent, 'name', 'agent')} policy needs is_init (episode "
+                "starts) in the tensordict: wrap the env with torchrl's InitTracker, as "
+                "make_torchrl_env and make_vector_torchrl_env do"
+            )
+        ref = tensordict.get(self.obs_keys[0])
+        lead = tuple(tensordict.batch_size)
         obs = {
             k: tensordict.get(k).detach().cpu().numpy().astype(np.float64) for k in self.obs_keys
         }
-        init = tensordict.get("is_init", None)
-        if init is not None and bool(init.any()):
-            self.agent.reset(obs)
-        a = np.asarray(self.agent.act(obs), dtype=np.float32)
-        ref = tensordict.get(self.obs_keys[0])
-        tensordict.set("action", torch.as_tensor(a, device=ref.device))
+        starts = init.detach().cpu().numpy().reshape(-1)
+        if not lead:
+            if bool(starts.any()):
+                self.agent.reset(obs)
+            a = np.asarray(self.agent.act(obs))
+        else:
+            if not getattr(self.agent, "batched", False):
+                raise ValueError(
+                    f"the {getattr(self.agent, 'name', 'agent')} agent has no batched path "
+                    "(reset(obs, world=i), act(obs, worlds=rows)): run it on the one-world "
+                    "torchrl env"
+                )
+            rows = {k: v.reshape(-1, *v.shape[len(lead) :]) for k, v in obs.items()}
+            for i in np.flatnonzero(starts):
+                self.agent.reset({k: v[i] for k, v in rows.items()}, world=int(i))
+            n = len(starts)
+            a = np.asarray(self.agent.act(rows, worlds=np.arange(n))).reshape(*lead, -1)
+        tensordict.set("action", torch.as_tensor(a, device=ref.device).to(ref.dtype))
         return tensordict
 
 
@@ -95,40 +126,19 @@ def _pd_agent(kp, kv, kz, kvz):
     )
 
 
-class DisturbanceObserverPolicy(TensorDictModuleBase):
-    """``pd_dob`` as a torchrl policy writing ``action``: every row of the tensordict is one
-    world of the numpy agent's batched path, its estimate restarted where ``is_init`` is set
-    (the :class:`~torchrl.envs.transforms.InitTracker` of the torchrl-wrapped tasks).
+class DisturbanceObserverPolicy(AgentPolicy):
+    """``pd_dob`` as a torchrl policy writing ``action``: :class:`AgentPolicy` on the agent's
+    observation keys, its disturbance estimate restarted where ``is_init`` is set (the
+    :class:`~torchrl.envs.transforms.InitTracker` of the torchrl-wrapped tasks), one estimate
+    per row of a batched tensordict.
     """
 
     OBS = ("position", "velocity", "target", "euler", "rotor_speeds")
 
     def __init__(self, agent=None):
-        super().__init__()
         from baselines import pd_dob
 
-        self.agent = agent if agent is not None else pd_dob.make(None)
-        self.in_keys = [*self.OBS, "is_init"]
-        self.out_keys = ["action"]
-
-    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
-        ref = tensordict.get("position")
-        obs = {
-            k: tensordict.get(k).detach().cpu().numpy().astype(np.float64).reshape(-1, dim)
-            for k, dim in zip(self.OBS, (3, 3, 3, 3, 4), strict=True)
-        }
-        init = tensordict.get("is_init", None)
-        if init is None:
-            raise ValueError(
-                "the pd_dob policy needs is_init (episode starts) in the tensordict: wrap the "
-                "env with torchrl's InitTracker, as make_torchrl_env does"
-            )
-        for i in np.flatnonzero(init.detach().cpu().numpy().reshape(-1)):
-            self.agent.reset(world=int(i))
-        a = self.agent.act(obs, worlds=np.arange(len(obs["position"])))
-        out = torch.as_tensor(a.reshape(ref.shape), device=ref.device).to(ref.dtype)
-        tensordict.set("action", out)
-        return tensordict
+        super().__init__(agent if agent is not None else pd_dob.make(None), keys=self.OBS)
 
 
 def sac_policy(checkpoint=None) -> TensorDictSequential:

@@ -126,3 +126,36 @@ def test_batched_torchrl_env_episodes_are_eval_episodes():
             assert ret == pytest.approx(rec["episode_return"], rel=1e-6)
             prev, checked = e + 1, checked + 1
     assert checked >= 8  # two episodes per world at least
+
+
+def test_stateful_agent_policy_keeps_one_state_per_world_across_autoresets():
+    """Fails if AgentPolicy on the batched torchrl env restarts every world's state when one
+    world's episode ends (or none), or feeds a world another world's observation: each episode
+    of `dslpid+corr` (the error model's live correction is per-world state) on a drift task, in
+    3 worlds with staggered autoresets, must land where that seed's dm_control episode lands."""
+    import suite
+    from baselines import make_agent
+    from baselines.torchrl_vector_env import make_vector_torchrl_env
+
+    task = "land_calm_drift"
+    env = make_vector_torchrl_env(task, 3, seed=11)
+    env.set_seed(11)
+    with torch.no_grad():
+        policy = make_torchrl_policy("dslpid+corr", baselines.AgentContext(task=task))
+        td = env.rollout(360, policy, break_when_any_done=False)
+    nxt = td["next"]
+    done, seeds = nxt["done"][..., 0], nxt["episode_seed"]
+    dm = suite.load("crazyflie", task)
+    agent = make_agent("dslpid+corr", baselines.AgentContext(task=task))
+    checked, restarted = 0, 0
+    for w in range(3):
+        prev = 0
+        for e in torch.nonzero(done[w]).reshape(-1).tolist():
+            rec = run_episode(dm, agent, int(seeds[w, e]))
+            assert rec["steps"] == e + 1 - prev
+            assert float(nxt["radial_error_m"][w, e]) == pytest.approx(
+                rec["radial_error_m"], abs=2e-4
+            )
+            restarted += prev > 0
+            prev, checked = e + 1, checked + 1
+    assert checked >= 4 and restarted >= 1
