@@ -113,13 +113,10 @@ def test_battery_round_trip_through_sysid(tmp_path):
     assert val["simulator_identified"] < 0.1 * val["simulator_given"]
 
 
-def test_motor_map_error_is_found_and_replayed(tmp_path):
-    """Fails if, on PWM logs of a vehicle whose PWM-to-rpm slope is 7 % below the declared
-    set's (both with the same battery), sysid reports no moved thrust ("mass or thrust"), or
-    the written set does not replay the held-out flights through the simulator 10 times closer
-    than the given set. (The slope itself is not separated from kf, torques and drag: flights
-    alone do not tell them apart; docs/sysid.md, "A wrong motor map".)
-    """
+def _pwm_round_trip(tmp_path, truth_edit, drop_logged_mass=False):
+    """8 ``land_calm`` flights (PWM + vbat logs) of the battery set with ``truth_edit``
+    applied to its text, identified against the battery set as given, 2 held out
+    (:func:`suite.sysid.validate.validate`)."""
     import re
     from pathlib import Path
 
@@ -132,12 +129,60 @@ def test_motor_map_error_is_found_and_replayed(tmp_path):
     text = re.sub(r"^motor_lag = (true|false)", r"\g<0>\nbattery = true", text, count=1, flags=re.M)
     given, truth = tmp_path / "given.toml", tmp_path / "truth.toml"
     given.write_text(text.replace('name = "cf2x_pybullet"', 'name = "given"') + BATTERY_SET)
-    slow_map = BATTERY_SET.replace("rpm_per_pwm = 0.2685", "rpm_per_pwm = 0.2500")
-    truth.write_text(text.replace('name = "cf2x_pybullet"', 'name = "truth"') + slow_map)
+    flown = truth_edit(text.replace('name = "cf2x_pybullet"', 'name = "truth"') + BATTERY_SET)
+    truth.write_text(flown)
     logs = [simulated.fly(StraightToTarget(), "land_calm", s, params=str(truth)) for s in range(8)]
-    v = validate.validate(logs, str(given), SysidConfig(bootstrap=30), holdout_fraction=0.25)
+    assert {g.input_kind for g in logs} == {"pwm"}
+    if drop_logged_mass:
+        for g in logs:
+            del g.meta["vehicle"]["mass_kg"]
+    return validate.validate(logs, str(given), SysidConfig(bootstrap=30), holdout_fraction=0.25)
+
+
+def test_motor_map_error_is_found_and_replayed(tmp_path):
+    """Fails if, on PWM logs of a vehicle whose PWM-to-rpm slope is 0.2500 where the declared
+    set says 0.2685 (-6.9 %, both with the same battery), sysid does not add the motor map as
+    its one effect with the slope within 0.1 % of 0.25 (and its interval over flights within
+    1 %), reports anything but that one finding (a separate thrust, torque or drag move), the
+    written set does not carry the slope with kf, km, inertia and drag as declared, or it does
+    not replay the held-out flights through the simulator 1000 times closer than the given
+    set.
+    """
+    v = _pwm_round_trip(
+        tmp_path, lambda t: t.replace("rpm_per_pwm = 0.2685", "rpm_per_pwm = 0.2500")
+    )
     r = v.result.report
-    thrust = [m for m in r["declared_moved"] if m["term"] == "thrust"]
-    assert thrust and thrust[0]["change_rel"] == pytest.approx(-0.10, abs=0.02)
+    assert [e["name"] for e in r["effects_added"]] == ["motor_map"]
+    slope = r["effects_added"][0]["params"]["rpm_per_pwm"]
+    assert slope == pytest.approx(0.25, rel=1e-3)
+    lo, hi = r["effects_added"][0]["params_ci"]["rpm_per_pwm"]
+    assert 0.2475 <= lo <= slope <= hi <= 0.2525
+    assert [m["term"] for m in r["declared_moved"]] == ["motor_map"]
+    assert "motor map: PWM-to-rpm slope -6.9 %" in r["declared_moved"][0]["finding"]
+    new, given = v.identified, v.result.model.params
+    assert new.motor.rpm_per_pwm == pytest.approx(slope, rel=1e-12)
+    assert new.motor.rpm_const == given.motor.rpm_const
+    for field in ("kf_n_per_rpm2", "km_nm_per_rpm2", "drag_k_xy", "drag_k_z", "mass_kg"):
+        assert getattr(new, field) == pytest.approx(getattr(given, field), rel=1e-4), field
+    assert new.inertia_kg_m2 == pytest.approx(given.inertia_kg_m2, rel=1e-4)
     val = r["validation"]
-    assert val["simulator_identified"] < 0.1 * val["simulator_given"]
+    assert val["simulator_identified"] < 1e-3 * val["simulator_given"]
+
+
+def test_payload_on_pwm_logs_is_not_a_motor_map(tmp_path):
+    """Fails if, on PWM logs of a 31 g vehicle (the set under test: 27 g; the logs state no
+    mass), sysid adds the motor map or reports anything but the moved thrust ("mass or
+    thrust: -13 %"): under a payload the thrust over the mass moves and the torques and the
+    drag do not, which a slower motor map cannot reproduce; or if the written set does not
+    replay the held-out flights 100 times closer than the given set.
+    """
+    v = _pwm_round_trip(
+        tmp_path, lambda t: t.replace("mass_kg = 0.027", "mass_kg = 0.031"), drop_logged_mass=True
+    )
+    r = v.result.report
+    ranked = {e["name"]: e["explained_fraction_heldout"] for e in r["effects_ranked"]}
+    assert ranked["motor_map"] < 0.0
+    assert r["effects_added"] == []
+    assert [m["finding"] for m in r["declared_moved"]] == ["mass or thrust: -13 %"]
+    val = r["validation"]
+    assert val["simulator_identified"] < 0.01 * val["simulator_given"]

@@ -64,32 +64,58 @@ class FlightData:
     source: str = ""
     step_s: float = 0.0  # the simulator's physics step the log states, 0 for continuous physics
     omega0: np.ndarray | None = None  # (4,) rad/s, the rotor speeds measured at the first sample
+    pwm: np.ndarray | None = None  # (n, 4) the logged PWM commands of a PWM log
+    #: a PWM log's motor map: ``cmd`` is its line at the logged PWM (without the battery term,
+    #: which :meth:`rotor_speeds` applies)
+    motor_map: MotorMap | None = None
 
     @property
     def interval_valid(self) -> np.ndarray:
         return self.valid[:-1] & self.valid[1:]
 
-    def rotor_speeds(self, tau_s: float) -> tuple[np.ndarray, np.ndarray]:
+    def rotor_speeds(
+        self, tau_s: float, motor_map: MotorMap | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
         """Rotor speeds at the start and the end of every sample interval (n-1, 4), rad/s.
 
-        With ``tau_s`` 0 the rotors follow the command at once (held over the interval);
-        otherwise by the exact first-order lag, taken ``step_s`` later (the speeds a
+        The commands are ``cmd``, or for a PWM log and another ``motor_map`` that map's line at
+        the logged PWM. With ``tau_s`` 0 the rotors follow the command at once (held over the
+        interval); otherwise by the exact first-order lag, taken ``step_s`` later (the speeds a
         simulator step of that length acts with, see the module docstring), from the rotor
         speeds measured at the first sample where the log has them (``rpm_actual1..4``),
-        else from a settled start (the rotors at the first command).
+        else from a settled start (the rotors at the first command). A map with a battery term
+        then scales the speeds by sqrt(1 + thrust_per_volt (vbat - vbat_ref_v)), as the
+        simulator scales its lagged rotor speeds, with the voltage logged at each end of the
+        interval (both the end's without a lag: the command steps at the sample, and the
+        voltage logged at the interval's end is measured under it).
         """
+        mm = self.motor_map if motor_map is None else motor_map
+        if motor_map is None:
+            cmd = self.cmd
+        elif self.pwm is None:
+            raise ValueError(f"{self.flight_id}: a motor map needs a PWM log")
+        else:
+            cmd = motor_map.rotor_speed_rad_s(self.pwm)
+        start, end = self._lagged(cmd, tau_s)
+        if mm is None or not mm.thrust_per_volt or self.vbat is None:
+            return start, end
+        factor = np.sqrt(np.maximum(mm.thrust_gain(self.vbat), 0.0))[:, None]
+        return start * (factor[1:] if tau_s <= 0.0 else factor[:-1]), end * factor[1:]
+
+    def _lagged(self, cmd: np.ndarray, tau_s: float) -> tuple[np.ndarray, np.ndarray]:
+        """The start and end rotor speeds of :meth:`rotor_speeds` before the battery term."""
         if tau_s <= 0.0:
-            u = self.cmd[:-1]
+            u = cmd[:-1]
             return u, u
         dt = np.diff(self.t)
         decay = np.exp(-dt / tau_s)
-        omega = np.empty_like(self.cmd)
-        omega[0] = self.cmd[0] if self.omega0 is None else self.omega0
+        omega = np.empty_like(cmd)
+        omega[0] = cmd[0] if self.omega0 is None else self.omega0
         for k in range(dt.size):
-            omega[k + 1] = self.cmd[k] + (omega[k] - self.cmd[k]) * decay[k]
+            omega[k + 1] = cmd[k] + (omega[k] - cmd[k]) * decay[k]
         if self.step_s <= 0.0:
             return omega[:-1], omega[1:]
-        held = self.cmd[:-1]
+        held = cmd[:-1]
         early = np.exp(-self.step_s / tau_s)
         start = held + (omega[:-1] - held) * early
         end = held + (omega[1:] - held) * early
@@ -159,8 +185,8 @@ def prepare(
         vbat = log["vbat"] if log.has("vbat") else None
         kind = "rpm"
     else:
-        cmd = motor_map.rotor_speed_rad_s(log.pwm)
         vbat = log["vbat"]
+        cmd = motor_map.rotor_speed_rad_s(log.pwm)
         kind = "pwm"
     p = log.position_m.copy()
     rest = _rest_pz(log)
@@ -210,7 +236,22 @@ def prepare(
         str(log.meta.get("source", "")),
         _physics_step(log),
         _first_rotor_speeds(log),
+        log.pwm if kind == "pwm" else None,
+        motor_map if kind == "pwm" else None,
     )
+
+
+def commands_rad_s(motor_map: MotorMap, pwm: np.ndarray, vbat: np.ndarray | None) -> np.ndarray:
+    """(n, 4) commanded rotor speeds (rad/s) of PWM commands through a motor map, held from
+    each sample to the next. A map with a battery term scales them by the rotor-speed factor
+    sqrt(1 + thrust_per_volt (vbat - vbat_ref_v)), as the simulator does, with the voltage
+    logged at the end of each sample interval (the one measured under that interval's
+    command; the last sample keeps its own).
+    """
+    if not (motor_map.thrust_per_volt and vbat is not None):
+        return motor_map.rotor_speed_rad_s(pwm)
+    v = np.asarray(vbat, dtype=float)
+    return motor_map.rotor_speed_rad_s(pwm, np.r_[v[1:], v[-1:]][:, None])
 
 
 def _physics_step(log: FlightLog) -> float:

@@ -1,7 +1,8 @@
 """Least-squares fits of the linear-in-parameters model over flight windows.
 
-A :class:`ModelSpec` is a list of terms (:mod:`suite.sysid.terms`) and the motor time
-constant the rotor speeds are computed with. :class:`Design` computes (and caches) every
+A :class:`ModelSpec` is a list of terms (:mod:`suite.sysid.terms`), the motor time
+constant the rotor speeds are computed with and, for PWM logs, the motor map they are
+computed through (None: the flights' own). :class:`Design` computes (and caches) every
 term's window-averaged features for every flight. :func:`fit` solves
 
     min_theta  sum_windows || (y - F0 - Phi theta) / s ||^2 + sum_j ((theta_j - mu_j) / sigma_j)^2
@@ -21,6 +22,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from suite.params import MotorMap
 from suite.sysid.data import FlightData, window_average, window_targets
 from suite.sysid.terms import Term, Vehicle, fixed_part
 
@@ -30,6 +32,7 @@ class ModelSpec:
     terms: list[Term]
     tau_s: float = 0.0
     priors: dict[str, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict)
+    motor_map: MotorMap | None = None  # PWM logs: the map of the rotor speeds (None: the flights')
 
     @property
     def names(self) -> list[tuple[str, str]]:
@@ -47,11 +50,16 @@ class ModelSpec:
         return out
 
     def with_terms(self, terms, tau_s=None) -> ModelSpec:
-        return ModelSpec(list(terms), self.tau_s if tau_s is None else tau_s, dict(self.priors))
+        return ModelSpec(
+            list(terms),
+            self.tau_s if tau_s is None else tau_s,
+            dict(self.priors),
+            self.motor_map,
+        )
 
 
 class Design:
-    """Window features per flight, cached by (term, motor time constant)."""
+    """Window features per flight, cached by (term, motor time constant, motor map)."""
 
     def __init__(self, flights: list[FlightData], veh: Vehicle):
         self.flights = flights
@@ -60,10 +68,10 @@ class Design:
         self._cache: dict = {}
         self.targets = [window_targets(fd) for fd in flights]
 
-    def _ends(self, i: int, tau: float):
-        key = ("omega", i, tau)
+    def _ends(self, i: int, tau: float, motor_map: MotorMap | None = None):
+        key = ("omega", i, tau, motor_map)
         if key not in self._cache:
-            self._cache[key] = self.flights[i].rotor_speeds(tau)
+            self._cache[key] = self.flights[i].rotor_speeds(tau, motor_map)
         return self._cache[key]
 
     def _split(self, i: int):
@@ -80,12 +88,19 @@ class Design:
             self._cache[key] = window_average(fd, fixed_part(a, self.veh), fixed_part(b, self.veh))
         return self._cache[key]
 
-    def features(self, i: int, term: Term, tau: float, cache: bool = True) -> np.ndarray:
-        key = ("term", i, id(term), tau)
+    def features(
+        self,
+        i: int,
+        term: Term,
+        tau: float,
+        cache: bool = True,
+        motor_map: MotorMap | None = None,
+    ) -> np.ndarray:
+        key = ("term", i, id(term), tau, motor_map)
         if key in self._cache:
             return self._cache[key]
         a, b = self._split(i)
-        u0, u1 = self._ends(i, tau)
+        u0, u1 = self._ends(i, tau, motor_map)
         fa = term.features(a, u0)
         fb = term.features(b, u1)
         out = window_average(self.flights[i], fa, fb)
@@ -99,7 +114,7 @@ class Design:
         for i in flights:
             if self.flights[i].windows.shape[0] == 0:
                 continue
-            feats = [self.features(i, t, spec.tau_s, cache) for t in spec.terms]
+            feats = [self.features(i, t, spec.tau_s, cache, spec.motor_map) for t in spec.terms]
             xs.append(
                 np.concatenate(feats, axis=2)
                 if feats
@@ -161,7 +176,9 @@ def solve(
     spec: ModelSpec,
     weights: np.ndarray | None = None,
 ) -> np.ndarray:
-    """The least-squares parameters (see the module docstring); ``weights`` per window."""
+    """The least-squares parameters (see the module docstring); ``weights`` per window.
+    Columns of ``X`` beyond the spec's parameters have no prior.
+    """
     A = (X / scales[None, :, None]).reshape(-1, X.shape[2])
     b = (r0 / scales[None, :]).reshape(-1)
     if weights is not None:
@@ -169,6 +186,7 @@ def solve(
         A = A * w[:, None]
         b = b * w
     pr, py = prior_rows(spec)
+    pr = np.pad(pr, ((0, 0), (0, A.shape[1] - pr.shape[1])))
     A = np.concatenate([A, pr])
     b = np.concatenate([b, py])
     # normal equations on unit-norm columns (P is small; far faster than an SVD of A)

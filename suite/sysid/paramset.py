@@ -502,7 +502,17 @@ def _motor_map(d: _Draft) -> None:
     else:
         beta_note = "no battery effect identified"
     d.set("motor_map", "rpm_const", float(mm["rpm_const"]), mm["source"])
-    d.set("motor_map", "rpm_per_pwm", float(mm["rpm_per_pwm"]), mm["source"])
+    if "motor_map" in d.added:
+        fitted = d.fitted["motor_map"]
+        d.set(
+            "motor_map",
+            "rpm_per_pwm",
+            float(fitted["params"]["rpm_per_pwm"]),
+            f"motor_map {d.ci_note('motor_map', 'rpm_per_pwm')} ({d.src_name} had "
+            f"{fitted['declared']['rpm_per_pwm']:.6g})",
+        )
+    else:
+        d.set("motor_map", "rpm_per_pwm", float(mm["rpm_per_pwm"]), mm["source"])
     d.set("motor_map", "thrust_per_volt", float(beta), beta_note)
     d.set("motor_map", "vbat_ref_v", float(mm["vbat_ref_v"]), mm["source"])
     limits = mm.get("pwm_limits")

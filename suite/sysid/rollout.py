@@ -91,7 +91,7 @@ def rollout_many(
         steps = k if steps is None else steps
         if k != steps:  # a different sample period: its own batch
             return [rollout_many([f], spec, theta, veh, horizon_s, stride_s)[0] for f in flights]
-        a, b = fd.rotor_speeds(spec.tau_s)
+        a, b = fd.rotor_speeds(spec.tau_s, spec.motor_map)
         pad = np.zeros((1, 4))
         t.append(fd.t)
         p.append(fd.p)

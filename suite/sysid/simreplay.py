@@ -26,7 +26,7 @@ import numpy as np
 from suite import params as params_lib
 from suite.dynamics.rotations import quat_to_mat
 from suite.flightlog import FlightLog
-from suite.sysid.data import FlightData
+from suite.sysid.data import FlightData, commands_rad_s
 from suite.sysid.motor_map import declared
 from suite.sysid.rollout import start_points
 
@@ -59,14 +59,7 @@ def command_rad_s(p: params_lib.ParameterSet, log: FlightLog) -> np.ndarray:
     """
     if log.input_kind == "rpm":
         return log.rpm * (2.0 * np.pi / 60.0)
-    mm = declared(p)
-    if not (mm.thrust_per_volt and log.has("vbat")):
-        return mm.rotor_speed_rad_s(log.pwm)
-    # a voltage sample is measured under the command held before it: the voltage over the
-    # interval from sample k is the one logged at sample k + 1
-    vbat = np.asarray(log["vbat"], dtype=float)
-    vbat = np.r_[vbat[1:], vbat[-1:]]
-    return mm.rotor_speed_rad_s(log.pwm, vbat[:, None])
+    return commands_rad_s(declared(p), log.pwm, log["vbat"] if log.has("vbat") else None)
 
 
 class Simulator:

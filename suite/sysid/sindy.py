@@ -94,11 +94,13 @@ def library(s: State, omega: np.ndarray, kf: np.ndarray, with_vbat: bool) -> np.
     return np.stack(cols, axis=1)
 
 
-def window_library(design, i: int, tau: float, with_vbat: bool) -> np.ndarray:
-    """(m, F) window means of the library for flight i."""
+def window_library(design, i: int, tau: float, with_vbat: bool, motor_map=None) -> np.ndarray:
+    """(m, F) window means of the library for flight i (rotor speeds through ``motor_map``,
+    None for the flight's own).
+    """
     fd = design.flights[i]
     a, b = design._split(i)  # noqa: SLF001 - same package
-    u0, u1 = design._ends(i, tau)  # noqa: SLF001
+    u0, u1 = design._ends(i, tau, motor_map)  # noqa: SLF001
     kf = design.veh.kf
     return window_average(fd, library(a, u0, kf, with_vbat), library(b, u1, kf, with_vbat))
 

@@ -168,10 +168,6 @@ class Thrust(Term):
     units = ("1",)
     bounds = ((0.2, 5.0),)
 
-    def __init__(self, veh: Vehicle, thrust_gain=None):
-        super().__init__(veh)
-        self.thrust_gain = thrust_gain  # callable(State) -> (n,) multiplier (battery), or None
-
     @property
     def nominal(self):
         return np.ones(1)
@@ -180,8 +176,6 @@ class Thrust(Term):
         thrust = self.veh.kf * omega**2
         f = rotor_force_features(s, self.veh, thrust)
         f[:, 5, :] = yaw_features(self.veh, omega)
-        if self.thrust_gain is not None:
-            f = f * self.thrust_gain(s)[:, None, None]
         return f
 
     def features(self, s, omega):
@@ -476,8 +470,6 @@ class ComOffset(OnThrust):
 
     def features(self, s, omega):
         total = (self.veh.kf * omega**2).sum(axis=1)
-        if self.thrust.thrust_gain is not None:
-            total = total * self.thrust.thrust_gain(s)
         inertia = self.veh.inertia_kg_m2
         out = np.zeros((len(s), 6, 2))
         out[:, 4, 0] = total / inertia[1]  # c_x: torque_y = +c_x T

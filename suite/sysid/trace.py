@@ -44,6 +44,7 @@ from suite.sysid import data as data_lib
 from suite.sysid import fit as fit_lib
 from suite.sysid import motor_map as motor_map_lib
 from suite.sysid import rollout as rollout_lib
+from suite.sysid import rotor_speed as rotor_speed_lib
 from suite.sysid import sindy as sindy_lib
 from suite.sysid import terms as T
 from suite.sysid.data import FlightData, SysidError
@@ -94,6 +95,12 @@ CANDIDATES: dict[str, tuple[str, bool]] = {
         True,
     ),
     "motor_lag": ("first-order lag between commanded and actual rotor speed", True),
+    "motor_map": (
+        "the motor map's PWM-to-rpm slope: one rotor speed behind the thrust, the roll-pitch "
+        "and yaw torques and the rotor drag (those torque and drag terms held at the set's "
+        "values, the thrust scale free)",
+        True,
+    ),
     "com_offset": ("centre of mass off the rotors' centre (x, y)", True),
     "external_force": ("a constant force in the world frame", False),
     "sindy": ("sparse regression over generic state and input features", False),
@@ -106,6 +113,8 @@ class Candidate:
     terms: list  # extra terms
     replaces: tuple[str, ...] = ()
     lag: bool = False  # a motor time constant searched on lag_grid_s
+    #: the declared motor map whose PWM-to-rpm slope is fitted (suite.sysid.rotor_speed)
+    motor_map: MotorMap | None = None
     sindy: bool = False
     priors: dict = field(default_factory=dict)
     #: a coefficient searched on a grid: value -> the candidate's terms at that value
@@ -157,15 +166,13 @@ def _rest_com_height(p: params_lib.ParameterSet) -> float:
 
 
 def _declared_spec(
-    veh: T.Vehicle, p: params_lib.ParameterSet, mm: MotorMap, pwm: bool, cfg: SysidConfig
+    veh: T.Vehicle, p: params_lib.ParameterSet, cfg: SysidConfig
 ) -> tuple[fit_lib.ModelSpec, T.Thrust]:
-    gain = None
-    if pwm and mm.thrust_per_volt:
-
-        def gain(s, mm=mm):
-            return mm.thrust_gain(s.vbat)
-
-    thrust = T.Thrust(veh, thrust_gain=gain)
+    """The declared model and its priors. A PWM log's battery term is in the rotor speeds
+    (:func:`suite.sysid.data.commands_rad_s`), so it reaches the thrust, the torques and the
+    drag as the simulator's battery does.
+    """
+    thrust = T.Thrust(veh)
     yaw_inertia = T.YawInertia(veh)
     terms: list = [thrust, T.RotorTorque(veh, thrust), T.YawTorque(veh), yaw_inertia]
     priors = {
@@ -230,18 +237,39 @@ def _candidates(
         skipped["steady_wind"] = "needs a drag model (the parameter set declares none)"
         skipped["vertical_wind"] = "needs a drag model (the parameter set declares none)"
     out.append(Candidate("motor_lag", [], lag=True))
+    if pwm:
+        out.append(Candidate("motor_map", [], motor_map=mm))
+    else:
+        skipped["motor_map"] = (
+            "inputs are rotor speeds: no motor map between the logs and the rotors"
+        )
     out.append(Candidate("com_offset", [T.ComOffset(veh, thrust)]))
     out.append(Candidate("external_force", [T.ExternalForce(veh)]))
     out.append(Candidate("sindy", [], sindy=True))
     return out, skipped
 
 
-def _combine(base: fit_lib.ModelSpec, cand: Candidate, tau: float | None = None):
+def _combine(
+    base: fit_lib.ModelSpec,
+    cand: Candidate,
+    tau: float | None = None,
+    slope: float | None = None,
+):
+    """The model ``base`` with a candidate: its terms in place of those it replaces, its
+    priors; a motor-map candidate holds the rotor-speed driven torque and drag terms and
+    computes the rotor speeds through its map at ``slope`` (rpm per PWM count; the declared
+    map's when None).
+    """
     terms = [t for t in base.terms if t.name not in cand.replaces] + list(cand.terms)
     spec = base.with_terms(terms, tau)
     for name in cand.replaces:
         spec.priors.pop(name, None)
     spec.priors.update(cand.priors)
+    if cand.motor_map is not None:
+        spec.priors.update(rotor_speed_lib.held_priors(spec))
+        spec.motor_map = rotor_speed_lib.with_slope(
+            cand.motor_map, cand.motor_map.rpm_per_pwm if slope is None else slope
+        )
     return spec
 
 
@@ -297,6 +325,8 @@ class Scorer:
         """Held-out explained fraction of a candidate on top of ``base_spec``."""
         if cand.sindy:
             return self._score_sindy(base_spec, base)
+        if cand.motor_map is not None:
+            return self._score_slope(base_spec, base, cand)
         sse_b = sum(b[1] for b in base)
         sse_c = 0.0
         taus = []
@@ -379,6 +409,33 @@ class Scorer:
         a, b, _ = np.polyfit(x, y, 2)
         return float(np.clip(-b / (2 * a), x[0], x[2])) if a > 0 else tau
 
+    def slope_stacks(self, base_spec, cand: Candidate):
+        """(spec, stacks): the motor-map candidate on top of ``base_spec`` and its window
+        features on every flight at any slope (:class:`~suite.sysid.rotor_speed.SlopeStacks`).
+        """
+        spec = _combine(base_spec, cand)
+        everyone = list(range(len(self.design.flights)))
+        return spec, rotor_speed_lib.SlopeStacks.build(self.design, spec, everyone, cand.motor_map)
+
+    def _score_slope(self, base_spec, base, cand: Candidate) -> dict[str, Any]:
+        """Held-out explained fraction of the motor-map candidate: per fold, the slope and the
+        linear parameters fitted on the training flights, scored on the held-out ones.
+        """
+        spec, stacks = self.slope_stacks(base_spec, cand)
+        sse_b = sum(b[1] for b in base)
+        sse_c = 0.0
+        slopes = []
+        for k in range(len(self.folds)):
+            scales = base[k][0]
+            slope, theta = rotor_speed_lib.fit_slope(stacks.subset(self.train[k]), spec, scales)
+            test = stacks.subset(self.folds[k])
+            sse_c += fit_lib.weighted_sse(fit_lib.residual(test.X(slope), test.r0, theta), scales)
+            slopes.append(slope)
+        return {
+            "explained_fraction_heldout": 1.0 - sse_c / sse_b if sse_b > 0 else 0.0,
+            "rpm_per_pwm_per_fold": slopes,
+        }
+
     def _score_sindy(self, base_spec, base) -> dict[str, Any]:
         d = self.design
         with_vbat = all(fd.vbat is not None for fd in d.flights)
@@ -400,7 +457,7 @@ class Scorer:
         body, _ = sindy_lib.to_body(self.design, flights, res)
         lib = np.concatenate(
             [
-                sindy_lib.window_library(self.design, i, spec.tau_s, with_vbat)
+                sindy_lib.window_library(self.design, i, spec.tau_s, with_vbat, spec.motor_map)
                 for i in flights
                 if self.design.flights[i].windows.shape[0]
             ]
@@ -532,6 +589,8 @@ class Fit:
     after: dict[str, np.ndarray]  # held-out rollout errors per flight, final model, m
     sindy_terms: list[dict]
     support: dict[str, float] = field(default_factory=dict)  # see _support
+    #: 95 % interval over flights of the motor map's slope, when motor_map was added
+    slope_ci: tuple[float, float] | None = None
 
 
 @dataclass
@@ -597,7 +656,7 @@ def identify(
         res_after=final.res_after,
     )
     report.update(given_set_replay(logs, prep, config))
-    report.update(battery_step(logs, prep, config))
+    report.update(battery_step(logs, prep, config, found.spec.motor_map))
     report["run_time_s"] = time.perf_counter() - t_start
     return SysidResult(report, model)
 
@@ -625,18 +684,22 @@ def given_set_replay(logs: list[FlightLog], prep: Prepared, cfg: SysidConfig) ->
     }
 
 
-def battery_step(logs: list[FlightLog], prep: Prepared, cfg: SysidConfig) -> dict:
+def battery_step(
+    logs: list[FlightLog], prep: Prepared, cfg: SysidConfig, motor_map: MotorMap | None = None
+) -> dict:
     """The battery's sag over a flight (:mod:`suite.sysid.battery`), fitted to the logged vbat
-    traces of PWM logs with the declared motor map and the rotor-speed limit at the
-    firmware's PWM maximum: ``battery`` of the result document (None without PWM and vbat).
+    traces of PWM logs with the motor map (the identified one when given, else the declared)
+    and the rotor-speed limit at the firmware's PWM maximum: ``battery`` of the result
+    document (None without PWM and vbat).
     """
     if not (prep.pwm and prep.has_vbat and prep.pwm_limits):
         return {"battery": None}
-    omega_max = float(prep.motor_map.rotor_speed_rad_s(np.array([prep.pwm_limits["pwm_max"]]))[0])
+    mm = motor_map or prep.motor_map
+    omega_max = float(mm.rotor_speed_rad_s(np.array([prep.pwm_limits["pwm_max"]]))[0])
     used = {fd.flight_id for fd in prep.flights}
     fitted = battery_lib.fit_logs(
         [log for log in logs if log.flight_id in used],
-        prep.motor_map,
+        mm,
         omega_max,
         cfg.bootstrap,
         np.random.default_rng(cfg.seed),
@@ -724,7 +787,7 @@ def prepare(
 
     design = fit_lib.Design(flights, veh)
     folds = make_folds([f.flight_id for f in flights], cfg.folds, cfg.seed)
-    spec, thrust = _declared_spec(veh, p, mm, pwm, cfg)
+    spec, thrust = _declared_spec(veh, p, cfg)
     has_vbat = all(f.vbat is not None for f in flights)
     candidates, skipped = _candidates(veh, p, thrust, pwm, has_vbat, mm, cfg)
     scorer = Scorer(design, folds, cfg)
@@ -906,7 +969,15 @@ def _first_acceptable(scorer: Scorer, spec, remaining, ranking, current_err, cfg
             )
             row["grid_value"] = value
             cand = cand.at(value)
-        new_spec = _combine(spec, cand, tau)
+        slope = None
+        if cand.motor_map is not None:
+            slope = _slope_on_every_flight(scorer, spec, cand)
+            row["rpm_per_pwm"] = slope
+            bad = _slope_out_of_bounds(cand.motor_map, slope)
+            if bad:
+                row["rejected"] = "implausible fit: " + bad
+                continue
+        new_spec = _combine(spec, cand, tau, slope)
         theta_all = scorer.fit(new_spec, everyone)[0]
         bad = _out_of_bounds(new_spec, theta_all, [t.name for t in cand.terms])
         if bad:
@@ -915,6 +986,13 @@ def _first_acceptable(scorer: Scorer, spec, remaining, ranking, current_err, cfg
         err = _rms(scorer.rollout(new_spec, scorer.fold_thetas(new_spec)))
         row["heldout_error_with_m"] = err
         strong = row["explained_fraction_heldout"] >= cfg.strong_explained
+        if strong and cand.motor_map is not None:
+            # fewer free parameters than it holds: the held-out residual decides
+            row["accepted"] = (
+                "explains most of the held-out residual with fewer free parameters than the "
+                "declared terms it holds (the rollout error is not a condition)"
+            )
+            return cand, new_spec, err, taus
         if not err < (1.0 - cfg.min_error_reduction) * current_err and not (
             strong and err <= current_err
         ):
@@ -933,6 +1011,24 @@ def _first_acceptable(scorer: Scorer, spec, remaining, ranking, current_err, cfg
     return None
 
 
+def _slope_on_every_flight(scorer: Scorer, spec, cand: Candidate) -> float:
+    """The motor-map candidate's slope fitted on every flight (rpm per PWM count)."""
+    everyone = list(range(len(scorer.design.flights)))
+    scales = scorer.fit(spec, everyone)[1]
+    spec_c, stacks = scorer.slope_stacks(spec, cand)
+    return rotor_speed_lib.fit_slope(stacks, spec_c, scales)[0]
+
+
+def _slope_out_of_bounds(mm: MotorMap, slope: float) -> str:
+    """Why a fitted slope is implausible ('' when it is not): outside
+    :data:`~suite.sysid.rotor_speed.SLOPE_BOUNDS_REL` times the declared one.
+    """
+    lo, hi = (b * mm.rpm_per_pwm for b in rotor_speed_lib.SLOPE_BOUNDS_REL)
+    if lo < slope < hi:
+        return ""
+    return f"rpm_per_pwm = {slope:.4g} outside ({lo:.4g}, {hi:.4g})"
+
+
 def fit(prep: Prepared, found: Search, cfg: SysidConfig) -> Fit:
     """Fits the final and the declared model on every flight: parameters with block-bootstrap
     intervals, window residuals, the held-out rollout errors after, the SINDy terms left.
@@ -948,6 +1044,17 @@ def fit(prep: Prepared, found: Search, cfg: SysidConfig) -> Fit:
     res_after = fit_lib.residual(X, r0, theta)
     th_decl, _, Xd, r0d = scorer.fit(prep.declared_spec, everyone)
     lo, hi = np.percentile(np.array([physical(spec, d) for d in draws]), [2.5, 97.5], axis=0)
+    slope_ci = None
+    if spec.motor_map is not None:
+        stacks = rotor_speed_lib.SlopeStacks.build(prep.design, spec, everyone, spec.motor_map)
+        slope_ci = rotor_speed_lib.slope_interval(
+            stacks,
+            spec,
+            scales,
+            spec.motor_map.rpm_per_pwm,
+            cfg.bootstrap,
+            np.random.default_rng(cfg.seed),
+        )
     return Fit(
         theta=theta,
         theta_physical=physical(spec, theta),
@@ -959,6 +1066,7 @@ def fit(prep: Prepared, found: Search, cfg: SysidConfig) -> Fit:
         after=after,
         sindy_terms=scorer.sindy_terms(spec, prep.has_vbat),
         support=_support(spec, X, scales),
+        slope_ci=slope_ci,
     )
 
 
@@ -985,6 +1093,11 @@ def document(prep: Prepared, found: Search, final: Fit, cfg: SysidConfig) -> dic
     """
     p, spec = prep.params, found.spec
     fitted = _fitted_terms(spec, final, found.lag_taus)
+    if final.slope_ci is not None and spec.motor_map is not None:
+        fitted["motor_map"] = _motor_map_entry(prep, spec, final.slope_ci)
+        for name in rotor_speed_lib.HELD:
+            if name in fitted:
+                fitted[name]["held"] = "at the set's value by the motor_map candidate"
     effects_added = [
         {
             "name": cand.name,
@@ -1006,6 +1119,8 @@ def document(prep: Prepared, found: Search, final: Fit, cfg: SysidConfig) -> dic
     )
     if "ground_effect_shape" in fitted:
         moved.append(_shape_finding(p, fitted["ground_effect_shape"]))
+    if "motor_map" in fitted:
+        moved.append(_motor_map_finding(fitted["motor_map"]))
     if prep.mass_from_logs is not None:
         moved.insert(0, _logged_mass_finding(prep.mass_from_logs))
     before, after = _rms(found.before), _rms(final.after)
@@ -1158,6 +1273,44 @@ def _shape_finding(p: params_lib.ParameterSet, entry: dict) -> dict:
         "change_rel": float(c / p.ge_coeff - 1.0) if p.ge_coeff else float("nan"),
         "finding": f"ground-effect shape: {p.ge_shape} -> {entry['shape']} (coefficient "
         f"{p.ge_coeff:.4g} -> {c:.4g})",
+    }
+
+
+def _motor_map_entry(prep: Prepared, spec, ci: tuple[float, float]) -> dict:
+    """The fitted motor map: its slope with the interval over flights, the declared line, and
+    the rotor-speed change it means at the median logged command of the fitted samples.
+    """
+    mm0, mm = prep.motor_map, spec.motor_map
+    pwm = np.concatenate([fd.pwm[fd.valid].ravel() for fd in prep.flights if fd.pwm is not None])
+    pwm_median = float(np.median(pwm[pwm > 0])) if np.any(pwm > 0) else float("nan")
+    rpm0 = mm0.rpm_const + mm0.rpm_per_pwm * pwm_median
+    rpm = mm.rpm_const + mm.rpm_per_pwm * pwm_median
+    return {
+        "params": {"rpm_per_pwm": float(mm.rpm_per_pwm)},
+        "params_ci": {"rpm_per_pwm": [float(ci[0]), float(ci[1])]},
+        "units": {"rpm_per_pwm": "rpm per PWM count"},
+        "declared": {"rpm_per_pwm": float(mm0.rpm_per_pwm), "rpm_const": float(mm0.rpm_const)},
+        "pwm_median": pwm_median,
+        "rotor_speed_change_at_median": float(rpm / rpm0 - 1.0),
+        "held": list(rotor_speed_lib.HELD),
+        "ci_note": "95 % bootstrap over flights (the slope refitted on each draw)",
+    }
+
+
+def _motor_map_finding(entry: dict) -> dict:
+    """The finding that the rotors follow another PWM-to-rpm slope than the set's map."""
+    s0, s = entry["declared"]["rpm_per_pwm"], entry["params"]["rpm_per_pwm"]
+    lo, hi = entry["params_ci"]["rpm_per_pwm"]
+    return {
+        "term": "motor_map",
+        "param": "rpm_per_pwm",
+        "declared": float(s0),
+        "fitted": float(s),
+        "ci95": [float(lo), float(hi)],
+        "change_rel": float(s / s0 - 1.0),
+        "finding": f"motor map: PWM-to-rpm slope {100 * (s / s0 - 1.0):+.1f} % (rpm_per_pwm "
+        f"{s0:.4g} -> {s:.4g}; rotor speed {100 * entry['rotor_speed_change_at_median']:+.1f} % "
+        f"at the median command {entry['pwm_median']:.0f})",
     }
 
 
