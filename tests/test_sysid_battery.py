@@ -158,13 +158,34 @@ def test_motor_map_error_is_found_and_replayed(tmp_path):
     lo, hi = r["effects_added"][0]["params_ci"]["rpm_per_pwm"]
     assert 0.2475 <= lo <= slope <= hi <= 0.2525
     assert [m["term"] for m in r["declared_moved"]] == ["motor_map"]
-    assert "motor map: PWM-to-rpm slope -6.9 %" in r["declared_moved"][0]["finding"]
+    assert "motor map: rpm_per_pwm 0.2685 -> 0.25 (-6.9 %);" in r["declared_moved"][0]["finding"]
     new, given = v.identified, v.result.model.params
     assert new.motor.rpm_per_pwm == pytest.approx(slope, rel=1e-12)
     assert new.motor.rpm_const == given.motor.rpm_const
     for field in ("kf_n_per_rpm2", "km_nm_per_rpm2", "drag_k_xy", "drag_k_z", "mass_kg"):
         assert getattr(new, field) == pytest.approx(getattr(given, field), rel=1e-4), field
     assert new.inertia_kg_m2 == pytest.approx(given.inertia_kg_m2, rel=1e-4)
+    val = r["validation"]
+    assert val["simulator_identified"] < 1e-3 * val["simulator_given"]
+
+
+def test_motor_map_intercept_error_is_found_as_the_intercept(tmp_path):
+    """Fails if, on PWM logs of a vehicle whose PWM-to-rpm intercept is 3,663.27 rpm where the
+    declared set says 4,070.3 (-10 %, same slope), sysid does not add the motor map with the
+    intercept fitted (within 0.1 %) and the slope kept (within 0.1 %), reports another
+    finding, or the written set does not replay the held-out flights 1000 times closer than
+    the given set (the slope alone cannot: it explains less than the declared fit).
+    """
+    v = _pwm_round_trip(tmp_path, lambda t: t.replace("rpm_const = 4070.3", "rpm_const = 3663.27"))
+    r = v.result.report
+    assert [e["name"] for e in r["effects_added"]] == ["motor_map"]
+    line = r["effects_added"][0]["params"]
+    assert line["rpm_const"] == pytest.approx(3663.27, rel=1e-3)
+    assert line["rpm_per_pwm"] == pytest.approx(0.2685, rel=1e-3)
+    ranked = next(e for e in r["rounds"][0]["ranking"] if e["name"] == "motor_map")
+    assert ranked["explained_fraction_heldout_slope"] < 0.0 < ranked["explained_fraction_heldout"]
+    assert [m["param"] for m in r["declared_moved"]] == ["rpm_const"]
+    assert v.identified.motor.rpm_const == pytest.approx(line["rpm_const"], rel=1e-12)
     val = r["validation"]
     assert val["simulator_identified"] < 1e-3 * val["simulator_given"]
 

@@ -501,18 +501,14 @@ def _motor_map(d: _Draft) -> None:
         beta_note = mm["source"]
     else:
         beta_note = "no battery effect identified"
-    d.set("motor_map", "rpm_const", float(mm["rpm_const"]), mm["source"])
-    if "motor_map" in d.added:
-        fitted = d.fitted["motor_map"]
-        d.set(
-            "motor_map",
-            "rpm_per_pwm",
-            float(fitted["params"]["rpm_per_pwm"]),
-            f"motor_map {d.ci_note('motor_map', 'rpm_per_pwm')} ({d.src_name} had "
-            f"{fitted['declared']['rpm_per_pwm']:.6g})",
-        )
-    else:
-        d.set("motor_map", "rpm_per_pwm", float(mm["rpm_per_pwm"]), mm["source"])
+    fitted = d.fitted["motor_map"]["params"] if "motor_map" in d.added else {}
+    for key in ("rpm_const", "rpm_per_pwm"):
+        if key in fitted:
+            declared = d.fitted["motor_map"]["declared"][key]
+            note = f"motor_map {d.ci_note('motor_map', key)} ({d.src_name} had {declared:.6g})"
+            d.set("motor_map", key, float(fitted[key]), note)
+        else:
+            d.set("motor_map", key, float(mm[key]), mm["source"])
     d.set("motor_map", "thrust_per_volt", float(beta), beta_note)
     d.set("motor_map", "vbat_ref_v", float(mm["vbat_ref_v"]), mm["source"])
     limits = mm.get("pwm_limits")

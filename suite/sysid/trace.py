@@ -253,12 +253,11 @@ def _combine(
     base: fit_lib.ModelSpec,
     cand: Candidate,
     tau: float | None = None,
-    slope: float | None = None,
+    motor_map: MotorMap | None = None,
 ):
     """The model ``base`` with a candidate: its terms in place of those it replaces, its
     priors; a motor-map candidate holds the rotor-speed driven torque and drag terms and
-    computes the rotor speeds through its map at ``slope`` (rpm per PWM count; the declared
-    map's when None).
+    computes the rotor speeds through ``motor_map`` (the declared map when None).
     """
     terms = [t for t in base.terms if t.name not in cand.replaces] + list(cand.terms)
     spec = base.with_terms(terms, tau)
@@ -267,9 +266,7 @@ def _combine(
     spec.priors.update(cand.priors)
     if cand.motor_map is not None:
         spec.priors.update(rotor_speed_lib.held_priors(spec))
-        spec.motor_map = rotor_speed_lib.with_slope(
-            cand.motor_map, cand.motor_map.rpm_per_pwm if slope is None else slope
-        )
+        spec.motor_map = cand.motor_map if motor_map is None else motor_map
     return spec
 
 
@@ -326,7 +323,7 @@ class Scorer:
         if cand.sindy:
             return self._score_sindy(base_spec, base)
         if cand.motor_map is not None:
-            return self._score_slope(base_spec, base, cand)
+            return self._score_map(base_spec, base, cand)
         sse_b = sum(b[1] for b in base)
         sse_c = 0.0
         taus = []
@@ -409,31 +406,54 @@ class Scorer:
         a, b, _ = np.polyfit(x, y, 2)
         return float(np.clip(-b / (2 * a), x[0], x[2])) if a > 0 else tau
 
-    def slope_stacks(self, base_spec, cand: Candidate):
+    def map_stacks(self, base_spec, cand: Candidate):
         """(spec, stacks): the motor-map candidate on top of ``base_spec`` and its window
-        features on every flight at any slope (:class:`~suite.sysid.rotor_speed.SlopeStacks`).
+        features on every flight at any intercept and slope
+        (:class:`~suite.sysid.rotor_speed.MapStacks`).
         """
         spec = _combine(base_spec, cand)
         everyone = list(range(len(self.design.flights)))
-        return spec, rotor_speed_lib.SlopeStacks.build(self.design, spec, everyone, cand.motor_map)
+        stacks = rotor_speed_lib.MapStacks.build(
+            self.design, spec, everyone, cand.motor_map, rotor_speed_lib.SLOPE_AND_INTERCEPT
+        )
+        return spec, stacks
 
-    def _score_slope(self, base_spec, base, cand: Candidate) -> dict[str, Any]:
-        """Held-out explained fraction of the motor-map candidate: per fold, the slope and the
-        linear parameters fitted on the training flights, scored on the held-out ones.
+    def _score_map(self, base_spec, base, cand: Candidate) -> dict[str, Any]:
+        """Held-out explained fraction of the motor-map candidate: per fold, the line and the
+        linear parameters fitted on the training flights, scored on the held-out ones, for
+        the slope alone and for the intercept with it. The intercept is fitted when it
+        explains at least ``min_explained`` of the held-out residual the slope leaves.
         """
-        spec, stacks = self.slope_stacks(base_spec, cand)
+        spec, both = self.map_stacks(base_spec, cand)
         sse_b = sum(b[1] for b in base)
-        sse_c = 0.0
-        slopes = []
-        for k in range(len(self.folds)):
-            scales = base[k][0]
-            slope, theta = rotor_speed_lib.fit_slope(stacks.subset(self.train[k]), spec, scales)
-            test = stacks.subset(self.folds[k])
-            sse_c += fit_lib.weighted_sse(fit_lib.residual(test.X(slope), test.r0, theta), scales)
-            slopes.append(slope)
+        sse: dict[tuple[str, ...], float] = {}
+        per_fold: dict[tuple[str, ...], list] = {}
+        for names in (rotor_speed_lib.SLOPE, rotor_speed_lib.SLOPE_AND_INTERCEPT):
+            stacks = both.only(names)
+            bounds = rotor_speed_lib.line_bounds(cand.motor_map, names)
+            sse[names], per_fold[names] = 0.0, []
+            for k in range(len(self.folds)):
+                scales = base[k][0]
+                x, theta = rotor_speed_lib.fit_line(
+                    stacks.subset(self.train[k]), spec, scales, bounds
+                )
+                test = stacks.subset(self.folds[k])
+                res = fit_lib.residual(test.X(x), test.r0, theta)
+                sse[names] += fit_lib.weighted_sse(res, scales)
+                per_fold[names].append(dict(zip(names, map(float, x), strict=True)))
+        slope, with_c = sse[rotor_speed_lib.SLOPE], sse[rotor_speed_lib.SLOPE_AND_INTERCEPT]
+        intercept = slope - with_c >= self.cfg.min_explained * slope
+        names = rotor_speed_lib.SLOPE_AND_INTERCEPT if intercept else rotor_speed_lib.SLOPE
+
+        def explained(x: float) -> float:
+            return 1.0 - x / sse_b if sse_b > 0 else 0.0
+
         return {
-            "explained_fraction_heldout": 1.0 - sse_c / sse_b if sse_b > 0 else 0.0,
-            "rpm_per_pwm_per_fold": slopes,
+            "explained_fraction_heldout": explained(sse[names]),
+            "explained_fraction_heldout_slope": explained(slope),
+            "explained_fraction_heldout_slope_and_intercept": explained(with_c),
+            "line_params": list(names),
+            "line_per_fold": per_fold[names],
         }
 
     def _score_sindy(self, base_spec, base) -> dict[str, Any]:
@@ -573,6 +593,7 @@ class Search:
     added: list[Candidate]
     lag_taus: list[float]  # per-fold motor time constants, s, when motor_lag was added
     before: dict[str, np.ndarray]  # held-out rollout errors per flight, declared model, m
+    line_names: tuple[str, ...] = ()  # the motor map's line parameters, when motor_map was added
 
 
 @dataclass
@@ -589,8 +610,8 @@ class Fit:
     after: dict[str, np.ndarray]  # held-out rollout errors per flight, final model, m
     sindy_terms: list[dict]
     support: dict[str, float] = field(default_factory=dict)  # see _support
-    #: 95 % interval over flights of the motor map's slope, when motor_map was added
-    slope_ci: tuple[float, float] | None = None
+    #: 95 % intervals over flights of the motor map's fitted line parameters (motor_map)
+    line_ci: dict[str, tuple[float, float]] | None = None
 
 
 @dataclass
@@ -865,6 +886,7 @@ def search(prep: Prepared, cfg: SysidConfig, say=lambda msg: None) -> Search:
 
     rounds, added = [], []
     lag_taus: list[float] = []
+    line_names: tuple[str, ...] = ()
     remaining = list(prep.candidates)
     while True:
         ranking = _rank(scorer, spec, remaining)
@@ -899,12 +921,14 @@ def search(prep: Prepared, cfg: SysidConfig, say=lambda msg: None) -> Search:
         rnd["heldout_error_with_m"] = err
         if cand.lag:
             lag_taus = taus
+        if cand.motor_map is not None:
+            line_names = tuple(next(r for r in ranking if r["name"] == cand.name)["line_params"])
         added.append(cand)
         spec, current_err = new_spec, err
         remaining = [c for c in remaining if c.name != cand.name]
         if cand.name == "rotor_drag":
             remaining = [c for c in remaining if c.name != "drag_airspeed"]
-    return Search(spec, rounds, added, lag_taus, before)
+    return Search(spec, rounds, added, lag_taus, before, line_names)
 
 
 def _rank(scorer: Scorer, spec, remaining: list[Candidate]) -> list[dict[str, Any]]:
@@ -969,15 +993,23 @@ def _first_acceptable(scorer: Scorer, spec, remaining, ranking, current_err, cfg
             )
             row["grid_value"] = value
             cand = cand.at(value)
-        slope = None
+        line = None
         if cand.motor_map is not None:
-            slope = _slope_on_every_flight(scorer, spec, cand)
-            row["rpm_per_pwm"] = slope
-            bad = _slope_out_of_bounds(cand.motor_map, slope)
+            if row["explained_fraction_heldout"] < cfg.strong_explained:
+                row["rejected"] = (
+                    "a motor map holds the declared torque and drag terms: it must explain at "
+                    f"least {cfg.strong_explained:.0%} of the held-out residual (strong_explained)"
+                )
+                continue
+            names = tuple(row["line_params"])
+            x = _line_on_every_flight(scorer, spec, cand, names)
+            row["line"] = dict(zip(names, map(float, x), strict=True))
+            bad = _line_out_of_bounds(cand.motor_map, names, x)
             if bad:
                 row["rejected"] = "implausible fit: " + bad
                 continue
-        new_spec = _combine(spec, cand, tau, slope)
+            line = rotor_speed_lib.with_line(cand.motor_map, names, x)
+        new_spec = _combine(spec, cand, tau, line)
         theta_all = scorer.fit(new_spec, everyone)[0]
         bad = _out_of_bounds(new_spec, theta_all, [t.name for t in cand.terms])
         if bad:
@@ -986,7 +1018,7 @@ def _first_acceptable(scorer: Scorer, spec, remaining, ranking, current_err, cfg
         err = _rms(scorer.rollout(new_spec, scorer.fold_thetas(new_spec)))
         row["heldout_error_with_m"] = err
         strong = row["explained_fraction_heldout"] >= cfg.strong_explained
-        if strong and cand.motor_map is not None:
+        if cand.motor_map is not None:
             # fewer free parameters than it holds: the held-out residual decides
             row["accepted"] = (
                 "explains most of the held-out residual with fewer free parameters than the "
@@ -1011,22 +1043,25 @@ def _first_acceptable(scorer: Scorer, spec, remaining, ranking, current_err, cfg
     return None
 
 
-def _slope_on_every_flight(scorer: Scorer, spec, cand: Candidate) -> float:
-    """The motor-map candidate's slope fitted on every flight (rpm per PWM count)."""
+def _line_on_every_flight(scorer: Scorer, spec, cand: Candidate, names) -> np.ndarray:
+    """The motor-map candidate's line parameters ``names`` fitted on every flight."""
     everyone = list(range(len(scorer.design.flights)))
     scales = scorer.fit(spec, everyone)[1]
-    spec_c, stacks = scorer.slope_stacks(spec, cand)
-    return rotor_speed_lib.fit_slope(stacks, spec_c, scales)[0]
+    spec_c, stacks = scorer.map_stacks(spec, cand)
+    bounds = rotor_speed_lib.line_bounds(cand.motor_map, names)
+    return rotor_speed_lib.fit_line(stacks.only(names), spec_c, scales, bounds)[0]
 
 
-def _slope_out_of_bounds(mm: MotorMap, slope: float) -> str:
-    """Why a fitted slope is implausible ('' when it is not): outside
-    :data:`~suite.sysid.rotor_speed.SLOPE_BOUNDS_REL` times the declared one.
+def _line_out_of_bounds(mm: MotorMap, names, x: np.ndarray) -> str:
+    """Why a fitted line is implausible ('' when it is not): a parameter on or outside its
+    range (:func:`~suite.sysid.rotor_speed.line_bounds`; the fit stops at the edge).
     """
-    lo, hi = (b * mm.rpm_per_pwm for b in rotor_speed_lib.SLOPE_BOUNDS_REL)
-    if lo < slope < hi:
-        return ""
-    return f"rpm_per_pwm = {slope:.4g} outside ({lo:.4g}, {hi:.4g})"
+    out = []
+    for n, v, (lo, hi) in zip(names, x, rotor_speed_lib.line_bounds(mm, names), strict=True):
+        margin = 1e-6 * (hi - lo)
+        if not lo + margin < v < hi - margin:
+            out.append(f"{n} = {v:.4g} at or outside ({lo:.4g}, {hi:.4g})")
+    return "; ".join(out)
 
 
 def fit(prep: Prepared, found: Search, cfg: SysidConfig) -> Fit:
@@ -1044,17 +1079,21 @@ def fit(prep: Prepared, found: Search, cfg: SysidConfig) -> Fit:
     res_after = fit_lib.residual(X, r0, theta)
     th_decl, _, Xd, r0d = scorer.fit(prep.declared_spec, everyone)
     lo, hi = np.percentile(np.array([physical(spec, d) for d in draws]), [2.5, 97.5], axis=0)
-    slope_ci = None
-    if spec.motor_map is not None:
-        stacks = rotor_speed_lib.SlopeStacks.build(prep.design, spec, everyone, spec.motor_map)
-        slope_ci = rotor_speed_lib.slope_interval(
+    line_ci = None
+    if spec.motor_map is not None and found.line_names:
+        names = found.line_names
+        stacks = rotor_speed_lib.MapStacks.build(prep.design, spec, everyone, spec.motor_map, names)
+        x = np.array([getattr(spec.motor_map, n) for n in names])
+        ci = rotor_speed_lib.line_interval(
             stacks,
             spec,
             scales,
-            spec.motor_map.rpm_per_pwm,
+            rotor_speed_lib.line_bounds(prep.motor_map, names),
+            x,
             cfg.bootstrap,
             np.random.default_rng(cfg.seed),
         )
+        line_ci = {n: (float(a), float(b)) for n, (a, b) in zip(names, ci, strict=True)}
     return Fit(
         theta=theta,
         theta_physical=physical(spec, theta),
@@ -1066,7 +1105,7 @@ def fit(prep: Prepared, found: Search, cfg: SysidConfig) -> Fit:
         after=after,
         sindy_terms=scorer.sindy_terms(spec, prep.has_vbat),
         support=_support(spec, X, scales),
-        slope_ci=slope_ci,
+        line_ci=line_ci,
     )
 
 
@@ -1093,8 +1132,8 @@ def document(prep: Prepared, found: Search, final: Fit, cfg: SysidConfig) -> dic
     """
     p, spec = prep.params, found.spec
     fitted = _fitted_terms(spec, final, found.lag_taus)
-    if final.slope_ci is not None and spec.motor_map is not None:
-        fitted["motor_map"] = _motor_map_entry(prep, spec, final.slope_ci)
+    if final.line_ci is not None and spec.motor_map is not None:
+        fitted["motor_map"] = _motor_map_entry(prep, spec, final.line_ci)
         for name in rotor_speed_lib.HELD:
             if name in fitted:
                 fitted[name]["held"] = "at the set's value by the motor_map candidate"
@@ -1276,9 +1315,14 @@ def _shape_finding(p: params_lib.ParameterSet, entry: dict) -> dict:
     }
 
 
-def _motor_map_entry(prep: Prepared, spec, ci: tuple[float, float]) -> dict:
-    """The fitted motor map: its slope with the interval over flights, the declared line, and
-    the rotor-speed change it means at the median logged command of the fitted samples.
+#: units of the motor map's line parameters
+_LINE_UNITS = {"rpm_const": "rpm", "rpm_per_pwm": "rpm per PWM count"}
+
+
+def _motor_map_entry(prep: Prepared, spec, ci: dict[str, tuple[float, float]]) -> dict:
+    """The fitted motor map: its line parameters with their intervals over flights, the
+    declared line, and the rotor-speed change it means at the median logged command of the
+    fitted samples.
     """
     mm0, mm = prep.motor_map, spec.motor_map
     pwm = np.concatenate([fd.pwm[fd.valid].ravel() for fd in prep.flights if fd.pwm is not None])
@@ -1286,31 +1330,37 @@ def _motor_map_entry(prep: Prepared, spec, ci: tuple[float, float]) -> dict:
     rpm0 = mm0.rpm_const + mm0.rpm_per_pwm * pwm_median
     rpm = mm.rpm_const + mm.rpm_per_pwm * pwm_median
     return {
-        "params": {"rpm_per_pwm": float(mm.rpm_per_pwm)},
-        "params_ci": {"rpm_per_pwm": [float(ci[0]), float(ci[1])]},
-        "units": {"rpm_per_pwm": "rpm per PWM count"},
-        "declared": {"rpm_per_pwm": float(mm0.rpm_per_pwm), "rpm_const": float(mm0.rpm_const)},
+        "params": {n: float(getattr(mm, n)) for n in ci},
+        "params_ci": {n: [float(a), float(b)] for n, (a, b) in ci.items()},
+        "units": {n: _LINE_UNITS[n] for n in ci},
+        "declared": {n: float(getattr(mm0, n)) for n in _LINE_UNITS},
         "pwm_median": pwm_median,
         "rotor_speed_change_at_median": float(rpm / rpm0 - 1.0),
         "held": list(rotor_speed_lib.HELD),
-        "ci_note": "95 % bootstrap over flights (the slope refitted on each draw)",
+        "ci_note": "95 % bootstrap over flights (the line refitted on each draw)",
     }
 
 
 def _motor_map_finding(entry: dict) -> dict:
-    """The finding that the rotors follow another PWM-to-rpm slope than the set's map."""
-    s0, s = entry["declared"]["rpm_per_pwm"], entry["params"]["rpm_per_pwm"]
-    lo, hi = entry["params_ci"]["rpm_per_pwm"]
+    """The finding that the rotors follow another PWM-to-rpm line than the set's map, named
+    by the line parameter that moved most.
+    """
+    params, declared = entry["params"], entry["declared"]
+    change = {n: params[n] / declared[n] - 1.0 for n in params}
+    lead = max(change, key=lambda n: abs(change[n]))
+    moves = ", ".join(
+        f"{n} {declared[n]:.5g} -> {params[n]:.5g} ({100 * change[n]:+.1f} %)" for n in params
+    )
     return {
         "term": "motor_map",
-        "param": "rpm_per_pwm",
-        "declared": float(s0),
-        "fitted": float(s),
-        "ci95": [float(lo), float(hi)],
-        "change_rel": float(s / s0 - 1.0),
-        "finding": f"motor map: PWM-to-rpm slope {100 * (s / s0 - 1.0):+.1f} % (rpm_per_pwm "
-        f"{s0:.4g} -> {s:.4g}; rotor speed {100 * entry['rotor_speed_change_at_median']:+.1f} % "
-        f"at the median command {entry['pwm_median']:.0f})",
+        "param": lead,
+        "declared": float(declared[lead]),
+        "fitted": float(params[lead]),
+        "ci95": [float(x) for x in entry["params_ci"][lead]],
+        "change_rel": float(change[lead]),
+        "finding": f"motor map: {moves}; rotor speed "
+        f"{100 * entry['rotor_speed_change_at_median']:+.1f} % at the median command "
+        f"{entry['pwm_median']:.0f}",
     }
 
 
