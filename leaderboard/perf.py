@@ -17,6 +17,11 @@
 * ``batch_bare_steps_per_s``, ``batch_full_steps_per_s``, ``batch_full_to_bare``: aggregate
   substeps/s of ``batch_worlds`` worlds on ``batch_threads`` threads (``mujoco.batch``), bare
   model against full physics, same initial states.
+* ``batch_full_v2_steps_per_s``, ``batch_full_v2_to_bare``: the same full physics on model 2
+  (:mod:`suite.model`: the plugin applies the rotor wrench, no site transmissions), against the
+  same bare model (plain MuJoCo site actuators holding the hover thrust: the vehicle in plain
+  MuJoCo, which is the same for both model versions); ``batch_full_v2_to_full`` is model 2's
+  full physics over model 1's.
 * ``--scaling`` (:func:`scaling`): throughput against the number of batched worlds and of
   worker processes.
 
@@ -50,9 +55,11 @@ def _free_flight_loop(m, d, reset, steps: int) -> float:
     return steps / (time.perf_counter() - t0)
 
 
-def _free_flight_setup(p: params_lib.ParameterSet, variant: str, seed: int = 0):
+def _free_flight_setup(
+    p: params_lib.ParameterSet, variant: str, seed: int = 0, model_version: int = 1
+):
     """(model, data, reset) of a drone at hover thrust 1 m up, in extreme-intensity vortices."""
-    physics = make_physics(p, variant=variant)
+    physics = make_physics(p, variant=variant, model_version=model_version)
     hover_omega = p.hover_rotor_speed_rad_s
     vortices = wind_lib.sample(np.random.RandomState(seed), 2.0) if p.has("wind") else None
 
@@ -286,6 +293,7 @@ def batch_rates(
     steps: int = 200,
     repeats: int = 5,
     before: bool = True,
+    model2: bool = True,
 ) -> dict:
     """Aggregate substeps/s of ``nworlds`` worlds in free flight on mujoco.batch, bare model
     against full physics, on the same initial state (hover, 1 m up, extreme vortices).
@@ -296,12 +304,16 @@ def batch_rates(
     ``batch_full_before_*`` time the full physics as :class:`~suite.batched.batch.BatchPhysics`
     stepped it before its exact savings (collision detection in every world, the sensors, the
     rendering-only geoms, sites, cameras and lights, the stages that compute only zeros, MuJoCo's
-    profiler timers), interleaved with the others.
+    profiler timers), interleaved with the others. With ``model2``, ``batch_full_v2_*`` time
+    the full physics on model 2 (:mod:`suite.model`), interleaved too, against the same bare
+    model.
     """
     from suite.batched.batch import STATE_SPEC, BatchPhysics
 
     out = {}
     kinds = {"bare": ("bare", {}), "full": ("full", {})}
+    if model2:
+        kinds["full_v2"] = ("full", {"model_version": 2})
     if before:
         kinds["full_before"] = (
             "full",
@@ -317,7 +329,7 @@ def batch_rates(
     cpu_runs = {k: [] for k in kinds}
     batches = {}
     for kind, (variant, kwargs) in kinds.items():
-        m, d, reset = _free_flight_setup(p, variant)
+        m, d, reset = _free_flight_setup(p, variant, model_version=kwargs.get("model_version", 1))
         reset()
         row = np.empty(mujoco.mj_stateSize(m, STATE_SPEC))
         mujoco.mj_getState(m, d, row, STATE_SPEC)
@@ -361,6 +373,18 @@ def batch_rates(
             "batch_full_runs": runs["full"],
         }
     )
+    if model2:
+        out.update(
+            {
+                "batch_full_v2_steps_per_s": med["full_v2"],
+                "batch_full_v2_to_bare": med["full_v2"] / med["bare"],
+                "batch_full_v2_steps_per_cpu_s": cmed["full_v2"],
+                "batch_full_v2_to_bare_cpu": cmed["full_v2"] / cmed["bare"],
+                "batch_full_v2_to_full": med["full_v2"] / med["full"],
+                "batch_full_v2_to_full_cpu": cmed["full_v2"] / cmed["full"],
+                "batch_full_v2_runs": runs["full_v2"],
+            }
+        )
     if before:
         out.update(
             {
@@ -565,12 +589,14 @@ def scaling(
     env_repeats: int = 3,
     sac_worlds: int = 256,
     sac_batches: int = 8,
+    model_version: int = 1,
 ) -> dict:
     """Throughput against the number of batched worlds and of worker processes.
 
     * ``worlds``: ``dslpid`` landings on :class:`suite.batched.vector.VectorLanding` with N worlds
-      (one episode per world), aggregate control steps/s and episodes/s, plus the raw batched
-      full-physics rate (free flight) on the same N.
+      (one episode per world) on model ``model_version`` (:mod:`suite.model`), aggregate control
+      steps/s and episodes/s, plus the raw batched full-physics rates (free flight) of model 1
+      and model 2 and the bare model on the same N.
     * ``workers``: the single-environment path over N local worker processes
       (:mod:`leaderboard.runner.backends`), ``worker_episodes`` episodes.
     * ``env_kinds``: :func:`env_kind_rates` at ``env_worlds`` (torchrl and Gymnasium vector env
@@ -585,7 +611,7 @@ def scaling(
     agent = make_agent("dslpid")
     rows = []
     for n in worlds:
-        vec = VectorLanding(task, nworlds=n, nthread=nthread)
+        vec = VectorLanding(task, nworlds=n, nthread=nthread, model_version=model_version)
         t0 = time.perf_counter()
         recs = vec.run(agent, list(range(n)))
         wall = time.perf_counter() - t0
@@ -604,6 +630,8 @@ def scaling(
                 "batch_bare_steps_per_s": phys["batch_bare_steps_per_s"],
                 "batch_full_before_steps_per_s": phys["batch_full_before_steps_per_s"],
                 "batch_full_steps_per_cpu_s": phys["batch_full_steps_per_cpu_s"],
+                "batch_full_v2_steps_per_s": phys["batch_full_v2_steps_per_s"],
+                "batch_full_v2_steps_per_cpu_s": phys["batch_full_v2_steps_per_cpu_s"],
             }
         )
     wrows = []
@@ -622,7 +650,13 @@ def scaling(
                 "episodes_per_s": worker_episodes / wall,
             }
         )
-    out = {"task": task, "agent": "dslpid", "by_worlds": rows, "by_workers": wrows}
+    out = {
+        "task": task,
+        "agent": "dslpid",
+        "model_version": model_version,
+        "by_worlds": rows,
+        "by_workers": wrows,
+    }
     if env_worlds:
         out["env_kinds"] = env_kind_rates(
             task, env_worlds, nthread=nthread, frames=env_frames, repeats=env_repeats

@@ -50,18 +50,34 @@ TASKS: dict[str, tuple[float, int]] = {
     "land_extreme": (2.0, 1),
 }
 
+#: the model version (:mod:`suite.model`) every task version above flies: a task's version pins
+#: its model, so a protocol that pins task versions pins the model too (crazyland-v1: model 1).
+#: The ``model_version`` task argument flies another model as a study; its records are not
+#: results of the task version.
+TASK_MODEL_VERSION = 1
+
 #: drifting-airframe task name -> its drift-free twin (same wind; see :mod:`suite.drift`)
 DRIFT_TASKS: dict[str, str] = {f"{t}_drift": t for t in tuple(TASKS)}
 TASKS.update({d: TASKS[t] for d, t in DRIFT_TASKS.items()})
 
 
-def make_physics(params: ParameterSet, timestep_s: float = 0.002, variant: str = "full"):
-    """A Physics of the landing scene for a parameter set and model variant."""
+def make_physics(
+    params: ParameterSet,
+    timestep_s: float = 0.002,
+    variant: str = "full",
+    model_version: int = model_lib.DEFAULT_MODEL_VERSION,
+):
+    """A Physics of the landing scene for a parameter set, model variant and model version
+    (:mod:`suite.model`; the tasks fly the default, model 1).
+    """
     cls = ReferencePhysics if variant == "reference" else Physics
-    m = model_lib.build_model(params, timestep_s=timestep_s, variant=variant)
+    m = model_lib.build_model(
+        params, timestep_s=timestep_s, variant=variant, model_version=model_version
+    )
     physics = cls.from_model(dm_mujoco.wrapper.MjModel(m))
     physics.params = params
     physics.variant = variant
+    physics.model_version = model_version
     return physics
 
 
@@ -75,10 +91,15 @@ def make_environment(
     estimator=None,
     variant: str = "full",
     environment_kwargs=None,
+    model_version: int = TASK_MODEL_VERSION,
 ) -> control.Environment:
-    """A dm_control Environment for a landing configuration."""
+    """A dm_control Environment for a landing configuration (on model ``model_version``: the
+    benchmark tasks fly model 1, :data:`TASK_MODEL_VERSION`).
+    """
     p = params_lib.load(config.params)
-    physics = make_physics(p, timestep_s=config.physics_dt_s, variant=variant)
+    physics = make_physics(
+        p, timestep_s=config.physics_dt_s, variant=variant, model_version=model_version
+    )
     task = Landing(config, random=random, estimator=estimator)
     kwargs = dict(environment_kwargs or {})
     kwargs.setdefault("time_limit", config.time_limit_s)
@@ -98,6 +119,7 @@ def _make(
     variant: str = "full",
     estimator=None,
     _own_args: str = "estimator",
+    model_version: int = TASK_MODEL_VERSION,
     **overrides,
 ):
     w_max, _ = TASKS[task_name]
@@ -106,7 +128,7 @@ def _make(
     if unknown:
         raise TaskArgumentError(
             f"task {task_name!r} takes no argument {', '.join(map(repr, unknown))}; valid: "
-            f"random, params, variant, {_own_args}, environment_kwargs, "
+            f"random, params, variant, model_version, {_own_args}, environment_kwargs, "
             f"{', '.join(sorted(valid))}"
         )
     cfg = LandingConfig(w_max_per_s=w_max)
@@ -120,6 +142,7 @@ def _make(
         estimator=estimator,
         variant=variant,
         environment_kwargs=environment_kwargs,
+        model_version=model_version,
     )
 
 

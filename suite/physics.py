@@ -57,6 +57,7 @@ class Physics(dm_mujoco.Physics):
 
     params: ParameterSet | None = None  # set by :func:`make_physics`
     variant: str = "full"
+    model_version: int = model_lib.DEFAULT_MODEL_VERSION
 
     def _reload_from_data(self, data) -> None:
         super()._reload_from_data(data)

@@ -48,6 +48,13 @@ def add_arguments(p) -> None:
         "(--plot)",
     )
     p.add_argument("--plot", metavar="SVG", help="with --scaling: write the plot here")
+    p.add_argument(
+        "--model",
+        type=int_in(1, 2),
+        default=1,
+        help="with --scaling: the model version the batched landings fly (default 1, the "
+        "benchmark's; 2: the plugin applies the rotor wrench, see assets/crazyflie/CHANGELOG.md)",
+    )
 
 
 def run(args) -> int:
@@ -63,6 +70,8 @@ def run(args) -> int:
             raise CLIError("--plot applies to --scaling")
         writable_file(args.plot, "--plot")
     p = params_lib.load(args.params)  # fail early, naming the file and field
+    if args.model != 1 and not args.scaling:
+        raise CLIError("--model applies to --scaling (perf times both model versions itself)")
 
     if args.scaling:
         worlds = (1, 4, 16) if args.quick else (1, 4, 16, 64, 256, 1024, 4096)
@@ -77,6 +86,7 @@ def run(args) -> int:
             env_repeats=1 if args.quick else 3,
             sac_worlds=16 if args.quick else 256,
             sac_batches=2 if args.quick else 8,
+            model_version=args.model,
         )
         rows = [
             [
@@ -84,10 +94,13 @@ def run(args) -> int:
                 f"{x['control_steps_per_s']:,.0f}",
                 f"{x['episodes_per_s']:.1f}",
                 f"{x['batch_full_steps_per_s']:,.0f}",
+                f"{x['batch_full_v2_steps_per_s']:,.0f}",
             ]
             for x in r["by_worlds"]
         ]
-        print(table(rows, ["worlds", "control steps/s", "episodes/s", "physics substeps/s"]))
+        heads = ["worlds", "control steps/s", "episodes/s", "physics substeps/s", "model 2"]
+        print(f"batched landings on model {r['model_version']}")
+        print(table(rows, heads))
         print(
             table(
                 [
@@ -155,9 +168,15 @@ def run(args) -> int:
         ],
         ["batch: full physics", f"{r['batch_full_steps_per_s']:,.0f} steps/s"],
         ["batch: full / bare", f"{r['batch_full_to_bare']:.3f}"],
+        ["batch: full physics, model 2", f"{r['batch_full_v2_steps_per_s']:,.0f} steps/s"],
+        [
+            "batch: model 2 full / bare; / model 1 full",
+            f"{r['batch_full_v2_to_bare']:.3f}; x{r['batch_full_v2_to_full']:.2f}",
+        ],
         [
             "batch per CPU-second: bare / full",
-            f"{r['batch_bare_steps_per_cpu_s']:,.0f} / {r['batch_full_steps_per_cpu_s']:,.0f}",
+            f"{r['batch_bare_steps_per_cpu_s']:,.0f} / {r['batch_full_steps_per_cpu_s']:,.0f}"
+            f" (model 2: {r['batch_full_v2_steps_per_cpu_s']:,.0f})",
         ],
         [
             "batch: full before the exact savings",

@@ -75,15 +75,20 @@ def state_row(physics) -> np.ndarray:
 
 
 def physics_model(
-    params: ParameterSet, timestep_s: float = 0.002, variant: str = "full", sensors: bool = True
+    params: ParameterSet,
+    timestep_s: float = 0.002,
+    variant: str = "full",
+    sensors: bool = True,
+    model_version: int = model_lib.DEFAULT_MODEL_VERSION,
 ) -> mujoco.MjModel:
     """The model without what only rendering uses: geoms that collide with nothing (massless,
-    contype = conaffinity = 0), cameras, lights and the sites that no actuator or sensor uses
-    (the target marker); without ``sensors``, also the sensors and the sites only they use (the
-    IMU). Same state layout and dynamics.
+    contype = conaffinity = 0), cameras, lights and the sites that no actuator, sensor or rotor
+    uses (the target marker); without ``sensors``, also the sensors and the sites only they use
+    (the IMU). Same state layout and dynamics.
     """
-    model_lib.build_model(params, timestep_s=timestep_s, variant=variant)  # checks, errors
-    spec = model_lib.build_spec(params, timestep_s, variant)
+    version = model_version
+    model_lib.build_model(params, timestep_s, variant, model_version=version)  # checks, errors
+    spec = model_lib.build_spec(params, timestep_s, variant, model_version=version)
     for g in list(spec.geoms):
         if g.contype == 0 and g.conaffinity == 0:
             spec.delete(g)
@@ -93,6 +98,7 @@ def physics_model(
         for sensor in list(spec.sensors):
             spec.delete(sensor)
     used = {a.target for a in spec.actuators} | {s.objname for s in spec.sensors}
+    used |= set(model_lib.ROTORS)  # model 2's plugin names its rotor sites
     for site in list(spec.sites):
         if site.name not in used:
             spec.delete(site)
@@ -100,7 +106,8 @@ def physics_model(
 
 
 class BatchPhysics:
-    """``nworlds`` worlds of a parameter set's model (``variant`` as in :mod:`suite.model`).
+    """``nworlds`` worlds of a parameter set's model (``variant`` and ``model_version`` as in
+    :mod:`suite.model`; the default model version is the tasks' model 1).
 
     Attributes ``qpos``, ``qvel``, ``act``, ``ctrl``, ``plugin_state``, ``time`` are live
     (nworlds, ...) views of the state rows (writes take effect at the next step); ``ncon`` is
@@ -123,15 +130,17 @@ class BatchPhysics:
         visuals: bool = False,
         skip_idle_stages: bool = True,
         timers: bool = False,
+        model_version: int = model_lib.DEFAULT_MODEL_VERSION,
     ):
         if nworlds < 1:
             raise ValueError(f"nworlds must be at least 1, got {nworlds}")
         self.params = params
         self.variant = variant
+        self.model_version = model_version
         self.model = (
-            model_lib.build_model(params, timestep_s=timestep_s, variant=variant)
+            model_lib.build_model(params, timestep_s, variant, model_version=model_version)
             if visuals
-            else physics_model(params, timestep_s=timestep_s, variant=variant, sensors=sensors)
+            else physics_model(params, timestep_s, variant, sensors, model_version=model_version)
         )
         if not sensors:
             self.model.opt.disableflags |= int(_DSBL.mjDSBL_SENSOR)

@@ -32,6 +32,7 @@ import numpy as np
 
 import suite
 from suite import _quadrotor, rewards, termination
+from suite import model as model_lib
 from suite import plugin as qs
 from suite.batched.batch import BatchPhysics
 from suite.dslpid import DSLPIDControl
@@ -160,10 +161,20 @@ class PerWorldEstimators:
 
 
 class VectorLanding:
-    """Landing episodes of one task, ``nworlds`` at a time (see the module docstring)."""
+    """Landing episodes of one task, ``nworlds`` at a time (see the module docstring).
+
+    ``model_version`` picks the model the batch flies (:mod:`suite.model`); the default is the
+    tasks' model 1, which gives the dm_control task's records bit for bit. With model 2 the
+    records agree with them to floating-point rounding only, so they are a study, not results.
+    """
 
     def __init__(
-        self, task_name: str, nworlds: int = 64, nthread: int = 0, task_kwargs: dict | None = None
+        self,
+        task_name: str,
+        nworlds: int = 64,
+        nthread: int = 0,
+        task_kwargs: dict | None = None,
+        model_version: int = model_lib.DEFAULT_MODEL_VERSION,
     ):
         kwargs = dict(task_kwargs or {})
         self.template = suite.load("crazyflie", task_name, task_kwargs=kwargs)
@@ -173,7 +184,10 @@ class VectorLanding:
         self.task_name = task_name
         self.params = p = physics.params
         self.n = int(nworlds)
-        self.batch = BatchPhysics(p, self.n, nthread=nthread, timestep_s=cfg.physics_dt_s)
+        self.model_version = model_version
+        self.batch = BatchPhysics(
+            p, self.n, nthread=nthread, timestep_s=cfg.physics_dt_s, model_version=model_version
+        )
         m = self.batch.model
         self._com = np.ascontiguousarray(m.body_ipos[physics._body], dtype=np.float64)
         self._act = physics._act

@@ -6,8 +6,19 @@
 // each substep, in C, without Python in the loop.
 //
 //   ACTUATOR capability: actuator_force[i] = kf_i * omega_i^2 (rotor thrust, N).
-//     The actuator's site transmission puts it on the rotor axis (body z) at the
-//     rotor, and its gear (0 0 1 0 0 spin_i*km_i/kf_i) adds the yaw reaction torque.
+//     Two ways to apply it (attribute "rotor_wrench"):
+//     0 (default; crazyland model 1): the actuator's site transmission puts it on the rotor
+//       axis (body z) at the rotor, and its gear (0 0 1 0 0 spin_i*km_i/kf_i) adds the yaw
+//       reaction torque;
+//     1 (crazyland model 2): the actuators' transmissions carry no force (gear zero, on a
+//       transmission of no cost such as the free joint), and the PASSIVE capability applies
+//       the four rotors' thrusts and yaw torques as one closed-form wrench on the free body:
+//         F_world = R sum_i f_i a_i,  tau_body = sum_i f_i (r_i x a_i + yaw_i a_i),
+//       with f_i = kf_i omega_i^2, a_i the rotor axis (the z axis of the site named in
+//       "rotor_sites") and r_i its position relative to the free joint's anchor, both in the
+//       body frame, and yaw_i = spin_i km_i / kf_i ("rotor_yaw", the gear entry of model 1).
+//       Mathematically the same generalized force as the site transmissions' J^T (f_i gear_i),
+//       without a site Jacobian per rotor.
 //   PASSIVE capability: adds to qfrc_passive, as one wrench at the centre of mass (mj_applyFT),
 //     - rotor drag, the paper's Eq. 5 (after Forster 2015):
 //         D_world = R * ( -K_aero * Omega_sum * R^T (v_world - W(x, t)) ),
@@ -37,6 +48,11 @@
 // the first-order motor lag exactly (dyntype filterexact, dynprm = tau). With
 // actearly, the speed used in a substep is the activation at the end of that
 // substep, act + (ctrl - act)(1 - exp(-h/tau)); tau = 0 gives instant motors.
+// An instant motor can also be written as MuJoCo's Euler filter (dyntype filter) with tau
+// equal to the timestep, which reaches the command within one substep without the exact
+// filter's exp(-h/tau) (whose underflow at tau = 0 takes libm's error path): the speed is
+// then the command, as for filterexact with tau = 0. A filter with another tau is MuJoCo's
+// Euler update, act + h (ctrl - act) / tau.
 // Every force in a substep uses the same rotor speeds.
 //
 // Per-episode wind and diagnostics live in the instance's plugin_state (part of
@@ -75,6 +91,9 @@ static const char* kAttributes[] = {
     "km",            // one per rotor actuator, N m/(rad/s)^2, actuator order
     "battery",       // empty (off) or 6 numbers: V, V/s, V, 1/V, V, rad/s (see above)
     "damping",       // empty (off) or 2 numbers: 1/s, 1/m (pybullet's link damping, below)
+    "rotor_wrench",  // 0 (default): site transmissions; 1: the plugin's closed-form wrench
+    "rotor_sites",   // with rotor_wrench 1: one site name per rotor actuator, actuator order
+    "rotor_yaw",     // with rotor_wrench 1: one per rotor, yaw torque per thrust (m)
 };
 #define NATTR ((int)(sizeof(kAttributes) / sizeof(kAttributes[0])))
 
@@ -100,6 +119,9 @@ typedef struct {
   mjtNum damp_lin, damp_quad, mass;  // 1/s, 1/m, kg (the body's)
   int battery;
   mjtNum bat_v0, bat_drain, bat_sag, bat_tpv, bat_vref, bat_inv_load;  // see "battery"
+  int wrench;  // rotor_wrench: the plugin applies the rotor thrusts and yaw torques
+  mjtNum rotor_axis[MAX_ROTORS][3];    // rotor axis a_i, body frame (rotor_wrench)
+  mjtNum rotor_moment[MAX_ROTORS][3];  // r_i x a_i + yaw_i a_i, body frame, m (rotor_wrench)
 } Config;
 
 // ---- configuration parsing -----------------------------------------------------
@@ -136,6 +158,61 @@ static int read_scalar(const mjModel* m, int instance, const char* name, mjtNum 
   return 0;
 }
 
+// The rotor sites ("rotor_sites") and yaw ratios ("rotor_yaw") of the closed-form rotor wrench,
+// and each rotor's body-frame axis and moment per newton of thrust, from the model.
+static int rotor_wrench_config(const mjModel* m, int instance, Config* c) {
+  const char* names = attr(m, instance, "rotor_sites");
+  char name[256];
+  int k = 0;
+  while (names && *names) {
+    while (*names == ' ') names++;
+    if (!*names) break;
+    int len = 0;
+    while (names[len] && names[len] != ' ') len++;
+    if (k == c->nrotor || len >= (int)sizeof(name)) {
+      k = -1;
+      break;
+    }
+    memcpy(name, names, len);
+    name[len] = 0;
+    int id = mj_name2id(m, mjOBJ_SITE, name);
+    if (id < 0 || m->site_bodyid[id] != c->body) {
+      mju_warning("crazyland.quadrotor: rotor site '%s' is not a site of the plugin's body", name);
+      return -1;
+    }
+    c->site[k++] = id;
+    names += len;
+  }
+  if (k != c->nrotor) {
+    mju_warning("crazyland.quadrotor: 'rotor_sites' needs %d site names", c->nrotor);
+    return -1;
+  }
+  mjtNum yaw[MAX_ROTORS];
+  const char* y = attr(m, instance, "rotor_yaw");
+  if (!y || read_numbers(y, yaw, MAX_ROTORS) != c->nrotor) {
+    mju_warning("crazyland.quadrotor: 'rotor_yaw' needs %d numbers", c->nrotor);
+    return -1;
+  }
+  const mjtNum* anchor = m->jnt_pos + 3 * m->body_jntadr[c->body];
+  for (int r = 0; r < c->nrotor; r++) {
+    const mjtNum* q = m->site_quat + 4 * c->site[r];
+    mjtNum R[9];
+    mju_quat2Mat(R, q);
+    mjtNum a[3] = {R[2], R[5], R[8]};  // the site's z axis in the body frame
+    mjtNum p[3] = {m->site_pos[3 * c->site[r] + 0] - anchor[0],
+                   m->site_pos[3 * c->site[r] + 1] - anchor[1],
+                   m->site_pos[3 * c->site[r] + 2] - anchor[2]};
+    mjtNum* mom = c->rotor_moment[r];
+    mom[0] = p[1] * a[2] - p[2] * a[1] + yaw[r] * a[0];
+    mom[1] = p[2] * a[0] - p[0] * a[2] + yaw[r] * a[1];
+    mom[2] = p[0] * a[1] - p[1] * a[0] + yaw[r] * a[2];
+    c->rotor_axis[r][0] = a[0];
+    c->rotor_axis[r][1] = a[1];
+    c->rotor_axis[r][2] = a[2];
+  }
+  return 0;
+}
+
 static int config_from_model(const mjModel* m, int instance, Config* c) {
   memset(c, 0, sizeof(*c));
   const char* mode = attr(m, instance, "mode");
@@ -162,6 +239,14 @@ static int config_from_model(const mjModel* m, int instance, Config* c) {
   c->free_root = m->body_parentid[c->body] == 0 && m->body_jntnum[c->body] == 1 &&
                  m->jnt_type[m->body_jntadr[c->body]] == mjJNT_FREE;
 
+  mjtNum flag, nv;
+  if (read_scalar(m, instance, "rotor_wrench", 0, &flag)) return -1;
+  c->wrench = flag != 0;
+  if (c->wrench && !c->free_root) {
+    mju_warning("crazyland.quadrotor: rotor_wrench needs a root body with one free joint");
+    return -1;
+  }
+
   c->nrotor = 0;
   for (int i = 0; i < m->nu; i++) {
     if (m->actuator_plugin[i] != instance) continue;
@@ -169,22 +254,38 @@ static int config_from_model(const mjModel* m, int instance, Config* c) {
       mju_warning("crazyland.quadrotor: more than %d rotor actuators", MAX_ROTORS);
       return -1;
     }
-    if (m->actuator_trntype[i] != mjTRN_SITE) {
+    if (c->wrench) {
+      // the transmission must carry no force: the plugin's wrench applies it
+      for (int k = 0; k < 6; k++) {
+        if (m->actuator_gear[6 * i + k] != 0) {
+          mju_warning("crazyland.quadrotor: with rotor_wrench, rotor actuator %d needs gear 0", i);
+          return -1;
+        }
+      }
+      if (m->actuator_forcelimited[i]) {
+        mju_warning("crazyland.quadrotor: with rotor_wrench, rotor actuator %d cannot be "
+                    "forcelimited", i);
+        return -1;
+      }
+    } else if (m->actuator_trntype[i] != mjTRN_SITE) {
       mju_warning("crazyland.quadrotor: rotor actuator %d needs a site transmission", i);
       return -1;
     }
-    if (m->actuator_dyntype[i] != mjDYN_FILTEREXACT || m->actuator_actnum[i] != 1) {
-      mju_warning("crazyland.quadrotor: rotor actuator %d needs dyntype filterexact, actdim 1", i);
+    int dyn = m->actuator_dyntype[i];
+    if ((dyn != mjDYN_FILTEREXACT && dyn != mjDYN_FILTER) || m->actuator_actnum[i] != 1) {
+      mju_warning("crazyland.quadrotor: rotor actuator %d needs dyntype filterexact or filter, "
+                  "actdim 1", i);
       return -1;
     }
     c->actuator[c->nrotor] = i;
-    c->site[c->nrotor] = m->actuator_trnid[2 * i];
+    c->site[c->nrotor] = c->wrench ? -1 : m->actuator_trnid[2 * i];
     c->nrotor++;
   }
   if (c->nrotor == 0) {
     mju_warning("crazyland.quadrotor: instance %d has no rotor actuators", instance);
     return -1;
   }
+  if (c->wrench && rotor_wrench_config(m, instance, c)) return -1;
 
   const char* kf = attr(m, instance, "kf");
   const char* km = attr(m, instance, "km");
@@ -197,7 +298,6 @@ static int config_from_model(const mjModel* m, int instance, Config* c) {
     return -1;
   }
 
-  mjtNum flag, nv;
   if (read_scalar(m, instance, "drag", 1, &flag)) return -1;
   c->drag = flag != 0;
   if (read_scalar(m, instance, "drag_kxy", 0, &c->kxy)) return -1;
@@ -323,6 +423,11 @@ static mjtNum rotor_speed(const mjModel* m, const mjData* d, int i) {
   // an instant motor (tau at or below MuJoCo's mjMINVAL) reaches the command within the
   // substep, without exp(-h/tau)
   if (tau <= mjMINVAL) return ctrl;
+  if (m->actuator_dyntype[i] == mjDYN_FILTER) {
+    // MuJoCo's Euler filter; with tau equal to the timestep it reaches the command
+    if (tau == m->opt.timestep) return ctrl;
+    return act + (ctrl - act) / tau * m->opt.timestep;
+  }
   return act + (ctrl - act) * (1 - exp(-m->opt.timestep / tau));
 }
 
@@ -432,6 +537,34 @@ static void apply_wrench(const mjModel* m, mjData* d, const Config* c, const mjt
   q[3] += R[0] * t[0] + R[3] * t[1] + R[6] * t[2];
   q[4] += R[1] * t[0] + R[4] * t[1] + R[7] * t[2];
   q[5] += R[2] * t[0] + R[5] * t[1] + R[8] * t[2];
+}
+
+// The rotors' thrusts and yaw torques as one generalized force on the free body (rotor_wrench):
+// the world-frame force on the translation dofs, the body-frame torque about the joint anchor on
+// the rotation dofs.
+static void add_rotor_wrench(const mjModel* m, mjData* d, const Config* c, const mjtNum* omega,
+                             const mjtNum* R) {
+  mjtNum f_b[3] = {0, 0, 0}, t_b[3] = {0, 0, 0};
+  for (int k = 0; k < c->nrotor; k++) {
+    mjtNum f = c->kf[k] * (omega[k] * omega[k]);
+    const mjtNum* a = c->rotor_axis[k];
+    const mjtNum* mom = c->rotor_moment[k];
+    f_b[0] += f * a[0];
+    f_b[1] += f * a[1];
+    f_b[2] += f * a[2];
+    t_b[0] += f * mom[0];
+    t_b[1] += f * mom[1];
+    t_b[2] += f * mom[2];
+  }
+  mjtNum* q = d->qfrc_passive + m->jnt_dofadr[m->body_jntadr[c->body]];
+  mjtNum f_w[3];
+  mat_vec3(f_w, R, f_b, 3, 1);
+  q[0] += f_w[0];
+  q[1] += f_w[1];
+  q[2] += f_w[2];
+  q[3] += t_b[0];
+  q[4] += t_b[1];
+  q[5] += t_b[2];
 }
 
 static void compute(const mjModel* m, mjData* d, int instance, int capability_bit) {
@@ -545,6 +678,7 @@ static void compute(const mjModel* m, mjData* d, int instance, int capability_bi
     }
   }
   apply_wrench(m, d, c, force, torque, com);
+  if (c->wrench) add_rotor_wrench(m, d, c, omega, R);
 }
 
 static void advance(const mjModel* m, mjData* d, int instance) {
