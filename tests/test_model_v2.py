@@ -76,7 +76,7 @@ def test_model_2_structure(nominal):
 def test_model_2_applies_model_1s_forces(nominal, height_m):
     """Fails if model 2's generalized force (qfrc_passive, the rotor wrench included) differs
     from model 1's qfrc_actuator + qfrc_passive beyond rounding, or if the rotor forces,
-    power, drag, wind or ground effect it reports differ, in random tilted, spinning states
+    power, drag, wind or ground effect it reports or its gyro and accelerometer differ, in random tilted, spinning states
     with unequal rotors, in vortex wind, in the air and in ground effect.
     """
     rng = np.random.default_rng(7)
@@ -97,6 +97,7 @@ def test_model_2_applies_model_1s_forces(nominal, height_m):
         np.testing.assert_allclose(d2.qfrc_passive, f1, rtol=1e-12, atol=1e-15)
         np.testing.assert_array_equal(d2.actuator_force, d1.actuator_force)
         np.testing.assert_array_equal(d2.plugin_state, d1.plugin_state)
+        np.testing.assert_allclose(d2.sensordata, d1.sensordata, rtol=1e-12, atol=1e-12)
     assert np.any(d1.plugin_state[plugin.QS_GROUND : plugin.QS_GROUND + 3] != 0)
 
 
@@ -188,3 +189,45 @@ def test_bad_model_versions_are_refused(nominal):
     spec.actuator(model_lib.ROTORS[0]).gear = [0, 0, 1, 0, 0, 0]
     with pytest.raises(ValueError):
         spec.compile()
+
+
+def test_perf_times_model_2_beside_model_1(nominal):
+    """Fails if ``perf.batch_rates`` drops a key it reported before, does not time model 2's
+    full physics, or reports model 2's ratios as anything but the ratios of the rates it
+    measured against the same bare model (no thresholds: timings are not tested).
+    """
+    from leaderboard import perf
+
+    r = perf.batch_rates(nominal, nworlds=4, nthread=1, steps=10, repeats=1)
+    for k in ("bare", "full", "full_v2", "full_before"):
+        assert r[f"batch_{k}_steps_per_s"] > 0 and r[f"batch_{k}_steps_per_cpu_s"] > 0
+    assert r["batch_full_to_bare"] == r["batch_full_steps_per_s"] / r["batch_bare_steps_per_s"]
+    assert r["batch_full_v2_to_bare"] == (
+        r["batch_full_v2_steps_per_s"] / r["batch_bare_steps_per_s"]
+    )
+    assert r["batch_full_v2_to_full"] == (
+        r["batch_full_v2_steps_per_s"] / r["batch_full_steps_per_s"]
+    )
+    assert len(r["batch_full_v2_runs"]) == 1
+
+
+def test_rl_vector_env_flies_model_2_through_task_kwargs():
+    """Fails if the Gymnasium vector env (through VectorLanding) ignores the ``model_version``
+    task argument, or if its observations on model 2 leave model 1's beyond 1e-9 over 30 steps
+    of a DSLPID-like constant action, or if a contradicting ``model_version`` is accepted.
+    """
+    from baselines.gymnasium_env import VectorLandingEnv
+    from suite.batched.vector import VectorLanding
+
+    obs = {}
+    for version in (1, 2):
+        env = VectorLandingEnv("land_extreme", num_envs=2, task_kwargs={"model_version": version})
+        assert env.vec.batch.model_version == version
+        o, _ = env.reset(seed=3)
+        for _ in range(30):
+            o, *_ = env.step(np.full((2, 3), -0.05))
+        obs[version] = o
+    for k in obs[1]:
+        np.testing.assert_allclose(obs[2][k], obs[1][k], rtol=1e-9, atol=1e-9)
+    with pytest.raises(ValueError, match="model_version"):
+        VectorLanding("land_calm", 1, task_kwargs={"model_version": 1}, model_version=2)

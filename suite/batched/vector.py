@@ -32,7 +32,6 @@ import numpy as np
 
 import suite
 from suite import _quadrotor, rewards, termination
-from suite import model as model_lib
 from suite import plugin as qs
 from suite.batched.batch import BatchPhysics
 from suite.dslpid import DSLPIDControl
@@ -163,9 +162,11 @@ class PerWorldEstimators:
 class VectorLanding:
     """Landing episodes of one task, ``nworlds`` at a time (see the module docstring).
 
-    ``model_version`` picks the model the batch flies (:mod:`suite.model`); the default is the
-    tasks' model 1, which gives the dm_control task's records bit for bit. With model 2 the
-    records agree with them to floating-point rounding only, so they are a study, not results.
+    ``model_version`` (or the task argument of the same name in ``task_kwargs``, which is how
+    the RL envs over this class pass it) picks the model the batch flies (:mod:`suite.model`);
+    the default is the tasks' model 1, which gives the dm_control task's records bit for bit.
+    With model 2 the records agree with them to floating-point rounding only, so they are a
+    study, not results.
     """
 
     def __init__(
@@ -174,9 +175,15 @@ class VectorLanding:
         nworlds: int = 64,
         nthread: int = 0,
         task_kwargs: dict | None = None,
-        model_version: int = model_lib.DEFAULT_MODEL_VERSION,
+        model_version: int | None = None,
     ):
         kwargs = dict(task_kwargs or {})
+        if model_version is not None:
+            if kwargs.setdefault("model_version", model_version) != model_version:
+                raise ValueError(
+                    f"model_version={model_version} but task_kwargs has "
+                    f"model_version={kwargs['model_version']}"
+                )
         self.template = suite.load("crazyflie", task_name, task_kwargs=kwargs)
         task = self.template.task
         physics = self.template.physics
@@ -184,9 +191,9 @@ class VectorLanding:
         self.task_name = task_name
         self.params = p = physics.params
         self.n = int(nworlds)
-        self.model_version = model_version
+        self.model_version = version = physics.model_version
         self.batch = BatchPhysics(
-            p, self.n, nthread=nthread, timestep_s=cfg.physics_dt_s, model_version=model_version
+            p, self.n, nthread=nthread, timestep_s=cfg.physics_dt_s, model_version=version
         )
         m = self.batch.model
         self._com = np.ascontiguousarray(m.body_ipos[physics._body], dtype=np.float64)
