@@ -76,8 +76,9 @@ def test_model_2_structure(nominal):
 def test_model_2_applies_model_1s_forces(nominal, height_m):
     """Fails if model 2's generalized force (qfrc_passive, the rotor wrench included) differs
     from model 1's qfrc_actuator + qfrc_passive beyond rounding, or if the rotor forces,
-    power, drag, wind or ground effect it reports or its gyro and accelerometer differ, in random tilted, spinning states
-    with unequal rotors, in vortex wind, in the air and in ground effect.
+    power, drag, wind or ground effect it reports or its gyro and accelerometer differ, in
+    random tilted, spinning states with unequal rotors, in vortex wind, in the air and in
+    ground effect.
     """
     rng = np.random.default_rng(7)
     vortices = wind_lib.sample(np.random.RandomState(3), 2.0)
