@@ -128,7 +128,7 @@ def _make(
     if unknown:
         raise TaskArgumentError(
             f"task {task_name!r} takes no argument {', '.join(map(repr, unknown))}; valid: "
-            f"random, params, variant, model_version, {_own_args}, environment_kwargs, "
+            f"random, params, variant, {_own_args}, model_version, environment_kwargs, "
             f"{', '.join(sorted(valid))}"
         )
     cfg = LandingConfig(w_max_per_s=w_max)
