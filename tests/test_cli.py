@@ -140,6 +140,26 @@ def test_malformed_parameter_file_names_field_and_file(tmp_path):
     assert r.returncode == 2 and "body.mass_kg" in r.stderr
 
 
+def test_model_exports_model_2_and_refuses_its_missing_variants(tmp_path):
+    """Fails if `crazyland model --model-version 2` does not write a model 2 MJCF that loads
+    (rotor actuators on a joint transmission, the plugin's rotor wrench on), or if a variant
+    model 2 does not have is not a one-line error with exit code 2 before anything is written.
+    """
+    import mujoco
+
+    import suite  # noqa: F401 - registers the plugin the exported model needs
+
+    out = tmp_path / "m2.xml"
+    assert main(["model", "--model-version", "2", "-o", str(out)]) == 0
+    m = mujoco.MjModel.from_xml_path(str(out))
+    assert list(m.actuator_trntype) == [mujoco.mjtTrn.mjTRN_JOINT] * 4
+    assert "rotor_wrench" in out.read_text()
+    bad = tmp_path / "bare2.xml"
+    r = run_cli("model", "--model-version", "2", "--variant", "bare", "-o", str(bad))
+    assert r.returncode == 2 and "Traceback" not in r.stderr
+    assert "--variant bare" in r.stderr and not bad.exists()
+
+
 def test_perf_quick_reports_every_figure(tmp_path):
     """Fails if crazyland perf omits a figure the issue names (no thresholds: timings are not
     tested).

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from leaderboard.cli.common import writable_file
+from leaderboard.cli.common import CLIError, writable_file
 from suite import model, params
 from suite.io import atomic_write_text
 
@@ -13,6 +13,13 @@ HELP = "write the resolved MJCF (every constant written in) of a parameter set"
 def add_arguments(p) -> None:
     p.add_argument("--params", default="cf2x_pybullet", help="parameter set name or .toml path")
     p.add_argument("--variant", default="full", choices=["full", "reference", "bare"])
+    p.add_argument(
+        "--model-version",
+        type=int,
+        default=model.DEFAULT_MODEL_VERSION,
+        choices=model.MODEL_VERSIONS,
+        help="model version (assets/crazyflie/CHANGELOG.md); 2 has only the full variant",
+    )
     p.add_argument("-o", "--out", help="write the XML here (default: print a summary)")
 
 
@@ -20,12 +27,20 @@ def run(args) -> int:
 
     if args.out:
         writable_file(args.out, "-o")
+    if args.model_version != 1 and args.variant != "full":
+        raise CLIError(
+            f"--variant {args.variant}: model {args.model_version} has only the full variant"
+        )
     p = params.load(args.params)
-    model.build_model(p, variant=args.variant)  # what MuJoCo refuses is a ParameterError
-    xml = model.resolved_xml(p, variant=args.variant)
+    kw = {"variant": args.variant, "model_version": args.model_version}
+    model.build_model(p, **kw)  # what MuJoCo refuses is a ParameterError
+    xml = model.resolved_xml(p, **kw)
     if args.out:
         atomic_write_text(args.out, xml)
-        print(f"wrote {args.out} ({p.name}, effects: {', '.join(sorted(p.effects))})")
+        print(
+            f"wrote {args.out} ({p.name}, model {args.model_version}, "
+            f"effects: {', '.join(sorted(p.effects))})"
+        )
         print("note: loading it needs the crazyland.quadrotor plugin (import suite first)")
     else:
         print(f"{p.name} v{p.version} ({p.source}): {p.description}")
