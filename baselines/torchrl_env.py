@@ -24,6 +24,14 @@ The transform (:func:`make_transform`), in order:
   defines it, Eq. 8 with its terminal completion).
 
 The action stays the task's: a position difference (m), bounded by the task's action bound.
+
+Privileged critic input (``privileged=True``, training only): the env also writes
+:data:`PRIVILEGED_KEY`, a float32 vector of what the simulator knows and the drone does not
+(:data:`PRIVILEGED_NAMES`, each over its :data:`PRIVILEGED_SCALE`): the wind at the true centre
+of mass, the belief's position and velocity errors, the DSLPID inner loop's integrators, whether
+the firmware has stopped the motors, and the episode's w_max. It is read from the physics and
+the firmware, never from the task's observation; an asymmetric critic (Pinto et al. 2018) reads
+it beside the features, and no actor, agent or evaluation does.
 """
 
 from __future__ import annotations
@@ -59,6 +67,82 @@ from baselines.features import (
 )
 
 INFO_KEYS = ("radial_error_m", "landed", "episode_w_max_per_s")
+
+#: the privileged critic input's key (training envs made with ``privileged=True`` only)
+PRIVILEGED_KEY = "privileged"
+#: what it holds, in order (world frame; the belief error is truth minus belief)
+PRIVILEGED_NAMES: tuple[str, ...] = (
+    "wind_x_m_s",
+    "wind_y_m_s",
+    "wind_z_m_s",
+    "belief_error_x_m",
+    "belief_error_y_m",
+    "belief_error_z_m",
+    "belief_error_vx_m_s",
+    "belief_error_vy_m_s",
+    "belief_error_vz_m_s",
+    "dslpid_integral_pos_x_m_s",
+    "dslpid_integral_pos_y_m_s",
+    "dslpid_integral_pos_z_m_s",
+    "dslpid_integral_att_x_s",
+    "dslpid_integral_att_y_s",
+    "dslpid_integral_att_z_s",
+    "motors_cut",
+    "w_max_per_s",
+)
+#: each entry's scale (the vector is raw / scale)
+PRIVILEGED_SCALE: tuple[float, ...] = (
+    1.0,
+    1.0,
+    1.0,
+    0.05,
+    0.05,
+    0.05,
+    0.05,
+    0.05,
+    0.05,
+    0.2,
+    0.2,
+    0.15,
+    0.2,
+    0.2,
+    0.1,
+    1.0,
+    2.0,
+)
+N_PRIVILEGED = len(PRIVILEGED_NAMES)
+
+
+def privileged_vector(
+    wind_m_s,
+    true_position_m,
+    true_velocity_m_s,
+    belief_position_m,
+    belief_velocity_m_s,
+    integral_pos_m_s,
+    integral_att_s,
+    motors_cut,
+    w_max_per_s,
+) -> np.ndarray:
+    """The privileged critic input (:data:`PRIVILEGED_NAMES` over :data:`PRIVILEGED_SCALE`).
+
+    Arguments are (n, 3) arrays (world frame) and (n,) arrays for the motor flag and w_max;
+    returns an (n, :data:`N_PRIVILEGED`) float32 array.
+    """
+    n = len(np.asarray(w_max_per_s).reshape(-1))
+    raw = np.concatenate(
+        [
+            np.asarray(wind_m_s, dtype=np.float64).reshape(n, 3),
+            (np.asarray(true_position_m) - np.asarray(belief_position_m)).reshape(n, 3),
+            (np.asarray(true_velocity_m_s) - np.asarray(belief_velocity_m_s)).reshape(n, 3),
+            np.asarray(integral_pos_m_s, dtype=np.float64).reshape(n, 3),
+            np.asarray(integral_att_s, dtype=np.float64).reshape(n, 3),
+            np.asarray(motors_cut, dtype=np.float64).reshape(n, 1),
+            np.asarray(w_max_per_s, dtype=np.float64).reshape(n, 1),
+        ],
+        axis=1,
+    )
+    return (raw / np.asarray(PRIVILEGED_SCALE)).astype(np.float32)
 
 
 class LandingDMControlWrapper(DMControlWrapper):
@@ -137,6 +221,44 @@ class LandingFeatures(Transform):
         return observation_spec
 
 
+class PrivilegedState(Transform):
+    """Writes the privileged critic input (:data:`PRIVILEGED_KEY`) of a one-world env, read from
+    the wrapped task's physics, firmware and estimator (never from its observation).
+    """
+
+    def __init__(self):
+        super().__init__(in_keys=[], out_keys=[PRIVILEGED_KEY])
+
+    def _write(self, td: TensorDictBase) -> TensorDictBase:
+        dm_env = self.parent.base_env._env  # noqa: SLF001 - the wrapped dm_control env
+        task, physics = dm_env.task, dm_env.physics
+        truth = physics.kinematics()
+        est, ctl = task.estimator, task.controller
+        vec = privileged_vector(
+            physics.wind_velocity(truth.position_m.reshape(1, 3)),
+            truth.position_m,
+            truth.velocity_m_s,
+            est.position_m,
+            est.velocity_m_s,
+            ctl.integral_pos,
+            ctl.integral_att,
+            np.array([task._motors_cut]),  # noqa: SLF001 - the firmware's cut-off flag
+            np.array([task.episode_w_max_per_s]),
+        )
+        td.set(self.out_keys[0], torch.from_numpy(vec[0]))
+        return td
+
+    def _call(self, next_tensordict: TensorDictBase) -> TensorDictBase:
+        return self._write(next_tensordict)
+
+    def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase):
+        return self._write(tensordict_reset)
+
+    def transform_observation_spec(self, observation_spec: Composite) -> Composite:
+        observation_spec[self.out_keys[0]] = Unbounded((N_PRIVILEGED,), dtype=torch.float32)
+        return observation_spec
+
+
 def default_norm(
     dm_env, disturbance_tau_s: float = 0.0, disturbance_scale_m_s2: float = 1.0
 ) -> FeatureNorm:
@@ -202,13 +324,18 @@ def make_torchrl_env(
     seed: int | None = None,
     norm: FeatureNorm | None = None,
     reward_scale: float = 1.0,
+    privileged: bool = False,
 ) -> TransformedEnv:
-    """A landing task as a transformed torchrl env (norm: the task airframe's by default)."""
+    """A landing task as a transformed torchrl env (norm: the task airframe's by default;
+    ``privileged``: steps also carry the privileged critic input, :class:`PrivilegedState`).
+    """
     dm_env = suite.load("crazyflie", task, task_kwargs=dict(task_kwargs or {}))
     if norm is None:
         norm = default_norm(dm_env)
     base = LandingDMControlWrapper(dm_env)
     env = TransformedEnv(base, make_transform(norm, reward_scale))
+    if privileged:
+        env.append_transform(PrivilegedState())
     if seed is not None:
         env.set_seed(int(seed))
     return env

@@ -28,6 +28,10 @@ seed s is exactly ``crazyland eval``'s episode s of the task (tested); the one-w
 instead draws consecutive episodes from one task generator, so the two envs give different (and
 equally distributed) episode sequences. Every step carries ``episode_seed``, the seed of the
 episode each world is in, so any transition can be traced back to a reproducible episode.
+
+With ``privileged=True`` every step and reset also carries the privileged critic input
+(:data:`baselines.torchrl_env.PRIVILEGED_KEY`, :func:`privileged_state`): read from the worlds'
+physics, firmware and wind, never from the task's observation, for a critic only.
 """
 
 from __future__ import annotations
@@ -47,11 +51,44 @@ from baselines.features import (
     disturbance_start,
     disturbance_step,
 )
-from baselines.torchrl_env import INFO_KEYS, default_norm, make_transform
+from baselines.torchrl_env import (
+    INFO_KEYS,
+    N_PRIVILEGED,
+    PRIVILEGED_KEY,
+    default_norm,
+    make_transform,
+    privileged_vector,
+)
 from suite import termination
 from suite.batched import vector as vec_lib
+from suite.landing import wind_at
 
 _SEED_HIGH = 2**31 - 1
+
+
+def privileged_state(vec: vec_lib.VectorLanding, rows: np.ndarray) -> np.ndarray:
+    """The privileged critic input of worlds ``rows`` ((n, N_PRIVILEGED) float32): the wind at
+    the true centre of mass, truth minus belief, the DSLPID integrators, the motor cut-off and
+    the episode's w_max (:func:`baselines.torchrl_env.privileged_vector`).
+    """
+    b = vec.batch
+    truth = vec_lib.Truth(b.qpos[rows], b.qvel[rows], vec._com)  # noqa: SLF001 - the CoM offset
+    wind = np.array(
+        [wind_at(vec.vortices[i], truth.position_m[k], b.time[i]) for k, i in enumerate(rows)]
+    ).reshape(len(rows), 3)
+    pos, vel = vec.estimators.belief(rows)[0:2]
+    ctl = vec.controller
+    return privileged_vector(
+        wind,
+        truth.position_m,
+        truth.velocity_m_s,
+        pos,
+        vel,
+        ctl.integral_pos[rows],
+        ctl.integral_att[rows],
+        vec.cut[rows],
+        vec.w_max_per_s[rows],
+    )
 
 
 class VectorLandingEnv(EnvBase):
@@ -64,6 +101,7 @@ class VectorLandingEnv(EnvBase):
         task_kwargs: dict | None = None,
         nthread: int = 1,
         seed: int | None = None,
+        privileged: bool = False,
     ):
         n = int(num_worlds)
         if n < 1:
@@ -80,6 +118,10 @@ class VectorLandingEnv(EnvBase):
         obs = {k: Unbounded((n, *s), dtype=torch.float64) for k, s in OBSERVATION_SHAPES.items()}
         obs.update({k: Unbounded((n,), dtype=torch.float32) for k in INFO_KEYS})
         obs["episode_seed"] = Unbounded((n,), dtype=torch.int64)
+        #: whether steps carry the privileged critic input (training only)
+        self.privileged = bool(privileged)
+        if self.privileged:
+            obs[PRIVILEGED_KEY] = Unbounded((n, N_PRIVILEGED), dtype=torch.float32)
         self.observation_spec = Composite(obs, shape=(n,))
         self.action_spec = Bounded(-bound, bound, shape=(n, 3), dtype=torch.float64)
         self.reward_spec = Unbounded((n, 1), dtype=torch.float64)
@@ -101,9 +143,16 @@ class VectorLandingEnv(EnvBase):
 
     def _observation(self) -> dict[str, torch.Tensor]:
         obs = self.vec.observation(self.rows)
-        return {
+        out = {
             k: torch.from_numpy(np.ascontiguousarray(v, dtype=np.float64)) for k, v in obs.items()
         }
+        return self._with_privileged(out)
+
+    def _with_privileged(self, out: dict) -> dict:
+        """``out`` with the privileged critic input added when the env gives it."""
+        if self.privileged:
+            out[PRIVILEGED_KEY] = torch.from_numpy(privileged_state(self.vec, self.rows))
+        return out
 
     def _info(self) -> dict[str, torch.Tensor]:
         v = self.vec
@@ -171,8 +220,16 @@ class FusedVectorLandingEnv(VectorLandingEnv):
         seed: int | None = None,
         norm: FeatureNorm | None = None,
         reward_scale: float = 1.0,
+        privileged: bool = False,
     ):
-        super().__init__(task, num_worlds, task_kwargs=task_kwargs, nthread=nthread, seed=seed)
+        super().__init__(
+            task,
+            num_worlds,
+            task_kwargs=task_kwargs,
+            nthread=nthread,
+            seed=seed,
+            privileged=privileged,
+        )
         self.feature_norm = norm or self.norm
         self.reward_scale = float(reward_scale)
         transform = make_transform(self.feature_norm, self.reward_scale)
@@ -207,7 +264,7 @@ class FusedVectorLandingEnv(VectorLandingEnv):
             else:
                 self.disturbance[worlds] = disturbance_start(disturbance_rows(arr, worlds), dist)
         out["observation"] = self._features(arr, out["euler"], steps)
-        return out
+        return self._with_privileged(out)
 
     def _features(self, arr: dict, euler: torch.Tensor, steps: torch.Tensor) -> torch.Tensor:
         """:func:`baselines.features.features` of the float32 observations, bit for bit: the
@@ -299,8 +356,11 @@ def make_vector_torchrl_env(
     norm: FeatureNorm | None = None,
     reward_scale: float = 1.0,
     nthread: int = 1,
+    privileged: bool = False,
 ) -> TransformedEnv:
-    """A landing task's n worlds as one torchrl env with the one-world transform, fused."""
+    """A landing task's n worlds as one torchrl env with the one-world transform, fused
+    (``privileged``: steps also carry the privileged critic input, for training).
+    """
     base = FusedVectorLandingEnv(
         task,
         num_worlds,
@@ -309,5 +369,6 @@ def make_vector_torchrl_env(
         seed=seed,
         norm=norm,
         reward_scale=reward_scale,
+        privileged=privileged,
     )
     return _FusedTransformedEnv(base)

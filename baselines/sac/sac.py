@@ -109,6 +109,18 @@ def _software() -> dict:
     }
 
 
+def describe_critic(cfg: dict) -> dict:
+    """The manifest's ``critic`` table: what the training critics read (never the policy)."""
+    from baselines.torchrl_env import PRIVILEGED_NAMES, PRIVILEGED_SCALE
+
+    out: dict = {"privileged": utils.privileged(cfg), "in_keys": utils.critic_in_keys(cfg)}
+    if out["privileged"]:
+        out["privileged_names"] = list(PRIVILEGED_NAMES)
+        out["privileged_scale"] = list(PRIVILEGED_SCALE)
+    out["used_in_evaluation"] = False
+    return out
+
+
 def policy_manifest(cfg: dict, norm: FeatureNorm, amap: ActionMap, training: dict) -> dict:
     """The manifest of a policy checkpoint (``files`` is added when it is written).
 
@@ -151,6 +163,7 @@ def policy_manifest(cfg: dict, norm: FeatureNorm, amap: ActionMap, training: dic
             "training": describe_train_reward(cfg),
             "evaluation": "the task's reward and radial error only",
         },
+        "critic": describe_critic(cfg),
         "training": training,
         "source": ckpt.git_commit(),
         "software": _software(),
@@ -556,7 +569,7 @@ def record_batch(run: Run, parts: SACParts, state: TrainState, batch) -> list[tu
     state.counters["frames"] += batch.numel()
     n_steps = int(run.cfg["optim"]["n_steps"])
     if n_steps == 1:
-        parts.buffer.extend(batch.select(*utils.BUFFER_KEYS).reshape(-1))
+        parts.buffer.extend(batch.select(*utils.buffer_keys(run.cfg)).reshape(-1))
     else:
         gamma = float(run.cfg["optim"]["gamma"])
         parts.buffer.extend(utils.n_step_transitions(batch, n_steps, gamma))

@@ -43,7 +43,7 @@ from baselines.features import (
     disturbance_of,
     to_action,
 )
-from baselines.torchrl_env import default_norm, make_torchrl_env
+from baselines.torchrl_env import N_PRIVILEGED, PRIVILEGED_KEY, default_norm, make_torchrl_env
 
 CONFIG_PATH = Path(__file__).with_name("config.toml")
 ACTIVATIONS = {"relu": nn.ReLU, "tanh": nn.Tanh, "elu": nn.ELU}
@@ -56,6 +56,20 @@ BUFFER_KEYS = (
     ("next", "done"),
     ("next", "terminated"),
 )
+
+
+def privileged(cfg: dict) -> bool:
+    """Whether the critics read the privileged input (``[critic] privileged``)."""
+    return bool(cfg.get("critic", {}).get("privileged", False))
+
+
+def buffer_keys(cfg: dict) -> tuple:
+    """What the replay buffer keeps: :data:`BUFFER_KEYS`, and with a privileged critic its
+    input at both ends of the transition.
+    """
+    if not privileged(cfg):
+        return BUFFER_KEYS
+    return (*BUFFER_KEYS, PRIVILEGED_KEY, ("next", PRIVILEGED_KEY))
 
 
 #: the root key of an n-step transition's step count (torchrl's value estimators read it and
@@ -75,11 +89,13 @@ def n_step_transitions(batch, n: int, gamma: float):
 
     so the target r + gamma^m Q(next) is the m-step return (the window stops at a done step and
     never crosses into the next episode). Returns a (envs * T,) tensordict of
-    :data:`BUFFER_KEYS` and :data:`STEPS_KEY`.
+    :data:`BUFFER_KEYS` and :data:`STEPS_KEY` (and the privileged critic input at t and at
+    t + m - 1 when the batch has it).
     """
     from tensordict import TensorDict
 
-    td = batch.select(*BUFFER_KEYS)
+    priv = (PRIVILEGED_KEY, ("next", PRIVILEGED_KEY)) if PRIVILEGED_KEY in batch.keys() else ()
+    td = batch.select(*BUFFER_KEYS, *priv)
     if td.ndim == 1:
         td = td.unsqueeze(0)
     envs, steps = td.shape
@@ -112,6 +128,9 @@ def n_step_transitions(batch, n: int, gamma: float):
         },
         batch_size=[envs, steps],
     )
+    if PRIVILEGED_KEY in td.keys():
+        out.set(PRIVILEGED_KEY, td.get(PRIVILEGED_KEY))
+        out.set(("next", PRIVILEGED_KEY), nxt.get(PRIVILEGED_KEY)[rows, last])
     return out.reshape(-1)
 
 
@@ -191,6 +210,12 @@ def _check_tasks_and_network(cfg: dict, path: str) -> None:
     f = cfg["features"]
     _need(f["disturbance_tau_s"] >= 0, path, "features.disturbance_tau_s", "must be >= 0")
     _need(f["disturbance_scale_m_s2"] > 0, path, "features.disturbance_scale_m_s2", "must be > 0")
+    _need(
+        isinstance(cfg["critic"]["privileged"], bool),
+        path,
+        "critic.privileged",
+        "must be true or false",
+    )
     _need(
         net["activation"] in ACTIVATIONS,
         path,
@@ -301,6 +326,7 @@ def make_environment(
         seed=seed,
         norm=make_feature_norm(cfg, task),
         reward_scale=cfg["env"]["reward_scale"],
+        privileged=train and privileged(cfg),
     )
     return with_train_reward(cfg, env) if train else env
 
@@ -342,6 +368,7 @@ def make_parallel_environment(cfg: dict, seed: int | None = None):
             seed=seed,
             norm=make_feature_norm(cfg),
             reward_scale=cfg["env"]["reward_scale"],
+            privileged=privileged(cfg),
         )
         return with_train_reward(cfg, env)
     import functools
@@ -449,11 +476,19 @@ def make_policy(
     return TensorDictSequential(actor, make_action_map(amap, norm))
 
 
+def critic_in_keys(cfg: dict) -> list[str]:
+    """The critic's inputs: the actor's features and u, and with ``[critic] privileged`` the
+    privileged input between them (the actor never reads it).
+    """
+    return ["observation", PRIVILEGED_KEY, "u"] if privileged(cfg) else ["observation", "u"]
+
+
 def make_critic(cfg: dict) -> ValueOperator:
-    """Q(features, u): one critic; SACLoss keeps two independent copies (twin Q)."""
+    """Q(features[, privileged], u): one critic; SACLoss keeps two independent copies (twin Q)."""
+    extra = N_PRIVILEGED if privileged(cfg) else 0
     return ValueOperator(
-        _mlp(cfg, n_features(cfg) + ACTION_DIM, 1),
-        in_keys=["observation", "u"],
+        _mlp(cfg, n_features(cfg) + extra + ACTION_DIM, 1),
+        in_keys=critic_in_keys(cfg),
         out_keys=["state_action_value"],
     )
 
