@@ -164,3 +164,20 @@ def test_privileged_must_be_a_boolean(tmp_path, capsys):
     capsys.readouterr()
     code = main(["train", "sac", "--config", str(bad), "--frames", "10", "-o", str(tmp_path / "r")])
     assert code == 2 and "critic.privileged" in capsys.readouterr().err
+
+
+def test_critic_fit_rebuilds_streams_and_returns():
+    """Fails if the critic-fit study mixes the environments of a batch (each batch is written
+    environment by environment), or if its Monte-Carlo return is not the discounted sum up to
+    the episode's end, with steps of an unfinished or truncated episode left out."""
+    from baselines.sac.critic_fit import mc_returns, streams
+
+    s = streams(np.zeros(12, dtype=bool), envs=2, per_batch=6)  # 2 batches of 2 envs x 3
+    assert [list(x) for x in s] == [[0, 1, 2, 6, 7, 8], [3, 4, 5, 9, 10, 11]]
+    r = np.array([1.0, 2.0, 3.0, 4.0, 5.0, 6.0])
+    done = np.array([False, True, False, True, False, False])
+    trunc = np.array([False, False, False, True, False, False])
+    g, left = mc_returns(r, done, trunc, 0.5)
+    np.testing.assert_allclose(g[:2], [1.0 + 0.5 * 2.0, 2.0])
+    assert list(left[:2]) == [1, 0]
+    assert np.isnan(g[2:]).all() and (left[2:] == -1).all()  # truncated, then unfinished
