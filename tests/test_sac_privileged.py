@@ -10,6 +10,7 @@ import pytest
 pytest.importorskip("torchrl")
 
 import torch  # noqa: E402
+from test_sac import TINY  # noqa: E402
 
 from baselines.features import OBSERVATION_SHAPES  # noqa: E402
 from baselines.sac import checkpoint as ckpt  # noqa: E402
@@ -106,27 +107,7 @@ def test_privileged_input_reaches_the_critic_only():
     assert torch.equal(one[PRIVILEGED_KEY], with_priv[PRIVILEGED_KEY].reshape(240, -1))
 
 
-TINY_PRIVILEGED = """
-[eval]
-tasks = ["land_calm"]
-episodes = 1
-every_episodes = 1
-[network]
-hidden = [16, 16]
-actor_hidden = [16, 16]
-zero_last = false
-[collector]
-frames_per_batch = 50
-init_random_frames = 100
-[optim]
-batch_size = 32
-actor_start_frames = 0
-policy_ema = 0.0
-[replay]
-size = 2000
-[critic]
-privileged = true
-"""
+TINY_PRIVILEGED = TINY + "[critic]\nprivileged = true\n"
 
 
 def test_a_privileged_run_records_it_and_evaluates_on_the_task_alone(tmp_path):
