@@ -90,7 +90,9 @@ PRIVILEGED_NAMES: tuple[str, ...] = (
     "motors_cut",
     "w_max_per_s",
 )
-#: each entry's scale (the vector is raw / scale)
+#: each entry's scale (the vector is raw / scale): about each entry's spread over training
+#: landings (wind, integrators), the DSLPID integral limit (z position), the training w_max
+#: range's top, or a few centimetres for the belief errors
 PRIVILEGED_SCALE: tuple[float, ...] = (
     1.0,
     1.0,
