@@ -244,7 +244,7 @@ class PrivilegedState(Transform):
             est.velocity_m_s,
             ctl.integral_pos,
             ctl.integral_att,
-            np.array([task._motors_cut]),  # noqa: SLF001 - the firmware's cut-off flag
+            np.array([task.motors_cut]),
             np.array([task.episode_w_max_per_s]),
         )
         td.set(self.out_keys[0], torch.from_numpy(vec[0]))

@@ -203,6 +203,13 @@ class Landing(base.Task):
         """The firmware's DSLPID controller (built at the first episode)."""
         return self._controller
 
+    @property
+    def motors_cut(self) -> bool:
+        """Whether the firmware has cut the motors in this episode (the belief came within
+        ``cutoff_height_m`` of the rest height).
+        """
+        return self._motors_cut
+
     def initialize_episode(self, physics) -> None:
         cfg = self.config
         rng = self.random
