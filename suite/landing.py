@@ -192,6 +192,7 @@ class Landing(base.Task):
         self._controller: DSLPIDControl | None = None
         self._p_max = 1.0
         self._step = 0
+        self._motors_cut = False
         self._outcome: str | None = None
         self._terminal = False  # the episode ended with discount 0
         self._reward = 0.0  # the last control step's reward
