@@ -79,9 +79,10 @@ def test_sac_forward_rows_equal_single_rows():
     observation passed alone, for batch sizes that BLAS would block differently.
     """
     policy = make_agent("sac").policy
+    inputs = int(policy.manifest["network"]["inputs"])
     rng = np.random.default_rng(0)
     for n in (1, 2, 7, 64, 513):
-        feats = rng.normal(size=(n, 18)).astype(np.float32)
+        feats = rng.normal(size=(n, inputs)).astype(np.float32)
         out = policy.network_output(feats)
         for i in (0, n // 2, n - 1):
             assert np.array_equal(out[i], policy.network_output(feats[i]))
