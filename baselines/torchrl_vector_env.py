@@ -61,7 +61,6 @@ from baselines.torchrl_env import (
 )
 from suite import termination
 from suite.batched import vector as vec_lib
-from suite.landing import wind_at
 
 _SEED_HIGH = 2**31 - 1
 
@@ -71,11 +70,7 @@ def privileged_state(vec: vec_lib.VectorLanding, rows: np.ndarray) -> np.ndarray
     the true centre of mass, truth minus belief, the DSLPID integrators, the motor cut-off and
     the episode's w_max (:func:`baselines.torchrl_env.privileged_vector`).
     """
-    b = vec.batch
-    truth = vec_lib.Truth(b.qpos[rows], b.qvel[rows], vec._com)  # noqa: SLF001 - the CoM offset
-    wind = np.array(
-        [wind_at(vec.vortices[i], truth.position_m[k], b.time[i]) for k, i in enumerate(rows)]
-    ).reshape(len(rows), 3)
+    truth, wind = vec.truth_and_wind(rows)
     pos, vel = vec.estimators.belief(rows)[0:2]
     ctl = vec.controller
     return privileged_vector(

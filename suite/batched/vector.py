@@ -271,17 +271,22 @@ class VectorLanding:
             "target": np.tile(TARGET_M, (len(rows), 1)),
         }
         if self.cfg.privileged:
-            b = self.batch
-            truth = Truth(b.qpos[rows], b.qvel[rows], self._com)
+            truth, wind = self.truth_and_wind(rows)
             obs["true_position"] = truth.position_m
             obs["true_velocity"] = truth.velocity_m_s
-            obs["wind_velocity"] = np.array(
-                [
-                    wind_at(self.vortices[i], truth.position_m[k], b.time[i])
-                    for k, i in enumerate(rows)
-                ]
-            ).reshape(len(rows), 3)
+            obs["wind_velocity"] = wind
         return obs
+
+    def truth_and_wind(self, rows: np.ndarray) -> tuple[Truth, np.ndarray]:
+        """The true state of worlds ``rows`` and the vortex wind at their true centres of mass
+        ((n, 3), m/s, world): what the simulator knows and the drone does not.
+        """
+        b = self.batch
+        truth = Truth(b.qpos[rows], b.qvel[rows], self._com)
+        wind = np.array(
+            [wind_at(self.vortices[i], truth.position_m[k], b.time[i]) for k, i in enumerate(rows)]
+        ).reshape(len(rows), 3)
+        return truth, wind
 
     # ---- one control step of the running worlds ----
     def step(self, rows: np.ndarray, actions: np.ndarray) -> None:
