@@ -125,6 +125,18 @@ class Disturbance:
             if not np.isfinite(v) or v <= 0:
                 raise ValueError(f"disturbance {key} must be a positive number, got {v}")
 
+    @classmethod
+    def for_airframe(cls, tau_s: float, control_dt_s: float, params) -> Disturbance:
+        """The estimate with time constant ``tau_s`` (s) at the control step ``control_dt_s``
+        (s), with the gravity and hover rotor speed of the parameter set ``params``.
+        """
+        return cls(
+            tau_s=float(tau_s),
+            control_dt_s=float(control_dt_s),
+            gravity_m_s2=float(params.gravity_m_s2),
+            hover_rotor_speed_rad_s=float(params.hover_rotor_speed_rad_s),
+        )
+
     @property
     def alpha(self) -> float:
         """The low-pass filter's gain per control step, dt / (tau + dt)."""

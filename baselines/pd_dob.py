@@ -48,13 +48,7 @@ def onboard_disturbance(tau_s: float = TAU_S) -> Disturbance:
     :class:`suite.landing.LandingConfig`'s defaults).
     """
     cfg = LandingConfig()
-    p = params_lib.load(cfg.params)
-    return Disturbance(
-        tau_s=float(tau_s),
-        control_dt_s=float(cfg.control_dt_s),
-        gravity_m_s2=float(p.gravity_m_s2),
-        hover_rotor_speed_rad_s=float(p.hover_rotor_speed_rad_s),
-    )
+    return Disturbance.for_airframe(tau_s, cfg.control_dt_s, params_lib.load(cfg.params))
 
 
 class DisturbanceObserverLanding:

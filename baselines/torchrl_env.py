@@ -271,12 +271,7 @@ def default_norm(
     params = dm_env.physics.params
     dist = None
     if disturbance_tau_s > 0:
-        dist = Disturbance(
-            tau_s=float(disturbance_tau_s),
-            control_dt_s=float(dm_env.task.config.control_dt_s),
-            gravity_m_s2=float(params.gravity_m_s2),
-            hover_rotor_speed_rad_s=float(params.hover_rotor_speed_rad_s),
-        )
+        dist = Disturbance.for_airframe(disturbance_tau_s, dm_env.task.config.control_dt_s, params)
     return FeatureNorm.for_landing(
         params.hover_rotor_speed_rad_s,
         dm_env.task.config.max_steps,
