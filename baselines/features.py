@@ -62,6 +62,7 @@ baseline (residual policy learning, Silver et al. 2018, arXiv:1812.06298): u = 0
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -267,6 +268,20 @@ class ActionMap:
     def as_dict(self) -> dict:
         return asdict(self)
 
+    @cached_property
+    def gains_per_s(self) -> np.ndarray:
+        """The "linear" prior's position gains (kp, kp, kz), float64, read-only."""
+        g = np.array((self.kp, self.kp, self.kz), dtype=np.float64)
+        g.flags.writeable = False
+        return g
+
+    @cached_property
+    def damping_s(self) -> np.ndarray:
+        """The "linear" prior's velocity gains (kv, kv, kvz), s, float64, read-only."""
+        h = np.array((self.kv, self.kv, self.kvz), dtype=np.float64)
+        h.flags.writeable = False
+        return h
+
 
 PRIORS = ("none", "dslpid", "linear")
 
@@ -334,13 +349,13 @@ def prior_action(position_m, target_m, velocity_m_s, amap: ActionMap, xp=np, dis
         return None
     if velocity_m_s is None:
         raise ValueError('the "linear" prior needs the believed velocity')
-    gains = (amap.kp, amap.kp, amap.kz)
-    damping = (amap.kv, amap.kv, amap.kvz)
     if xp is np:
-        g, h = np.asarray(gains, dtype=rel.dtype), np.asarray(damping, dtype=rel.dtype)
+        g, h = amap.gains_per_s, amap.damping_s
+        if rel.dtype != g.dtype:
+            g, h = g.astype(rel.dtype), h.astype(rel.dtype)
     else:
-        g = xp.as_tensor(gains, dtype=rel.dtype, device=rel.device)
-        h = xp.as_tensor(damping, dtype=rel.dtype, device=rel.device)
+        g = xp.as_tensor((amap.kp, amap.kp, amap.kz), dtype=rel.dtype, device=rel.device)
+        h = xp.as_tensor((amap.kv, amap.kv, amap.kvz), dtype=rel.dtype, device=rel.device)
     a = law(target_m, position_m, velocity_m_s, g, h)
     if amap.kd_s2 == 0:
         return a
