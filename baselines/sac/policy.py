@@ -231,16 +231,13 @@ class SACAgent:
             self._world_state = state
         self._world_steps[world] = 0
 
-    def _disturbance(self, observation, first, state):
-        """The estimate's state after this observation (started where ``first``)."""
-        return disturbance_update(
-            state, self.policy.float_observation(observation), self.dist, first
-        )
-
     def act(self, observation, worlds=None) -> np.ndarray:
+        # float32 once: the estimate and the policy read the same arrays (converting them
+        # again in the policy is a no-op)
+        observation = self.policy.float_observation(observation)
         if worlds is None:
             if self.dist is not None:
-                self._state = self._disturbance(observation, None, self._state)
+                self._state = disturbance_update(self._state, observation, self.dist)
             a = self.policy.act(observation, self.steps, self._state)
             self.steps += 1
             return a
@@ -248,7 +245,9 @@ class SACAgent:
         steps = self._world_steps[worlds]
         state = None
         if self.dist is not None:
-            state = self._disturbance(observation, steps == 0, self._world_state[worlds])
+            state = disturbance_update(
+                self._world_state[worlds], observation, self.dist, steps == 0
+            )
             self._world_state[worlds] = state
         a = self.policy.act(observation, steps, state)
         self._world_steps[worlds] += 1
