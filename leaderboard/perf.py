@@ -43,6 +43,7 @@ from suite.crazyflie import make_physics
 from suite.dslpid import DSLPIDControl
 from suite.dynamics import wind as wind_lib
 from suite.episode import run_episode
+from suite.model import DEFAULT_MODEL_VERSION
 
 
 def _free_flight_loop(m, d, reset, steps: int) -> float:
@@ -56,7 +57,10 @@ def _free_flight_loop(m, d, reset, steps: int) -> float:
 
 
 def _free_flight_setup(
-    p: params_lib.ParameterSet, variant: str, seed: int = 0, model_version: int = 1
+    p: params_lib.ParameterSet,
+    variant: str,
+    seed: int = 0,
+    model_version: int = DEFAULT_MODEL_VERSION,
 ):
     """(model, data, reset) of a drone at hover thrust 1 m up, in extreme-intensity vortices."""
     physics = make_physics(p, variant=variant, model_version=model_version)
@@ -329,7 +333,9 @@ def batch_rates(
     cpu_runs = {k: [] for k in kinds}
     batches = {}
     for kind, (variant, kwargs) in kinds.items():
-        m, d, reset = _free_flight_setup(p, variant, model_version=kwargs.get("model_version", 1))
+        m, d, reset = _free_flight_setup(
+            p, variant, model_version=kwargs.get("model_version", DEFAULT_MODEL_VERSION)
+        )
         reset()
         row = np.empty(mujoco.mj_stateSize(m, STATE_SPEC))
         mujoco.mj_getState(m, d, row, STATE_SPEC)
@@ -589,7 +595,7 @@ def scaling(
     env_repeats: int = 3,
     sac_worlds: int = 256,
     sac_batches: int = 8,
-    model_version: int = 1,
+    model_version: int = DEFAULT_MODEL_VERSION,
 ) -> dict:
     """Throughput against the number of batched worlds and of worker processes.
 

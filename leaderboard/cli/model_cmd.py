@@ -27,10 +27,10 @@ def run(args) -> int:
 
     if args.out:
         writable_file(args.out, "-o")
-    if args.model_version != 1 and args.variant != "full":
-        raise CLIError(
-            f"--variant {args.variant}: model {args.model_version} has only the full variant"
-        )
+    try:
+        model.check_model_version(args.model_version, args.variant)
+    except ValueError as e:
+        raise CLIError(f"--variant {args.variant}: {e}") from None
     p = params.load(args.params)
     kw = {"variant": args.variant, "model_version": args.model_version}
     model.build_model(p, **kw)  # what MuJoCo refuses is a ParameterError

@@ -11,6 +11,7 @@ HELP = (
 
 def add_arguments(p) -> None:
     from leaderboard.cli.common import MAX_THREADS, MAX_WORLDS, int_in, positive_int
+    from suite import model as model_lib
 
     p.add_argument("--json", metavar="OUT", help="write the measurements as JSON")
     p.add_argument("--params", default="cf2x_pybullet", help="parameter set (default nominal)")
@@ -50,8 +51,9 @@ def add_arguments(p) -> None:
     p.add_argument("--plot", metavar="SVG", help="with --scaling: write the plot here")
     p.add_argument(
         "--model",
-        type=int_in(1, 2),
-        default=1,
+        type=int,
+        choices=model_lib.MODEL_VERSIONS,
+        default=model_lib.DEFAULT_MODEL_VERSION,
         help="with --scaling: the model version the batched landings fly (default 1, the "
         "benchmark's; 2: the plugin applies the rotor wrench, see assets/crazyflie/CHANGELOG.md)",
     )
@@ -60,6 +62,7 @@ def add_arguments(p) -> None:
 def run(args) -> int:
     from leaderboard import perf
     from leaderboard.cli.common import CLIError, table, writable_file
+    from suite import model as model_lib
     from suite import params as params_lib
     from suite.io import atomic_write_text, write_json
 
@@ -70,7 +73,7 @@ def run(args) -> int:
             raise CLIError("--plot applies to --scaling")
         writable_file(args.plot, "--plot")
     p = params_lib.load(args.params)  # fail early, naming the file and field
-    if args.model != 1 and not args.scaling:
+    if args.model != model_lib.DEFAULT_MODEL_VERSION and not args.scaling:
         raise CLIError("--model applies to --scaling (perf times both model versions itself)")
 
     if args.scaling:
