@@ -3,7 +3,9 @@
 MuJoCo's Python bindings install a process-wide ``mjcb_time`` callback, which ``mj_step`` calls
 about 28 times a substep to fill ``MjData.timer``; no crazyland code reads those timers.
 ``with OFF:`` clears the callback and puts it back on leaving (also on an error); the
-simulation's result does not depend on it (``tests/test_batch.py``).
+simulation's result does not depend on it (``tests/test_batch.py``). The C slot is written
+through ctypes: ``mujoco.set_mjcb_time(None)`` leaves it set (MuJoCo 4.0.1). Where MuJoCo's
+library is not found, the block warns once and changes nothing (slower steps, same results).
 """
 
 from __future__ import annotations
@@ -13,14 +15,15 @@ import functools
 import glob
 import os
 import threading
+import warnings
 
 import mujoco
 
 
 @functools.cache
-def timer_callback() -> ctypes.c_void_p:
+def timer_callback() -> ctypes.c_void_p | None:
     """MuJoCo's global ``mjcb_time`` (the profiler's clock), as a writable ctypes pointer into
-    the loaded MuJoCo library.
+    the loaded MuJoCo library; None, with a warning, where the library is not found.
     """
     found = [
         f
@@ -28,10 +31,13 @@ def timer_callback() -> ctypes.c_void_p:
         for f in glob.glob(os.path.join(os.path.dirname(mujoco.__file__), pattern))
     ]
     if not found:
-        raise RuntimeError(
-            "MuJoCo's library was not found next to "
-            f"{mujoco.__file__}; step with timers=True (MuJoCo's profiler on)"
+        warnings.warn(
+            f"MuJoCo's library was not found next to {mujoco.__file__}: crazyland steps with "
+            "MuJoCo's profiler callback on (slower; the results are the same)",
+            RuntimeWarning,
+            stacklevel=2,
         )
+        return None
     return ctypes.c_void_p.in_dll(ctypes.CDLL(found[0]), "mjcb_time")
 
 
@@ -48,8 +54,8 @@ class _TimersOff:
 
     def __enter__(self):
         with self._lock:
-            if self._depth == 0:
-                slot = timer_callback()
+            slot = timer_callback()
+            if self._depth == 0 and slot is not None:
                 self._saved = slot.value
                 slot.value = None
             self._depth += 1
@@ -57,8 +63,9 @@ class _TimersOff:
     def __exit__(self, *exc):
         with self._lock:
             self._depth -= 1
-            if self._depth == 0:
-                timer_callback().value = self._saved
+            slot = timer_callback()
+            if self._depth == 0 and slot is not None:
+                slot.value = self._saved
 
 
 OFF = _TimersOff()

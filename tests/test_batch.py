@@ -95,8 +95,8 @@ def test_idle_stage_flags_follow_the_model(nominal):
 
 def test_timer_callback_off_during_a_step_and_restored(nominal):
     """Fails if MuJoCo's profiler callback (mjcb_time) is still installed while the batch steps,
-    if it is not put back after a call, normal or raising, or if overlapping calls (two threads)
-    put it back before the last one ends.
+    if it is not put back after a call, normal or raising, or if nested blocks (what batches
+    stepping from two threads give) put it back before the last one ends.
     """
     slot = mjtimers.timer_callback()
     before = slot.value
@@ -114,7 +114,7 @@ def test_timer_callback_off_during_a_step_and_restored(nominal):
     with pytest.raises(mj_batch.SimulationError):
         b.step(5)
     assert seen == [None] and slot.value == before
-    with mjtimers.OFF:  # batches stepping at once from two threads: the last one restores
+    with mjtimers.OFF:  # nested blocks (as when batches step from two threads): the last restores
         with mjtimers.OFF:
             pass
         assert slot.value is None

@@ -136,7 +136,8 @@ def test_landings_on_model_1_and_model_2_agree():
     """Fails if a DSLPID landing in extreme vortex wind (down to floor contact) on model 2
     leaves model 1's trajectory by more than 1e-9 (position m, quaternion, rotor speeds relative)
     at any control step, takes another number of steps, ends differently, or lands at another
-    radial error beyond 1e-9 m. Measured: 3e-16 m, 3e-15, 5e-14 (docs/design.md).
+    radial error beyond 1e-9 m. Measured on this episode: 3e-16 m, 3e-15, 5e-14 (the 15-episode
+    maxima are in docs/design.md).
     """
     trajs, recs = {}, {}
     for version in (1, 2):
