@@ -245,6 +245,12 @@ class MotorMap:
         """Multiplier on kf omega^2 from the battery voltage (V; 1 at vbat_ref_v)."""
         return 1.0 + self.thrust_per_volt * (np.asarray(vbat_v, dtype=float) - self.vbat_ref_v)
 
+    def rotor_speed_factor(self, vbat_v) -> np.ndarray:
+        """Multiplier on the rotor speed from the battery voltage (V): sqrt(thrust_gain),
+        0 where the gain is not positive.
+        """
+        return np.sqrt(np.maximum(self.thrust_gain(vbat_v), 0.0))
+
     def rotor_speed_rad_s(self, pwm, vbat_v=None) -> np.ndarray:
         """Rotor speed (rad/s) of PWM commands; with ``vbat_v`` (V) it carries the battery's
         voltage term (times sqrt(thrust_gain)), without it the thrust does (thrust_gain).
@@ -254,7 +260,7 @@ class MotorMap:
         omega = np.maximum(rpm, 0.0) * RPM_TO_RAD_S
         if vbat_v is None:
             return omega
-        return omega * np.sqrt(np.maximum(self.thrust_gain(vbat_v), 0.0))
+        return omega * self.rotor_speed_factor(vbat_v)
 
     def pwm(self, rpm) -> np.ndarray:
         """The PWM commands whose line gives ``rpm`` (rev/min; 0 for a stopped motor)."""

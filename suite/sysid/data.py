@@ -99,7 +99,7 @@ class FlightData:
         start, end = self._lagged(cmd, tau_s)
         if mm is None or not mm.thrust_per_volt or self.vbat is None:
             return start, end
-        factor = np.sqrt(np.maximum(mm.thrust_gain(self.vbat), 0.0))[:, None]
+        factor = mm.rotor_speed_factor(self.vbat)[:, None]
         return start * (factor[1:] if tau_s <= 0.0 else factor[:-1]), end * factor[1:]
 
     def _lagged(self, cmd: np.ndarray, tau_s: float) -> tuple[np.ndarray, np.ndarray]:

@@ -237,6 +237,10 @@ def _thrust_and_mass(d: _Draft) -> None:
         )
 
 
+#: the plausible range of the fitted roll-pitch torque scale (a factor 3 below to 2 above the
+#: set's): outside it the inertia is not written from it
+TORQUE_SCALE_PLAUSIBLE = (1.0 / 3.0, 2.0)
+
 #: plausible yaw reaction torque per unit thrust of a Crazyflie-size rotor (km / kf, m): a
 #: factor 3 beyond the two published values, the firmware's 0.006 m and gym-pybullet-drones'
 #: 0.0251 m; a yaw fit outside is not written
@@ -307,16 +311,17 @@ def _yaw_inertia(d: _Draft) -> None:
     inertia = list(d.doc["body"]["inertia_kg_m2"])
     moved = any(m["term"] == "yaw_inertia" for m in d.report.get("declared_moved", []))
     torque = d.fitted.get("rotor_torque", {}).get("params", {}).get("torque_scale")
-    if moved and torque is not None and not 1.0 / 3.0 <= torque <= 2.0:
+    lo_t, hi_t = TORQUE_SCALE_PLAUSIBLE
+    if moved and torque is not None and not lo_t <= torque <= hi_t:
         d.notes[("body", "inertia_kg_m2")] = (
-            d.notes.get(("body", "inertia_kg_m2"), f"as in {d.src_name}")
+            _inertia_note(d)
             + f"; the fitted I_zz / I_xx {rho:.3g} [{lo:.3g}, {hi:.3g}] comes from the roll "
             "and pitch channels, whose torque scale is implausible: not written"
         )
         return
     if moved and rho * inertia[0] > inertia[0] + inertia[1]:
         d.notes[("body", "inertia_kg_m2")] = (
-            d.notes.get(("body", "inertia_kg_m2"), f"as in {d.src_name}")
+            _inertia_note(d)
             + f"; the fitted I_zz / I_xx {rho:.3g} breaks I_zz <= I_xx + I_yy, not written"
         )
         return
@@ -326,18 +331,23 @@ def _yaw_inertia(d: _Draft) -> None:
             "body",
             "inertia_kg_m2",
             inertia,
-            d.notes.get(("body", "inertia_kg_m2"), f"as in {d.src_name}")
+            _inertia_note(d)
             + f"; I_zz = the fitted I_zz / I_xx {rho:.4g} [{lo:.4g}, {hi:.4g}] (95 % over "
             "flights) times I_xx",
         )
         return
     support = d.report.get("declared_support", {}).get("yaw_inertia.izz_over_ixx")
     d.notes[("body", "inertia_kg_m2")] = (
-        d.notes.get(("body", "inertia_kg_m2"), f"as in {d.src_name}")
+        _inertia_note(d)
         + f"; I_zz / I_xx fitted {rho:.3g} [{lo:.3g}, {hi:.3g}]"
         + (f" (the flights' precision {support:.3g} x the prior's)" if support is not None else "")
         + ": not moved from the set's, I_zz not written"
     )
+
+
+def _inertia_note(d: _Draft) -> str:
+    """The inertia's note so far (the set's source when none)."""
+    return d.notes.get(("body", "inertia_kg_m2"), f"as in {d.src_name}")
 
 
 def _roll_pitch_torque(d: _Draft) -> float | None:
@@ -348,7 +358,7 @@ def _roll_pitch_torque(d: _Draft) -> float | None:
     torque = d.fitted.get("rotor_torque", {}).get("params", {}).get("torque_scale")
     if torque is None:
         return None
-    lo, hi = 1.0 / 3.0, 2.0
+    lo, hi = TORQUE_SCALE_PLAUSIBLE
     inertia = list(d.src_doc["body"]["inertia_kg_m2"])
     kappa_kf = d.kappa if d.mass_known and d.scales is None else 1.0
     if lo <= torque <= hi:
@@ -364,7 +374,7 @@ def _roll_pitch_torque(d: _Draft) -> float | None:
         )
         return torque
     d.notes[("body", "inertia_kg_m2")] = (
-        d.notes.get(("body", "inertia_kg_m2"), f"as in {d.src_name}")
+        _inertia_note(d)
         + f"; the fitted roll-pitch torque scale {torque:.3g} is outside [{lo:.2f}, "
         f"{hi:g}] (the logged commands do not predict the angular accelerations), "
         "so it is not written"

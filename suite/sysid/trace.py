@@ -165,12 +165,21 @@ def _rest_com_height(p: params_lib.ParameterSet) -> float:
     return float(make_physics(p).rest_height())
 
 
+def _parabola_min(x, y, fallback: float) -> float:
+    """The vertex of the parabola through three points (x ascending), clipped to [x0, x2];
+    ``fallback`` when the parabola opens downwards.
+    """
+    x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+    a, b, _ = np.polyfit(x, y, 2)
+    return float(np.clip(-b / (2 * a), x[0], x[2])) if a > 0 else fallback
+
+
 def _declared_spec(
     veh: T.Vehicle, p: params_lib.ParameterSet, cfg: SysidConfig
 ) -> tuple[fit_lib.ModelSpec, T.Thrust]:
     """The declared model and its priors. A PWM log's battery term is in the rotor speeds
-    (:func:`suite.sysid.data.commands_rad_s`), so it reaches the thrust, the torques and the
-    drag as the simulator's battery does.
+    (:meth:`suite.sysid.data.FlightData.rotor_speeds`), so it reaches the thrust, the torques
+    and the drag as the simulator's battery does.
     """
     thrust = T.Thrust(veh)
     yaw_inertia = T.YawInertia(veh)
@@ -383,10 +392,7 @@ class Scorer:
         sse = [self._lag_sse(base_spec, cand, fold, scales, tau) for tau in grid]
         j = int(np.argmin(sse))
         if 0 < j < len(grid) - 1:
-            x, y = np.array(grid[j - 1 : j + 2]), np.array(sse[j - 1 : j + 2])
-            a, b, _ = np.polyfit(x, y, 2)
-            if a > 0:
-                return float(np.clip(-b / (2 * a), x[0], x[2]))
+            return _parabola_min(grid[j - 1 : j + 2], sse[j - 1 : j + 2], float(grid[j]))
         return float(grid[j])
 
     def _lag_sse(self, base_spec, cand, fold: int, scales, tau: float) -> float:
@@ -401,10 +407,9 @@ class Scorer:
         d = self.cfg.lag_refine_s
         if d <= 0 or tau - d <= 0:
             return tau
-        x = np.array([tau - d, tau, tau + d])
+        x = [tau - d, tau, tau + d]
         y = [self._lag_sse(base_spec, cand, fold, scales, float(t)) for t in x]
-        a, b, _ = np.polyfit(x, y, 2)
-        return float(np.clip(-b / (2 * a), x[0], x[2])) if a > 0 else tau
+        return _parabola_min(x, y, tau)
 
     def map_stacks(self, base_spec, cand: Candidate):
         """(spec, stacks): the motor-map candidate on top of ``base_spec`` and its window
@@ -1131,6 +1136,7 @@ def document(prep: Prepared, found: Search, final: Fit, cfg: SysidConfig) -> dic
     ``--json`` output and read by the report and the parameter-set writer.
     """
     p, spec = prep.params, found.spec
+    too_few = len(prep.flights) < cfg.min_flights
     fitted = _fitted_terms(spec, final, found.lag_taus)
     if final.line_ci is not None and spec.motor_map is not None:
         fitted["motor_map"] = _motor_map_entry(prep, spec, final.line_ci)
@@ -1193,10 +1199,10 @@ def document(prep: Prepared, found: Search, final: Fit, cfg: SysidConfig) -> dic
             for r in found.rounds[0]["ranking"]
         ],
         # with too few flights an interval over flights means nothing: no finding
-        "declared_moved": [] if len(prep.flights) < cfg.min_flights else moved,
-        "declared_moved_unconfirmed": moved if len(prep.flights) < cfg.min_flights else [],
+        "declared_moved": [] if too_few else moved,
+        "declared_moved_unconfirmed": moved if too_few else [],
         "declared_support": final.support,
-        "too_few_flights": len(prep.flights) < cfg.min_flights,
+        "too_few_flights": too_few,
         "indoor_mocap": prep.scorer.indoor,
         "interval_method": "95 % bootstrap over flights (whole flights resampled)",
         "effects_skipped": prep.skipped,
