@@ -52,6 +52,17 @@ def fit(run: Path, frames: int) -> dict:
     cfg = json.loads((run / "config.json").read_text())["config"]
     name = (run / "checkpoints" / "LATEST").read_text().strip()
     man = ckpt.read_manifest(run / "checkpoints" / name)
+    if int(cfg["optim"]["n_steps"]) != 1:
+        raise ValueError(
+            f"{run}: optim.n_steps = {cfg['optim']['n_steps']}: the buffer holds n-step "
+            "rewards, which this one-step Monte-Carlo sum would count again"
+        )
+    written, size = int(man["training"]["frames"]), int(cfg["replay"]["size"])
+    if written > size:
+        raise ValueError(
+            f"{run}: {written} frames written into a buffer of {size}: it has wrapped, so its "
+            "storage is no longer in time order"
+        )
     tensors = ckpt.read_tensors(man, ckpt.STATE_FILE)
     actor, critic = utils.make_sac_agent(cfg)
     loss, _ = utils.make_loss_module(cfg, actor, critic)
