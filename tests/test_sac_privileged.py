@@ -162,3 +162,26 @@ def test_critic_fit_rebuilds_streams_and_returns():
     np.testing.assert_allclose(g[:2], [1.0 + 0.5 * 2.0, 2.0])
     assert list(left[:2]) == [1, 0]
     assert np.isnan(g[2:]).all() and (left[2:] == -1).all()  # truncated, then unfinished
+
+
+def test_privileged_belief_error_is_truth_minus_belief_on_a_drift_task():
+    """Fails if, on a drifting airframe (land_calm_drift), the privileged belief error is zero,
+    has the other sign or another value than truth minus belief read from the env's physics and
+    estimator at the same step, or differs between the one-world and the batched env."""
+    task = "land_calm_drift"
+    vec = make_vector_torchrl_env(task, 1, seed=5, privileged=True)
+    td0 = vec.reset()
+    seed = int(td0["episode_seed"][0])
+    one = make_torchrl_env(task, privileged=True)
+    seed_episode(one, seed)
+    a = one.rollout(60, dslpid_policy(), break_when_any_done=True)
+    names = list(PRIVILEGED_NAMES)
+    sl = slice(names.index("belief_error_x_m"), names.index("belief_error_z_m") + 1)
+    ra = _raw(a)
+    assert np.abs(ra[:, sl]).max() > 1e-3  # the drift shows
+    dm_env = one.base_env._env  # noqa: SLF001 - the wrapped dm_control env
+    truth = dm_env.physics.kinematics().position_m
+    want = truth - dm_env.task.estimator.position_m  # the last step's, where the rollout ends
+    np.testing.assert_allclose(ra[-1, sl], want, rtol=1e-5, atol=1e-6)
+    b = vec.rollout(len(a), dslpid_policy(), tensordict=td0, auto_reset=False)[0]
+    np.testing.assert_allclose(ra, _raw(b), rtol=1e-6, atol=1e-6)
