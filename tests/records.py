@@ -2,15 +2,19 @@
 
 from __future__ import annotations
 
+import functools
 import json
 
 from leaderboard import results as results_lib
 from leaderboard.verify import mismatch
 
+#: this machine's numerical platform, read once (it reads /proc/cpuinfo)
+_numerics = functools.cache(results_lib.numerics)
+
 
 def same_platform(doc: dict) -> bool:
     """Whether this machine is the numerical platform that recorded results ``doc``."""
-    return doc["machine"].get("numerics") == results_lib.numerics()
+    return doc["machine"].get("numerics") == _numerics()
 
 
 def assert_reproduces(got: dict, want: dict, doc: dict, tol: float) -> None:
