@@ -186,18 +186,7 @@ def build_spec(
         spec.site(name).pos = list(p.rotor_positions_m[i])
         act = spec.actuator(name)
         act.gear = [0.0, 0.0, 1.0, 0.0, 0.0, yaws[i]]
-        if model_version == 2:
-            # the plugin applies the force: the free joint carries the actuator at gear 0
-            act.trntype = mujoco.mjtTrn.mjTRN_JOINT
-            act.target = ROOT_JOINT
-            act.gear = [0.0] * 6
-            act.ctrlrange = [0.0, omega_max]
-            if tau == 0.0:  # instant: Euler's filter with tau = h reaches the command
-                act.dyntype = mujoco.mjtDyn.mjDYN_FILTER
-                act.dynprm[0] = timestep_s
-            else:
-                act.dynprm[0] = tau
-        elif variant == "bare":
+        if variant == "bare":
             # a plain MuJoCo actuator: force (N) = ctrl, no activation, no plugin
             act.plugin.active = False
             act.trntype = mujoco.mjtTrn.mjTRN_SITE
@@ -211,6 +200,14 @@ def build_spec(
         else:
             act.dynprm[0] = tau
             act.ctrlrange = [0.0, omega_max]
+            if model_version == 2:
+                # the plugin applies the force: the free joint carries the actuator at gear 0
+                act.trntype = mujoco.mjtTrn.mjTRN_JOINT
+                act.target = ROOT_JOINT
+                act.gear = [0.0] * 6
+                if tau == 0.0:  # instant: Euler's filter with tau = h reaches the command
+                    act.dyntype = mujoco.mjtDyn.mjDYN_FILTER
+                    act.dynprm[0] = timestep_s
 
     if variant == "bare":
         body.plugin.active = False
