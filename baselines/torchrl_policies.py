@@ -16,8 +16,8 @@
   e.g. the ``+corr`` agents, called with numpy arrays; it resets the agent (each row's world of
   a batched tensordict) on ``is_init``.
 
-:func:`make_torchrl_policy` picks the native module where there is one (dslpid, pd, pd_dob, sac),
-else ``AgentPolicy``.
+:func:`make_torchrl_policy` picks the torch module where there is one (dslpid, pd, sac),
+:class:`DisturbanceObserverPolicy` for pd_dob, else ``AgentPolicy``.
 """
 
 from __future__ import annotations
@@ -165,7 +165,7 @@ def sac_policy(checkpoint=None) -> TensorDictSequential:
 
 
 def make_torchrl_policy(name: str, context=None):
-    """The torchrl policy of a registered agent (native module for dslpid, pd, pd_dob, sac)."""
+    """The torchrl policy of a registered agent (torch modules for dslpid, pd and sac)."""
     import baselines
 
     context = context or baselines.AgentContext()
