@@ -9,9 +9,15 @@
 * ``reference_steps_per_s``: the Python reference implementation of the same forces.
 * ``env_steps_per_s``: control steps per second of the ``dslpid`` agent landing through the
   dm_control environment (DSLPID inner loop, observations, reward, termination included), and
-  ``realtime_factor`` = simulated seconds per wall-clock second.
+  ``realtime_factor`` = simulated seconds per wall-clock second: the median of ``repeats``
+  timed runs after one untimed warm-up episode (the controller's construction and first-call
+  costs stay out of the clock); ``env_cpu_us_per_step``: the median CPU time per control step
+  of the same runs (less sensitive to other processes on a shared machine).
 * ``step_share``, ``step_us``: where a control step of the env goes (physics, firmware, task,
-  agent, wrapper), from timers around each part (:func:`step_shares`).
+  agent, wrapper), from timers around each part (:func:`step_shares`), on the default path
+  (the fused step: the firmware's ticks run in C inside ``physics``); ``step_share_python_loop``
+  and ``step_us_python_loop``: the same with the firmware's Python inner loop, which separates
+  the firmware.
 * ``hover``: DSLPID holding 1 m in calm air: RMS position error after 3 s, and the thrust at
   the hover rotor speed over the weight.
 * ``batch_bare_steps_per_s``, ``batch_full_steps_per_s``, ``batch_full_to_bare``: aggregate
@@ -121,26 +127,29 @@ def physics_rates(
     }
 
 
-def env_rate(task: str = "land_calm", episodes: int = 10, repeats: int = 3) -> dict:
+def env_rate(task: str = "land_calm", episodes: int = 10, repeats: int = 5) -> dict:
     from baselines import make_agent
 
     env = suite.load("crazyflie", task)
     agent = make_agent("dslpid")
-    rates = []
+    run_episode(env, agent, episodes)  # warm-up, untimed: builds the controller, first calls
+    rates, cpu_us = [], []
     outcomes = []
     for _ in range(repeats):
         steps = 0
-        t0 = time.perf_counter()
+        c0, t0 = time.process_time(), time.perf_counter()
         for s in range(episodes):
             rec = run_episode(env, agent, s)
             steps += rec["steps"]
             outcomes.append(rec["outcome"])
         rates.append(steps / (time.perf_counter() - t0))
+        cpu_us.append(1e6 * (time.process_time() - c0) / steps)
     rate = float(np.median(rates))
     ctrl_hz = env.task.config.control_rate_hz
     return {
         "env_steps_per_s": rate,
         "realtime_factor": rate / ctrl_hz,
+        "env_cpu_us_per_step": float(np.median(cpu_us)),
         "env_task": task,
         "env_episodes_per_run": episodes,
         "env_runs": rates,
@@ -148,16 +157,19 @@ def env_rate(task: str = "land_calm", episodes: int = 10, repeats: int = 3) -> d
     }
 
 
-def step_shares(task: str = "land_calm", episodes: int = 5) -> dict:
+def step_shares(task: str = "land_calm", episodes: int = 5, python_loop: bool = False) -> dict:
     """Where a control step of the dm_control env goes: physics, firmware, task, agent, wrapper.
 
     ``dslpid`` lands ``episodes`` seeded episodes with timers around the parts of a control
     step: ``physics`` (:meth:`suite.physics.Physics.step`: ``mj_step`` with the plugin and the
-    step guards, less the firmware it calls), ``firmware`` (the inner loop: belief update,
-    motor cut-off, DSLPID), ``task`` (``before_step``, ``after_step``, observation, reward,
-    termination), ``agent`` (``act``) and ``wrapper`` (the rest: dm_control's Environment and
-    the episode loop). Shares of the instrumented wall time; the timers' own cost goes to
-    the parts they wrap.
+    step guards, less the firmware it calls from Python), ``firmware`` (the Python inner loop:
+    belief update, motor cut-off, DSLPID), ``task`` (``before_step``, ``after_step``,
+    observation, reward, termination), ``agent`` (``act``) and ``wrapper`` (the rest:
+    dm_control's Environment and the episode loop). Shares of the instrumented wall time; the
+    timers' own cost goes to the parts they wrap. By default the env runs as it does
+    everywhere, on the fused step, whose firmware ticks run in C inside ``physics`` (so
+    ``firmware`` is 0); with ``python_loop`` the firmware is timed as a wrapped Python inner
+    loop, which turns the fused step off. The keys then end in ``_python_loop``.
     """
     from baselines import make_agent
 
@@ -183,6 +195,8 @@ def step_shares(task: str = "land_calm", episodes: int = 5) -> dict:
     agent.act = timed(agent.act, "agent")
 
     def observe(env, timestep, action) -> None:  # noqa: ARG001
+        if not python_loop:
+            return
         if action is None and not getattr(env.physics.inner_loop, "timed", False):
             hook = timed(env.physics.inner_loop, "firmware")
             hook.timed = True
@@ -200,11 +214,12 @@ def step_shares(task: str = "land_calm", episodes: int = 5) -> dict:
         "agent": spent["agent"],
     }
     parts["wrapper"] = total - sum(parts.values())
+    end = "_python_loop" if python_loop else ""
     return {
-        "step_share": {k: v / total for k, v in parts.items()},
-        "step_us": {k: 1e6 * v / steps for k, v in parts.items()},
-        "step_share_steps": steps,
-        "step_share_instrumented_steps_per_s": steps / total,
+        f"step_share{end}": {k: v / total for k, v in parts.items()},
+        f"step_us{end}": {k: 1e6 * v / steps for k, v in parts.items()},
+        f"step_share_steps{end}": steps,
+        f"step_share_instrumented_steps_per_s{end}": steps / total,
     }
 
 
@@ -273,8 +288,9 @@ def run(
     p = params_lib.load(params_name)
     out = {"params": p.summary(), "physics_rate_hz": 500.0}
     out.update(physics_rates(p, steps=steps, repeats=repeats))
-    out.update(env_rate(episodes=env_episodes, repeats=max(1, repeats // 2)))
+    out.update(env_rate(episodes=env_episodes, repeats=repeats))
     out.update(step_shares(episodes=max(1, env_episodes // 2)))
+    out.update(step_shares(episodes=max(1, env_episodes // 2), python_loop=True))
     out.update(hover_check(p))
     # the batched runs come last, after the one-thread figures (docs/design.md: why), and run
     # 5x the single-world substeps

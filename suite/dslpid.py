@@ -190,6 +190,20 @@ class DSLPIDControl:
         )
         return self._out
 
+    def c_state(self) -> tuple:
+        """The buffers of the C controller in the order :func:`suite._quadrotor.control_step`
+        takes them: constants, integral_pos, integral_att, last_rpy, has_last and the output
+        (a batch of one; the state arrays are updated in place by the call).
+        """
+        return (
+            self._constants,
+            self.integral_pos,
+            self.integral_att,
+            self.last_rpy,
+            self._has_last,
+            self._out,
+        )
+
     def compute_rows(
         self, rows, pos_m, quat_wxyz, vel_m_s, target_pos_m, target_yaw_rad
     ) -> np.ndarray:

@@ -61,14 +61,24 @@ from dataclasses import dataclass, replace
 import numpy as np
 from dm_control.suite import base
 
-from suite import rewards, termination
+from suite import _quadrotor, rewards, termination
 from suite.dslpid import DSLPIDControl
 from suite.dynamics import wind
 from suite.dynamics.rotations import euler_to_quat
 from suite.estimation import PerfectEstimator
 from suite.metrics import EpisodeMetrics
+from suite.physics import FLAT_KINEMATICS_SIZE, kinematics_from_flat
 
 TARGET_M = np.zeros(3)
+
+# the firmware state's layout (suite/csrc/quadrotor.h, FW_*)
+_FW_SETPOINT, _FW_YAW, _FW_CUT = _quadrotor.FW_SETPOINT, _quadrotor.FW_YAW, _quadrotor.FW_CUT
+_FW_REST, _FW_CUTOFF_H = _quadrotor.FW_REST, _quadrotor.FW_CUTOFF_H
+_FW_CUTOFF_V2, _FW_TICKS, _FW_TRUTH = (
+    _quadrotor.FW_CUTOFF_V2,
+    _quadrotor.FW_TICKS,
+    _quadrotor.FW_TRUTH,
+)
 
 
 @dataclass(frozen=True)
@@ -192,7 +202,12 @@ class Landing(base.Task):
         self._controller: DSLPIDControl | None = None
         self._p_max = 1.0
         self._step = 0
-        self._motors_cut = False
+        # the firmware's state (set-point, yaw, cut-off flag and limits, the last fused
+        # step's truth), shared by the Python inner loop and the fused C step
+        self._fw = np.zeros(_quadrotor.FW_SIZE)
+        self._setpoint = self._fw[_FW_SETPOINT : _FW_SETPOINT + 3]
+        self._hook = self._inner_loop
+        self._fused = (self._hook, self._fused_args)
         self._outcome: str | None = None
         self._terminal = False  # the episode ended with discount 0
         self._reward = 0.0  # the last control step's reward
@@ -209,7 +224,7 @@ class Landing(base.Task):
         """Whether the firmware has cut the motors in this episode (the belief came within
         ``cutoff_height_m`` of the rest height).
         """
-        return self._motors_cut
+        return bool(self._fw[_FW_CUT])
 
     def initialize_episode(self, physics) -> None:
         cfg = self.config
@@ -234,10 +249,15 @@ class Landing(base.Task):
         physics.set_wind(start.vortices)
         self._controller.reset()
         self._target_yaw = start.yaw_rad
-        self._setpoint = None
-        physics.inner_loop = self._inner_loop
+        fw = self._fw
+        fw[:] = 0.0
+        fw[_FW_YAW] = start.yaw_rad
+        fw[_FW_REST] = self._rest_height
+        fw[_FW_CUTOFF_H] = cfg.cutoff_height_m
+        fw[_FW_CUTOFF_V2] = cfg.cutoff_speed_m_s**2
+        physics.inner_loop = self._hook
+        physics.fused_inner_loop = self._fused
         physics.inner_period = cfg.inner_period
-        self._motors_cut = False
         self._step = 0
         self._outcome = None
         self._terminal = False
@@ -254,27 +274,57 @@ class Landing(base.Task):
         if a.shape != (3,) or not termination.finite_actions(a):
             physics.mark_diverged(termination.reason(termination.BAD_ACTION), restore=False)
             physics.set_rotor_commands(0.0)
+            self._fw[_FW_TICKS] = 0.0  # no tick flies
             return
         b = self.config.action_bound_m
-        self._setpoint = self.estimator.position_m + np.minimum(np.maximum(a, -b), b)
+        x, y, z = a.tolist()
+        p = self.estimator.position_m
+        sp = self._setpoint
+        sp[0] = p[0] + min(max(x, -b), b)
+        sp[1] = p[1] + min(max(y, -b), b)
+        sp[2] = p[2] + min(max(z, -b), b)
 
     def _inner_loop(self, physics, first: bool) -> None:
-        """The firmware, every inner period: belief update, motor cut-off, DSLPID."""
+        """The firmware, every inner period: belief update, motor cut-off, DSLPID (the rule
+        that the fused step, :func:`suite._quadrotor.control_step`, runs in C).
+        """
         cfg = self.config
         est = self.estimator
-        if not first:
+        fw = self._fw
+        if first:
+            fw[_FW_TICKS] = 0.0  # the fused step's truth is not this step's
+        else:
             est.update(physics.kinematics(), cfg.inner_dt_s)
-        if not self._motors_cut and est.position_m[2] - self._rest_height < cfg.cutoff_height_m:
+        if not fw[_FW_CUT] and est.position_m[2] - self._rest_height < cfg.cutoff_height_m:
             v = est.velocity_m_s
             if v[0] * v[0] + v[1] * v[1] + v[2] * v[2] < cfg.cutoff_speed_m_s**2:
-                self._motors_cut = True
-        if self._motors_cut:
+                fw[_FW_CUT] = 1.0
+        if fw[_FW_CUT]:
             physics.set_rotor_commands(0.0)
             return
         cmd = self._controller.compute(
             est.position_m, est.quaternion, est.velocity_m_s, self._setpoint, self._target_yaw
         )
         physics.set_rotor_commands(cmd[0])
+
+    def _fused_args(self) -> tuple | None:
+        """The firmware buffers of the fused step (:attr:`suite.physics.Physics.fused_inner_loop`)
+        while the inner loop is what it runs in C: the perfect estimator (the belief of every
+        later tick is the truth) and the C controller (:meth:`DSLPIDControl.compute`, not
+        replaced); None otherwise (the Python inner loop runs).
+        """
+        est, ctrl = self.estimator, self._controller
+        if type(est) is not PerfectEstimator or type(ctrl) is not DSLPIDControl:
+            return None
+        if "compute" in vars(ctrl):
+            return None
+        return (
+            self._fw,
+            *ctrl.c_state(),
+            est.position_m,
+            est.quaternion,
+            est.velocity_m_s,
+        )
 
     def after_step(self, physics) -> None:
         """Reads the step's true state, applies the end rules (:mod:`suite.termination`) and
@@ -285,6 +335,11 @@ class Landing(base.Task):
         m = self.metrics
         m.steps = self._step
         if physics.diverged:
+            fw = self._fw
+            if fw[_FW_TICKS]:  # the fused step's ticks read the truth: the belief they left
+                flat = fw[_FW_TRUTH : _FW_TRUTH + FLAT_KINEMATICS_SIZE].copy()
+                self.estimator.update(kinematics_from_flat(flat), cfg.inner_dt_s)
+                fw[_FW_TICKS] = 0.0
             self._finish(physics, termination.DIVERGED, physics.divergence_reason)
         else:
             truth = self._truth = physics.kinematics()

@@ -6,7 +6,9 @@ frames: positions in m and velocities in m/s in the world frame (z up), quaterni
 body to world, angular velocity in rad/s in the body frame, rotor speeds in rad/s.
 
 Stepping: ``step(n)`` runs n MuJoCo substeps in one C call (``mj_step(m, d, n)``); the rotor
-forces, drag, wind and ground effect are computed inside every substep by the C plugin.
+forces, drag, wind and ground effect are computed inside every substep by the C plugin. With
+the landing task's firmware as the inner loop, the whole step (guards, firmware ticks, substeps,
+state save) is one C call, :func:`suite._quadrotor.control_step` (see :meth:`Physics.step`).
 A non-finite state or a MuJoCo instability (bad acceleration) never raises: the physics
 restores the last finite state and sets :attr:`diverged`, which the task turns into the
 episode outcome ``diverged``; the next reset clears it.
@@ -52,6 +54,26 @@ class Kinematics(NamedTuple):
     tilt_rad: float  # angle between body z and world z
 
 
+#: length of a flat kinematics snapshot (:func:`kinematics_from_flat`)
+FLAT_KINEMATICS_SIZE = _quadrotor.FW_TRUTH_SIZE
+
+
+def kinematics_from_flat(flat: np.ndarray) -> Kinematics:
+    """The :class:`Kinematics` whose arrays are views of one flat float64 array of
+    :data:`FLAT_KINEMATICS_SIZE` values, the fields in order (position 3, velocity 3,
+    quaternion 4, rotation 9 row-major, euler 3, angular velocity 3, tilt 1).
+    """
+    return Kinematics(
+        flat[0:3],
+        flat[3:6],
+        flat[6:10],
+        flat[10:19].reshape(3, 3),
+        flat[19:22],
+        flat[22:25],
+        float(flat[25]),
+    )
+
+
 class Physics(dm_mujoco.Physics):
     """Named accessors for the Crazyflie; see the module docstring for units and frames."""
 
@@ -81,6 +103,7 @@ class Physics(dm_mujoco.Physics):
         if ids != list(range(ids[0], ids[0] + 4)):
             raise RuntimeError("the rotor actuators must be consecutive")
         self._ctrl = slice(ids[0], ids[0] + 4)
+        self._ctrl_adr = ids[0]
         if adr[0] >= 0:  # motor lag: the rotor speeds are activations
             if adr != list(range(adr[0], adr[0] + 4)):
                 raise RuntimeError("the rotor activations must be consecutive")
@@ -120,6 +143,9 @@ class Physics(dm_mujoco.Physics):
         self.divergence_reason = ""
         self.inner_loop = None  # callable(physics, first: bool), see step()
         self.inner_period = 1
+        self.fused_inner_loop = None  # (hook, c_args), see step()
+        # the fused step runs MuJoCo's own substeps: not for subclasses with their own
+        self._can_fuse = type(self)._advance is Physics._advance
 
     # ---- stepping ----
     def step(self, nstep: int = 1) -> None:
@@ -128,6 +154,13 @@ class Physics(dm_mujoco.Physics):
         With an :attr:`inner_loop` set (the drone's firmware, installed by the task), it is
         called at the start of every :attr:`inner_period` substeps, ``first`` true for the
         first call of this step, and sets the rotor commands for the next period.
+
+        :attr:`fused_inner_loop`, when set, is ``(hook, c_args)``: while :attr:`inner_loop` is
+        ``hook`` (not replaced or wrapped) and ``c_args()`` returns a tuple (None: not now),
+        the step is one call of :func:`suite._quadrotor.control_step` with those firmware
+        buffers, which runs the same ticks in C (the landing task's firmware with the perfect
+        estimator, :class:`suite.landing.Landing`); the result is the same bit for bit
+        (``tests/test_physics_fused.py``).
         """
         if self.diverged:
             return
@@ -135,14 +168,34 @@ class Physics(dm_mujoco.Physics):
             self._step(nstep)
 
     def _step(self, nstep: int) -> None:
-        m, d = self._m, self._d
         ma, da = self._m_addr, self._d_addr
+        hook = self.inner_loop
+        fused = self.fused_inner_loop
+        if fused is not None and fused[0] is hook and self._can_fuse:
+            args = fused[1]()
+            if args is not None:
+                bad = _quadrotor.control_step(
+                    ma,
+                    da,
+                    nstep,
+                    self.inner_period,
+                    self.skip_contacts_in_air,
+                    self._floor_z,
+                    self._collision_radius,
+                    self._max_accel,
+                    self._ctrl_adr,
+                    self._com_body,
+                    self._saved,
+                    *args,
+                )
+                if bad:
+                    self.mark_diverged(_DIVERGENCE_REASONS[bad])
+                return
         bad_before = _quadrotor.bad_warnings(da)
         if self.skip_contacts_in_air:
             _quadrotor.contacts_for(
                 ma, da, nstep, self._floor_z, self._collision_radius, self._max_accel
             )
-        hook = self.inner_loop
         if hook is None:
             self._advance(nstep)
         else:
@@ -150,11 +203,9 @@ class Physics(dm_mujoco.Physics):
             for i in range(0, nstep, period):
                 hook(self, i == 0)
                 self._advance(min(period, nstep - i))
-        bad = _quadrotor.state_check(ma, da, bad_before)
+        bad = _quadrotor.step_end(ma, da, bad_before, self._saved)
         if bad:
             self.mark_diverged(_DIVERGENCE_REASONS[bad])
-        else:
-            mujoco.mj_getState(m, d, self._saved, _STATE_SPEC)
 
     def _advance(self, nstep: int) -> None:
         mujoco.mj_step(self._m, self._d, nstep)
@@ -185,18 +236,13 @@ class Physics(dm_mujoco.Physics):
 
     # ---- state accessors (ground truth) ----
     def kinematics(self) -> Kinematics:
-        """A snapshot of the true rigid-body state (fresh arrays, computed from qpos/qvel by
-        the same C code as batched worlds use, :func:`suite._quadrotor.kinematics`).
+        """A snapshot of the true rigid-body state (fresh arrays, views of one new flat array,
+        computed from qpos/qvel by the same C code as batched worlds use,
+        :func:`suite._quadrotor.kinematics`).
         """
-        pos, vel, rot, eul, tilt = (
-            np.empty(3),
-            np.empty(3),
-            np.empty((3, 3)),
-            np.empty(3),
-            np.empty(1),
-        )
-        _quadrotor.kinematics(1, self._qpos7, self._qvel6, self._com_body, pos, vel, rot, eul, tilt)
-        return Kinematics(pos, vel, self._quat.copy(), rot, eul, self._omega.copy(), float(tilt[0]))
+        flat = np.empty(FLAT_KINEMATICS_SIZE)
+        _quadrotor.snapshot(self._d_addr, self._com_body, flat)
+        return kinematics_from_flat(flat)
 
     def position(self) -> np.ndarray:
         """Centre-of-mass position, world frame, m."""

@@ -7,16 +7,20 @@ import pytest
 from leaderboard import perf
 
 
-def test_step_shares_cover_the_control_step():
+@pytest.mark.parametrize("python_loop", [False, True])
+def test_step_shares_cover_the_control_step(python_loop):
     """Fails if the parts of a control step do not add up to the whole instrumented time, if a
-    part is negative, or if the physics or the firmware is never timed.
+    part is negative, if the physics is never timed, or if the firmware is timed on the fused
+    step (it runs inside physics) or not timed on the Python inner loop.
     """
-    out = perf.step_shares(episodes=1)
-    shares = out["step_share"]
+    out = perf.step_shares(episodes=1, python_loop=python_loop)
+    end = "_python_loop" if python_loop else ""
+    shares = out[f"step_share{end}"]
     assert set(shares) == {"physics", "firmware", "task", "agent", "wrapper"}
     assert sum(shares.values()) == pytest.approx(1.0, abs=1e-9)
     assert all(v >= 0.0 for v in shares.values())
-    assert shares["physics"] > 0.0 and shares["firmware"] > 0.0 and out["step_share_steps"] > 0
+    assert shares["physics"] > 0.0 and out[f"step_share_steps{end}"] > 0
+    assert (shares["firmware"] > 0.0) == python_loop
 
 
 def test_env_kind_rates_and_sac_collection_form():

@@ -1,8 +1,10 @@
-// crazyland firmware in C: the drone's inner loop at the control rate, batched.
+// crazyland firmware in C: the drone's inner loop at the control rate.
 //
 // The DSLPID controller, the same equations as suite/dslpid.py (the readable reference, which
 // tests hold this to): called once per control step for n controllers at once. Constants are
 // packed by DSLPIDControl._packed_constants() in the order of the DC_* indices (quadrotor.h).
+// One world's whole tick (motor cut-off, then DSLPID), the rule of suite.landing.Landing's
+// Python inner loop, for the fused control step of suite._quadrotor.control_step.
 
 #define _USE_MATH_DEFINES
 #include <math.h>
@@ -84,4 +86,19 @@ void firmware_dslpid_step(ptrdiff_t n, const double* constants, const double* po
                integral_pos + 3 * i, integral_att + 3 * i, last_rpy + 3 * i, has_last + i,
                out + 4 * i);
   }
+}
+
+void firmware_tick(const double* constants, double* fw, const double* pos, const double* quat,
+                   const double* vel, double* integral_pos, double* integral_att,
+                   double* last_rpy, double* has_last, double* out, double* ctrl) {
+  if (fw[FW_CUT] == 0 && pos[2] - fw[FW_REST] < fw[FW_CUTOFF_H]) {
+    if (vel[0] * vel[0] + vel[1] * vel[1] + vel[2] * vel[2] < fw[FW_CUTOFF_V2]) fw[FW_CUT] = 1;
+  }
+  if (fw[FW_CUT] != 0) {
+    for (int k = 0; k < 4; k++) ctrl[k] = 0;
+    return;
+  }
+  dslpid_one(constants, pos, quat, vel, fw + FW_SETPOINT, fw[FW_YAW], integral_pos,
+             integral_att, last_rpy, has_last, out);
+  for (int k = 0; k < 4; k++) ctrl[k] = out[k];
 }

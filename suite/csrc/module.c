@@ -18,19 +18,25 @@
 // ---- DSLPID inner loop (control rate), batched: argument checking ------------------
 
 // Acquire a writable (or read-only) C-contiguous float64 buffer of exactly `n` doubles.
-static int get_f64(PyObject* obj, Py_buffer* view, Py_ssize_t n, int writable, const char* name) {
+// `func` names the calling function in the error messages.
+static int get_f64_in(const char* func, PyObject* obj, Py_buffer* view, Py_ssize_t n,
+                      int writable, const char* name) {
   int flags = PyBUF_C_CONTIGUOUS | PyBUF_FORMAT | (writable ? PyBUF_WRITABLE : 0);
   if (PyObject_GetBuffer(obj, view, flags) < 0) {
-    PyErr_Format(PyExc_TypeError, "dslpid_step: '%s' must be a C-contiguous%s float64 array",
+    PyErr_Format(PyExc_TypeError, "%s: '%s' must be a C-contiguous%s float64 array", func,
                  name, writable ? " writable" : "");
     return -1;
   }
   if (!view->format || strcmp(view->format, "d") || view->len != n * (Py_ssize_t)sizeof(double)) {
-    PyErr_Format(PyExc_ValueError, "dslpid_step: '%s' must hold %zd float64 values", name, n);
+    PyErr_Format(PyExc_ValueError, "%s: '%s' must hold %zd float64 values", func, name, n);
     PyBuffer_Release(view);
     return -1;
   }
   return 0;
+}
+
+static int get_f64(PyObject* obj, Py_buffer* view, Py_ssize_t n, int writable, const char* name) {
+  return get_f64_in("dslpid_step", obj, view, n, writable, name);
 }
 
 static PyObject* py_dslpid_step(PyObject* self, PyObject* args) {
@@ -106,7 +112,7 @@ static PyObject* py_kinematics(PyObject* self, PyObject* args) {
   Py_buffer b[8];
   int got = 0;
   for (; got < 8; got++) {
-    if (get_f64(o[got], &b[got], sizes[got], writable[got], names[got]) < 0) break;
+    if (get_f64_in("kinematics", o[got], &b[got], sizes[got], writable[got], names[got]) < 0) break;
   }
   if (got == 8) {
     const double* com = (const double*)b[2].buf;
@@ -139,21 +145,15 @@ static PyObject* py_bad_warnings(PyObject* self, PyObject* args) {
   return PyLong_FromLong(bad_warning_count((const mjData*)(uintptr_t)da));
 }
 
-// 0: fine; 1: MuJoCo flagged a bad position, velocity or acceleration since `before`;
-// 2: qpos, qvel or act is not finite.
+static int state_code(const mjModel* m, const mjData* d, int before);
+
 static PyObject* py_state_check(PyObject* self, PyObject* args) {
   (void)self;
   unsigned long long ma, da;
   int before;
   if (!PyArg_ParseTuple(args, "KKi", &ma, &da, &before)) return NULL;
-  const mjModel* m = (const mjModel*)(uintptr_t)ma;
-  const mjData* d = (const mjData*)(uintptr_t)da;
-  if (bad_warning_count(d) != before) return PyLong_FromLong(1);
-  double sum = 0.0;
-  for (int i = 0; i < m->nq; i++) sum += d->qpos[i] * d->qpos[i];
-  for (int i = 0; i < m->nv; i++) sum += d->qvel[i] * d->qvel[i];
-  for (int i = 0; i < m->na; i++) sum += d->act[i] * d->act[i];
-  return PyLong_FromLong(isfinite(sum) ? 0 : 2);
+  return PyLong_FromLong(
+      state_code((const mjModel*)(uintptr_t)ma, (const mjData*)(uintptr_t)da, before));
 }
 
 // Collision detection off for the next nstep substeps when no drone geom can reach the floor
@@ -162,15 +162,8 @@ static PyObject* py_state_check(PyObject* self, PyObject* args) {
 // |v| < CONTACT_MAX_SPEED_M_S). The batched worlds apply the same rule with these constants.
 #define CONTACT_MARGIN_M 0.01
 #define CONTACT_MAX_SPEED_M_S 50.0
-static PyObject* py_contacts_for(PyObject* self, PyObject* args) {
-  (void)self;
-  unsigned long long ma, da;
-  int nstep;
-  double floor_z, radius, amax;
-  if (!PyArg_ParseTuple(args, "KKiddd", &ma, &da, &nstep, &floor_z, &radius, &amax))
-    return NULL;
-  mjModel* m = (mjModel*)(uintptr_t)ma;
-  const mjData* d = (const mjData*)(uintptr_t)da;
+static void set_contacts(mjModel* m, const mjData* d, int nstep, double floor_z, double radius,
+                         double amax) {
   const double T = nstep * m->opt.timestep;
   const double* v = d->qvel;
   const double speed = sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
@@ -180,7 +173,150 @@ static PyObject* py_contacts_for(PyObject* self, PyObject* args) {
   } else {
     m->opt.disableflags &= ~mjDSBL_CONTACT;
   }
+}
+
+static PyObject* py_contacts_for(PyObject* self, PyObject* args) {
+  (void)self;
+  unsigned long long ma, da;
+  int nstep;
+  double floor_z, radius, amax;
+  if (!PyArg_ParseTuple(args, "KKiddd", &ma, &da, &nstep, &floor_z, &radius, &amax))
+    return NULL;
+  set_contacts((mjModel*)(uintptr_t)ma, (const mjData*)(uintptr_t)da, nstep, floor_z, radius,
+               amax);
   Py_RETURN_NONE;
+}
+
+// 0: fine; 1: MuJoCo flagged a bad position, velocity or acceleration since `before`;
+// 2: qpos, qvel or act is not finite.
+static int state_code(const mjModel* m, const mjData* d, int before) {
+  if (bad_warning_count(d) != before) return 1;
+  double sum = 0.0;
+  for (int i = 0; i < m->nq; i++) sum += d->qpos[i] * d->qpos[i];
+  for (int i = 0; i < m->nv; i++) sum += d->qvel[i] * d->qvel[i];
+  for (int i = 0; i < m->na; i++) sum += d->act[i] * d->act[i];
+  return isfinite(sum) ? 0 : 2;
+}
+
+// The state that suite.physics.Physics restores on divergence: mj_getState's
+// mjSTATE_INTEGRATION, into a float64 buffer of exactly mj_stateSize doubles.
+static int get_state_buffer(const mjModel* m, PyObject* obj, Py_buffer* view) {
+  return get_f64_in("step_end", obj, view, mj_stateSize(m, mjSTATE_INTEGRATION), 1, "saved");
+}
+
+// Guards after a step: the state code, and on 0 the integration state saved into `saved`.
+static PyObject* py_step_end(PyObject* self, PyObject* args) {
+  (void)self;
+  unsigned long long ma, da;
+  int before;
+  PyObject* saved_obj;
+  if (!PyArg_ParseTuple(args, "KKiO", &ma, &da, &before, &saved_obj)) return NULL;
+  const mjModel* m = (const mjModel*)(uintptr_t)ma;
+  mjData* d = (mjData*)(uintptr_t)da;
+  Py_buffer saved;
+  if (get_state_buffer(m, saved_obj, &saved) < 0) return NULL;
+  int code = state_code(m, d, before);
+  if (code == 0) mj_getState(m, d, (double*)saved.buf, mjSTATE_INTEGRATION);
+  PyBuffer_Release(&saved);
+  return PyLong_FromLong(code);
+}
+
+// ---- the fused control step of one world -------------------------------------------
+// suite.physics.Physics.step with the landing task's firmware as its inner loop, in one call:
+// the guards of the step, then every `period` substeps one firmware tick (the first from the
+// belief passed in, the later ones from the truth: the perfect estimator) and mj_step, then
+// the state check and, on a fine state, the saved integration state. The truth of the last
+// tick that read it goes to the firmware state (FW_TRUTH), their number to FW_TICKS.
+
+static void truth_snapshot(const mjData* d, const double* com, double* t) {
+  kinematics_one(d->qpos, d->qvel, com, t, t + 3, t + 10, t + 19, t + 25);
+  memcpy(t + 6, d->qpos + 3, 4 * sizeof(double));
+  memcpy(t + 22, d->qvel + 3, 3 * sizeof(double));
+}
+
+static PyObject* py_snapshot(PyObject* self, PyObject* args) {
+  (void)self;
+  unsigned long long da;
+  PyObject *com_obj, *out_obj;
+  if (!PyArg_ParseTuple(args, "KOO", &da, &com_obj, &out_obj)) return NULL;
+  Py_buffer com, out;
+  if (get_f64_in("snapshot", com_obj, &com, 3, 0, "com_body") < 0) return NULL;
+  if (get_f64_in("snapshot", out_obj, &out, FW_TRUTH_SIZE, 1, "out") < 0) {
+    PyBuffer_Release(&com);
+    return NULL;
+  }
+  truth_snapshot((const mjData*)(uintptr_t)da, (const double*)com.buf, (double*)out.buf);
+  PyBuffer_Release(&out);
+  PyBuffer_Release(&com);
+  Py_RETURN_NONE;
+}
+
+#define CS_NBUF 12
+static PyObject* py_control_step(PyObject* self, PyObject* args) {
+  (void)self;
+  unsigned long long ma, da;
+  int nstep, period, skip;
+  Py_ssize_t ctrl_adr;
+  double floor_z, radius, amax;
+  PyObject* o[CS_NBUF];
+  if (!PyArg_ParseTuple(args, "KKiipdddnOOOOOOOOOOOO", &ma, &da, &nstep, &period, &skip,
+                        &floor_z, &radius, &amax, &ctrl_adr, &o[0], &o[1], &o[2], &o[3],
+                        &o[4], &o[5], &o[6], &o[7], &o[8], &o[9], &o[10], &o[11]))
+    return NULL;
+  mjModel* m = (mjModel*)(uintptr_t)ma;
+  mjData* d = (mjData*)(uintptr_t)da;
+  if (period < 1 || nstep < 0 || ctrl_adr < 0 || ctrl_adr + 4 > m->nu || m->nq < 7 ||
+      m->nv < 6) {
+    PyErr_SetString(PyExc_ValueError,
+                    "control_step: needs period >= 1, nstep >= 0, four controls from ctrl_adr "
+                    "and a free joint first");
+    return NULL;
+  }
+  static const char* names[CS_NBUF] = {"com_body", "saved", "firmware", "constants",
+                                       "integral_pos", "integral_att", "last_rpy", "has_last",
+                                       "out", "belief_pos", "belief_quat", "belief_vel"};
+  const Py_ssize_t sizes[CS_NBUF] = {3, mj_stateSize(m, mjSTATE_INTEGRATION), FW_SIZE, DC_SIZE,
+                                     3, 3, 3, 1, 4, 3, 4, 3};
+  const int writable[CS_NBUF] = {0, 1, 1, 0, 1, 1, 1, 1, 1, 0, 0, 0};
+  Py_buffer b[CS_NBUF];
+  int got = 0;
+  for (; got < CS_NBUF; got++) {
+    if (get_f64_in("control_step", o[got], &b[got], sizes[got], writable[got], names[got]) < 0)
+      break;
+  }
+  int code = -1;
+  if (got == CS_NBUF) {
+    const double* com = (const double*)b[0].buf;
+    double* fw = (double*)b[2].buf;
+    const double* c = (const double*)b[3].buf;
+    double *ip = (double*)b[4].buf, *ia = (double*)b[5].buf, *last = (double*)b[6].buf;
+    double *has = (double*)b[7].buf, *out = (double*)b[8].buf;
+    const int before = bad_warning_count(d);
+    if (skip) set_contacts(m, d, nstep, floor_z, radius, amax);
+    fw[FW_TICKS] = 0;
+    Py_BEGIN_ALLOW_THREADS
+    for (int i = 0; i < nstep; i += period) {
+      const double *p = (const double*)b[9].buf, *q = (const double*)b[10].buf,
+                   *v = (const double*)b[11].buf;
+      if (i > 0) {
+        double* t = fw + FW_TRUTH;
+        truth_snapshot(d, com, t);
+        fw[FW_TICKS] += 1;
+        p = t;
+        q = t + 6;
+        v = t + 3;
+      }
+      firmware_tick(c, fw, p, q, v, ip, ia, last, has, out, d->ctrl + ctrl_adr);
+      const int k = period < nstep - i ? period : nstep - i;
+      for (int j = 0; j < k; j++) mj_step(m, d);
+    }
+    Py_END_ALLOW_THREADS
+    code = state_code(m, d, before);
+    if (code == 0) mj_getState(m, d, (double*)b[1].buf, mjSTATE_INTEGRATION);
+  }
+  for (int k = 0; k < got; k++) PyBuffer_Release(&b[k]);
+  if (code < 0) return NULL;
+  return PyLong_FromLong(code);
 }
 
 static PyMethodDef module_methods[] = {
@@ -199,6 +335,20 @@ static PyMethodDef module_methods[] = {
     {"contacts_for", py_contacts_for, METH_VARARGS,
      "contacts_for(model_address, data_address, nstep, floor_z, radius, max_accel): collision "
      "detection off for the next nstep substeps when the drone cannot reach the floor."},
+    {"snapshot", py_snapshot, METH_VARARGS,
+     "snapshot(data_address, com_body, out): the rigid-body snapshot of the free body whose "
+     "joint comes first (kinematics' numbers, then the quaternion qpos[3:7] and the angular "
+     "velocity qvel[3:6]) into out, FW_TRUTH_SIZE float64 values in suite.physics.Kinematics' "
+     "field order."},
+    {"step_end", py_step_end, METH_VARARGS,
+     "step_end(model_address, data_address, before, saved): state_check's code; on 0 the "
+     "integration state (mj_getState, mjSTATE_INTEGRATION) saved into the float64 array saved."},
+    {"control_step", py_control_step, METH_VARARGS,
+     "control_step(model_address, data_address, nstep, period, skip_contacts, floor_z, radius, "
+     "max_accel, ctrl_adr, com_body, saved, firmware, constants, integral_pos, integral_att, "
+     "last_rpy, has_last, out, belief_pos, belief_quat, belief_vel): one world's control step "
+     "with the firmware's inner loop in C (suite.physics.Physics.step); returns "
+     "state_check's code."},
     {NULL, NULL, 0, NULL},
 };
 
@@ -235,5 +385,15 @@ PyMODINIT_FUNC PyInit__quadrotor(void) {
   PyModule_AddIntConstant(mod, "QS_VORTEX", QS_VORTEX);
   PyModule_AddIntConstant(mod, "QS_VORTEX_SIZE", QS_VORTEX_SIZE);
   PyModule_AddIntConstant(mod, "DSLPID_CONSTANTS", DC_SIZE);
+  PyModule_AddIntConstant(mod, "FW_SETPOINT", FW_SETPOINT);
+  PyModule_AddIntConstant(mod, "FW_YAW", FW_YAW);
+  PyModule_AddIntConstant(mod, "FW_CUT", FW_CUT);
+  PyModule_AddIntConstant(mod, "FW_REST", FW_REST);
+  PyModule_AddIntConstant(mod, "FW_CUTOFF_H", FW_CUTOFF_H);
+  PyModule_AddIntConstant(mod, "FW_CUTOFF_V2", FW_CUTOFF_V2);
+  PyModule_AddIntConstant(mod, "FW_TICKS", FW_TICKS);
+  PyModule_AddIntConstant(mod, "FW_TRUTH", FW_TRUTH);
+  PyModule_AddIntConstant(mod, "FW_TRUTH_SIZE", FW_TRUTH_SIZE);
+  PyModule_AddIntConstant(mod, "FW_SIZE", FW_SIZE);
   return mod;
 }

@@ -59,6 +59,28 @@ CRAZYLAND_INTERNAL void firmware_dslpid_step(ptrdiff_t n, const double* constant
                                              double* integral_att, double* last_rpy,
                                              double* has_last, double* out);
 
+// One world's firmware state, the float64 array that suite.landing.Landing hands to
+// suite._quadrotor.control_step, in the order of these indices: the DSLPID set-point (m, world)
+// and yaw set-point (rad), the motor cut-off flag (1: cut for good), the rest height of the
+// centre of mass (m), the cut-off height (m) and squared speed (m^2/s^2), the number of
+// inner-loop ticks of the last fused step that read the truth, and that truth (the last such
+// tick's, in the field order of suite.physics.Kinematics: position 3, velocity 3, quaternion
+// 4, rotation 9 row-major, euler 3, angular velocity 3, tilt 1).
+enum {
+  FW_SETPOINT = 0, FW_YAW = 3, FW_CUT = 4, FW_REST = 5, FW_CUTOFF_H = 6, FW_CUTOFF_V2 = 7,
+  FW_TICKS = 8, FW_TRUTH = 9, FW_TRUTH_SIZE = 26, FW_SIZE = 35,
+};
+
+// One inner-loop tick of one world's firmware from its belief (position, wxyz quaternion,
+// velocity): the motor cut-off (below the cut-off height above the rest height and slower than
+// the cut-off speed: cut for good), then, unless cut, one DSLPID step (batch of one) to the
+// set-point. Writes the four rotor commands (rad/s; zeros when cut) to ctrl.
+CRAZYLAND_INTERNAL void firmware_tick(const double* constants, double* fw, const double* pos,
+                                      const double* quat, const double* vel,
+                                      double* integral_pos, double* integral_att,
+                                      double* last_rpy, double* has_last, double* out,
+                                      double* ctrl);
+
 // ---- helpers shared by firmware.c and module.c ------------------------------------------
 
 static inline double clampd(double x, double lo, double hi) {
