@@ -55,6 +55,7 @@ Termination (discount 0) and truncation (the rules: :mod:`suite.termination`)
 from __future__ import annotations
 
 import collections
+import functools
 import math
 from dataclasses import dataclass, replace
 
@@ -70,6 +71,7 @@ from suite.metrics import EpisodeMetrics
 from suite.physics import FLAT_KINEMATICS_SIZE, kinematics_from_flat
 
 TARGET_M = np.zeros(3)
+_TARGET = tuple(TARGET_M.tolist())  # as floats, for the scalar reward
 
 # the firmware state's layout (suite/csrc/quadrotor.h, FW_*)
 _FW_SETPOINT, _FW_YAW, _FW_CUT = _quadrotor.FW_SETPOINT, _quadrotor.FW_YAW, _quadrotor.FW_CUT
@@ -127,7 +129,7 @@ class LandingConfig:
         """Physics substeps per inner-loop (firmware) update."""
         return int(round(self.physics_rate_hz / self.inner_rate_hz))
 
-    @property
+    @functools.cached_property
     def inner_dt_s(self) -> float:
         return 1.0 / self.inner_rate_hz
 
@@ -146,7 +148,7 @@ class LandingConfig:
                     f"got {self.w_max_range_per_s}"
                 )
 
-    @property
+    @functools.cached_property
     def max_steps(self) -> int:
         return int(round(self.time_limit_s * self.control_rate_hz))
 
@@ -376,11 +378,12 @@ class Landing(base.Task):
     def _step_reward(self, physics) -> float:
         """Eq. 8 on the true state after the step, with the terminal completion."""
         truth = self._truth
+        euler = truth.euler_rad
         r = rewards.landing_reward(
-            truth.position_m,
-            TARGET_M,
-            truth.euler_rad[0],
-            truth.euler_rad[1],
+            truth.position_m.tolist(),
+            _TARGET,
+            euler[0],
+            euler[1],
             physics.rotor_speeds(),
             self.config.reward_c_m,
             self._p_max,

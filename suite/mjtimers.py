@@ -3,9 +3,12 @@
 MuJoCo's Python bindings install a process-wide ``mjcb_time`` callback, which ``mj_step`` calls
 about 28 times a substep to fill ``MjData.timer``; no crazyland code reads those timers.
 ``with OFF:`` clears the callback and puts it back on leaving (also on an error); the
-simulation's result does not depend on it (``tests/test_batch.py``). The C slot is written
-through ctypes: ``mujoco.set_mjcb_time(None)`` leaves it set (MuJoCo 4.0.1). Where MuJoCo's
-library is not found, the block warns once and changes nothing (slower steps, same results).
+simulation's result does not depend on it (``tests/test_batch.py``). The C slot is written by
+the extension ``suite._quadrotor`` (``timers_off``/``timers_on``, linked to the libmujoco that
+``import mujoco`` loaded: ``mujoco.set_mjcb_time(None)`` leaves it set, MuJoCo 4.0.1), which
+keeps one count of open blocks for the process, shared with the fused control step of
+:class:`suite.physics.Physics` (which clears the clock the same way). :func:`timer_callback`
+reads the slot through ctypes, for checks.
 """
 
 from __future__ import annotations
@@ -14,16 +17,17 @@ import ctypes
 import functools
 import glob
 import os
-import threading
 import warnings
 
 import mujoco
 
+from suite import _quadrotor
+
 
 @functools.cache
 def timer_callback() -> ctypes.c_void_p | None:
-    """MuJoCo's global ``mjcb_time`` (the profiler's clock), as a writable ctypes pointer into
-    the loaded MuJoCo library; None, with a warning, where the library is not found.
+    """MuJoCo's global ``mjcb_time`` (the profiler's clock), as a ctypes pointer into the
+    loaded MuJoCo library (to read it); None, with a warning, where the library is not found.
     """
     found = [
         f
@@ -32,8 +36,8 @@ def timer_callback() -> ctypes.c_void_p | None:
     ]
     if not found:
         warnings.warn(
-            f"MuJoCo's library was not found next to {mujoco.__file__}: crazyland steps with "
-            "MuJoCo's profiler callback on (slower; the results are the same)",
+            f"MuJoCo's library was not found next to {mujoco.__file__}: its profiler slot "
+            "(mjcb_time) cannot be read from Python",
             RuntimeWarning,
             stacklevel=2,
         )
@@ -44,28 +48,15 @@ def timer_callback() -> ctypes.c_void_p | None:
 class _TimersOff:
     """A block in which MuJoCo's profiler callback is cleared, shared by every batch of the
     process: the first block to enter saves and clears it, the last to leave puts it back, so
-    that batches stepped from several Python threads cannot leave it cleared.
+    that batches stepped from several Python threads cannot leave it cleared (the count is
+    the extension's, changed under the GIL).
     """
 
-    def __init__(self):
-        self._lock = threading.Lock()
-        self._depth = 0
-        self._saved = None
-
     def __enter__(self):
-        with self._lock:
-            slot = timer_callback()
-            if self._depth == 0 and slot is not None:
-                self._saved = slot.value
-                slot.value = None
-            self._depth += 1
+        _quadrotor.timers_off()
 
     def __exit__(self, *exc):
-        with self._lock:
-            self._depth -= 1
-            slot = timer_callback()
-            if self._depth == 0 and slot is not None:
-                slot.value = self._saved
+        _quadrotor.timers_on()
 
 
 OFF = _TimersOff()

@@ -63,14 +63,16 @@ def kinematics_from_flat(flat: np.ndarray) -> Kinematics:
     :data:`FLAT_KINEMATICS_SIZE` values, the fields in order (position 3, velocity 3,
     quaternion 4, rotation 9 row-major, euler 3, angular velocity 3, tilt 1).
     """
-    return Kinematics(
-        flat[0:3],
-        flat[3:6],
-        flat[6:10],
-        flat[10:19].reshape(3, 3),
-        flat[19:22],
-        flat[22:25],
-        float(flat[25]),
+    return Kinematics._make(
+        (
+            flat[0:3],
+            flat[3:6],
+            flat[6:10],
+            flat[10:19].reshape(3, 3),
+            flat[19:22],
+            flat[22:25],
+            flat.item(25),
+        )
     )
 
 
@@ -164,19 +166,14 @@ class Physics(dm_mujoco.Physics):
         """
         if self.diverged:
             return
-        with mjtimers.OFF:
-            self._step(nstep)
-
-    def _step(self, nstep: int) -> None:
-        ma, da = self._m_addr, self._d_addr
-        hook = self.inner_loop
         fused = self.fused_inner_loop
-        if fused is not None and fused[0] is hook and self._can_fuse:
+        if fused is not None and fused[0] is self.inner_loop and self._can_fuse:
             args = fused[1]()
             if args is not None:
+                # MuJoCo's profiler clock off inside, as in mjtimers.OFF
                 bad = _quadrotor.control_step(
-                    ma,
-                    da,
+                    self._m_addr,
+                    self._d_addr,
                     nstep,
                     self.inner_period,
                     self.skip_contacts_in_air,
@@ -191,6 +188,12 @@ class Physics(dm_mujoco.Physics):
                 if bad:
                     self.mark_diverged(_DIVERGENCE_REASONS[bad])
                 return
+        with mjtimers.OFF:
+            self._step(nstep)
+
+    def _step(self, nstep: int) -> None:
+        ma, da = self._m_addr, self._d_addr
+        hook = self.inner_loop
         bad_before = _quadrotor.bad_warnings(da)
         if self.skip_contacts_in_air:
             _quadrotor.contacts_for(

@@ -155,3 +155,29 @@ def test_snapshot_equals_the_batched_kinematics():
     for a in k[:6]:
         assert not np.shares_memory(a, p.data.qpos) and not np.shares_memory(a, p.data.qvel)
         assert all(not np.shares_memory(a, b) for b in other[:6])
+
+
+def test_fused_step_runs_without_the_profiler_and_puts_it_back():
+    """Fails if MuJoCo's profiler clock fills MjData.timer during a fused step, if the step
+    leaves mjcb_time other than it found it, or if an open mjtimers.OFF block around the
+    step is closed by it."""
+    from suite import mjtimers
+
+    env = suite.load("crazyflie", "land_calm")
+    env.reset()
+    d = env.physics.data
+    slot = mjtimers.timer_callback()
+    before = slot.value
+    assert before is not None
+    step_timer = d.timer[int(mujoco.mjtTimer.mjTIMER_STEP)]
+    step_timer.duration, step_timer.number = 0.0, 0
+    env.step(np.zeros(3))
+    assert env.task._fw[_quadrotor.FW_TICKS] == 1.0  # noqa: SLF001 - the fused step ran
+    assert step_timer.number == 10 and step_timer.duration == 0.0
+    assert slot.value == before
+    with mjtimers.OFF:
+        env.step(np.zeros(3))
+        assert slot.value is None
+    assert slot.value == before
+    mujoco.mj_step(env.physics.model.ptr, d.ptr)
+    assert step_timer.duration > 0.0  # the clock is back

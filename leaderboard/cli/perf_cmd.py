@@ -187,8 +187,15 @@ def run(args) -> int:
             f"(now x{r['batch_full_speedup']:.2f}; per CPU-s x{r['batch_full_speedup_cpu']:.2f})",
         ],
         [
-            "control step: physics / firmware / task / agent / wrapper",
+            "control step (fused; firmware in physics): physics / firmware / task / agent / "
+            "wrapper",
             " / ".join(f"{100 * r['step_share'][k]:.0f}%" for k in r["step_share"]),
+        ],
+        [
+            "control step (Python inner loop): physics / firmware / task / agent / wrapper",
+            " / ".join(
+                f"{100 * r['step_share_python_loop'][k]:.0f}%" for k in r["step_share_python_loop"]
+            ),
         ],
     ]
     print(table(rows, ["measurement", "value"]))

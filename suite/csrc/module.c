@@ -224,8 +224,9 @@ static PyObject* py_step_end(PyObject* self, PyObject* args) {
 // ---- the fused control step of one world -------------------------------------------
 // suite.physics.Physics.step with the landing task's firmware as its inner loop, in one call:
 // the guards of the step, then every `period` substeps one firmware tick (the first from the
-// belief passed in, the later ones from the truth: the perfect estimator) and mj_step, then
-// the state check and, on a fine state, the saved integration state. The truth of the last
+// belief passed in, the later ones from the truth: the perfect estimator) and mj_step with
+// MuJoCo's profiler clock off (as in suite.mjtimers.OFF), then the state check and, on a fine
+// state, the saved integration state. The truth of the last
 // tick that read it goes to the firmware state (FW_TRUTH), their number to FW_TICKS.
 
 static void truth_snapshot(const mjData* d, const double* com, double* t) {
@@ -248,6 +249,42 @@ static PyObject* py_snapshot(PyObject* self, PyObject* args) {
   truth_snapshot((const mjData*)(uintptr_t)da, (const double*)com.buf, (double*)out.buf);
   PyBuffer_Release(&out);
   PyBuffer_Release(&com);
+  Py_RETURN_NONE;
+}
+
+// ---- MuJoCo's profiler clock off (suite.mjtimers.OFF) ------------------------------
+// One process-wide count of the blocks in which mjcb_time is cleared: the first to enter saves
+// and clears it, the last to leave puts it back. The functions run under the GIL, so the
+// count needs no lock of its own.
+
+static int timers_depth = 0;
+static mjfTime timers_saved = NULL;
+
+static void timers_off(void) {
+  if (timers_depth++ == 0) {
+    timers_saved = mjcb_time;
+    mjcb_time = NULL;
+  }
+}
+
+static void timers_on(void) {
+  if (timers_depth > 0 && --timers_depth == 0) {
+    mjcb_time = timers_saved;
+    timers_saved = NULL;
+  }
+}
+
+static PyObject* py_timers_off(PyObject* self, PyObject* args) {
+  (void)self;
+  (void)args;
+  timers_off();
+  Py_RETURN_NONE;
+}
+
+static PyObject* py_timers_on(PyObject* self, PyObject* args) {
+  (void)self;
+  (void)args;
+  timers_on();
   Py_RETURN_NONE;
 }
 
@@ -294,6 +331,7 @@ static PyObject* py_control_step(PyObject* self, PyObject* args) {
     const int before = bad_warning_count(d);
     if (skip) set_contacts(m, d, nstep, floor_z, radius, amax);
     fw[FW_TICKS] = 0;
+    timers_off();
     Py_BEGIN_ALLOW_THREADS
     for (int i = 0; i < nstep; i += period) {
       const double *p = (const double*)b[9].buf, *q = (const double*)b[10].buf,
@@ -311,6 +349,7 @@ static PyObject* py_control_step(PyObject* self, PyObject* args) {
       for (int j = 0; j < k; j++) mj_step(m, d);
     }
     Py_END_ALLOW_THREADS
+    timers_on();
     code = state_code(m, d, before);
     if (code == 0) mj_getState(m, d, (double*)b[1].buf, mjSTATE_INTEGRATION);
   }
@@ -335,6 +374,11 @@ static PyMethodDef module_methods[] = {
     {"contacts_for", py_contacts_for, METH_VARARGS,
      "contacts_for(model_address, data_address, nstep, floor_z, radius, max_accel): collision "
      "detection off for the next nstep substeps when the drone cannot reach the floor."},
+    {"timers_off", py_timers_off, METH_NOARGS,
+     "timers_off(): enter a block without MuJoCo's profiler clock (mjcb_time saved and "
+     "cleared by the first block)."},
+    {"timers_on", py_timers_on, METH_NOARGS,
+     "timers_on(): leave such a block (the last one puts mjcb_time back)."},
     {"snapshot", py_snapshot, METH_VARARGS,
      "snapshot(data_address, com_body, out): the rigid-body snapshot of the free body whose "
      "joint comes first (kinematics' numbers, then the quaternion qpos[3:7] and the angular "
