@@ -9,6 +9,12 @@ period (100 Hz, the firmware's rate) from a snapshot of the truth
 (:class:`suite.physics.Kinematics`) and the period ``dt_s``. It exposes the believed state:
 ``position_m`` and ``velocity_m_s`` (world frame), ``quaternion`` (w, x, y, z, body to world),
 ``euler_rad`` (roll, pitch, yaw) and ``angular_velocity_rad_s`` (body frame).
+
+With the :class:`PerfectEstimator`, the landing task runs its firmware's ticks inside one C
+call per control step (:func:`suite._quadrotor.control_step`): there the ticks within a step
+read the truth directly and the estimator is updated once, after the step (and, if the step
+diverged, from the truth of its last tick), which leaves every belief the agent and the
+firmware see as with an update per tick.
 """
 
 from __future__ import annotations

@@ -312,13 +312,13 @@ class Landing(base.Task):
     def _fused_args(self) -> tuple | None:
         """The firmware buffers of the fused step (:attr:`suite.physics.Physics.fused_inner_loop`)
         while the inner loop is what it runs in C: the perfect estimator (the belief of every
-        later tick is the truth) and the C controller (:meth:`DSLPIDControl.compute`, not
-        replaced); None otherwise (the Python inner loop runs).
+        later tick is the truth) and the C controller (:meth:`DSLPIDControl.compute`), neither
+        replaced on the instance; None otherwise (the Python inner loop runs).
         """
         est, ctrl = self.estimator, self._controller
         if type(est) is not PerfectEstimator or type(ctrl) is not DSLPIDControl:
             return None
-        if "compute" in vars(ctrl):
+        if "compute" in vars(ctrl) or "update" in vars(est):
             return None
         return (
             self._fw,

@@ -88,8 +88,9 @@ def test_fused_divergence_leaves_the_python_loops_belief():
 
 
 def test_fused_step_only_where_it_stands_for_the_inner_loop():
-    """Fails if the fused step runs with a replaced controller method, a drifting estimator or
-    a physics with its own substeps (the reference forces), or does not run by default."""
+    """Fails if the fused step runs with a replaced controller or estimator method, a drifting
+    estimator or a physics with its own substeps (the reference forces), or does not run by
+    default."""
     from suite.reference import ReferencePhysics
 
     env = suite.load("crazyflie", "land_calm")
@@ -97,6 +98,10 @@ def test_fused_step_only_where_it_stands_for_the_inner_loop():
     assert env.task._fused_args() is not None  # noqa: SLF001
     ctl = env.task.controller
     ctl.compute = lambda *a: ctl.compute_reference(*a)
+    assert env.task._fused_args() is None  # noqa: SLF001
+    env = suite.load("crazyflie", "land_calm")
+    env.reset()
+    env.task.estimator.update = lambda truth, dt_s: None
     assert env.task._fused_args() is None  # noqa: SLF001
     drift = suite.load("crazyflie", "land_calm_drift")
     drift.reset()
