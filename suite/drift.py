@@ -65,9 +65,11 @@ the angular velocity of ``R_b``.
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 
 import numpy as np
+
+from suite.estimation import PerfectEstimator
 
 #: airframe used by a ``*_drift`` task when no ``airframe`` is given
 DEFAULT_AIRFRAME = 0
@@ -75,6 +77,10 @@ DEFAULT_AIRFRAME = 0
 #: salt of the airframe draw: the draw is ``default_rng([AIRFRAME_STREAM, airframe_id])``; a
 #: change here (or in :class:`AirframeSampling`'s defaults) is a new version of the drift tasks
 AIRFRAME_STREAM = 0x5A7D_2024
+
+#: salt of the per-episode airframe draw of :class:`EpisodeAirframeEstimator` (training only):
+#: ``default_rng([EPISODE_AIRFRAME_STREAM, key])``, disjoint from the numbered airframes' stream
+EPISODE_AIRFRAME_STREAM = 0x5A7D_7EA1
 
 
 @dataclass(frozen=True)
@@ -154,8 +160,17 @@ def airframe(airframe_id: int, sampling: AirframeSampling | None = None) -> Airf
         or airframe_id < 0
     ):
         raise ValueError(f"airframe must be a whole number >= 0, got {airframe_id!r}")
-    s = sampling or AirframeSampling()
     rng = np.random.default_rng([AIRFRAME_STREAM, int(airframe_id)])
+    return draw_airframe(rng, sampling or AirframeSampling(), int(airframe_id))
+
+
+def draw_airframe(
+    rng: np.random.Generator, sampling: AirframeSampling, airframe_id: int | None = None
+) -> Airframe:
+    """One airframe drawn from ``rng`` with the standard deviations of ``sampling`` (the draw
+    of :func:`airframe`, in its order).
+    """
+    s = sampling
     d = rng.normal(
         0.0, [s.drift_sigma_xy_m_per_m, s.drift_sigma_xy_m_per_m, s.drift_sigma_z_m_per_m]
     )
@@ -164,12 +179,27 @@ def airframe(airframe_id: int, sampling: AirframeSampling | None = None) -> Airf
     gain[0, 1], gain[0, 2], gain[1, 0], gain[1, 2], gain[2, 0], gain[2, 1] = off
     yaw = float(rng.normal(0.0, s.yaw_drift_sigma_rad_s))
     return Airframe(
-        int(airframe_id),
+        airframe_id,
         tuple(float(x) for x in d),
         tuple(tuple(float(x) for x in row) for row in gain),
         yaw,
         float(s.random_walk_m_sqrt_s),
         float(s.height_time_constant_s),
+    )
+
+
+def scaled_sampling(sampling: AirframeSampling, scale: float) -> AirframeSampling:
+    """``sampling`` with every error size (the standard deviations and the random walk)
+    multiplied by ``scale``; the height time constant is kept.
+    """
+    return replace(
+        sampling,
+        drift_sigma_xy_m_per_m=sampling.drift_sigma_xy_m_per_m * scale,
+        drift_sigma_z_m_per_m=sampling.drift_sigma_z_m_per_m * scale,
+        scale_sigma=sampling.scale_sigma * scale,
+        misalignment_sigma_rad=sampling.misalignment_sigma_rad * scale,
+        yaw_drift_sigma_rad_s=sampling.yaw_drift_sigma_rad_s * scale,
+        random_walk_m_sqrt_s=sampling.random_walk_m_sqrt_s * scale,
     )
 
 
@@ -303,18 +333,22 @@ class DriftingEstimator:
         return VectorDriftingEstimator(self.airframe, n)
 
 
-class VectorDriftingEstimator:
-    """:class:`DriftingEstimator` for n worlds of one airframe: arrays with a leading world axis,
-    the same arithmetic in the same order (:func:`_velocity_error_parts`; the trigonometry and
-    the yaw wrap per world with ``math``, as the one-world estimator does; one noise generator
-    per world). ``tests/test_vector.py`` compares whole episodes with the one-world path.
+class _VectorBelief:
+    """The belief of n worlds, each with its own airframe parameters (per-world arrays with a
+    leading world axis) or with none (``exact``: the belief is the truth, as
+    :class:`suite.estimation.PerfectEstimator`). The drifting worlds run the arithmetic of
+    :class:`DriftingEstimator` in its order (:func:`_velocity_error_parts`; the trigonometry
+    and the yaw wrap per world with ``math``; one noise generator per world), so that each
+    world gives the one-world estimator's bits.
     """
 
-    def __init__(self, frame: Airframe, n: int):
-        self.airframe = frame
-        self._one = DriftingEstimator(frame)
-        self.describe = self._one.describe
-        self._G, self._d = self._one._G, self._one._d  # noqa: SLF001 - the same airframe
+    def __init__(self, n: int):
+        self.gain = np.tile(np.eye(3), (n, 1, 1))
+        self.drift = np.zeros((n, 3))
+        self.yaw_rate = np.zeros(n)
+        self.walk = np.zeros(n)
+        self.tau_z = np.full(n, math.inf)
+        self.exact = np.zeros(n, dtype=bool)
         self.error = np.zeros((n, 3))
         self.yaw_error = np.zeros(n)
         self.time_s = np.zeros(n)
@@ -323,42 +357,86 @@ class VectorDriftingEstimator:
         self.quat = np.tile([1.0, 0.0, 0.0, 0.0], (n, 1))
         self.eul, self.angvel = np.zeros((n, 3)), np.zeros((n, 3))
 
-    def reset(self, i: int, truth_i, random) -> None:
-        one = self._one
-        one.reset(truth_i, random)
-        self.error[i] = one.error_m
-        self.yaw_error[i] = one.yaw_error_rad
-        self.time_s[i] = one.time_s
-        self.noise[i] = one._noise  # noqa: SLF001 - the generator the reset drew
+    def _set_airframe(self, i: int, frame: Airframe) -> None:
+        self.gain[i] = np.asarray(frame.velocity_gain_body, dtype=float)
+        self.drift[i] = np.asarray(frame.drift_per_m_body, dtype=float)
+        self.yaw_rate[i] = frame.yaw_drift_rad_s
+        self.walk[i] = frame.random_walk_m_sqrt_s
+        self.tau_z[i] = frame.height_time_constant_s
+
+    def _copy(self, i: int, one) -> None:
+        """World i's belief from a one-world estimator just reset."""
         self.pos[i], self.vel[i], self.quat[i] = (one.position_m, one.velocity_m_s, one.quaternion)
         self.eul[i], self.angvel[i] = one.euler_rad, one.angular_velocity_rad_s
 
     def update(self, rows: np.ndarray, truth, dt_s: float) -> None:
-        fr = self.airframe
+        ex = self.exact[rows]
+        if ex.any():
+            r = rows[ex]
+            self.pos[r], self.vel[r], self.quat[r] = (
+                truth.position_m[ex],
+                truth.velocity_m_s[ex],
+                truth.quaternion[ex],
+            )
+            self.eul[r], self.angvel[r] = truth.euler_rad[ex], truth.angular_velocity_rad_s[ex]
+            if ex.all():
+                return
+            dm = ~ex
+            self._drift(
+                rows[dm],
+                truth.rotation[dm],
+                truth.velocity_m_s[dm],
+                truth.position_m[dm],
+                truth.quaternion[dm],
+                truth.euler_rad[dm],
+                truth.angular_velocity_rad_s[dm],
+                dt_s,
+            )
+            return
+        self._drift(
+            rows,
+            truth.rotation,
+            truth.velocity_m_s,
+            truth.position_m,
+            truth.quaternion,
+            truth.euler_rad,
+            truth.angular_velocity_rad_s,
+            dt_s,
+        )
+
+    def _drift(self, rows, R, v, p, q, e, w, dt_s: float) -> None:
+        """One inner-loop period of the drifting worlds ``rows`` (their true rotation ``R``,
+        velocity ``v``, position ``p``, quaternion ``q``, Euler angles ``e``, body angular
+        velocity ``w``).
+        """
         self.time_s[rows] += dt_s
-        psi = self.yaw_error[rows] + fr.yaw_drift_rad_s * dt_s
+        yaw_rate = self.yaw_rate[rows]
+        psi = self.yaw_error[rows] + yaw_rate * dt_s
         self.yaw_error[rows] = psi
         c = np.array([math.cos(x) for x in psi.tolist()])
         s = np.array([math.sin(x) for x in psi.tolist()])
-        R = truth.rotation
+        G, d = self.gain[rows], self.drift[rows]
+        Gij = [[G[:, i, j] for j in range(3)] for i in range(3)]
         Rij = [[R[:, i, j] for j in range(3)] for i in range(3)]
-        v = truth.velocity_m_s
         vi = [v[:, 0], v[:, 1], v[:, 2]]
-        rate = np.stack(_velocity_error_parts(Rij, vi, self._G, self._d, c, s, np.sqrt), axis=1)
+        di = [d[:, 0], d[:, 1], d[:, 2]]
+        rate = np.stack(_velocity_error_parts(Rij, vi, Gij, di, c, s, np.sqrt), axis=1)
         err = self.error[rows] + rate * dt_s
-        if fr.random_walk_m_sqrt_s > 0.0:
-            k = fr.random_walk_m_sqrt_s * math.sqrt(dt_s)
-            err += k * np.stack([self.noise[i].standard_normal(3) for i in rows])
-        err[:, 2] -= err[:, 2] * min(1.0, dt_s / fr.height_time_constant_s)
+        walk = self.walk[rows]
+        noisy = walk > 0.0
+        if noisy.any():
+            k = walk[noisy] * math.sqrt(dt_s)
+            draws = np.stack([self.noise[i].standard_normal(3) for i in rows[noisy]])
+            err[noisy] += k[:, None] * draws
+        err[:, 2] -= err[:, 2] * np.minimum(1.0, dt_s / self.tau_z[rows])
         self.error[rows] = err
-        self.pos[rows] = truth.position_m + err
+        self.pos[rows] = p + err
         self.vel[rows] = v + rate
-        q, e = truth.quaternion, truth.euler_rad
         zero = psi == 0.0
         if zero.any():
             z = rows[zero]
             self.quat[z], self.eul[z] = q[zero], e[zero]
-            self.angvel[z] = truth.angular_velocity_rad_s[zero]
+            self.angvel[z] = w[zero]
         nz = ~zero
         if nz.any():
             r = rows[nz]
@@ -380,7 +458,140 @@ class VectorDriftingEstimator:
                 for a, b in zip(en[:, 2].tolist(), psi[nz].tolist(), strict=True)
             ]
             self.eul[r] = np.stack([en[:, 0], en[:, 1], np.array(yaw)], axis=1)
-            self.angvel[r] = truth.angular_velocity_rad_s[nz] + fr.yaw_drift_rad_s * R[nz][:, 2, :]
+            self.angvel[r] = w[nz] + yaw_rate[nz][:, None] * R[nz][:, 2, :]
 
     def belief(self, rows: np.ndarray) -> tuple[np.ndarray, ...]:
         return (self.pos[rows], self.vel[rows], self.quat[rows], self.eul[rows], self.angvel[rows])
+
+
+class VectorDriftingEstimator(_VectorBelief):
+    """:class:`DriftingEstimator` for n worlds of one airframe (:class:`_VectorBelief`, every
+    world with the same parameters). ``tests/test_vector.py`` compares whole episodes with the
+    one-world path.
+    """
+
+    def __init__(self, frame: Airframe, n: int):
+        super().__init__(n)
+        self.airframe = frame
+        self._one = DriftingEstimator(frame)
+        self.describe = self._one.describe
+        for i in range(n):
+            self._set_airframe(i, frame)
+
+    def reset(self, i: int, truth_i, random) -> None:
+        one = self._one
+        one.reset(truth_i, random)
+        self.error[i] = one.error_m
+        self.yaw_error[i] = one.yaw_error_rad
+        self.time_s[i] = one.time_s
+        self.noise[i] = one._noise  # noqa: SLF001 - the generator the reset drew
+        self._copy(i, one)
+
+
+class EpisodeAirframeEstimator:
+    """A drifting belief whose airframe is drawn afresh at every episode's reset (training
+    only: no task builds it; the SAC trainer's ``env.drift_scale_range``).
+
+    At the reset, after all of the task's own draws, the episode's generator gives, in this
+    order, the size scale ``k ~ U(lo, hi)`` (no draw when ``lo == hi``), a key of the airframe
+    draw (:func:`draw_airframe` from ``default_rng([EPISODE_AIRFRAME_STREAM, key])`` with
+    :func:`scaled_sampling` of ``sampling`` by ``k``), and then, for ``k > 0``, the noise
+    seed of :class:`DriftingEstimator`'s reset. With ``k == 0`` the episode's belief is
+    :class:`suite.estimation.PerfectEstimator`'s (the truth, bit for bit).
+    """
+
+    name = "drift_per_episode"
+
+    def __init__(self, scale_range: tuple[float, float], sampling: AirframeSampling | None = None):
+        lo, hi = (float(x) for x in scale_range)
+        if not (math.isfinite(lo) and math.isfinite(hi) and 0.0 <= lo <= hi):
+            raise ValueError(f"drift scale range must be 0 <= lo <= hi, got {scale_range!r}")
+        self.scale_range = (lo, hi)
+        self.sampling = sampling or AirframeSampling()
+        self.scale = 0.0  # this episode's size scale
+        self.airframe: Airframe | None = None  # this episode's airframe (None: k == 0)
+        self.inner: DriftingEstimator | PerfectEstimator = PerfectEstimator()
+
+    def draw(self, random) -> tuple[float, Airframe | None]:
+        """The episode's scale and airframe (None for scale 0) from its generator."""
+        lo, hi = self.scale_range
+        scale = lo if lo == hi else float(random.uniform(lo, hi))
+        key = int(random.randint(0, 2**31 - 1))
+        if scale == 0.0:
+            return scale, None
+        rng = np.random.default_rng([EPISODE_AIRFRAME_STREAM, key])
+        return scale, draw_airframe(rng, scaled_sampling(self.sampling, scale))
+
+    def reset(self, truth, random) -> None:
+        self.scale, self.airframe = self.draw(random)
+        self.inner = (
+            PerfectEstimator() if self.airframe is None else DriftingEstimator(self.airframe)
+        )
+        self.inner.reset(truth, random)
+
+    def update(self, truth, dt_s: float) -> None:
+        self.inner.update(truth, dt_s)
+
+    @property
+    def position_m(self) -> np.ndarray:
+        """Believed position (m, world)."""
+        return self.inner.position_m
+
+    @property
+    def velocity_m_s(self) -> np.ndarray:
+        """Believed velocity (m/s, world)."""
+        return self.inner.velocity_m_s
+
+    @property
+    def quaternion(self) -> np.ndarray:
+        """Believed attitude (w, x, y, z, body to world)."""
+        return self.inner.quaternion
+
+    @property
+    def euler_rad(self) -> np.ndarray:
+        """Believed roll, pitch, yaw (rad)."""
+        return self.inner.euler_rad
+
+    @property
+    def angular_velocity_rad_s(self) -> np.ndarray:
+        """Believed angular velocity (rad/s, body)."""
+        return self.inner.angular_velocity_rad_s
+
+    def describe(self) -> dict:
+        return {
+            "estimator": self.name,
+            "drift_scale_range": list(self.scale_range),
+            "sampling": asdict(self.sampling),
+        }
+
+    def vectorized(self, n: int) -> VectorEpisodeAirframeEstimator:
+        """This estimator for n worlds (:mod:`suite.batched.vector`), world for world bit for
+        bit.
+        """
+        return VectorEpisodeAirframeEstimator(self.scale_range, self.sampling, n)
+
+
+class VectorEpisodeAirframeEstimator(_VectorBelief):
+    """:class:`EpisodeAirframeEstimator` for n worlds: each world's reset draws its airframe
+    with the one-world code, and the worlds drift together (:class:`_VectorBelief`).
+    """
+
+    def __init__(self, scale_range: tuple[float, float], sampling: AirframeSampling, n: int):
+        super().__init__(n)
+        self._one = EpisodeAirframeEstimator(scale_range, sampling)
+        self.describe = self._one.describe
+        self.scale = np.zeros(n)  # each world's episode size scale
+
+    def reset(self, i: int, truth_i, random) -> None:
+        one = self._one
+        one.reset(truth_i, random)
+        self.scale[i] = one.scale
+        inner = one.inner
+        self.exact[i] = one.airframe is None
+        if isinstance(inner, DriftingEstimator):
+            self._set_airframe(i, inner.airframe)
+            self.error[i] = inner.error_m
+            self.yaw_error[i] = inner.yaw_error_rad
+            self.time_s[i] = inner.time_s
+            self.noise[i] = inner._noise  # noqa: SLF001 - the generator the reset drew
+        self._copy(i, inner)

@@ -19,6 +19,7 @@ file over it (unknown keys and wrong types are errors that name the key and the 
 from __future__ import annotations
 
 import copy
+import math
 import os
 import tomllib
 from pathlib import Path
@@ -192,6 +193,15 @@ def _check_tasks_and_network(cfg: dict, path: str) -> None:
         _need(t in tasks, path, "eval.tasks", f"has unknown task {t!r}")
     rng = cfg["env"]["w_max_range_per_s"]
     _need(len(rng) in (0, 2), path, "env.w_max_range_per_s", "must be [] or [lo, hi]")
+    dr = cfg["env"]["drift_scale_range"]
+    _need(
+        len(dr) == 2
+        and all(isinstance(x, (int, float)) and math.isfinite(x) for x in dr)
+        and 0 <= dr[0] <= dr[1],
+        path,
+        "env.drift_scale_range",
+        "must be [lo, hi] with 0 <= lo <= hi",
+    )
     _need(cfg["env"]["reward_scale"] > 0, path, "env.reward_scale", "must be positive")
     net = cfg["network"]
     _need(
@@ -288,9 +298,31 @@ def check_config(cfg: dict, path: str) -> None:
 
 
 def task_kwargs(cfg: dict) -> dict:
-    """The task keyword arguments training uses: only the per-episode w_max draw."""
+    """The task's settings that training overrides: only the per-episode w_max draw."""
     rng = cfg["env"]["w_max_range_per_s"]
     return {"w_max_range_per_s": (float(rng[0]), float(rng[1]))} if rng else {}
+
+
+def drift_scale_range(cfg: dict) -> tuple[float, float] | None:
+    """The per-episode drift draw's size-scale range (``env.drift_scale_range``), or None when
+    it is off ([0, 0]: the task's own estimator).
+    """
+    lo, hi = (float(x) for x in cfg["env"]["drift_scale_range"])
+    return None if hi == 0.0 else (lo, hi)
+
+
+def train_task_kwargs(cfg: dict) -> dict:
+    """The task keyword arguments of the training environments: :func:`task_kwargs` and, with
+    ``env.drift_scale_range`` on, the per-episode drifting belief
+    (:class:`suite.drift.EpisodeAirframeEstimator`). Evaluation never builds them.
+    """
+    out = task_kwargs(cfg)
+    scales = drift_scale_range(cfg)
+    if scales is not None:
+        from suite.drift import EpisodeAirframeEstimator
+
+        out["estimator"] = EpisodeAirframeEstimator(scales)
+    return out
 
 
 def n_features(cfg: dict) -> int:
@@ -322,7 +354,7 @@ def make_environment(
     """
     env = make_torchrl_env(
         task or cfg["env"]["task"],
-        task_kwargs=task_kwargs(cfg) if train else None,
+        task_kwargs=train_task_kwargs(cfg) if train else None,
         seed=seed,
         norm=make_feature_norm(cfg, task),
         reward_scale=cfg["env"]["reward_scale"],
@@ -364,7 +396,7 @@ def make_parallel_environment(cfg: dict, seed: int | None = None):
         env = make_vector_torchrl_env(
             cfg["env"]["task"],
             n,
-            task_kwargs=task_kwargs(cfg),
+            task_kwargs=train_task_kwargs(cfg),
             seed=seed,
             norm=make_feature_norm(cfg),
             reward_scale=cfg["env"]["reward_scale"],
