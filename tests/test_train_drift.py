@@ -7,11 +7,12 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from beliefs import assert_same_beliefs, tumbling_truth
 
 import suite
 from baselines import make_agent
 from suite import drift
-from suite.batched.vector import Truth, VectorLanding
+from suite.batched.vector import VectorLanding
 from suite.episode import run_episode
 from suite.estimation import PerfectEstimator
 
@@ -89,31 +90,13 @@ def test_mixed_worlds_equal_one_world_estimators_bit_for_bit():
     vec = drift.VectorEpisodeAirframeEstimator((0.0, 1.5), drift.AirframeSampling(), n)
     ones = [drift.EpisodeAirframeEstimator((0.0, 1.5)) for _ in range(n)]
     ones[1] = drift.EpisodeAirframeEstimator((0.0, 0.0))
-    com = np.zeros(3)
-
-    def truth():
-        q = rng.normal(size=(n, 7))
-        q[:, 3:7] /= np.linalg.norm(q[:, 3:7], axis=1, keepdims=True)
-        return Truth(q, rng.normal(size=(n, 6)), com)
-
-    t = truth()
+    t = tumbling_truth(n, rng)
     for i in range(n):
         vec._one.scale_range = ones[i].scale_range  # noqa: SLF001 - world 1 at scale 0
         vec.reset(i, t.row(i), np.random.RandomState(10 + i))
         ones[i].reset(t.row(i), np.random.RandomState(10 + i))
     assert list(vec.exact) == [False, True, False, False]
-    rows = np.arange(n)
-    for _ in range(100):
-        t = truth()
-        vec.update(rows, t, 0.01)
-        for i in range(n):
-            ones[i].update(t.row(i), 0.01)
-        got = vec.belief(rows)
-        for i in range(n):
-            o = ones[i]
-            want = (o.position_m, o.velocity_m_s, o.quaternion, o.euler_rad)
-            for g, w in zip(got, (*want, o.angular_velocity_rad_s), strict=True):
-                assert np.array_equal(g[i], w)
+    assert_same_beliefs(vec, ones, rng, 100)
 
 
 def _estimator(env):

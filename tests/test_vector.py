@@ -144,38 +144,16 @@ def test_vectorized_drift_estimator_equals_one_world_bit_for_bit():
     the one-world estimator's, over 200 updates of random tumbling states (all yaw errors,
     random walk on).
     """
+    from beliefs import assert_same_beliefs, tumbling_truth
+
     from suite import drift
-    from suite.batched.vector import Truth
 
     frame = drift.airframe(5)
     n, rng = 4, np.random.default_rng(1)
     vec = drift.VectorDriftingEstimator(frame, n)
     ones = [drift.DriftingEstimator(frame) for _ in range(n)]
-    com = np.zeros(3)
-
-    def truth():
-        q = rng.normal(size=(n, 7))
-        q[:, 3:7] /= np.linalg.norm(q[:, 3:7], axis=1, keepdims=True)
-        return Truth(q, rng.normal(size=(n, 6)), com)
-
-    t = truth()
+    t = tumbling_truth(n, rng)
     for i in range(n):
         vec.reset(i, t.row(i), np.random.RandomState(i))
         ones[i].reset(t.row(i), np.random.RandomState(i))
-    rows = np.arange(n)
-    for _ in range(200):
-        t = truth()
-        vec.update(rows, t, 0.01)
-        for i in range(n):
-            ones[i].update(t.row(i), 0.01)
-        got = vec.belief(rows)
-        for i in range(n):
-            want = (
-                ones[i].position_m,
-                ones[i].velocity_m_s,
-                ones[i].quaternion,
-                ones[i].euler_rad,
-                ones[i].angular_velocity_rad_s,
-            )
-            for g, w in zip(got, want, strict=True):
-                assert np.array_equal(g[i], w)
+    assert_same_beliefs(vec, ones, rng, 200)
