@@ -511,6 +511,7 @@ class EpisodeAirframeEstimator:
         self.scale = 0.0  # this episode's size scale
         self.airframe: Airframe | None = None  # this episode's airframe (None: k == 0)
         self.inner: DriftingEstimator | PerfectEstimator = PerfectEstimator()
+        self._read()
 
     def draw(self, random) -> tuple[float, Airframe | None]:
         """The episode's scale and airframe (None for scale 0) from its generator."""
@@ -528,34 +529,23 @@ class EpisodeAirframeEstimator:
             PerfectEstimator() if self.airframe is None else DriftingEstimator(self.airframe)
         )
         self.inner.reset(truth, random)
+        self._read()
 
     def update(self, truth, dt_s: float) -> None:
         self.inner.update(truth, dt_s)
+        self._read()
 
-    @property
-    def position_m(self) -> np.ndarray:
-        """Believed position (m, world)."""
-        return self.inner.position_m
-
-    @property
-    def velocity_m_s(self) -> np.ndarray:
-        """Believed velocity (m/s, world)."""
-        return self.inner.velocity_m_s
-
-    @property
-    def quaternion(self) -> np.ndarray:
-        """Believed attitude (w, x, y, z, body to world)."""
-        return self.inner.quaternion
-
-    @property
-    def euler_rad(self) -> np.ndarray:
-        """Believed roll, pitch, yaw (rad)."""
-        return self.inner.euler_rad
-
-    @property
-    def angular_velocity_rad_s(self) -> np.ndarray:
-        """Believed angular velocity (rad/s, body)."""
-        return self.inner.angular_velocity_rad_s
+    def _read(self) -> None:
+        """The believed state: the episode's inner estimator's (world frame; body angular
+        velocity).
+        """
+        b = self.inner
+        self.position_m, self.velocity_m_s, self.quaternion = (
+            b.position_m,
+            b.velocity_m_s,
+            b.quaternion,
+        )
+        self.euler_rad, self.angular_velocity_rad_s = b.euler_rad, b.angular_velocity_rad_s
 
     def describe(self) -> dict:
         return {
