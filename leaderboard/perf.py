@@ -538,21 +538,27 @@ def _env_kind_rates(task, worlds, nthread, frames, repeats, min_steps) -> list[d
 
 
 def sac_collection_rate(
-    task: str = "land_extreme", worlds: int = 256, batches: int = 8, per_world: int = 20
+    task: str = "land_extreme",
+    worlds: int = 256,
+    batches: int = 8,
+    per_world: int = 20,
+    threads: int = 2,
 ) -> dict:
     """Frames/s of the SAC recipe's collection into its replay buffer, without updates.
 
     The recipe's own parts (:func:`baselines.sac.sac.make_sac_parts` with ``collector.envs`` =
     ``worlds``, the batched env): its untrained actor sampling actions (the random phase
     before ``init_random_frames``), torchrl's collector with ``per_world`` steps of every world
-    per batch, and the recipe's ``buffer.extend`` of each batch, torch on one thread.
+    per batch, and the recipe's ``buffer.extend`` of each batch, torch on one thread and the
+    worlds on ``threads`` MuJoCo threads (``collector.threads``; the frames are the same for
+    any count).
     ``sac_collect_env_share`` is the share of the wall time spent in the env's own step.
     """
     with _TorchThreads(1):
-        return _sac_collection_rate(task, worlds, batches, per_world)
+        return _sac_collection_rate(task, worlds, batches, per_world, threads)
 
 
-def _sac_collection_rate(task, worlds, batches, per_world) -> dict:
+def _sac_collection_rate(task, worlds, batches, per_world, threads) -> dict:
     import torch
 
     from baselines.sac import sac as sac_lib
@@ -561,7 +567,11 @@ def _sac_collection_rate(task, worlds, batches, per_world) -> dict:
     cfg = sac_utils.load_config(
         overrides={
             "env": {"task": task},
-            "collector": {"envs": worlds, "frames_per_batch": worlds * per_world},
+            "collector": {
+                "envs": worlds,
+                "frames_per_batch": worlds * per_world,
+                "threads": threads,
+            },
         }
     )
     torch.manual_seed(0)
@@ -592,6 +602,7 @@ def _sac_collection_rate(task, worlds, batches, per_world) -> dict:
     collector.shutdown()
     return {
         "sac_collect_worlds": worlds,
+        "sac_collect_threads": threads,
         "sac_collect_frames": frames,
         "sac_collect_frames_per_s": frames / wall,
         "sac_collect_env_share": spent[0] / wall,

@@ -159,3 +159,34 @@ def test_stateful_agent_policy_keeps_one_state_per_world_across_autoresets():
             restarted += prev > 0
             prev, checked = e + 1, checked + 1
     assert checked >= 4 and restarted >= 1
+
+
+def test_training_env_threads_change_no_frame(tmp_path):
+    """Fails if the SAC training env's MuJoCo thread count (``collector.threads``) changes a
+    frame: 4 batched worlds on 1 and on 2 threads, the same random actions for 520 steps across
+    episode ends (the 10 s limit at most) and autoresets, must give the same observations, rewards and dones bit for bit;
+    and if a thread count that is not a positive integer is accepted."""
+    from baselines.sac import utils
+
+    rollouts = []
+    for threads in (1, 2):
+        cfg = utils.load_config(overrides={"collector": {"envs": 4, "threads": threads}})
+        env = utils.make_parallel_environment(cfg, seed=3)
+        assert env.base_env.vec.batch.nthread == threads
+        gen = torch.Generator().manual_seed(0)
+        actions = torch.rand((520, 4, 3), generator=gen) * 2 - 1
+        td = env.reset()
+        steps = []
+        for k in range(520):
+            td["action"] = actions[k] * 0.3
+            out, td = env.step_and_maybe_reset(td)
+            steps.append(out["next"].clone())
+        rollouts.append(torch.stack(steps))
+    a, b = rollouts
+    assert bool(a["done"].any())  # the comparison covers episode ends
+    for key in ("observation", "reward", "done"):
+        assert torch.equal(a[key], b[key]), key
+    path = tmp_path / "bad.toml"
+    path.write_text("[collector]\nthreads = 0\n")
+    with pytest.raises(utils.ConfigError, match="collector.threads"):
+        utils.load_config(path)

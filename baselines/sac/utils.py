@@ -237,8 +237,8 @@ def _check_tasks_and_network(cfg: dict, path: str) -> None:
 def _check_collector_and_optim(cfg: dict, path: str) -> None:
     """Checks the ``collector``, ``optim``, ``replay`` and ``checkpoint`` tables."""
     col, o = cfg["collector"], cfg["optim"]
-    for key in ("frames_per_batch", "envs"):
-        ok = isinstance(col[key], int) and col[key] > 0
+    for key in ("frames_per_batch", "envs", "threads"):
+        ok = isinstance(col[key], int) and not isinstance(col[key], bool) and col[key] > 0
         _need(ok, path, f"collector.{key}", "must be a positive integer")
     kinds = ("batched", "parallel")
     _need(col["env_kind"] in kinds, path, "collector.env_kind", "must be 'batched' or 'parallel'")
@@ -381,7 +381,7 @@ def _env_factory(cfg: dict, seed: int | None):
 def make_parallel_environment(cfg: dict, seed: int | None = None):
     """``collector.envs`` training environments: with 1, :func:`make_environment`; with more
     and ``collector.env_kind = "batched"``, one torchrl env of that many worlds stepped together
-    in this process (:mod:`baselines.torchrl_vector_env`); with ``"parallel"``, torchrl's
+    in this process on ``collector.threads`` MuJoCo threads (:mod:`baselines.torchrl_vector_env`); with ``"parallel"``, torchrl's
     :class:`~torchrl.envs.ParallelEnv` with one worker process per environment, each the same
     transformed env (``set_seed(seed)`` seeds worker k with torchrl's k-th seed after
     ``seed``). Either way the per-episode w_max draw of the config applies and the episodes
@@ -396,6 +396,7 @@ def make_parallel_environment(cfg: dict, seed: int | None = None):
         env = make_vector_torchrl_env(
             cfg["env"]["task"],
             n,
+            nthread=cfg["collector"]["threads"],
             task_kwargs=train_task_kwargs(cfg),
             seed=seed,
             norm=make_feature_norm(cfg),
