@@ -163,9 +163,10 @@ def test_stateful_agent_policy_keeps_one_state_per_world_across_autoresets():
 
 def test_training_env_threads_change_no_frame(tmp_path):
     """Fails if the SAC training env's MuJoCo thread count (``collector.threads``) changes a
-    frame: 4 batched worlds on 1 and on 2 threads, the same random actions for 520 steps across
-    episode ends (the 10 s limit at most) and autoresets, must give the same observations, rewards and dones bit for bit;
-    and if a thread count that is not a positive integer is accepted."""
+    frame: 4 batched worlds on 1 and on 2 threads, the same random actions for 520 steps
+    across episode ends (the 10 s limit at most) and autoresets, must give the same
+    observations, rewards and dones bit for bit; and if a thread count that is not a positive
+    integer is accepted."""
     from baselines.sac import utils
 
     rollouts = []

@@ -381,7 +381,8 @@ def _env_factory(cfg: dict, seed: int | None):
 def make_parallel_environment(cfg: dict, seed: int | None = None):
     """``collector.envs`` training environments: with 1, :func:`make_environment`; with more
     and ``collector.env_kind = "batched"``, one torchrl env of that many worlds stepped together
-    in this process on ``collector.threads`` MuJoCo threads (:mod:`baselines.torchrl_vector_env`); with ``"parallel"``, torchrl's
+    in this process on ``collector.threads`` MuJoCo threads
+    (:mod:`baselines.torchrl_vector_env`); with ``"parallel"``, torchrl's
     :class:`~torchrl.envs.ParallelEnv` with one worker process per environment, each the same
     transformed env (``set_seed(seed)`` seeds worker k with torchrl's k-th seed after
     ``seed``). Either way the per-episode w_max draw of the config applies and the episodes
