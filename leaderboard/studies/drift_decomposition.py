@@ -1,0 +1,79 @@
+r"""Where a drift-task landing error comes from: what no agent sees, and the agent's own part.
+
+Flies agents on a ``*_drift`` task, 10 episodes per airframe (seeds ``10 * airframe`` ..
+``10 * airframe + 9``, the airframes given; the protocol's are 100-109), through the dm_control
+environment, and splits each landing's horizontal error at the end of the episode into
+
+* the *residual*: truth minus the belief the agent flew on (for a ``+corr`` agent the belief
+  plus its live correction), which no agent can observe, and
+* the *controller's own error*: that belief minus the target, what the agent could reduce.
+
+It prints per agent the mean radial error (mm), the mean norms of both parts and, for the first
+two agents, the paired per-episode difference of their radial errors with its standard error::
+
+    python -m leaderboard.studies.drift_decomposition land_calm_drift \
+        --agents sac+corr,pd_dob+corr --airframes 10 50
+
+docs/sac.md (round 5) quotes its figures.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+
+import numpy as np
+
+import suite
+from baselines import AgentContext, make_agent
+from suite.episode import run_episode
+
+EPISODES_PER_AIRFRAME = 10
+
+
+def decompose(task: str, agent: str, airframes, flights: int = 30) -> dict:
+    """Per-episode radial error (m) and the two horizontal parts (m, world frame) of ``agent``."""
+    radial, residual, own = [], [], []
+    for af in airframes:
+        env = suite.load("crazyflie", task, task_kwargs={"airframe": int(af)})
+        options = {"flights": flights} if agent.endswith("+corr") else {}
+        ag = make_agent(agent, AgentContext(task=task, airframe=int(af), options=options))
+        first = EPISODES_PER_AIRFRAME * int(af)
+        for seed in range(first, first + EPISODES_PER_AIRFRAME):
+            rec = run_episode(env, ag, seed)
+            belief = env.task.estimator.position_m.copy()
+            if hasattr(ag, "live"):
+                belief = belief + ag.live.error_m
+            truth = env.physics.position()
+            radial.append(rec["radial_error_m"])
+            residual.append(float(np.linalg.norm((truth - belief)[:2])))
+            own.append(float(np.linalg.norm(belief[:2])))
+    return {"radial_m": radial, "residual_m": residual, "own_m": own}
+
+
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("task", help="a *_drift task")
+    ap.add_argument("--agents", default="sac+corr,pd_dob+corr", help="comma-separated agents")
+    ap.add_argument("--airframes", nargs=2, type=int, default=(10, 20), metavar=("FIRST", "END"))
+    args = ap.parse_args(argv)
+    if not args.task.endswith("_drift"):
+        ap.error(f"task: {args.task!r} is not a drift task")
+    agents = [a for a in args.agents.split(",") if a]
+    airframes = range(*args.airframes)
+    out = {}
+    for a in agents:
+        d = out[a] = decompose(args.task, a, airframes)
+        print(
+            f"{a}: radial {1e3 * np.mean(d['radial_m']):.2f} mm | residual "
+            f"{1e3 * np.mean(d['residual_m']):.2f} mm | own {1e3 * np.mean(d['own_m']):.2f} mm",
+            flush=True,
+        )
+    if len(agents) >= 2:
+        diff = np.subtract(out[agents[0]]["radial_m"], out[agents[1]]["radial_m"])
+        se = diff.std(ddof=1) / math.sqrt(len(diff))
+        print(f"paired {agents[0]} - {agents[1]}: {1e3 * diff.mean():+.2f} +- {1e3 * se:.2f} mm")
+
+
+if __name__ == "__main__":
+    main()
