@@ -1,0 +1,454 @@
+r"""LSPI in the shipped SAC's action space: the paper's first attempt, as a cheap comparison.
+
+Least-squares policy iteration (Lagoudakis and Parr, JMLR 4, 2003) with LSTDQ on a fixed batch
+of transitions, in the same features and action map as the shipped ``sac`` (read from its
+checkpoint: :class:`baselines.features.FeatureNorm` with the disturbance estimate, and the
+"linear" prior of pd_dob's law plus a 0.1 m residual u in [-1, 1]^3 with the near-target
+rescaling), so only the learner differs. The action-value is linear in
+
+    phi(f, u) = [1, f, u, f (x) u, u0^2, u1^2, u2^2, u0 u1, u0 u2, u1 u2]
+
+(f the k features), a quadratic in u for each state: Q = c(f) + g(f) . u + u^T A u. The greedy
+action maximises it over the box [-1, 1]^3 exactly (:func:`greedy_u`: A's eigenvalues clipped
+to <= -eps so it is concave, then every face of the box tried in closed form).
+
+The study (``main``) collects transitions on ``land_extreme`` with the training draw of w_max
+(0 to 2 1/s, as SAC trains) from the prior plus Gaussian exploration u ~ N(0, sigma) on seeds
+9,000,000.., with the task's reward times 0.01 and gamma 0.95 (the SAC recipe's); fits
+``--iterations`` LSPI iterations on that batch (each LSTDQ re-solved with the new greedy
+policy at s'; terminating transitions do not bootstrap, a timeout does); picks the iteration
+(0: u = 0, the prior alone) with the lowest mean radial error on validation seeds 7,000,000..
+of land_calm and land_extreme; and flies it, ``sac``, ``pd_dob`` and ``dslpid`` on seeds
+0..99 of both tasks (batched worlds), printing the mean radial error with a bootstrap 95 %
+interval and the landed fraction::
+
+    python -m leaderboard.studies.lspi            # the study (docs/sac.md quotes it)
+    python -m leaderboard.studies.lspi --quick    # a few-second smoke run
+"""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+import time
+
+import numpy as np
+
+from baselines.features import (
+    ACTION_DIM,
+    DISTURBANCE_KEY,
+    STEP_KEY,
+    disturbance_of,
+    disturbance_start,
+    disturbance_step,
+    features,
+    to_action,
+)
+
+#: the SAC recipe's reward scale and discount
+REWARD_SCALE = 0.01
+GAMMA = 0.95
+#: the u-quadratic's eigenvalues are clipped to at most -EIG_EPS (a strictly concave Q in u)
+EIG_EPS = 1e-3
+_PAIRS = ((0, 1), (0, 2), (1, 2))
+
+
+# ---- pure functions: features, greedy action, LSTDQ ----
+def n_phi(k: int) -> int:
+    """The length of phi for k state features: 1 + k + 3 + 3 k + 6."""
+    return 1 + k + ACTION_DIM + ACTION_DIM * k + 6
+
+
+def phi(f: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """The LSPI basis of (n, k) features f and (n, 3) actions u: (n, n_phi(k)) float64."""
+    f = np.asarray(f, dtype=np.float64)
+    u = np.asarray(u, dtype=np.float64)
+    n = f.shape[0]
+    cross = (f[:, :, None] * u[:, None, :]).reshape(n, -1)
+    quad = np.concatenate([u * u, np.stack([u[:, i] * u[:, j] for i, j in _PAIRS], axis=1)], 1)
+    return np.concatenate([np.ones((n, 1)), f, u, cross, quad], axis=1)
+
+
+def q_quadratic(w: np.ndarray, f: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Q(f, u) = c + g . u + u^T A u for weights ``w`` and (n, k) features: c (n,), g (n, 3)
+    and the symmetric A (3, 3), which does not depend on f.
+    """
+    f = np.asarray(f, dtype=np.float64)
+    n, k = f.shape
+    w = np.asarray(w, dtype=np.float64)
+    c = w[0] + f @ w[1 : 1 + k]
+    o = 1 + k
+    w_u = w[o : o + 3]
+    w_fu = w[o + 3 : o + 3 + 3 * k].reshape(k, 3)
+    g = w_u + f @ w_fu
+    q = w[o + 3 + 3 * k :]
+    a = np.diag(q[:3])
+    for (i, j), v in zip(_PAIRS, q[3:], strict=True):
+        a[i, j] = a[j, i] = 0.5 * v
+    return c, g, a
+
+
+def concave(a: np.ndarray, eps: float = EIG_EPS) -> np.ndarray:
+    """The symmetric matrix ``a`` with its eigenvalues clipped to at most -eps."""
+    lam, vec = np.linalg.eigh(0.5 * (a + a.T))
+    return (vec * np.minimum(lam, -eps)) @ vec.T
+
+
+def _faces() -> list[tuple[np.ndarray, np.ndarray]]:
+    """Every face of [-1, 1]^3: (free coordinates mask, the fixed coordinates' values)."""
+    out = []
+    for pattern in itertools.product((None, -1.0, 1.0), repeat=ACTION_DIM):
+        free = np.array([p is None for p in pattern])
+        fixed = np.array([0.0 if p is None else p for p in pattern])
+        out.append((free, fixed))
+    return out
+
+
+_FACES = _faces()
+
+
+def greedy_u(g: np.ndarray, a: np.ndarray, eps: float = EIG_EPS) -> np.ndarray:
+    """The maximiser over u in [-1, 1]^3 of g . u + u^T A u, (n, 3), for (n, 3) g, A (3, 3).
+
+    A is made concave (:func:`concave`); on each of the 27 faces of the box the stationary
+    point of the free coordinates is solved in closed form (2 A_ff u_f = -(g_f + 2 A_fc u_c)),
+    kept where it lies in the box, and the best kept point of all faces is returned (the
+    vertices always qualify). For a concave quadratic this is the exact box maximum.
+    """
+    g = np.asarray(g, dtype=np.float64)
+    a = concave(np.asarray(a, dtype=np.float64), eps)
+    n = g.shape[0]
+    best_u = np.zeros((n, ACTION_DIM))
+    best_q = np.full(n, -np.inf)
+    for free, fixed in _FACES:
+        u = np.broadcast_to(fixed, (n, ACTION_DIM)).copy()
+        ok = np.ones(n, dtype=bool)
+        if free.any():
+            ff = np.ix_(free, free)
+            rhs = -(g[:, free] + 2.0 * fixed[~free] @ a[np.ix_(~free, free)])
+            u[:, free] = np.linalg.solve(2.0 * a[ff], rhs.T).T
+            ok = np.all(np.abs(u[:, free]) <= 1.0 + 1e-12, axis=1)
+        q = np.sum(g * u, axis=1) + np.einsum("ni,ij,nj->n", u, a, u)
+        take = ok & (q > best_q)
+        best_u[take] = u[take]
+        best_q[take] = q[take]
+    return np.clip(best_u, -1.0, 1.0)
+
+
+def greedy_policy_u(w: np.ndarray | None, f: np.ndarray) -> np.ndarray:
+    """The greedy u of weights ``w`` at (n, k) features (u = 0 for ``w`` None: the prior)."""
+    f = np.asarray(f, dtype=np.float64)
+    if w is None:
+        return np.zeros((f.shape[0], ACTION_DIM))
+    _, g, a = q_quadratic(w, f)
+    return greedy_u(g, a)
+
+
+def lstdq(
+    phi_sa: np.ndarray,
+    phi_next: np.ndarray,
+    reward: np.ndarray,
+    bootstrap: np.ndarray,
+    gamma: float = GAMMA,
+    ridge: float = 0.0,
+) -> np.ndarray:
+    """LSTDQ weights: solve (Phi^T (Phi - gamma b Phi') + ridge I) w = Phi^T r.
+
+    ``phi_sa`` (n, d): phi of each transition's state and action; ``phi_next`` (n, d): phi of
+    the next state and the evaluated policy's action there; ``bootstrap`` (n,): 1 where the
+    next state's value counts, 0 at a terminating transition.
+    """
+    x = np.asarray(phi_sa, dtype=np.float64)
+    nxt = np.asarray(phi_next, dtype=np.float64) * (gamma * np.asarray(bootstrap, float))[:, None]
+    a = x.T @ (x - nxt) + ridge * np.eye(x.shape[1])
+    b = x.T @ np.asarray(reward, dtype=np.float64)
+    return np.linalg.solve(a, b)
+
+
+def lspi(
+    f: np.ndarray,
+    u: np.ndarray,
+    reward: np.ndarray,
+    f_next: np.ndarray,
+    bootstrap: np.ndarray,
+    iterations: int,
+    gamma: float = GAMMA,
+    ridge: float = 1e-3,
+) -> list[np.ndarray]:
+    """LSPI on one batch: the weights after each of ``iterations`` LSTDQ solves, the first
+    evaluating the prior (u = 0 at s'), each later one the greedy policy of the one before.
+    The ridge is scaled by the number of transitions (per-sample regularisation).
+    """
+    x = phi(f, u)
+    ws: list[np.ndarray] = []
+    w = None
+    for _ in range(iterations):
+        nxt = phi(f_next, greedy_policy_u(w, f_next))
+        w = lstdq(x, nxt, reward, bootstrap, gamma, ridge * len(x))
+        ws.append(w)
+    return ws
+
+
+# ---- the agent: the shipped SAC's features and action map, u from the LSPI weights ----
+class LSPIPolicy:
+    """The SAC checkpoint's features and action map with u = the greedy action of ``w``
+    (None: u = 0, the prior). Used inside :class:`baselines.sac.policy.SACAgent`, which keeps
+    the step count and the disturbance estimate per episode, as for the shipped policy.
+    """
+
+    def __init__(self, base, w: np.ndarray | None):
+        self.base = base
+        self.norm = base.norm
+        self.action_map = base.action_map
+        self.w = None if w is None else np.asarray(w, dtype=np.float64)
+
+    def check_observation(self, observation) -> None:
+        """The base policy's observation check."""
+        self.base.check_observation(observation)
+
+    def float_observation(self, observation) -> dict:
+        """The observation keys the features read, as float32."""
+        return self.base.float_observation(observation)
+
+    def act(self, observation, steps=0, disturbance=None) -> np.ndarray:
+        """Position difference (m, world frame), (n, 3) or (3,)."""
+        obs = self.float_observation(observation)
+        single = obs["position"].ndim == 1
+        if single:
+            obs = {k: v[None] for k, v in obs.items()}
+            disturbance = None if disturbance is None else np.asarray(disturbance)[None]
+        feats = state_features(obs, steps, disturbance, self.norm)
+        u = greedy_policy_u(self.w, feats).astype(np.float32)
+        a = action_of(u, obs, feats, self.base).astype(np.float64)
+        return a[0] if single else a
+
+
+def state_features(obs: dict, steps, disturbance_state, norm) -> np.ndarray:
+    """The (n, k) float32 features of float32 observations with step counts and estimate."""
+    n = obs["position"].shape[0]
+    o = dict(obs)
+    o[STEP_KEY] = np.broadcast_to(np.asarray(steps, dtype=np.float32).reshape(-1, 1), (n, 1))
+    if norm.disturbance is not None:
+        o[DISTURBANCE_KEY] = np.asarray(disturbance_state, dtype=np.float32)[:, 0:2]
+    return features(o, norm)
+
+
+def action_of(u: np.ndarray, obs: dict, feats: np.ndarray, base) -> np.ndarray:
+    """The action map of u (float32), as the SAC policy applies it."""
+    return to_action(
+        u,
+        obs["position"],
+        obs["target"],
+        base.action_map,
+        velocity_m_s=obs["velocity"],
+        disturbance_m_s2=disturbance_of(feats, base.norm),
+    )
+
+
+# ---- collection, evaluation ----
+def collect(base, frames: int, sigma: float, seed0: int, nworlds: int, rng) -> dict:
+    """``frames`` transitions on land_extreme (w_max drawn over 0-2 1/s) from the prior plus
+    u ~ N(0, sigma) clipped to [-1, 1], episodes seeded seed0, seed0 + 1, ...
+    """
+    from suite.batched.vector import VectorLanding
+    from suite.termination import RUNNING, terminates
+
+    env = VectorLanding("land_extreme", nworlds, task_kwargs={"w_max_range_per_s": (0.0, 2.0)})
+    dist = base.norm.disturbance
+    steps = np.zeros(nworlds, dtype=np.int64)
+    state = np.zeros((nworlds, 6), dtype=np.float32)
+    cur = np.zeros((nworlds, base.norm.n_features), dtype=np.float32)
+    next_seed = seed0
+
+    def begin(rows):
+        nonlocal next_seed
+        for i in rows:
+            env.start(int(i), next_seed)
+            next_seed += 1
+        obs = base.float_observation(env.observation(rows))
+        steps[rows] = 0
+        state[rows] = disturbance_start(obs, dist)
+        cur[rows] = state_features(obs, steps[rows], state[rows], base.norm)
+
+    rows = np.arange(nworlds)
+    begin(rows)
+    out = {k: [] for k in ("f", "u", "r", "f_next", "boot")}
+    n = 0
+    episodes = 0
+    while n < frames:
+        obs = base.float_observation(env.observation(rows))
+        f = cur[rows].copy()
+        u = np.clip(rng.normal(0.0, sigma, (len(rows), ACTION_DIM)), -1, 1).astype(np.float32)
+        env.step(rows, action_of(u, obs, f, base).astype(np.float64))
+        r = env.last_reward[rows] * REWARD_SCALE
+        oc = env.outcome[rows]
+        obs2 = base.float_observation(env.observation(rows))
+        steps[rows] += 1
+        state[rows] = disturbance_step(state[rows], obs2, dist)
+        f2 = state_features(obs2, steps[rows], state[rows], base.norm)
+        cur[rows] = f2
+        out["f"].append(f)
+        out["u"].append(u)
+        out["r"].append(r)
+        out["f_next"].append(f2)
+        out["boot"].append(~terminates(oc))
+        n += len(rows)
+        ended = rows[oc != RUNNING]
+        episodes += len(ended)
+        if len(ended):
+            begin(ended)
+    data = {k: np.concatenate(v)[:frames] for k, v in out.items()}
+    data["episodes"] = episodes
+    return data
+
+
+def fly(agent, task: str, seeds, nworlds: int) -> list[dict]:
+    """Records of ``agent`` on ``task``, one episode per seed (batched worlds)."""
+    from suite.batched.vector import VectorLanding
+
+    return VectorLanding(task, min(nworlds, len(seeds))).run(agent, list(seeds))
+
+
+def summary(records: list[dict], reference: list[dict] | None = None, seed: int = 0) -> dict:
+    """Mean radial error (mm) with its bootstrap 95 % interval (2,000 resamples), the landed
+    fraction and, with ``reference`` (records of the same seeds), the mean paired difference
+    records minus reference (mm) with its bootstrap 95 % interval.
+    """
+    from suite.stats import bootstrap
+
+    def mean_ci(x):
+        lo, hi = bootstrap(lambda i: x[i].mean(axis=1), [(len(x), (len(x),))], 2000, seed)
+        return float(x.mean()), lo, hi
+
+    e = np.array([r["radial_error_m"] for r in records]) * 1e3
+    out = dict(zip(("mean_mm", "lo_mm", "hi_mm"), mean_ci(e), strict=True))
+    out["landed"] = float(np.mean([r["outcome"] == "landed" for r in records]))
+    if reference is not None:
+        if [r["seed"] for r in reference] != [r["seed"] for r in records]:
+            raise ValueError("paired records must have the same seeds in the same order")
+        d = e - np.array([r["radial_error_m"] for r in reference]) * 1e3
+        out.update(zip(("diff_mm", "diff_lo_mm", "diff_hi_mm"), mean_ci(d), strict=True))
+    return out
+
+
+def lspi_agent(base, w):
+    """The batched crazyland agent flying the greedy policy of ``w``."""
+    from baselines.sac.policy import SACAgent
+
+    agent = SACAgent(LSPIPolicy(base, w))
+    agent.name = "lspi"
+    return agent
+
+
+def run_study(args) -> dict:
+    """Collect, fit, validate and evaluate (see the module docstring); the printed figures."""
+    from baselines import AgentContext, make_agent
+    from baselines.sac import PRETRAINED
+    from baselines.sac.policy import NumpyPolicy
+
+    base = NumpyPolicy.load(PRETRAINED)
+    rng = np.random.default_rng(args.seed)
+    t0, c0 = time.perf_counter(), time.process_time()
+    data = collect(base, args.frames, args.sigma, args.collect_seed, args.worlds, rng)
+    t1, c1 = time.perf_counter(), time.process_time()
+    t2, c2 = time.perf_counter(), time.process_time()
+    print(
+        f"collection: {args.frames} frames, {data['episodes']} episodes ended, "
+        f"{t1 - t0:.1f} s wall, {c1 - c0:.1f} s CPU"
+    )
+    candidates: list[tuple[str, np.ndarray | None]] = [("prior (u = 0)", None)]
+    for ridge in args.ridges:
+        t2, c2 = time.perf_counter(), time.process_time()
+        ws = lspi(data["f"], data["u"], data["r"], data["f_next"], data["boot"],
+                  args.iterations, GAMMA, ridge)  # fmt: skip
+        t3, c3 = time.perf_counter(), time.process_time()
+        print(
+            f"fitting ridge {ridge:g}, {args.iterations} iterations: {t3 - t2:.2f} s wall, "
+            f"{c3 - c2:.2f} s CPU"
+        )
+        candidates += [(f"ridge {ridge:g} it {i + 1}", w) for i, w in enumerate(ws)]
+    val_seeds = range(7_000_000, 7_000_000 + args.val_episodes)
+    scores = []
+    for label, w in candidates:
+        per = [summary(fly(lspi_agent(base, w), t, val_seeds, args.worlds)) for t in TASKS]
+        scores.append(float(np.mean([p["mean_mm"] for p in per])))
+        print(
+            f"validation {label}: "
+            + ", ".join(
+                f"{t} {p['mean_mm']:.2f} mm landed {p['landed']:.2f}"
+                for t, p in zip(TASKS, per, strict=True)
+            )
+        )
+    best = int(np.argmin(scores))
+    label, w_best = candidates[best]
+    print(f"chosen: {label}")
+    seeds = range(args.eval_seed, args.eval_seed + args.episodes)
+    agents = {"prior (u = 0)": lambda: lspi_agent(base, None)}
+    if best != 0:
+        agents[f"lspi ({label})"] = lambda: lspi_agent(base, w_best)
+    for name in args.compare:
+        agents[name] = lambda name=name: make_agent(name, AgentContext(task=None))
+    table = {}
+    prior = {t: fly(lspi_agent(base, None), t, seeds, args.worlds) for t in TASKS}
+    print(
+        f"{'agent':<26} {'task':<13} {'mean mm':>8} {'95 % CI':>17} {'landed':>7} "
+        f"{'minus prior mm':>15} {'95 % CI':>17}"
+    )
+    for name, make in agents.items():
+        for t in TASKS:
+            recs = prior[t] if name == "prior (u = 0)" else fly(make(), t, seeds, args.worlds)
+            s = summary(recs, prior[t])
+            table[(name, t)] = s
+            print(
+                f"{name:<26} {t:<13} {s['mean_mm']:8.2f} "
+                f"[{s['lo_mm']:7.2f}, {s['hi_mm']:7.2f}] {s['landed']:7.2f} "
+                f"{s['diff_mm']:+15.2f} [{s['diff_lo_mm']:+7.2f}, {s['diff_hi_mm']:+7.2f}]"
+            )
+    return {"candidates": candidates, "chosen": best, "table": table, "validation_mm": scores}
+
+
+TASKS = ("land_calm", "land_extreme")
+
+
+def parse_args(argv=None):
+    """The study's command line."""
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--quick", action="store_true", help="a few-second smoke run")
+    ap.add_argument("--frames", type=int, default=40_000, help="transitions collected")
+    ap.add_argument("--sigma", type=float, default=0.5, help="exploration u ~ N(0, sigma)")
+    ap.add_argument("--iterations", type=int, default=8, help="LSPI iterations")
+    ap.add_argument(
+        "--ridges", default="1e-3,1e-1,10", help="ridges per transition (comma-separated)"
+    )
+    ap.add_argument("--seed", type=int, default=0, help="the exploration noise's seed")
+    ap.add_argument("--collect-seed", type=int, default=9_000_000, help="first task seed")
+    ap.add_argument("--val-episodes", type=int, default=25, help="per task, seeds 7000000..")
+    ap.add_argument("--episodes", type=int, default=100, help="evaluation episodes per task")
+    ap.add_argument("--eval-seed", type=int, default=0, help="first evaluation seed")
+    ap.add_argument("--worlds", type=int, default=50, help="batched worlds")
+    ap.add_argument("--compare", default="sac,pd_dob,dslpid", help="agents flown alongside")
+    args = ap.parse_args(argv)
+    args.compare = [a for a in args.compare.split(",") if a]
+    for key in ("frames", "iterations", "val_episodes", "episodes", "worlds"):
+        if getattr(args, key) < 1:
+            ap.error(f"--{key.replace('_', '-')} must be at least 1")
+    try:
+        args.ridges = [float(x) for x in args.ridges.split(",") if x]
+    except ValueError:
+        ap.error(f"--ridges must be comma-separated numbers, got {args.ridges!r}")
+    if args.sigma < 0 or not args.ridges or min(args.ridges) < 0:
+        ap.error("--sigma and every --ridges value must be >= 0 (at least one ridge)")
+    if args.quick:
+        args.frames, args.iterations, args.val_episodes = 2_000, 2, 2
+        args.episodes, args.worlds, args.compare = 2, 20, []
+        args.ridges = args.ridges[:1]
+    return args
+
+
+def main(argv=None) -> dict:
+    """``python -m leaderboard.studies.lspi``: the study; returns its figures."""
+    return run_study(parse_args(argv))
+
+
+if __name__ == "__main__":
+    main()
