@@ -15,12 +15,13 @@ to <= -eps so it is concave, then every face of the box tried in closed form).
 The study (``main``) collects transitions on ``land_extreme`` with the training draw of w_max
 (0 to 2 1/s, as SAC trains) from the prior plus Gaussian exploration u ~ N(0, sigma) on seeds
 9,000,000.., with the task's reward times 0.01 and gamma 0.95 (the SAC recipe's); fits
-``--iterations`` LSPI iterations on that batch (each LSTDQ re-solved with the new greedy
-policy at s'; terminating transitions do not bootstrap, a timeout does); picks the iteration
-(0: u = 0, the prior alone) with the lowest mean radial error on validation seeds 7,000,000..
-of land_calm and land_extreme; and flies it, ``sac``, ``pd_dob`` and ``dslpid`` on seeds
-0..99 of both tasks (batched worlds), printing the mean radial error with a bootstrap 95 %
-interval and the landed fraction::
+``--iterations`` LSPI iterations on that batch for each ridge of ``--ridges`` (each LSTDQ
+re-solved with the new greedy policy at s'; terminating transitions do not bootstrap, a
+timeout does); picks, among the prior alone (u = 0) and every fit, the one with the lowest
+mean radial error on validation seeds 7,000,000.. of land_calm and land_extreme; and flies the
+prior, the chosen fit, ``sac``, ``pd_dob`` and ``dslpid`` on seeds 0..99 of both tasks
+(batched worlds), printing the mean radial error with a bootstrap 95 % interval, the landed
+fraction and the paired per-seed difference from the prior with its interval::
 
     python -m leaderboard.studies.lspi            # the study (docs/sac.md quotes it)
     python -m leaderboard.studies.lspi --quick    # a few-second smoke run
