@@ -149,8 +149,6 @@ class BatchPhysics:
             every, air = idle_stage_flags(self.model)
             self.model.opt.disableflags |= every
             self._air_flags |= air
-        if not timers:
-            mjtimers.timer_callback()  # MuJoCo's library found now, not at the first step
         self._timers_block = contextlib.nullcontext() if timers else mjtimers.OFF
         self.batch = mj_batch.Batch(self.model, int(nworlds), nthread=int(nthread))
         self.nworlds = int(nworlds)

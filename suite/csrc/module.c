@@ -145,17 +145,6 @@ static PyObject* py_bad_warnings(PyObject* self, PyObject* args) {
   return PyLong_FromLong(bad_warning_count((const mjData*)(uintptr_t)da));
 }
 
-static int state_code(const mjModel* m, const mjData* d, int before);
-
-static PyObject* py_state_check(PyObject* self, PyObject* args) {
-  (void)self;
-  unsigned long long ma, da;
-  int before;
-  if (!PyArg_ParseTuple(args, "KKi", &ma, &da, &before)) return NULL;
-  return PyLong_FromLong(
-      state_code((const mjModel*)(uintptr_t)ma, (const mjData*)(uintptr_t)da, before));
-}
-
 // Collision detection off for the next nstep substeps when no drone geom can reach the floor
 // in that time (exact: there would be no contact to find), on otherwise:
 // CoM height - floor - collision radius - |v| T - a_max T^2 / 2 > CONTACT_MARGIN_M (and
@@ -198,6 +187,14 @@ static int state_code(const mjModel* m, const mjData* d, int before) {
   return isfinite(sum) ? 0 : 2;
 }
 
+// The end of a step: the state code and, on 0, the integration state saved into `saved`
+// (mj_stateSize doubles).
+static int end_step(const mjModel* m, mjData* d, int before, double* saved) {
+  int code = state_code(m, d, before);
+  if (code == 0) mj_getState(m, d, saved, mjSTATE_INTEGRATION);
+  return code;
+}
+
 // The state that suite.physics.Physics restores on divergence: mj_getState's
 // mjSTATE_INTEGRATION, into a float64 buffer of exactly mj_stateSize doubles.
 static int get_state_buffer(const mjModel* m, PyObject* obj, Py_buffer* view) {
@@ -215,8 +212,7 @@ static PyObject* py_step_end(PyObject* self, PyObject* args) {
   mjData* d = (mjData*)(uintptr_t)da;
   Py_buffer saved;
   if (get_state_buffer(m, saved_obj, &saved) < 0) return NULL;
-  int code = state_code(m, d, before);
-  if (code == 0) mj_getState(m, d, (double*)saved.buf, mjSTATE_INTEGRATION);
+  int code = end_step(m, d, before, (double*)saved.buf);
   PyBuffer_Release(&saved);
   return PyLong_FromLong(code);
 }
@@ -350,8 +346,7 @@ static PyObject* py_control_step(PyObject* self, PyObject* args) {
     }
     Py_END_ALLOW_THREADS
     timers_on();
-    code = state_code(m, d, before);
-    if (code == 0) mj_getState(m, d, (double*)b[1].buf, mjSTATE_INTEGRATION);
+    code = end_step(m, d, before, (double*)b[1].buf);
   }
   for (int k = 0; k < got; k++) PyBuffer_Release(&b[k]);
   if (code < 0) return NULL;
@@ -368,9 +363,6 @@ static PyMethodDef module_methods[] = {
      "n free bodies (float64 arrays; outputs written in place)."},
     {"bad_warnings", py_bad_warnings, METH_VARARGS,
      "bad_warnings(data_address): MuJoCo's bad qpos + qvel + qacc warning count."},
-    {"state_check", py_state_check, METH_VARARGS,
-     "state_check(model_address, data_address, before): 0 fine, 1 a new bad-state warning, "
-     "2 a non-finite qpos, qvel or act."},
     {"contacts_for", py_contacts_for, METH_VARARGS,
      "contacts_for(model_address, data_address, nstep, floor_z, radius, max_accel): collision "
      "detection off for the next nstep substeps when the drone cannot reach the floor."},
@@ -385,14 +377,16 @@ static PyMethodDef module_methods[] = {
      "velocity qvel[3:6]) into out, FW_TRUTH_SIZE float64 values in suite.physics.Kinematics' "
      "field order."},
     {"step_end", py_step_end, METH_VARARGS,
-     "step_end(model_address, data_address, before, saved): state_check's code; on 0 the "
+     "step_end(model_address, data_address, before, saved): 0 fine, 1 a new bad-state "
+     "warning since the count before, 2 a non-finite qpos, qvel or act; on 0 the "
      "integration state (mj_getState, mjSTATE_INTEGRATION) saved into the float64 array saved."},
     {"control_step", py_control_step, METH_VARARGS,
      "control_step(model_address, data_address, nstep, period, skip_contacts, floor_z, radius, "
      "max_accel, ctrl_adr, com_body, saved, firmware, constants, integral_pos, integral_att, "
      "last_rpy, has_last, out, belief_pos, belief_quat, belief_vel): one world's control step "
      "with the firmware's inner loop in C (suite.physics.Physics.step); returns "
-     "state_check's code."},
+     "step_end's code. A MuJoCo error inside it (mju_error) reaches MuJoCo's own handler, "
+     "which ends the process: the Python bindings' FatalError is not raised here."},
     {NULL, NULL, 0, NULL},
 };
 
