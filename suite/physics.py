@@ -97,8 +97,8 @@ class Physics(dm_mujoco.Physics):
         self._qpos7, self._qvel6 = self._d.qpos[0:7], self._d.qvel[0:6]
         self._quat, self._omega = self._qpos7[3:7], self._qvel6[3:6]
         # their addresses, for the C guards of step() (suite._quadrotor: bad_warnings,
-        # step_end, contacts_for, control_step; contact skipping is exact: collision detection goes off
-        # only for substeps in which no drone geom can reach the floor)
+        # step_end, contacts_for, control_step; contact skipping is exact: collision
+        # detection goes off only for substeps in which no drone geom can reach the floor)
         self._m_addr, self._d_addr = int(self._m._address), int(self._d._address)
         ids = [int(m.name2id(n, "actuator")) for n in model_lib.ROTORS]
         adr = [int(m.actuator_actadr[i]) for i in ids]
