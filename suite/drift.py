@@ -349,6 +349,9 @@ class _VectorBelief:
         self.walk = np.zeros(n)
         self.tau_z = np.full(n, math.inf)
         self.exact = np.zeros(n, dtype=bool)
+        # (G entries, d entries, yaw rate, walk, tau_z) as scalars when every world has the
+        # same airframe (set by the subclass), else None: the per-world arrays are gathered
+        self._shared: tuple | None = None
         self.error = np.zeros((n, 3))
         self.yaw_error = np.zeros(n)
         self.time_s = np.zeros(n)
@@ -410,25 +413,33 @@ class _VectorBelief:
         velocity ``w``).
         """
         self.time_s[rows] += dt_s
-        yaw_rate = self.yaw_rate[rows]
+        shared = self._shared
+        if shared is not None:  # one airframe: its scalars broadcast over the worlds
+            Gij, di, yaw_rate, walk, tau_z = shared
+        else:
+            G, d = self.gain[rows], self.drift[rows]
+            Gij = [[G[:, i, j] for j in range(3)] for i in range(3)]
+            di = [d[:, 0], d[:, 1], d[:, 2]]
+            yaw_rate, walk, tau_z = self.yaw_rate[rows], self.walk[rows], self.tau_z[rows]
         psi = self.yaw_error[rows] + yaw_rate * dt_s
         self.yaw_error[rows] = psi
         c = np.array([math.cos(x) for x in psi.tolist()])
         s = np.array([math.sin(x) for x in psi.tolist()])
-        G, d = self.gain[rows], self.drift[rows]
-        Gij = [[G[:, i, j] for j in range(3)] for i in range(3)]
         Rij = [[R[:, i, j] for j in range(3)] for i in range(3)]
         vi = [v[:, 0], v[:, 1], v[:, 2]]
-        di = [d[:, 0], d[:, 1], d[:, 2]]
         rate = np.stack(_velocity_error_parts(Rij, vi, Gij, di, c, s, np.sqrt), axis=1)
         err = self.error[rows] + rate * dt_s
-        walk = self.walk[rows]
-        noisy = walk > 0.0
-        if noisy.any():
-            k = walk[noisy] * math.sqrt(dt_s)
-            draws = np.stack([self.noise[i].standard_normal(3) for i in rows[noisy]])
-            err[noisy] += k[:, None] * draws
-        err[:, 2] -= err[:, 2] * np.minimum(1.0, dt_s / self.tau_z[rows])
+        if shared is not None:
+            if walk > 0.0:
+                draws = np.stack([self.noise[i].standard_normal(3) for i in rows])
+                err += (walk * math.sqrt(dt_s)) * draws
+        else:
+            noisy = walk > 0.0
+            if noisy.any():
+                k = walk[noisy] * math.sqrt(dt_s)
+                draws = np.stack([self.noise[i].standard_normal(3) for i in rows[noisy]])
+                err[noisy] += k[:, None] * draws
+        err[:, 2] -= err[:, 2] * np.minimum(1.0, dt_s / tau_z)
         self.error[rows] = err
         self.pos[rows] = p + err
         self.vel[rows] = v + rate
@@ -458,7 +469,8 @@ class _VectorBelief:
                 for a, b in zip(en[:, 2].tolist(), psi[nz].tolist(), strict=True)
             ]
             self.eul[r] = np.stack([en[:, 0], en[:, 1], np.array(yaw)], axis=1)
-            self.angvel[r] = w[nz] + yaw_rate[nz][:, None] * R[nz][:, 2, :]
+            rate_nz = yaw_rate if shared is not None else yaw_rate[nz][:, None]
+            self.angvel[r] = w[nz] + rate_nz * R[nz][:, 2, :]
 
     def belief(self, rows: np.ndarray) -> tuple[np.ndarray, ...]:
         return (self.pos[rows], self.vel[rows], self.quat[rows], self.eul[rows], self.angvel[rows])
@@ -477,6 +489,13 @@ class VectorDriftingEstimator(_VectorBelief):
         self.describe = self._one.describe
         for i in range(n):
             self._set_airframe(i, frame)
+        self._shared = (
+            self._one._G,  # noqa: SLF001 - the same airframe's scalars
+            self._one._d,  # noqa: SLF001
+            frame.yaw_drift_rad_s,
+            frame.random_walk_m_sqrt_s,
+            frame.height_time_constant_s,
+        )
 
     def reset(self, i: int, truth_i, random) -> None:
         one = self._one
