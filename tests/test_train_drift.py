@@ -123,9 +123,10 @@ def test_only_training_environments_see_the_option():
 
 
 def test_bad_range_is_refused_with_its_name():
-    """Fails if an inverted, negative or one-number range is accepted silently."""
+    """Fails if an inverted, negative, one-number, three-number or boolean range is accepted
+    silently (a bool is an int in Python: [true, true] would read as [1, 1])."""
     from baselines.sac import utils
 
-    for bad in ([1.0, 0.5], [-0.5, 1.0], [1.0]):
+    for bad in ([1.0, 0.5], [-0.5, 1.0], [1.0], [0.0, 0.5, 1.0], [True, True], [False, True]):
         with pytest.raises(utils.ConfigError, match="env.drift_scale_range"):
             utils.load_config(overrides={"env": {"drift_scale_range": bad}})

@@ -196,7 +196,7 @@ def _check_tasks_and_network(cfg: dict, path: str) -> None:
     dr = cfg["env"]["drift_scale_range"]
     _need(
         len(dr) == 2
-        and all(isinstance(x, (int, float)) and math.isfinite(x) for x in dr)
+        and all(type(x) in (int, float) and math.isfinite(x) for x in dr)
         and 0 <= dr[0] <= dr[1],
         path,
         "env.drift_scale_range",
