@@ -2,27 +2,56 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
+import suite
+from baselines import AgentContext, make_agent
 from leaderboard.studies import drift_decomposition as study
+from suite.episode import run_episode
 
 
-def test_parts_add_up_to_the_landing_error():
-    """Fails if the two parts do not add up to the landing: the radial error (xy distance of the
-    true landing point from the target) must lie between |residual - own| and residual + own
-    for every episode, and an uncorrected agent's own part must be its belief's distance from
-    the target (not zero: the drift moves the belief)."""
-    d = study.decompose("land_calm_drift", "dslpid", airframes=[3])
-    r, res, own = (np.asarray(d[k]) for k in ("radial_m", "residual_m", "own_m"))
-    assert len(r) == study.EPISODES_PER_AIRFRAME
-    assert np.all(r <= res + own + 1e-12) and np.all(r >= np.abs(res - own) - 1e-12)
-    assert np.all(res > 0) and np.all(own > 0)
+def test_parts_are_the_corrected_belief_s_distances_from_truth_and_target():
+    """Fails if a part is not what the study says: for a correcting agent on a drift task, the
+    residual must be the xy distance from the true landing point to the estimator's belief
+    plus the agent's live correction, and the own part that belief's xy distance from the
+    target (both read here from a second flight of the same seeds); and if the correction is
+    left out (the residual would then equal the uncorrected belief's)."""
+    task, af = "land_calm_drift", 3
+    d = study.decompose(task, "dslpid+corr", airframes=[af])
+    env = suite.load("crazyflie", task, task_kwargs={"airframe": af})
+    ag = make_agent("dslpid+corr", AgentContext(task=task, airframe=af))
+    res, own, raw, radial = [], [], [], []
+    first = study.EPISODES_PER_AIRFRAME * af
+    for seed in range(first, first + study.EPISODES_PER_AIRFRAME):
+        rec = run_episode(env, ag, seed)
+        truth = env.physics.position()
+        belief = np.asarray(env.task.estimator.position_m) + ag.live.error_m
+        res.append(math.hypot(*(truth - belief)[:2]))
+        own.append(math.hypot(*belief[:2]))
+        raw.append(math.hypot(*(truth - env.task.estimator.position_m)[:2]))
+        radial.append(rec["radial_error_m"])
+    assert d["radial_m"] == radial
+    np.testing.assert_allclose(d["residual_m"], res, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(d["own_m"], own, rtol=0, atol=1e-12)
+    assert np.max(np.abs(np.subtract(raw, res))) > 1e-3  # the correction moved the belief
 
 
-def test_a_drift_free_task_is_refused():
-    """Fails if the study runs on a task without drift (its residual would be zero by
-    construction) instead of exiting with a message naming the task."""
+@pytest.mark.parametrize(
+    ("argv", "field"),
+    [
+        (["land_calm"], "task"),
+        (["land_calm_drift", "--agents", "nobody"], "--agents"),
+        (["land_calm_drift", "--airframes", "20", "10"], "--airframes"),
+    ],
+)
+def test_bad_input_is_refused_naming_the_field(argv, field, capsys):
+    """Fails if a drift-free task (its residual is zero by construction), an unknown agent or
+    an empty airframe range runs instead of exiting with code 2 and a message naming the
+    field."""
     with pytest.raises(SystemExit) as e:
-        study.main(["land_calm"])
+        study.main(argv)
     assert e.value.code == 2
+    assert field in capsys.readouterr().err

@@ -25,29 +25,28 @@ import math
 import numpy as np
 
 import suite
-from baselines import AgentContext, make_agent
-from suite.episode import run_episode
+from baselines import AGENTS, AgentContext, make_agent
+from leaderboard.studies import intrinsic
+from suite.landing import TARGET_M
 
 EPISODES_PER_AIRFRAME = 10
 
 
-def decompose(task: str, agent: str, airframes, flights: int = 30) -> dict:
-    """Per-episode radial error (m) and the two horizontal parts (m, world frame) of ``agent``."""
+def decompose(task: str, agent: str, airframes) -> dict:
+    """Per-episode radial error (m) and the two horizontal parts (m, world frame) of ``agent``
+    (a ``+corr`` agent calibrates with the protocol's default budget).
+    """
     radial, residual, own = [], [], []
     for af in airframes:
         env = suite.load("crazyflie", task, task_kwargs={"airframe": int(af)})
-        options = {"flights": flights} if agent.endswith("+corr") else {}
-        ag = make_agent(agent, AgentContext(task=task, airframe=int(af), options=options))
+        ag = make_agent(agent, AgentContext(task=task, airframe=int(af)))
         first = EPISODES_PER_AIRFRAME * int(af)
         for seed in range(first, first + EPISODES_PER_AIRFRAME):
-            rec = run_episode(env, ag, seed)
-            belief = env.task.estimator.position_m.copy()
-            if hasattr(ag, "live"):
-                belief = belief + ag.live.error_m
-            truth = env.physics.position()
+            rec = intrinsic.land(env, ag, seed)
+            d = intrinsic.final_belief(env, ag) - TARGET_M
             radial.append(rec["radial_error_m"])
-            residual.append(float(np.linalg.norm((truth - belief)[:2])))
-            own.append(float(np.linalg.norm(belief[:2])))
+            residual.append(rec["belief_error_m"])
+            own.append(math.hypot(d[0], d[1]))
     return {"radial_m": radial, "residual_m": residual, "own_m": own}
 
 
@@ -60,7 +59,13 @@ def main(argv=None) -> None:
     if not args.task.endswith("_drift"):
         ap.error(f"task: {args.task!r} is not a drift task")
     agents = [a for a in args.agents.split(",") if a]
-    airframes = range(*args.airframes)
+    unknown = [a for a in agents if a not in AGENTS]
+    if not agents or unknown:
+        ap.error(f"--agents: unknown or none: {unknown or args.agents!r}")
+    first, end = args.airframes
+    if not 0 <= first < end:
+        ap.error(f"--airframes: need 0 <= FIRST < END, got {first} {end}")
+    airframes = range(first, end)
     out = {}
     for a in agents:
         d = out[a] = decompose(args.task, a, airframes)

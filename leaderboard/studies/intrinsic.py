@@ -157,7 +157,10 @@ def reduction_ci(base, corrected, boot: int = 2000, seed: int = 0) -> dict:
 
 
 # ---------------------------------------------------------------- landings
-def _final_belief(env, agent) -> np.ndarray:
+def final_belief(env, agent) -> np.ndarray:
+    """The position (m, world) the agent believes at the end of an episode: the estimator's,
+    plus the live correction of a correcting agent.
+    """
     p = np.array(env.task.estimator.position_m, dtype=float)
     live = getattr(agent, "live", None)
     return p + live.error_m if live is not None else p
@@ -168,7 +171,7 @@ def land(env, agent, seed: int) -> dict:
     final belief (true minus believed, corrected where the agent corrects).
     """
     rec = run_episode(env, agent, seed)
-    d = env.physics.position() - _final_belief(env, agent)
+    d = env.physics.position() - final_belief(env, agent)
     rec["belief_error_m"] = float(math.hypot(d[0], d[1]))
     return rec
 
