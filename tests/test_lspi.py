@@ -106,6 +106,29 @@ def test_lspi_finds_the_best_action_of_a_one_step_problem():
     assert np.allclose(L.greedy_policy_u(ws[-1], f), u0, atol=1e-8)
 
 
+def test_each_lspi_iteration_evaluates_the_previous_greedy_policy():
+    """Fails if lspi's iterations do not chain: with gamma > 0 the first solve must evaluate
+    u = 0 at s' and each later one the greedy policy of the weights before it (a learner that
+    kept evaluating u = 0, or the same weights, passes the gamma-0 test above but not this)."""
+    rng = np.random.default_rng(7)
+    n = 3_000
+    f = rng.uniform(-1, 1, (n, 2))
+    f_next = np.clip(f + rng.normal(0, 0.1, f.shape), -1, 1)
+    u = rng.uniform(-1, 1, (n, 3))
+    u0 = 0.4 * f[:, [0, 1, 0]] * np.array([1.0, -1.0, 0.5])
+    reward = np.sum(2 * u * u0 - u * u, 1)
+    boot = (rng.uniform(size=n) > 0.05).astype(float)
+    gamma, ridge = 0.9, 1e-6
+    ws = L.lspi(f, u, reward, f_next, boot, 3, gamma=gamma, ridge=ridge)
+    x = L.phi(f, u)
+    prev = None
+    for w in ws:
+        nxt = L.phi(f_next, L.greedy_policy_u(prev, f_next))
+        assert np.array_equal(w, L.lstdq(x, nxt, reward, boot, gamma, ridge * n))
+        prev = w
+    assert not np.allclose(L.greedy_policy_u(ws[0], f_next), 0.0)  # iteration 2 saw a new policy
+
+
 def test_quick_run_is_end_to_end_and_deterministic():
     """Fails if ``python -m leaderboard.studies.lspi --quick`` does not collect, fit, validate
     and evaluate, or if two runs with the same seed give different weights or figures (global

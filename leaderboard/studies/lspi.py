@@ -352,7 +352,6 @@ def run_study(args) -> dict:
     t0, c0 = time.perf_counter(), time.process_time()
     data = collect(base, args.frames, args.sigma, args.collect_seed, args.worlds, rng)
     t1, c1 = time.perf_counter(), time.process_time()
-    t2, c2 = time.perf_counter(), time.process_time()
     print(
         f"collection: {args.frames} frames, {data['episodes']} episodes ended, "
         f"{t1 - t0:.1f} s wall, {c1 - c0:.1f} s CPU"
@@ -380,11 +379,11 @@ def run_study(args) -> dict:
                 for t, p in zip(TASKS, per, strict=True)
             )
         )
-    best = int(np.argmin(scores))
+    best = int(np.argmin(np.where(np.isnan(scores), np.inf, scores)))  # a NaN score never wins
     label, w_best = candidates[best]
     print(f"chosen: {label}")
     seeds = range(args.eval_seed, args.eval_seed + args.episodes)
-    agents = {"prior (u = 0)": lambda: lspi_agent(base, None)}
+    agents: dict = {"prior (u = 0)": None}  # flown once, as the paired reference
     if best != 0:
         agents[f"lspi ({label})"] = lambda: lspi_agent(base, w_best)
     for name in args.compare:
@@ -397,7 +396,7 @@ def run_study(args) -> dict:
     )
     for name, make in agents.items():
         for t in TASKS:
-            recs = prior[t] if name == "prior (u = 0)" else fly(make(), t, seeds, args.worlds)
+            recs = prior[t] if make is None else fly(make(), t, seeds, args.worlds)
             s = summary(recs, prior[t])
             table[(name, t)] = s
             print(
