@@ -8,13 +8,25 @@ from leaderboard import perf
 
 
 @pytest.mark.parametrize("python_loop", [False, True])
-def test_step_shares_cover_the_control_step(python_loop):
+def test_step_shares_cover_the_control_step(python_loop, monkeypatch):
     """Fails if the parts of a control step do not add up to the whole instrumented time, if a
-    part is negative, if the physics is never timed, or if the firmware is timed on the fused
-    step (it runs inside physics) or not timed on the Python inner loop.
+    part is negative, if the physics is never timed, if the default run does not fly the
+    fused C step (or the Python-loop run does), or if the firmware is timed on the fused step
+    (it runs inside physics) or not timed on the Python inner loop.
     """
+    from suite import physics as physics_lib
+
+    calls = [0]
+    fused = physics_lib._quadrotor.control_step
+
+    def counted(*args):
+        calls[0] += 1
+        return fused(*args)
+
+    monkeypatch.setattr(physics_lib._quadrotor, "control_step", counted)
     out = perf.step_shares(episodes=1, python_loop=python_loop)
     end = "_python_loop" if python_loop else ""
+    assert calls[0] == (0 if python_loop else out[f"step_share_steps{end}"])  # one a step
     shares = out[f"step_share{end}"]
     assert set(shares) == {"physics", "firmware", "task", "agent", "wrapper"}
     assert sum(shares.values()) == pytest.approx(1.0, abs=1e-9)
