@@ -250,7 +250,6 @@ class Landing(base.Task):
         self._vortices = start.vortices
         physics.set_wind(start.vortices)
         self._controller.reset()
-        self._target_yaw = start.yaw_rad
         fw = self._fw
         fw[:] = 0.0
         fw[_FW_YAW] = start.yaw_rad
@@ -288,7 +287,8 @@ class Landing(base.Task):
 
     def _inner_loop(self, physics, first: bool) -> None:
         """The firmware, every inner period: belief update, motor cut-off, DSLPID (the rule
-        that the fused step, :func:`suite._quadrotor.control_step`, runs in C).
+        that the fused step, :func:`suite._quadrotor.control_step`, runs in C), reading its
+        set-points and limits from the firmware state the C step reads.
         """
         cfg = self.config
         est = self.estimator
@@ -297,15 +297,15 @@ class Landing(base.Task):
             fw[_FW_TICKS] = 0.0  # the fused step's truth is not this step's
         else:
             est.update(physics.kinematics(), cfg.inner_dt_s)
-        if not fw[_FW_CUT] and est.position_m[2] - self._rest_height < cfg.cutoff_height_m:
+        if not fw[_FW_CUT] and est.position_m[2] - fw[_FW_REST] < fw[_FW_CUTOFF_H]:
             v = est.velocity_m_s
-            if v[0] * v[0] + v[1] * v[1] + v[2] * v[2] < cfg.cutoff_speed_m_s**2:
+            if v[0] * v[0] + v[1] * v[1] + v[2] * v[2] < fw[_FW_CUTOFF_V2]:
                 fw[_FW_CUT] = 1.0
         if fw[_FW_CUT]:
             physics.set_rotor_commands(0.0)
             return
         cmd = self._controller.compute(
-            est.position_m, est.quaternion, est.velocity_m_s, self._setpoint, self._target_yaw
+            est.position_m, est.quaternion, est.velocity_m_s, self._setpoint, fw[_FW_YAW]
         )
         physics.set_rotor_commands(cmd[0])
 
