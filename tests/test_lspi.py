@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from leaderboard.studies import lspi as L
 
@@ -143,3 +144,139 @@ def test_quick_run_is_end_to_end_and_deterministic():
     assert a["validation_mm"] == b["validation_mm"]
     assert a["table"] == b["table"]
     assert set(a["table"]) == {(n, t) for n in {k[0] for k in a["table"]} for t in L.TASKS}
+
+
+# ---- online LSPI ----
+def _base():
+    from baselines.sac import PRETRAINED
+    from baselines.sac.policy import NumpyPolicy
+
+    return NumpyPolicy.load(PRETRAINED)
+
+
+def test_accumulated_lstdq_statistics_equal_one_batch_solve():
+    """Fails if the LSTDQ sums of disjoint chunks of transitions do not add up to the sums of
+    all of them, or if solving the accumulated sums with a ridge differs from lstdq on the
+    whole batch (a wrong sign of the bootstrap term, a dropped chunk, a ridge applied twice).
+    """
+    rng = np.random.default_rng(8)
+    n, d = 500, 12
+    x, x_next = rng.normal(size=(n, d)), rng.normal(size=(n, d))
+    r, boot = rng.normal(size=n), (rng.uniform(size=n) > 0.1).astype(float)
+    a_sum, b_sum = np.zeros((d, d)), np.zeros(d)
+    for sl in np.array_split(np.arange(n), 7):
+        a, b = L.lstdq_statistics(x[sl], x_next[sl], r[sl], boot[sl], 0.9)
+        a_sum, b_sum = a_sum + a, b_sum + b
+    a_all, b_all = L.lstdq_statistics(x, x_next, r, boot, 0.9)
+    assert np.allclose(a_sum, a_all) and np.allclose(b_sum, b_all)
+    assert np.allclose(a_all, x.T @ (x - 0.9 * boot[:, None] * x_next))
+    w = L.solve_lstdq(a_sum, b_sum, 0.3)
+    assert np.allclose(w, L.lstdq(x, x_next, r, boot, 0.9, ridge=0.3), rtol=1e-10, atol=1e-12)
+
+
+def test_exploration_follows_its_schedule_and_mode():
+    """Fails if epsilon-greedy does not keep the greedy u at epsilon 0 and replace every row
+    at epsilon 1 with a point of the box, if the Gaussian mode does not add its noise and clip,
+    if the number of draws depends on the exploration (the noise stream would shift with the
+    schedule), or if the decay is not a factor per 1,000 transitions.
+    """
+    greedy = np.random.default_rng(9).uniform(-1, 1, (200, 3))
+    for mode in ("epsilon", "gauss"):
+        r0, r1 = np.random.default_rng(10), np.random.default_rng(10)
+        assert np.array_equal(L.explore_u(greedy, mode, 0.0, r0), greedy.astype(np.float32))
+        u = L.explore_u(greedy, mode, 1.0, r1)
+        assert np.all(np.abs(u) <= 1.0) and np.all(np.any(u != greedy.astype(np.float32), 1))
+        assert r0.uniform() == r1.uniform()
+    u = L.explore_u(greedy, "gauss", 5.0, np.random.default_rng(11))
+    assert 0.5 < np.mean(np.abs(u) == 1.0) < 1.0
+    assert L.exploration_scale(0.8, 1.0, 12_345) == 0.8
+    assert np.isclose(L.exploration_scale(0.8, 0.5, 3_000), 0.1)
+
+
+def test_olspi_with_one_update_and_no_decay_is_one_offline_lspi_step():
+    """Fails if online LSPI with update-every = the whole budget and constant Gaussian
+    exploration does not fly exactly the offline study's batch (the prior plus the same noise
+    draws, the same seeds and transitions), make one update, or if that update differs from
+    the first offline LSPI iteration (LSTDQ of u = 0 at s') with the same per-transition ridge.
+    """
+    base = _base()
+    frames, ridge = 1_000, 0.1
+    run = L.olspi(base, frames, frames, ridge, "gauss", 0.5, 1.0, 9_000_000, 20,
+                  np.random.default_rng(3))  # fmt: skip
+    data = L.collect(base, frames, 0.5, 9_000_000, 20, np.random.default_rng(3))
+    for k in ("f", "u", "r", "f_next", "boot", "episodes"):
+        assert np.array_equal(run["data"][k], data[k]), k
+    assert run["updates"] == 1
+    assert [n for n, _ in run["snapshots"]] == [260, 500, 760, 1_000]
+    assert all(w is None for _, w in run["snapshots"][:-1])
+    w_off = L.lspi(data["f"], data["u"], data["r"], data["f_next"], data["boot"], 1,
+                   L.GAMMA, ridge)[0]  # fmt: skip
+    assert np.allclose(run["snapshots"][-1][1], w_off, rtol=1e-8, atol=1e-10)
+
+
+def test_olspi_improves_online_from_statistics_it_never_resets():
+    """Fails if online LSPI does not act with the greedy policy of its latest weights (with
+    epsilon 0.5 about half the actions must be that greedy u), if an update does not solve the
+    sums of every transition so far, each bootstrapped with the greedy u of the weights in
+    force when it was flown (a learner that reset its sums at each update, or re-evaluated old
+    transitions with the new policy, fails), or if the update schedule is not every 100.
+    """
+    base = _base()
+    frames, every, nw, ridge = 600, 100, 20, 0.1
+    run = L.olspi(base, frames, every, ridge, "epsilon", 0.5, 1.0, 9_000_000, nw,
+                  np.random.default_rng(4))  # fmt: skip
+    d = run["data"]
+    assert run["updates"] == 6
+    w, greedy_rows = None, 0
+    a_sum, b_sum = 0.0, 0.0
+    for step in range(frames // nw):
+        sl = slice(step * nw, (step + 1) * nw)
+        greedy_rows += np.sum(
+            np.all(d["u"][sl] == L.greedy_policy_u(w, d["f"][sl]).astype(np.float32), 1)
+        )
+        nxt = L.phi(d["f_next"][sl], L.greedy_policy_u(w, d["f_next"][sl]))
+        a, b = L.lstdq_statistics(L.phi(d["f"][sl], d["u"][sl]), nxt, d["r"][sl], d["boot"][sl])
+        a_sum, b_sum = a_sum + a, b_sum + b
+        n = (step + 1) * nw
+        if n % every == 0:
+            w = L.solve_lstdq(a_sum, b_sum, ridge * n)
+    assert 0.4 < greedy_rows / frames < 0.6
+    assert np.allclose(run["snapshots"][-1][1], w, rtol=1e-8, atol=1e-10)
+    assert not np.allclose(L.greedy_policy_u(w, d["f"]), 0.0)
+
+
+def test_quick_online_run_is_end_to_end():
+    """Fails if ``python -m leaderboard.studies.lspi --online --quick`` does not learn online,
+    validate its snapshots against the prior and evaluate the prior (and the chosen fit)."""
+    a = L.main(["--quick", "--online"])
+    assert a["candidates"][0] == ("prior (u = 0)", None)
+    assert [c[0] for c in a["candidates"][1:]] == [
+        f"online ridge 0.001 at {n}" for n in (500, 1000, 1500, 2000)
+    ]
+    assert len(a["validation_mm"]) == 5 and a["chosen"] in range(5)
+    assert ("prior (u = 0)", "land_calm") in a["table"]
+
+
+@pytest.mark.parametrize(
+    ("argv", "flag"),
+    [
+        (["--online", "--update-every", "0"], "--update-every"),
+        (["--update-every", "100"], "--update-every"),
+        (["--epsilon", "0.5"], "--epsilon"),
+        (["--online", "--iterations", "3"], "--iterations"),
+        (["--online", "--epsilon", "1.5"], "--epsilon"),
+        (["--online", "--decay", "0"], "--decay"),
+        (["--online", "--decay", "nan"], "--decay"),
+        (["--online", "--sigma", "0.2"], "--sigma"),
+        (["--online", "--explore", "boltzmann"], "--explore"),
+        (["--online", "--transitions", "0"], "--frames"),
+    ],
+)
+def test_bad_online_options_are_refused_naming_them(argv, flag, capsys):
+    """Fails if a bad or misplaced option of the online study is not refused with exit code 2
+    and a message naming it (before any flight), e.g. an online option given to the offline
+    study being silently ignored."""
+    with pytest.raises(SystemExit) as exc:
+        L.parse_args(argv)
+    assert exc.value.code == 2
+    assert flag in capsys.readouterr().err

@@ -21,9 +21,18 @@ timeout does); picks, among the prior alone (u = 0) and every fit, the one with 
 mean radial error on validation seeds 7,000,000.. of land_calm and land_extreme; and flies the
 prior, the chosen fit, ``sac``, ``pd_dob`` and ``dslpid`` on seeds 0..99 of both tasks
 (batched worlds), printing the mean radial error with a bootstrap 95 % interval, the landed
-fraction and the paired per-seed difference from the prior with its interval::
+fraction and the paired per-seed difference from the prior with its interval.
+
+With ``--online`` the learner is online LSPI (Busoniu, Ernst, De Schutter and Babuska, ACC
+2010; :func:`olspi`) instead: the same worlds and seeds, flown by the greedy policy of the
+current weights with exploration (``--explore epsilon``: with probability epsilon, decaying
+by ``--decay`` per 1,000 transitions, a u uniform in the box; ``gauss``: N(0, sigma) added);
+every transition adds to LSTDQ sums that are never reset, and every ``--update-every``
+transitions the weights are re-solved and the policy improved. Its candidates for the same
+validation are the weights in force after each quarter of ``--transitions``, per ridge::
 
     python -m leaderboard.studies.lspi            # the study (docs/sac.md quotes it)
+    python -m leaderboard.studies.lspi --online [--update-every K] [--transitions N]
     python -m leaderboard.studies.lspi --quick    # a few-second smoke run
 """
 
@@ -145,6 +154,29 @@ def greedy_policy_u(w: np.ndarray | None, f: np.ndarray) -> np.ndarray:
     return greedy_u(g, a)
 
 
+def lstdq_statistics(
+    phi_sa: np.ndarray,
+    phi_next: np.ndarray,
+    reward: np.ndarray,
+    bootstrap: np.ndarray,
+    gamma: float = GAMMA,
+) -> tuple[np.ndarray, np.ndarray]:
+    """The LSTDQ sums of a set of transitions: A = Phi^T (Phi - gamma b Phi') and b = Phi^T r.
+
+    ``phi_sa`` (n, d): phi of each transition's state and action; ``phi_next`` (n, d): phi of
+    the next state and the evaluated policy's action there; ``bootstrap`` (n,): 1 where the
+    next state's value counts, 0 at a terminating transition. Sums of disjoint sets add up.
+    """
+    x = np.asarray(phi_sa, dtype=np.float64)
+    nxt = np.asarray(phi_next, dtype=np.float64) * (gamma * np.asarray(bootstrap, float))[:, None]
+    return x.T @ (x - nxt), x.T @ np.asarray(reward, dtype=np.float64)
+
+
+def solve_lstdq(a: np.ndarray, b: np.ndarray, ridge: float = 0.0) -> np.ndarray:
+    """The weights w of (A + ridge I) w = b for LSTDQ sums A (d, d) and b (d,)."""
+    return np.linalg.solve(a + ridge * np.eye(a.shape[0]), b)
+
+
 def lstdq(
     phi_sa: np.ndarray,
     phi_next: np.ndarray,
@@ -153,17 +185,10 @@ def lstdq(
     gamma: float = GAMMA,
     ridge: float = 0.0,
 ) -> np.ndarray:
-    """LSTDQ weights: solve (Phi^T (Phi - gamma b Phi') + ridge I) w = Phi^T r.
-
-    ``phi_sa`` (n, d): phi of each transition's state and action; ``phi_next`` (n, d): phi of
-    the next state and the evaluated policy's action there; ``bootstrap`` (n,): 1 where the
-    next state's value counts, 0 at a terminating transition.
+    """LSTDQ weights: solve (Phi^T (Phi - gamma b Phi') + ridge I) w = Phi^T r (the arguments
+    as for :func:`lstdq_statistics`).
     """
-    x = np.asarray(phi_sa, dtype=np.float64)
-    nxt = np.asarray(phi_next, dtype=np.float64) * (gamma * np.asarray(bootstrap, float))[:, None]
-    a = x.T @ (x - nxt) + ridge * np.eye(x.shape[1])
-    b = x.T @ np.asarray(reward, dtype=np.float64)
-    return np.linalg.solve(a, b)
+    return solve_lstdq(*lstdq_statistics(phi_sa, phi_next, reward, bootstrap, gamma), ridge)
 
 
 def lspi(
@@ -247,9 +272,13 @@ def action_of(u: np.ndarray, obs: dict, feats: np.ndarray, base) -> np.ndarray:
 
 
 # ---- collection, evaluation ----
-def collect(base, frames: int, sigma: float, seed0: int, nworlds: int, rng) -> dict:
-    """``frames`` transitions on land_extreme (w_max drawn over 0-2 1/s) from the prior plus
-    u ~ N(0, sigma) clipped to [-1, 1], episodes seeded seed0, seed0 + 1, ...
+def rollout(base, frames: int, seed0: int, nworlds: int, choose_u, observe) -> int:
+    """Fly ``frames`` transitions on land_extreme (w_max drawn over 0-2 1/s) with batched
+    worlds, episodes seeded seed0, seed0 + 1, ...; returns the number of episodes ended.
+
+    Each batch step asks ``choose_u(f, n)`` for the (m, 3) float32 u at the (m, k) features f
+    of the running worlds, n the transitions flown before it, and hands ``observe`` the step's
+    transitions (dict of f, u, r, f_next, boot; the last step cut to ``frames``) and n after it.
     """
     from suite.batched.vector import VectorLanding
     from suite.termination import RUNNING, terminates
@@ -273,13 +302,12 @@ def collect(base, frames: int, sigma: float, seed0: int, nworlds: int, rng) -> d
 
     rows = np.arange(nworlds)
     begin(rows)
-    out = {k: [] for k in ("f", "u", "r", "f_next", "boot")}
     n = 0
     episodes = 0
     while n < frames:
         obs = base.float_observation(env.observation(rows))
         f = cur[rows].copy()
-        u = np.clip(rng.normal(0.0, sigma, (len(rows), ACTION_DIM)), -1, 1).astype(np.float32)
+        u = choose_u(f, n)
         env.step(rows, action_of(u, obs, f, base).astype(np.float64))
         r = env.last_reward[rows] * REWARD_SCALE
         oc = env.outcome[rows]
@@ -288,19 +316,114 @@ def collect(base, frames: int, sigma: float, seed0: int, nworlds: int, rng) -> d
         state[rows] = disturbance_step(state[rows], obs2, dist)
         f2 = state_features(obs2, steps[rows], state[rows], base.norm)
         cur[rows] = f2
-        out["f"].append(f)
-        out["u"].append(u)
-        out["r"].append(r)
-        out["f_next"].append(f2)
-        out["boot"].append(~terminates(oc))
+        take = min(len(rows), frames - n)
+        batch = {"f": f, "u": u, "r": r, "f_next": f2, "boot": ~terminates(oc)}
         n += len(rows)
+        observe({k: v[:take] for k, v in batch.items()}, min(n, frames))
         ended = rows[oc != RUNNING]
         episodes += len(ended)
         if len(ended):
             begin(ended)
-    data = {k: np.concatenate(v)[:frames] for k, v in out.items()}
+    return episodes
+
+
+def collect(base, frames: int, sigma: float, seed0: int, nworlds: int, rng) -> dict:
+    """``frames`` transitions of :func:`rollout` from the prior plus u ~ N(0, sigma) clipped
+    to [-1, 1]: arrays f, u, r, f_next, boot and the count of episodes ended.
+    """
+    out: dict = {k: [] for k in ("f", "u", "r", "f_next", "boot")}
+
+    def noise(f, n):
+        return np.clip(rng.normal(0.0, sigma, (len(f), ACTION_DIM)), -1, 1).astype(np.float32)
+
+    def keep(batch, n):
+        for k, v in batch.items():
+            out[k].append(v)
+
+    episodes = rollout(base, frames, seed0, nworlds, noise, keep)
+    data = {k: np.concatenate(v) for k, v in out.items()}
     data["episodes"] = episodes
     return data
+
+
+# ---- online LSPI (Busoniu, Ernst, De Schutter and Babuska, ACC 2010) ----
+def exploration_scale(start: float, decay: float, n: int) -> float:
+    """The exploration after n transitions: start * decay ** (n / 1000), decay per 1,000."""
+    return float(start) * float(decay) ** (n / 1000.0)
+
+
+def explore_u(greedy: np.ndarray, mode: str, scale: float, rng) -> np.ndarray:
+    """The behaviour u (float32) around the (m, 3) greedy u: "epsilon" takes, with probability
+    ``scale``, u uniform in [-1, 1]^3 instead (the paper's epsilon-greedy); "gauss" adds
+    N(0, scale) and clips to the box. Both draw the same count of numbers at every call.
+    """
+    greedy = np.asarray(greedy, dtype=np.float64)
+    if mode == "epsilon":
+        pick = rng.uniform(size=len(greedy)) < scale
+        uniform = rng.uniform(-1.0, 1.0, greedy.shape)
+        return np.where(pick[:, None], uniform, greedy).astype(np.float32)
+    if mode == "gauss":
+        return np.clip(greedy + rng.normal(0.0, scale, greedy.shape), -1, 1).astype(np.float32)
+    raise ValueError(f"exploration mode must be 'epsilon' or 'gauss', got {mode!r}")
+
+
+def olspi(
+    base,
+    frames: int,
+    update_every: int,
+    ridge: float,
+    explore: str,
+    start: float,
+    decay: float,
+    seed0: int,
+    nworlds: int,
+    rng,
+    snapshots: int = 4,
+) -> dict:
+    """Online LSPI with LSTDQ over ``frames`` transitions of :func:`rollout`.
+
+    The behaviour is the greedy u of the current weights (u = 0, the prior, before the first
+    update) with :func:`explore_u` at :func:`exploration_scale`. Every transition adds to the
+    LSTDQ sums (:func:`lstdq_statistics`), with the greedy u of the weights in force at s';
+    the sums are never reset. After each batch step that reaches a multiple of
+    ``update_every`` transitions, and at the end, the weights are re-solved
+    (:func:`solve_lstdq`, ridge ``ridge`` per transition so far) and the greedy policy of the
+    new weights acts from the next step on. Returns the weights in force when the count
+    first reaches each of ``snapshots`` even fractions of ``frames`` (``snapshots``: list of
+    (transitions, weights), the last the final solve; None before any update), the number of
+    updates, the transitions (arrays as :func:`collect`) and the episodes ended.
+    """
+    d = n_phi(base.norm.n_features)
+    a_sum = np.zeros((d, d))
+    b_sum = np.zeros(d)
+    state: dict = {"w": None, "updates": 0, "next_update": update_every}
+    marks = [int(np.ceil(frames * (i + 1) / snapshots)) for i in range(snapshots)]
+    taken: list[tuple[int, np.ndarray | None]] = []
+    out: dict = {k: [] for k in ("f", "u", "r", "f_next", "boot")}
+
+    def behaviour(f, n):
+        scale = exploration_scale(start, decay, n)
+        return explore_u(greedy_policy_u(state["w"], f), explore, scale, rng)
+
+    def learn(batch, n):
+        nonlocal a_sum, b_sum
+        x = phi(batch["f"], batch["u"])
+        nxt = phi(batch["f_next"], greedy_policy_u(state["w"], batch["f_next"]))
+        a, b = lstdq_statistics(x, nxt, batch["r"], batch["boot"], GAMMA)
+        a_sum, b_sum = a_sum + a, b_sum + b
+        for k, v in batch.items():
+            out[k].append(v)
+        if n >= state["next_update"] or n >= frames:
+            state["w"] = solve_lstdq(a_sum, b_sum, ridge * n)
+            state["updates"] += 1
+            state["next_update"] = (n // update_every + 1) * update_every
+        while len(taken) < len(marks) and n >= marks[len(taken)]:
+            taken.append((n, state["w"]))
+
+    episodes = rollout(base, frames, seed0, nworlds, behaviour, learn)
+    data = {k: np.concatenate(v) for k, v in out.items()}
+    data["episodes"] = episodes
+    return {"snapshots": taken, "updates": state["updates"], "data": data}
 
 
 def fly(agent, task: str, seeds, nworlds: int) -> list[dict]:
@@ -341,13 +464,10 @@ def lspi_agent(base, w):
     return agent
 
 
-def run_study(args) -> dict:
-    """Collect, fit, validate and evaluate (see the module docstring); the printed figures."""
-    from baselines import AgentContext, make_agent
-    from baselines.sac import PRETRAINED
-    from baselines.sac.policy import NumpyPolicy
-
-    base = NumpyPolicy.load(PRETRAINED)
+def offline_candidates(args, base) -> list[tuple[str, np.ndarray | None]]:
+    """The prior and every LSPI iteration of every ridge on one collected batch (printed
+    costs); (label, weights) pairs, weights None for the prior.
+    """
     rng = np.random.default_rng(args.seed)
     t0, c0 = time.perf_counter(), time.process_time()
     data = collect(base, args.frames, args.sigma, args.collect_seed, args.worlds, rng)
@@ -367,6 +487,42 @@ def run_study(args) -> dict:
             f"{c3 - c2:.2f} s CPU"
         )
         candidates += [(f"ridge {ridge:g} it {i + 1}", w) for i, w in enumerate(ws)]
+    return candidates
+
+
+def online_candidates(args, base) -> list[tuple[str, np.ndarray | None]]:
+    """The prior and, for every ridge, the snapshots of one online LSPI run (:func:`olspi`,
+    the same exploration seed for every ridge; printed costs).
+    """
+    candidates: list[tuple[str, np.ndarray | None]] = [("prior (u = 0)", None)]
+    start = args.sigma if args.explore == "gauss" else args.epsilon
+    for ridge in args.ridges:
+        rng = np.random.default_rng(args.seed)
+        t0, c0 = time.perf_counter(), time.process_time()
+        run = olspi(base, args.frames, args.update_every, ridge, args.explore, start,
+                    args.decay, args.collect_seed, args.worlds, rng)  # fmt: skip
+        t1, c1 = time.perf_counter(), time.process_time()
+        print(
+            f"online ridge {ridge:g}: {args.frames} transitions, {run['data']['episodes']} "
+            f"episodes ended, {run['updates']} updates, {t1 - t0:.1f} s wall, "
+            f"{c1 - c0:.1f} s CPU"
+        )
+        candidates += [
+            (f"online ridge {ridge:g} at {n}", w) for n, w in run["snapshots"] if w is not None
+        ]
+    return candidates
+
+
+def run_study(args) -> dict:
+    """Learn (offline or online), validate and evaluate (see the module docstring); the
+    printed figures.
+    """
+    from baselines import AgentContext, make_agent
+    from baselines.sac import PRETRAINED
+    from baselines.sac.policy import NumpyPolicy
+
+    base = NumpyPolicy.load(PRETRAINED)
+    candidates = online_candidates(args, base) if args.online else offline_candidates(args, base)
     val_seeds = range(7_000_000, 7_000_000 + args.val_episodes)
     scores = []
     for label, w in candidates:
@@ -391,7 +547,7 @@ def run_study(args) -> dict:
     table = {}
     prior = {t: fly(lspi_agent(base, None), t, seeds, args.worlds) for t in TASKS}
     print(
-        f"{'agent':<26} {'task':<13} {'mean mm':>8} {'95 % CI':>17} {'landed':>7} "
+        f"{'agent':<34} {'task':<13} {'mean mm':>8} {'95 % CI':>17} {'landed':>7} "
         f"{'minus prior mm':>15} {'95 % CI':>17}"
     )
     for name, make in agents.items():
@@ -400,7 +556,7 @@ def run_study(args) -> dict:
             s = summary(recs, prior[t])
             table[(name, t)] = s
             print(
-                f"{name:<26} {t:<13} {s['mean_mm']:8.2f} "
+                f"{name:<34} {t:<13} {s['mean_mm']:8.2f} "
                 f"[{s['lo_mm']:7.2f}, {s['hi_mm']:7.2f}] {s['landed']:7.2f} "
                 f"{s['diff_mm']:+15.2f} [{s['diff_lo_mm']:+7.2f}, {s['diff_hi_mm']:+7.2f}]"
             )
@@ -410,13 +566,45 @@ def run_study(args) -> dict:
 TASKS = ("land_calm", "land_extreme")
 
 
+#: options that only one of the two learners reads, and their defaults
+_ONLINE_ONLY = {"update_every": 50, "explore": "epsilon", "epsilon": 1.0, "decay": 0.9}
+_OFFLINE_ONLY = {"iterations": 8}
+
+
+def _flag(key: str) -> str:
+    return "--" + key.replace("_", "-")
+
+
 def parse_args(argv=None):
     """The study's command line."""
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--quick", action="store_true", help="a few-second smoke run")
-    ap.add_argument("--frames", type=int, default=40_000, help="transitions collected")
-    ap.add_argument("--sigma", type=float, default=0.5, help="exploration u ~ N(0, sigma)")
-    ap.add_argument("--iterations", type=int, default=8, help="LSPI iterations")
+    ap.add_argument("--online", action="store_true", help="online LSPI instead of offline")
+    ap.add_argument(
+        "--frames", "--transitions", dest="frames", type=int, default=40_000,
+        help="transitions collected (offline) or flown while learning (online)",
+    )  # fmt: skip
+    ap.add_argument(
+        "--sigma", type=float, default=None,
+        help="exploration u ~ N(0, sigma) (offline, and online with --explore gauss; 0.5)",
+    )  # fmt: skip
+    ap.add_argument("--iterations", type=int, default=None, help="LSPI iterations (offline; 8)")
+    ap.add_argument(
+        "--update-every", type=int, default=None,
+        help="online: transitions between policy updates (50)",
+    )  # fmt: skip
+    ap.add_argument(
+        "--explore", choices=("epsilon", "gauss"), default=None,
+        help="online: epsilon-greedy with uniform u, or gauss: greedy u + N(0, sigma) (epsilon)",
+    )  # fmt: skip
+    ap.add_argument(
+        "--epsilon", type=float, default=None,
+        help="online, --explore epsilon: the starting exploration probability (1.0)",
+    )  # fmt: skip
+    ap.add_argument(
+        "--decay", type=float, default=None,
+        help="online: the exploration's factor per 1,000 transitions, in (0, 1] (0.9)",
+    )  # fmt: skip
     ap.add_argument(
         "--ridges", default="1e-3,1e-1,10", help="ridges per transition (comma-separated)"
     )
@@ -428,16 +616,30 @@ def parse_args(argv=None):
     ap.add_argument("--worlds", type=int, default=50, help="batched worlds")
     ap.add_argument("--compare", default="sac,pd_dob,dslpid", help="agents flown alongside")
     args = ap.parse_args(argv)
+    unused = _OFFLINE_ONLY if args.online else _ONLINE_ONLY
+    for key in unused:
+        if getattr(args, key) is not None:
+            hint = "the offline study only (drop --online)" if args.online else "--online only"
+            ap.error(f"{_flag(key)} applies to {hint}")
+    if args.online and args.explore in (None, "epsilon") and args.sigma is not None:
+        ap.error("--sigma applies to --explore gauss or the offline study, not --explore epsilon")
+    for key, default in {**_ONLINE_ONLY, **_OFFLINE_ONLY, "sigma": 0.5}.items():
+        if getattr(args, key) is None:
+            setattr(args, key, default)
     args.compare = [a for a in args.compare.split(",") if a]
-    for key in ("frames", "iterations", "val_episodes", "episodes", "worlds"):
+    for key in ("frames", "iterations", "update_every", "val_episodes", "episodes", "worlds"):
         if getattr(args, key) < 1:
-            ap.error(f"--{key.replace('_', '-')} must be at least 1")
+            ap.error(f"{_flag(key)} must be at least 1")
     try:
         args.ridges = [float(x) for x in args.ridges.split(",") if x]
     except ValueError:
         ap.error(f"--ridges must be comma-separated numbers, got {args.ridges!r}")
-    if args.sigma < 0 or not args.ridges or min(args.ridges) < 0:
+    if not args.sigma >= 0 or not args.ridges or not min(args.ridges) >= 0:
         ap.error("--sigma and every --ridges value must be >= 0 (at least one ridge)")
+    if not 0.0 <= args.epsilon <= 1.0:
+        ap.error(f"--epsilon must be a probability in [0, 1], got {args.epsilon:g}")
+    if not 0.0 < args.decay <= 1.0:
+        ap.error(f"--decay must be in (0, 1] (a factor per 1,000 transitions), got {args.decay:g}")
     if args.quick:
         args.frames, args.iterations, args.val_episodes = 2_000, 2, 2
         args.episodes, args.worlds, args.compare = 2, 20, []
