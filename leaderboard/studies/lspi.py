@@ -388,10 +388,10 @@ def olspi(
     the sums are never reset. After each batch step that reaches a multiple of
     ``update_every`` transitions, and at the end, the weights are re-solved
     (:func:`solve_lstdq`, ridge ``ridge`` per transition so far) and the greedy policy of the
-    new weights acts from the next step on. Returns the weights in force when the count
-    first reaches each of ``snapshots`` even fractions of ``frames`` (``snapshots``: list of
-    (transitions, weights), the last the final solve; None before any update), the number of
-    updates, the transitions (arrays as :func:`collect`) and the episodes ended.
+    new weights acts from the next step on. Returns a dict: ``snapshots``, the (transitions,
+    weights in force) when the count first reaches each of ``snapshots`` even fractions of
+    ``frames`` (weights None before the first update; the last is the final solve);
+    ``updates``, the number of solves; ``data``, the transitions flown (as :func:`collect`).
     """
     d = n_phi(base.norm.n_features)
     a_sum = np.zeros((d, d))
@@ -571,8 +571,18 @@ _ONLINE_ONLY = {"update_every": 50, "explore": "epsilon", "epsilon": 1.0, "decay
 _OFFLINE_ONLY = {"iterations": 8}
 
 
+#: the options whose default depends on the learner: flag, type, help
+_LEARNER_OPTIONS = (
+    ("--sigma", float, "exploration u ~ N(0, sigma) (offline, and online --explore gauss; 0.5)"),
+    ("--iterations", int, "LSPI iterations (offline; 8)"),
+    ("--update-every", int, "online: transitions between policy updates (50)"),
+    ("--epsilon", float, "online, --explore epsilon: the starting exploration probability (1.0)"),
+    ("--decay", float, "online: the exploration's factor per 1,000 transitions, in (0, 1] (0.9)"),
+)
+
+
 def _flag(key: str) -> str:
-    return "--" + key.replace("_", "-")
+    return "--frames (--transitions)" if key == "frames" else "--" + key.replace("_", "-")
 
 
 def parse_args(argv=None):
@@ -584,26 +594,11 @@ def parse_args(argv=None):
         "--frames", "--transitions", dest="frames", type=int, default=40_000,
         help="transitions collected (offline) or flown while learning (online)",
     )  # fmt: skip
-    ap.add_argument(
-        "--sigma", type=float, default=None,
-        help="exploration u ~ N(0, sigma) (offline, and online with --explore gauss; 0.5)",
-    )  # fmt: skip
-    ap.add_argument("--iterations", type=int, default=None, help="LSPI iterations (offline; 8)")
-    ap.add_argument(
-        "--update-every", type=int, default=None,
-        help="online: transitions between policy updates (50)",
-    )  # fmt: skip
+    for flag, kind, text in _LEARNER_OPTIONS:
+        ap.add_argument(flag, type=kind, default=None, help=text)
     ap.add_argument(
         "--explore", choices=("epsilon", "gauss"), default=None,
         help="online: epsilon-greedy with uniform u, or gauss: greedy u + N(0, sigma) (epsilon)",
-    )  # fmt: skip
-    ap.add_argument(
-        "--epsilon", type=float, default=None,
-        help="online, --explore epsilon: the starting exploration probability (1.0)",
-    )  # fmt: skip
-    ap.add_argument(
-        "--decay", type=float, default=None,
-        help="online: the exploration's factor per 1,000 transitions, in (0, 1] (0.9)",
     )  # fmt: skip
     ap.add_argument(
         "--ridges", default="1e-3,1e-1,10", help="ridges per transition (comma-separated)"
