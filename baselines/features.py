@@ -47,6 +47,10 @@ of the action near the target forces precision"; this form is ours) and an optio
                                                    baselines.pd.law; 0 with prior "none")
     prior_xy -= kd_s2 * disturbance_xy             ("linear" with kd_s2 > 0: a feed-forward
                                                    of the disturbance estimate)
+    prior_z += kz * gate_height_m * clip((||(position - target)_xy|| - gate_error_m)
+                                         / gate_width_m, 0, 1)
+                                                   ("linear" with gate_height_m > 0: the
+                                                   descent gate)
     action = clip(prior + u_scale_m * s * u, +-action_bound_m)     (m, world frame)
 
 Far from the pad (d >= radius_m) u spans +-u_scale_m; closer in, that box shrinks in proportion
@@ -57,6 +61,10 @@ baseline (residual policy learning, Silver et al. 2018, arXiv:1812.06298): u = 0
 ``dslpid``. The "linear" prior is a position-and-velocity law in the same action space (gains
 ``kp`` (m/m), ``kv`` (s: m of set-point per m/s of believed velocity), ``kz`` (m/m) and ``kvz``
 (s)); it is :func:`baselines.pd.law`, so with the ``pd`` agent's gains u = 0 flies ``pd``.
+The descent gate raises the law's height target by up to ``gate_height_m`` while the believed
+horizontal error exceeds ``gate_error_m`` (fully from ``gate_error_m + gate_width_m`` on): the
+drone finishes its horizontal approach a few centimetres up instead of touching down while
+still moving sideways.
 """
 
 from __future__ import annotations
@@ -243,6 +251,7 @@ class ActionMap:
     action_bound_m: float = 0.5
     u_scale_m: float = 0.5
     rescale: bool = True
+    rescale_z: bool = True  # False: the rescaling shrinks only the residual's x and y
     radius_m: float = 0.3
     min_scale: float = 0.1
     prior: str = "none"
@@ -252,6 +261,9 @@ class ActionMap:
     kz: float = 1.0
     kvz: float = 0.0
     kd_s2: float = 0.0  # "linear": set-point_xy -= kd_s2 * disturbance estimate_xy (m per m/s^2)
+    gate_height_m: float = 0.0  # "linear": the descent gate's height (0: no gate)
+    gate_error_m: float = 0.02  # horizontal error (m, belief) below which the gate is open
+    gate_width_m: float = 0.04  # horizontal error (m) over which the gate rises to full height
 
     def __post_init__(self):
         if self.action_bound_m <= 0 or self.u_scale_m <= 0:
@@ -264,6 +276,8 @@ class ActionMap:
             raise ValueError("prior_fraction must be in (0, 1]")
         if min(self.kp, self.kv, self.kz, self.kvz, self.kd_s2) < 0:
             raise ValueError("kp, kv, kz, kvz and kd_s2 must be >= 0")
+        if self.gate_height_m < 0 or self.gate_error_m < 0 or self.gate_width_m <= 0:
+            raise ValueError("gate_height_m and gate_error_m must be >= 0, gate_width_m > 0")
 
     def as_dict(self) -> dict:
         return asdict(self)
@@ -357,12 +371,26 @@ def prior_action(position_m, target_m, velocity_m_s, amap: ActionMap, xp=np, dis
         g = xp.as_tensor((amap.kp, amap.kp, amap.kz), dtype=rel.dtype, device=rel.device)
         h = xp.as_tensor((amap.kv, amap.kv, amap.kvz), dtype=rel.dtype, device=rel.device)
     a = law(target_m, position_m, velocity_m_s, g, h)
+    if amap.gate_height_m > 0:
+        a = _cat(xp, [a[..., 0:2], a[..., 2:3] + amap.kz * descent_gate_m(rel, amap, xp)])
     if amap.kd_s2 == 0:
         return a
     if disturbance_m_s2 is None:
         raise ValueError("a prior with kd_s2 > 0 needs the disturbance estimate")
     ff = -amap.kd_s2 * disturbance_m_s2[..., 0:2]
     return a + _cat(xp, [ff, xp.zeros_like(ff[..., 0:1])])
+
+
+def descent_gate_m(rel_position_m, amap: ActionMap, xp=np):
+    """The descent gate's raise of the height target ((..., 1), m) from position - target (m):
+    gate_height_m * clip((||rel_xy|| - gate_error_m) / gate_width_m, 0, 1).
+    """
+    xy = rel_position_m[..., 0:2]
+    if xp is np:
+        e = np.sqrt(np.sum(xy * xy, axis=-1, keepdims=True))
+        return amap.gate_height_m * np.clip((e - amap.gate_error_m) / amap.gate_width_m, 0.0, 1.0)
+    e = xp.sqrt(xp.sum(xy * xy, dim=-1, keepdim=True))
+    return amap.gate_height_m * xp.clamp((e - amap.gate_error_m) / amap.gate_width_m, 0.0, 1.0)
 
 
 def disturbance_of(feats, norm: FeatureNorm, xp=np):
@@ -392,7 +420,8 @@ def to_action(
     rel = position_m - target_m
     a = amap.u_scale_m * u
     if amap.rescale:
-        a = a * action_scale(rel, amap, xp)
+        s = action_scale(rel, amap, xp)
+        a = a * s if amap.rescale_z else _cat(xp, [a[..., 0:2] * s, a[..., 2:3]])
     prior = prior_action(position_m, target_m, velocity_m_s, amap, xp, disturbance_m_s2)
     if prior is not None:
         a = a + prior

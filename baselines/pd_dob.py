@@ -5,12 +5,16 @@ disturbance estimate d (:func:`baselines.features.disturbance_step`: the change 
 velocity over a control step minus the rotors' thrust acceleration, low-passed with
 ``tau_s``; world frame, x and y, m/s^2):
 
-    a_xy = kp (T - p)_xy - kv v_xy - kd d_xy,        a_z = kz (T_z - p_z) - kvz v_z
+    a_xy = kp (T - p)_xy - kv v_xy - kd d_xy,     a_z = kz (T_z + h(e_xy) - p_z) - kvz v_z
 
+with the descent gate h(e_xy) = gate_height_m * clip((e_xy - gate_error_m) / gate_width_m, 0,
+1) of the believed horizontal error e_xy = ||(p - T)_xy|| (m): the drone finishes its
+horizontal approach a few centimetres up instead of touching down while still moving sideways
 (the task clips a to its action bound). This is the SAC action map's "linear" prior with
-``kd_s2`` = kd (:func:`baselines.features.prior_action`), flown with u = 0; kd = 0 flies ``pd``.
-The estimate reads only the belief and the rotor speeds, so the agent is ranked. kd is tuned
-on training seeds only by ``leaderboard/studies/tune_reference.py --dob``; its grid is in
+``kd_s2`` = kd and the gate (:func:`baselines.features.prior_action`), flown with u = 0; kd = 0
+without the gate flies ``pd``. The estimate reads only the belief and the rotor speeds, so the
+agent is ranked. kd and then the gate are tuned on training seeds and airframes only by
+``leaderboard/studies/tune_reference.py --dob`` and ``--gate``; their grids are in
 docs/benchmark.md. The estimate's state is kept per episode (one row per world when batched),
 started at the episode's first observation and stepped at every later one.
 """
@@ -34,6 +38,12 @@ from suite.landing import LandingConfig
 KD_S2 = 0.05  # set-point m per m/s^2 of the disturbance estimate
 #: the estimate's low-pass time constant (s), the SAC feature's (docs/sac.md, round 3)
 TAU_S = 0.1
+#: the descent gate chosen by leaderboard/studies/tune_reference.py --gate (docs/benchmark.md):
+#: the height target rises by up to GATE_HEIGHT_M while the believed horizontal error exceeds
+#: GATE_ERROR_M, fully from GATE_ERROR_M + GATE_WIDTH_M on (baselines.features.descent_gate_m)
+GATE_HEIGHT_M = 0.07
+GATE_ERROR_M = 0.03
+GATE_WIDTH_M = 0.04
 
 DESCRIPTION = (
     "The classical reference with a disturbance observer: pd's law on the belief minus kd times "
@@ -71,12 +81,25 @@ class DisturbanceObserverLanding:
         kz: float = pd.KZ,
         kvz: float = pd.KVZ_S,
         kd: float = KD_S2,
+        gate_height_m: float = GATE_HEIGHT_M,
+        gate_error_m: float = GATE_ERROR_M,
+        gate_width_m: float = GATE_WIDTH_M,
     ):
         pd.LinearLanding(kp, kv, kz, kvz)  # validates the gains as pd does
         if not np.isfinite(kd) or kd < 0:
             raise ValueError(f"kd must be a finite number >= 0, got {kd}")
         self.dist = dist
-        self.action_map = ActionMap(prior="linear", kp=kp, kv=kv, kz=kz, kvz=kvz, kd_s2=float(kd))
+        self.action_map = ActionMap(
+            prior="linear",
+            kp=kp,
+            kv=kv,
+            kz=kz,
+            kvz=kvz,
+            kd_s2=float(kd),
+            gate_height_m=float(gate_height_m),
+            gate_error_m=float(gate_error_m),
+            gate_width_m=float(gate_width_m),
+        )
         self._state: np.ndarray | None = None  # None: the episode's first step
         self._world_state = np.zeros((0, DISTURBANCE_STATE_SIZE))
         self._world_first = np.zeros(0, dtype=bool)

@@ -42,12 +42,12 @@ def _row(obs: dict, k: int) -> dict:
 
 
 def test_law_is_pd_minus_kd_times_the_features_estimate():
-    """Fails if an action is not pd's law minus kd times the estimate of
+    """Fails if an action (no descent gate) is not pd's law minus kd times the estimate of
     baselines.features.disturbance_start/step (x and y only), or kd = 0 differs from pd."""
     seq = _sequence(1, 6)
     dist = pd_dob.onboard_disturbance()
-    agent = pd_dob.DisturbanceObserverLanding(dist, kd=0.07)
-    plain = pd_dob.DisturbanceObserverLanding(dist, kd=0.0)
+    agent = pd_dob.DisturbanceObserverLanding(dist, kd=0.07, gate_height_m=0.0)
+    plain = pd_dob.DisturbanceObserverLanding(dist, kd=0.0, gate_height_m=0.0)
     agent.reset()
     plain.reset()
     state = None
@@ -61,6 +61,37 @@ def test_law_is_pd_minus_kd_times_the_features_estimate():
         ff = np.array([0.07 * state[0], 0.07 * state[1], 0.0])
         np.testing.assert_allclose(agent.act(one), want - ff, rtol=0, atol=1e-15)
     assert np.any(state[0:2] != 0)  # the sequence moves the estimate
+
+
+def test_descent_gate_raises_only_the_height_target_with_the_horizontal_error():
+    """Fails if the gate changes x or y, if it does not raise a_z by kz * gate_height_m *
+    clip((e_xy - gate_error_m) / gate_width_m, 0, 1) (closed below gate_error_m, full from
+    gate_error_m + gate_width_m), if the height error enters e, or if the default agent has no
+    gate."""
+    dist = pd_dob.onboard_disturbance()
+    kw = {"gate_height_m": 0.05, "gate_error_m": 0.02, "gate_width_m": 0.04}
+    gated = pd_dob.DisturbanceObserverLanding(dist, **kw)
+    plain = pd_dob.DisturbanceObserverLanding(dist, gate_height_m=0.0)
+    for e_m, share in ((0.0, 0.0), (0.02, 0.0), (0.04, 0.5), (0.06, 1.0), (0.5, 1.0)):
+        one = {
+            "position": np.array([0.6 * e_m, -0.8 * e_m, 0.3]),
+            "velocity": np.array([0.1, 0.0, -0.2]),
+            "target": np.zeros(3),
+            "euler": np.zeros(3),
+            "rotor_speeds": np.full(4, 2200.0),
+        }
+        gated.reset()
+        plain.reset()
+        a, b = gated.act(one), plain.act(one)
+        np.testing.assert_array_equal(a[0:2], b[0:2])
+        np.testing.assert_allclose(a[2] - b[2], pd.KZ * 0.05 * share, rtol=0, atol=1e-12)
+    default = pd_dob.DisturbanceObserverLanding(dist).action_map
+    assert (default.gate_height_m, default.gate_error_m, default.gate_width_m) == (
+        pd_dob.GATE_HEIGHT_M,
+        pd_dob.GATE_ERROR_M,
+        pd_dob.GATE_WIDTH_M,
+    )
+    assert pd_dob.GATE_HEIGHT_M > 0
 
 
 def test_batch_rows_are_the_single_world_actions_with_staggered_episodes():

@@ -55,6 +55,46 @@ def test_near_target_rescaling():
     np.testing.assert_allclose(to_action(u, d, np.zeros((4, 3)), off), 0.5)
 
 
+def test_rescaling_can_spare_the_height():
+    """Fails if ``rescale_z = False`` shrinks the residual's z, stops shrinking its x and y, or
+    if torch and numpy differ there."""
+    torch = pytest.importorskip("torch")
+    xy = ActionMap(action_bound_m=0.5, u_scale_m=0.1, radius_m=0.3, min_scale=0.1, rescale_z=False)
+    d = np.array([[2.0, 0, 0], [0.15, 0, 0], [0, 0.003, 0]])
+    u = np.ones((3, 3))
+    a = to_action(u, d, np.zeros((3, 3)), xy)
+    np.testing.assert_allclose(a[:, 0], [0.1, 0.05, 0.01])
+    np.testing.assert_allclose(a[:, 1], [0.1, 0.05, 0.01])
+    np.testing.assert_allclose(a[:, 2], [0.1, 0.1, 0.1])
+    t = [torch.as_tensor(x) for x in (u, d, np.zeros((3, 3)))]
+    np.testing.assert_allclose(to_action(t[0], t[1], t[2], xy, xp=torch).numpy(), a)
+
+
+def test_descent_gate_in_the_linear_prior_torch_and_numpy():
+    """Fails if the "linear" prior's descent gate is not kz * descent_gate_m on z alone, if
+    it reads the height error, or if torch and numpy differ."""
+    torch = pytest.importorskip("torch")
+    from baselines.features import descent_gate_m, prior_action
+
+    kw = {"prior": "linear", "kp": 2.0, "kv": 0.45, "kz": 2.0, "kvz": 0.2}
+    gated = ActionMap(**kw, gate_height_m=0.05, gate_error_m=0.02, gate_width_m=0.04)
+    pos = np.array([[0.01, 0.0, 0.3], [0.03, 0.03, 0.05], [0.5, -0.2, 1.0], [0.0, 0.0, 2.0]])
+    vel = np.array([[0.1, 0.2, -0.3], [0.0, -0.5, 0.0], [0.05, 0.0, 0.0], [0.0, 0.0, -1.0]])
+    tgt = np.zeros((4, 3))
+    g = descent_gate_m(pos - tgt, gated)[:, 0]
+    np.testing.assert_allclose(g, [0.0, 0.05 * (np.hypot(0.03, 0.03) - 0.02) / 0.04, 0.05, 0.0])
+    a = prior_action(pos, tgt, vel, gated)
+    b = prior_action(pos, tgt, vel, ActionMap(**kw))
+    np.testing.assert_array_equal(a[:, 0:2], b[:, 0:2])
+    np.testing.assert_allclose(a[:, 2] - b[:, 2], 2.0 * g, rtol=0, atol=1e-15)
+    u = np.random.default_rng(4).uniform(-1, 1, (4, 3))
+    t = [torch.as_tensor(x) for x in (u, pos, tgt, vel)]
+    np.testing.assert_allclose(
+        to_action(t[0], t[1], t[2], gated, xp=torch, velocity_m_s=t[3]).numpy(),
+        to_action(u, pos, tgt, gated, velocity_m_s=vel),
+    )
+
+
 def test_dslpid_prior_and_clip():
     """Fails if u = 0 with the dslpid prior is not the dslpid action, or if the result can
     leave the task's action box."""

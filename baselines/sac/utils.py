@@ -220,6 +220,8 @@ def _check_tasks_and_network(cfg: dict, path: str) -> None:
     f = cfg["features"]
     _need(f["disturbance_tau_s"] >= 0, path, "features.disturbance_tau_s", "must be >= 0")
     _need(f["disturbance_scale_m_s2"] > 0, path, "features.disturbance_scale_m_s2", "must be > 0")
+    for key in ("rescale", "rescale_z"):
+        _need(isinstance(cfg["action"][key], bool), path, f"action.{key}", "must be true or false")
     _need(
         isinstance(cfg["critic"]["privileged"], bool),
         path,
@@ -425,6 +427,7 @@ def action_map(cfg: dict, action_bound_m: float) -> ActionMap:
         action_bound_m=float(action_bound_m),
         u_scale_m=u_scale,
         rescale=bool(a["rescale"]),
+        rescale_z=bool(a["rescale_z"]),
         radius_m=float(a["radius_m"]),
         min_scale=float(a["min_scale"]),
         prior=a["prior"],
@@ -434,6 +437,9 @@ def action_map(cfg: dict, action_bound_m: float) -> ActionMap:
         kz=float(a["kz"]),
         kvz=float(a["kvz"]),
         kd_s2=float(a["kd_s2"]),
+        gate_height_m=float(a["gate_height_m"]),
+        gate_error_m=float(a["gate_error_m"]),
+        gate_width_m=float(a["gate_width_m"]),
     )
 
 
