@@ -174,3 +174,14 @@ def test_torchrl_policy_gives_the_agents_actions_on_the_torchrl_env():
         obs = {k: td[k][t].numpy().astype(np.float64) for k in keys}
         want = agent.act(obs).astype(np.float32)
         np.testing.assert_array_equal(td["action"][t].numpy(), want)
+
+
+def test_gate_tuning_refuses_two_stages_at_once(capsys):
+    """Fails if ``tune_reference --dob --gate`` does not stop with exit code 2 and a message
+    naming both options, before any flight."""
+    from leaderboard.studies import tune_reference
+
+    with pytest.raises(SystemExit) as e:
+        tune_reference.main(["--dob", "--gate"])
+    assert e.value.code == 2
+    assert "--dob and --gate" in capsys.readouterr().err

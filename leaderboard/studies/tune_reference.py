@@ -19,23 +19,46 @@ are the constants of baselines/pd.py and baselines/oracle.py.
 ``pd``'s gains fixed) over a small grid, on task seeds first-seed..first-seed+N-1 (default
 1000..1099: clear of seeds 0..99, which ``crazyland eval --seed 0`` flies, and of the
 protocol's); the same score on the same five tasks.
+
+    .venv/bin/python -m leaderboard.studies.tune_reference --gate [--first-seed 1000] [--seeds 100]
+
+``--gate`` tunes ``pd_dob``'s descent gate (:func:`baselines.features.descent_gate_m`; its
+other gains fixed) over a small grid. The gate matters where the belief moves during the
+approach, so the score adds to the five drift-free tasks' episodes (the seeds above) the
+``pd_dob+corr`` landings of land_calm_drift and land_extreme_drift on the training airframes
+10..29 (10 episodes each, seeds 10 af .. 10 af + 9; the protocol flies airframes 100..109 on
+seeds 100000..; the error model of each airframe is calibrated as ``+corr`` does): the mean
+radial error over all of those episodes.
 """
 
 from __future__ import annotations
 
 import argparse
+import copy
 import itertools
 import math
 import time
 
 import numpy as np
 
+from baselines import AgentContext
+from baselines.correction import CorrectedAgent, model_for
 from baselines.oracle import Oracle
 from baselines.pd import KP_PER_S, KV_S, KVZ_S, KZ, LinearLanding
-from baselines.pd_dob import DisturbanceObserverLanding, onboard_disturbance
+from baselines.pd_dob import (
+    GATE_ERROR_M,
+    GATE_HEIGHT_M,
+    GATE_WIDTH_M,
+    DisturbanceObserverLanding,
+    onboard_disturbance,
+)
 from suite.batched.vector import VectorLanding
 
 TASKS = ("land_calm", "land_light", "land_moderate", "land_strong", "land_extreme")
+#: the drift tasks and training airframes of ``--gate`` (never the protocol's 100..109)
+GATE_DRIFT_TASKS = ("land_calm_drift", "land_extreme_drift")
+GATE_AIRFRAMES = range(10, 30)
+GATE_EPISODES_PER_AIRFRAME = 10
 MISSING_M = 4.0  # the protocol's score of an episode without a finite radial error
 
 
@@ -60,16 +83,53 @@ class Tuner:
 
     def evaluate(self, agent) -> dict:
         per_task, allrecs = {}, []
+        self._last = {}
         for t, vec in self.vecs.items():
-            recs = vec.run(agent, self.seeds)
+            recs = self._last[t] = vec.run(agent, self.seeds)
             per_task[t] = _score(recs)[0]
             allrecs += recs
         mean, landed = _score(allrecs)
         return {"mean_m": mean, "landed": landed, "per_task_m": per_task}
 
 
-def _table(rows, keys) -> str:
-    head = [*keys, "mean (mm)", "landed", *(t.removeprefix("land_") for t in TASKS)]
+class DriftTuner(Tuner):
+    """A :class:`Tuner` whose score also holds the ``+corr`` landings of the drift tasks on
+    the training airframes (``--gate``).
+    """
+
+    def __init__(self, seeds: int, worlds: int, first_seed: int):
+        super().__init__(seeds, worlds, privileged=False, first_seed=first_seed)
+        n = GATE_EPISODES_PER_AIRFRAME
+        self.drift = {
+            (t, af): (
+                VectorLanding(t, nworlds=n, task_kwargs={"airframe": af}),
+                model_for(AgentContext(task=t, airframe=af)),
+            )
+            for t in GATE_DRIFT_TASKS
+            for af in GATE_AIRFRAMES
+        }
+        self.tasks = (*TASKS, *GATE_DRIFT_TASKS)
+
+    def evaluate(self, agent) -> dict:
+        out = super().evaluate(agent)
+        per_task, allrecs = dict(out["per_task_m"]), []
+        for t in TASKS:
+            allrecs += self._last[t]
+        for t in GATE_DRIFT_TASKS:
+            recs = []
+            for af in GATE_AIRFRAMES:
+                vec, model = self.drift[(t, af)]
+                first = GATE_EPISODES_PER_AIRFRAME * af
+                seeds = range(first, first + GATE_EPISODES_PER_AIRFRAME)
+                recs += vec.run(CorrectedAgent(copy.deepcopy(agent), model), seeds)
+            per_task[t] = _score(recs)[0]
+            allrecs += recs
+        mean, landed = _score(allrecs)
+        return {"mean_m": mean, "landed": landed, "per_task_m": per_task}
+
+
+def _table(rows, keys, tasks=TASKS) -> str:
+    head = [*keys, "mean (mm)", "landed", *(t.removeprefix("land_") for t in tasks)]
     out = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for g, r in rows:
         out.append(
@@ -77,7 +137,7 @@ def _table(rows, keys) -> str:
             + " | ".join(
                 [f"{g[k]:g}" for k in keys]
                 + [f"{1000 * r['mean_m']:.1f}", f"{100 * r['landed']:.0f} %"]
-                + [f"{1000 * r['per_task_m'][t]:.1f}" for t in TASKS]
+                + [f"{1000 * r['per_task_m'][t]:.1f}" for t in tasks]
             )
             + " |"
         )
@@ -94,7 +154,7 @@ def _stage(tuner, make, base: dict, grid: dict, title: str):
     print(
         f"\n### {title}\n\nfixed: {', '.join(f'{k} {base[k]:g}' for k in base if k not in grid)}\n"
     )
-    print(_table(rows, keys), flush=True)
+    print(_table(rows, keys, getattr(tuner, "tasks", TASKS)), flush=True)
     print(
         f"\nbest: {', '.join(f'{k} {v:g}' for k, v in best[0].items())}: "
         f"{1000 * best[1]['mean_m']:.1f} mm",
@@ -108,16 +168,61 @@ KD_GRID = (0.0, 0.02, 0.03, 0.04, 0.05, 0.06, 0.07, 0.1)
 
 
 def tune_dob(seeds: int, worlds: int, first_seed: int) -> dict:
-    """The kd stage of ``pd_dob`` (``pd``'s gains fixed); prints its table, returns the best."""
+    """The kd stage of ``pd_dob`` (``pd``'s gains fixed, no descent gate); prints its table,
+    returns the best.
+    """
     print(f"training seeds {first_seed}..{first_seed + seeds - 1} on {', '.join(TASKS)}")
     tuner = Tuner(seeds, worlds, privileged=False, first_seed=first_seed)
     dist = onboard_disturbance()
     dob = lambda g: DisturbanceObserverLanding(  # noqa: E731
-        dist, g["kp"], g["kv"], g["kz"], g["kvz"], g["kd"]
+        dist, g["kp"], g["kv"], g["kz"], g["kvz"], g["kd"], gate_height_m=0.0
     )
     base = {"kp": KP_PER_S, "kv": KV_S, "kz": KZ, "kvz": KVZ_S, "kd": 0.0}
     g, r = _stage(tuner, dob, base, {"kd": list(KD_GRID)}, "pd_dob: kd (pd's gains)")
     print(f"\nchosen pd_dob kd: {g['kd']:g} -> {1000 * r['mean_m']:.1f} mm on the training seeds")
+    return g
+
+
+#: the descent-gate grid of ``--gate`` (m): height, open error, width
+GATE_GRID = {
+    "gate_height_m": (0.03, 0.05, 0.07),
+    "gate_error_m": (0.01, 0.02, 0.03),
+    "gate_width_m": (0.02, 0.04),
+}
+
+
+def tune_gate(seeds: int, worlds: int, first_seed: int) -> dict:
+    """The descent-gate stage of ``pd_dob`` (its gains fixed); prints its table, returns the
+    best (no gate when none scores lower).
+    """
+    print(
+        f"training seeds {first_seed}..{first_seed + seeds - 1} on {', '.join(TASKS)}; "
+        f"pd_dob+corr on {', '.join(GATE_DRIFT_TASKS)}, airframes {GATE_AIRFRAMES.start}.."
+        f"{GATE_AIRFRAMES.stop - 1}"
+    )
+    tuner = DriftTuner(seeds, worlds, first_seed)
+    dist = onboard_disturbance()
+
+    def dob(g):
+        return DisturbanceObserverLanding(
+            dist,
+            gate_height_m=g["gate_height_m"],
+            gate_error_m=g["gate_error_m"],
+            gate_width_m=g["gate_width_m"],
+        )
+
+    base = {"gate_height_m": 0.0, "gate_error_m": GATE_ERROR_M, "gate_width_m": GATE_WIDTH_M}
+    off = tuner.evaluate(dob(base))
+    print(f"\nno gate: {1000 * off['mean_m']:.1f} mm, {100 * off['landed']:.0f} % landed")
+    print(", ".join(f"{t}: {1000 * v:.1f}" for t, v in off["per_task_m"].items()))
+    g, r = _stage(tuner, dob, base, GATE_GRID, "pd_dob: the descent gate (its gains fixed)")
+    if r["mean_m"] >= off["mean_m"]:
+        g, r = base, off
+    print(
+        f"\nchosen pd_dob gate: {', '.join(f'{k} {v:g}' for k, v in g.items())} -> "
+        f"{1000 * r['mean_m']:.1f} mm (the shipped: {GATE_HEIGHT_M:g}, {GATE_ERROR_M:g}, "
+        f"{GATE_WIDTH_M:g})"
+    )
     return g
 
 
@@ -129,17 +234,21 @@ def main(argv=None) -> int:
     ap.add_argument("--first-seed", type=int, default=None, help="the first (0; --dob 1000)")
     ap.add_argument("--worlds", type=int, default=50)
     ap.add_argument("--dob", action="store_true", help="tune only pd_dob's kd")
+    ap.add_argument("--gate", action="store_true", help="tune only pd_dob's descent gate")
     args = ap.parse_args(argv)
-    seeds = args.seeds if args.seeds is not None else (100 if args.dob else 50)
-    first = args.first_seed if args.first_seed is not None else (1000 if args.dob else 0)
+    if args.dob and args.gate:
+        ap.error("--dob and --gate: choose one")
+    one = args.dob or args.gate
+    seeds = args.seeds if args.seeds is not None else (100 if one else 50)
+    first = args.first_seed if args.first_seed is not None else (1000 if one else 0)
     if not (seeds >= 1 and first >= 0 and first + seeds <= 100000):
         raise SystemExit(
             "tune_reference: error: --first-seed and --seeds must keep the seeds in 0..99999 "
             "(training seeds)"
         )
-    if args.dob:
+    if one:
         t0 = time.perf_counter()
-        tune_dob(seeds, args.worlds, first)
+        (tune_dob if args.dob else tune_gate)(seeds, args.worlds, first)
         print(f"\n{time.perf_counter() - t0:.0f} s")
         return 0
     t0 = time.perf_counter()
