@@ -17,13 +17,14 @@ def test_parts_are_the_corrected_belief_s_distances_from_truth_and_target():
     """Fails if a part is not what the study says: for a correcting agent on a drift task, the
     residual must be the xy distance from the true landing point to the estimator's belief
     plus the agent's live correction, and the own part that belief's xy distance from the
-    target (both read here from a second flight of the same seeds); and if the correction is
-    left out (the residual would then equal the uncorrected belief's)."""
+    target (both read here from a second flight of the same seeds), and the cut-off flag the
+    firmware's; and if the correction is left out (the residual would then equal the
+    uncorrected belief's)."""
     task, af = "land_calm_drift", 3
     d = study.decompose(task, "dslpid+corr", airframes=[af])
     env = suite.load("crazyflie", task, task_kwargs={"airframe": af})
     ag = make_agent("dslpid+corr", AgentContext(task=task, airframe=af))
-    res, own, raw, radial = [], [], [], []
+    res, own, raw, radial, cut = [], [], [], [], []
     first = study.EPISODES_PER_AIRFRAME * af
     for seed in range(first, first + study.EPISODES_PER_AIRFRAME):
         rec = run_episode(env, ag, seed)
@@ -33,7 +34,9 @@ def test_parts_are_the_corrected_belief_s_distances_from_truth_and_target():
         own.append(math.hypot(*belief[:2]))
         raw.append(math.hypot(*(truth - env.task.estimator.position_m)[:2]))
         radial.append(rec["radial_error_m"])
+        cut.append(env.task.motors_cut)
     assert d["radial_m"] == radial
+    assert d["motors_cut"] == cut
     np.testing.assert_allclose(d["residual_m"], res, rtol=0, atol=1e-12)
     np.testing.assert_allclose(d["own_m"], own, rtol=0, atol=1e-12)
     assert np.max(np.abs(np.subtract(raw, res))) > 1e-3  # the correction moved the belief
@@ -45,12 +48,13 @@ def test_parts_are_the_corrected_belief_s_distances_from_truth_and_target():
         (["land_calm"], "task"),
         (["land_calm_drift", "--agents", "nobody"], "--agents"),
         (["land_calm_drift", "--airframes", "20", "10"], "--airframes"),
+        (["land_calm_drift", "--checkpoint", "/nonexistent/run/best"], "--checkpoint"),
     ],
 )
 def test_bad_input_is_refused_naming_the_field(argv, field, capsys):
-    """Fails if a drift-free task (its residual is zero by construction), an unknown agent or
-    an empty airframe range runs instead of exiting with code 2 and a message naming the
-    field."""
+    """Fails if a drift-free task (its residual is zero by construction), an unknown agent, an
+    empty airframe range or a checkpoint folder without a manifest runs instead of exiting
+    with code 2 and a message naming the field."""
     with pytest.raises(SystemExit) as e:
         study.main(argv)
     assert e.value.code == 2

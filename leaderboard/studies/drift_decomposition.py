@@ -8,38 +8,43 @@ environment, and splits each landing's horizontal error at the end of the episod
   plus its live correction), which no agent can observe, and
 * the *controller's own error*: that belief minus the target, what the agent could reduce.
 
-It prints per agent the mean radial error (mm), the mean norms of both parts and, for the first
-two agents, the paired per-episode difference of their radial errors with its standard error::
+It prints per agent the mean radial error (mm), the mean norms of both parts, the count of
+episodes that touch down before the firmware's motor cut-off and, for the first two agents, the
+paired per-episode difference of their radial errors with its standard error::
 
     python -m leaderboard.studies.drift_decomposition land_calm_drift \
-        --agents sac+corr,pd_dob+corr --airframes 10 50
+        --agents sac+corr,pd_dob+corr --airframes 10 50 [--checkpoint DIR]
 
-docs/sac.md (round 5) quotes its figures.
+``--checkpoint`` is handed to the learned agents (a ``sac`` checkpoint folder; the others
+ignore it). docs/sac.md (rounds 5-7) quotes its figures.
 """
 
 from __future__ import annotations
 
 import argparse
 import math
+from pathlib import Path
 
 import numpy as np
 
 import suite
 from baselines import AGENTS, AgentContext, make_agent
+from baselines.sac.checkpoint import MANIFEST
 from leaderboard.studies import intrinsic
 from suite.landing import TARGET_M
 
 EPISODES_PER_AIRFRAME = 10
 
 
-def decompose(task: str, agent: str, airframes) -> dict:
-    """Per-episode radial error (m) and the two horizontal parts (m, world frame) of ``agent``
-    (a ``+corr`` agent calibrates with the protocol's default budget).
+def decompose(task: str, agent: str, airframes, checkpoint: str | None = None) -> dict:
+    """Per-episode radial error (m), the two horizontal parts (m, world frame) and whether the
+    firmware cut the motors, of ``agent`` (a ``+corr`` agent calibrates with the protocol's
+    default budget; ``checkpoint`` goes to the agent's context).
     """
-    radial, residual, own = [], [], []
+    radial, residual, own, cut = [], [], [], []
     for af in airframes:
         env = suite.load("crazyflie", task, task_kwargs={"airframe": int(af)})
-        ag = make_agent(agent, AgentContext(task=task, airframe=int(af)))
+        ag = make_agent(agent, AgentContext(task=task, airframe=int(af), checkpoint=checkpoint))
         first = EPISODES_PER_AIRFRAME * int(af)
         for seed in range(first, first + EPISODES_PER_AIRFRAME):
             rec = intrinsic.land(env, ag, seed)
@@ -47,7 +52,8 @@ def decompose(task: str, agent: str, airframes) -> dict:
             radial.append(rec["radial_error_m"])
             residual.append(rec["belief_error_m"])
             own.append(math.hypot(d[0], d[1]))
-    return {"radial_m": radial, "residual_m": residual, "own_m": own}
+            cut.append(bool(env.task.motors_cut))
+    return {"radial_m": radial, "residual_m": residual, "own_m": own, "motors_cut": cut}
 
 
 def main(argv=None) -> None:
@@ -55,6 +61,7 @@ def main(argv=None) -> None:
     ap.add_argument("task", help="a *_drift task")
     ap.add_argument("--agents", default="sac+corr,pd_dob+corr", help="comma-separated agents")
     ap.add_argument("--airframes", nargs=2, type=int, default=(10, 20), metavar=("FIRST", "END"))
+    ap.add_argument("--checkpoint", default=None, help="policy folder for the learned agents")
     args = ap.parse_args(argv)
     if not args.task.endswith("_drift"):
         ap.error(f"task: {args.task!r} is not a drift task")
@@ -65,13 +72,17 @@ def main(argv=None) -> None:
     first, end = args.airframes
     if not 0 <= first < end:
         ap.error(f"--airframes: need 0 <= FIRST < END, got {first} {end}")
+    if args.checkpoint is not None and not (Path(args.checkpoint) / MANIFEST).is_file():
+        ap.error(f"--checkpoint: no {MANIFEST} in {args.checkpoint}")
     airframes = range(first, end)
     out = {}
     for a in agents:
-        d = out[a] = decompose(args.task, a, airframes)
+        d = out[a] = decompose(args.task, a, airframes, args.checkpoint)
+        early = len(d["motors_cut"]) - sum(d["motors_cut"])
         print(
             f"{a}: radial {1e3 * np.mean(d['radial_m']):.2f} mm | residual "
-            f"{1e3 * np.mean(d['residual_m']):.2f} mm | own {1e3 * np.mean(d['own_m']):.2f} mm",
+            f"{1e3 * np.mean(d['residual_m']):.2f} mm | own {1e3 * np.mean(d['own_m']):.2f} mm"
+            f" | before the cut-off {early} of {len(d['motors_cut'])}",
             flush=True,
         )
     if len(agents) >= 2:
