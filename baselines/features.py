@@ -69,6 +69,7 @@ still moving sideways.
 
 from __future__ import annotations
 
+import math
 from dataclasses import asdict, dataclass
 from functools import cached_property
 
@@ -276,8 +277,17 @@ class ActionMap:
             raise ValueError("prior_fraction must be in (0, 1]")
         if min(self.kp, self.kv, self.kz, self.kvz, self.kd_s2) < 0:
             raise ValueError("kp, kv, kz, kvz and kd_s2 must be >= 0")
-        if self.gate_height_m < 0 or self.gate_error_m < 0 or self.gate_width_m <= 0:
-            raise ValueError("gate_height_m and gate_error_m must be >= 0, gate_width_m > 0")
+        for key, low, strict in (
+            ("gate_height_m", 0.0, False),
+            ("gate_error_m", 0.0, False),
+            ("gate_width_m", 0.0, True),
+        ):
+            v = getattr(self, key)
+            if not math.isfinite(v) or v < low or (strict and v == low):
+                bound = "> 0" if strict else ">= 0"
+                raise ValueError(f"{key} must be a finite number {bound}, got {v}")
+        if self.gate_height_m > 0 and self.prior != "linear":
+            raise ValueError(f'gate_height_m > 0 needs the "linear" prior, not {self.prior!r}')
 
     def as_dict(self) -> dict:
         return asdict(self)

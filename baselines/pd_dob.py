@@ -48,7 +48,9 @@ GATE_WIDTH_M = 0.04
 DESCRIPTION = (
     "The classical reference with a disturbance observer: pd's law on the belief minus kd times "
     "an onboard disturbance estimate (believed minus thrust acceleration, low-passed; belief "
-    "and rotor speeds only), kd tuned on training seeds by leaderboard/studies/tune_reference.py"
+    "and rotor speeds only), with a descent gate that holds the drone a few centimetres up "
+    "while its believed horizontal error is large; kd and the gate tuned on training seeds and "
+    "airframes by leaderboard/studies/tune_reference.py"
 )
 
 
@@ -62,7 +64,8 @@ def onboard_disturbance(tau_s: float = TAU_S) -> Disturbance:
 
 
 class DisturbanceObserverLanding:
-    """``pd``'s law plus the feed-forward of the onboard disturbance estimate (module docstring).
+    """``pd``'s law plus the feed-forward of the onboard disturbance estimate and the descent
+    gate (module docstring).
 
     Batched (:mod:`suite.batched.vector`): ``reset(obs, world=i)`` starts world i's episode and
     ``act(obs, worlds=rows)`` acts for the stacked observations of those worlds, each with its
@@ -139,5 +142,7 @@ class DisturbanceObserverLanding:
 
 
 def make(context) -> DisturbanceObserverLanding:  # noqa: ARG001 - needs nothing from the context
-    """The ``pd_dob`` agent with ``pd``'s gains and the tuned kd (the context changes nothing)."""
+    """The ``pd_dob`` agent with ``pd``'s gains, the tuned kd and the tuned descent gate (the
+    context changes nothing).
+    """
     return DisturbanceObserverLanding(onboard_disturbance())

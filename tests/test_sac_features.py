@@ -72,7 +72,8 @@ def test_rescaling_can_spare_the_height():
 
 def test_descent_gate_in_the_linear_prior_torch_and_numpy():
     """Fails if the "linear" prior's descent gate is not kz * descent_gate_m on z alone, if
-    it reads the height error, or if torch and numpy differ."""
+    it reads the height error, if torch and numpy differ (float64, and float32 with the dtype
+    kept), or if a non-finite gate or a gate on another prior is accepted."""
     torch = pytest.importorskip("torch")
     from baselines.features import descent_gate_m, prior_action
 
@@ -93,6 +94,17 @@ def test_descent_gate_in_the_linear_prior_torch_and_numpy():
         to_action(t[0], t[1], t[2], gated, xp=torch, velocity_m_s=t[3]).numpy(),
         to_action(u, pos, tgt, gated, velocity_m_s=vel),
     )
+    f32 = [x.astype(np.float32) for x in (u, pos, tgt, vel)]
+    a32 = to_action(*f32[:3], gated, velocity_m_s=f32[3])
+    t32 = to_action(*[torch.as_tensor(x) for x in f32[:3]], gated, xp=torch,
+                    velocity_m_s=torch.as_tensor(f32[3]))  # fmt: skip
+    assert a32.dtype == np.float32 and t32.dtype == torch.float32
+    np.testing.assert_allclose(t32.numpy(), a32, rtol=0, atol=1e-6)
+    np.testing.assert_allclose(a32, to_action(u, pos, tgt, gated, velocity_m_s=vel), atol=1e-6)
+    with pytest.raises(ValueError, match="gate_height_m"):
+        ActionMap(gate_height_m=float("nan"))
+    with pytest.raises(ValueError, match="linear"):
+        ActionMap(prior="dslpid", gate_height_m=0.05)
 
 
 def test_dslpid_prior_and_clip():

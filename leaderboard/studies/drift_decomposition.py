@@ -9,7 +9,8 @@ environment, and splits each landing's horizontal error at the end of the episod
 * the *controller's own error*: that belief minus the target, what the agent could reduce.
 
 It prints per agent the mean radial error (mm), the mean norms of both parts, the count of
-episodes that touch down before the firmware's motor cut-off and, for the first two agents, the
+episodes in which the firmware never cut the motors (touchdowns before the cut-off, crashes and
+timeouts) and, for the first two agents, the
 paired per-episode difference of their radial errors with its standard error::
 
     python -m leaderboard.studies.drift_decomposition land_calm_drift \
@@ -82,7 +83,7 @@ def main(argv=None) -> None:
         print(
             f"{a}: radial {1e3 * np.mean(d['radial_m']):.2f} mm | residual "
             f"{1e3 * np.mean(d['residual_m']):.2f} mm | own {1e3 * np.mean(d['own_m']):.2f} mm"
-            f" | before the cut-off {early} of {len(d['motors_cut'])}",
+            f" | no motor cut {early} of {len(d['motors_cut'])}",
             flush=True,
         )
     if len(agents) >= 2:
