@@ -3,21 +3,27 @@
 The tuned linear law of :mod:`baselines.pd` on the true position and velocity instead of the
 belief, plus a wind feed-forward that moves the set-point against the wind at the drone:
 
-    a = g (T - p_true) - h v_true - kw w_xy
+    a = g (T - p_true) - h v_true - kw w_xy,    a_z += kz h_gate(e_xy)
+
+with ``pd_dob``'s descent gate h_gate (:func:`baselines.features.descent_gate_m`, its constants
+from :mod:`baselines.pd_dob`) on the true horizontal error, so the oracle lands at least as
+carefully as the best onboard reference.
 
 It reads the privileged observations (``true_position``, ``true_velocity``, ``wind_velocity``)
 that a task gives only with ``privileged=True`` (:mod:`suite.landing`); its registry entry asks
 for them, and the leaderboard runner passes that task argument for it. No onboard sensor
 measures these: the oracle shows how much of the wind's and the drift's effect is left to
 remove, and takes no rank. Its gains come from ``leaderboard/studies/tune_reference.py``
-(training seeds only; docs/benchmark.md).
+(training seeds only, without the gate; docs/benchmark.md).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from baselines.features import ActionMap, descent_gate_m
 from baselines.pd import LinearLanding, law
+from baselines.pd_dob import GATE_ERROR_M, GATE_HEIGHT_M, GATE_WIDTH_M
 
 #: gains chosen by leaderboard/studies/tune_reference.py (docs/benchmark.md)
 KP_PER_S = 2.0
@@ -31,7 +37,8 @@ PRIVILEGED_KEYS = ("true_position", "true_velocity", "wind_velocity")
 
 DESCRIPTION = (
     "Oracle upper bound, not ranked: the tuned linear law on the true state with a feed-forward "
-    "of the true wind at the drone (privileged observations no onboard sensor has)"
+    "of the true wind at the drone and pd_dob's descent gate (privileged observations no "
+    "onboard sensor has)"
 )
 
 
@@ -48,11 +55,21 @@ class Oracle(LinearLanding):
         kz: float = KZ,
         kvz: float = KVZ_S,
         kw: float = KW_S,
+        gate_height_m: float = GATE_HEIGHT_M,
+        gate_error_m: float = GATE_ERROR_M,
+        gate_width_m: float = GATE_WIDTH_M,
     ):
         super().__init__(kp, kv, kz, kvz)
         if not np.isfinite(kw):
             raise ValueError(f"kw must be finite, got {kw}")
         self.feed_forward = np.array([kw, kw, 0.0], dtype=float)
+        self.gate = ActionMap(
+            prior="linear",
+            kz=kz,
+            gate_height_m=float(gate_height_m),
+            gate_error_m=float(gate_error_m),
+            gate_width_m=float(gate_width_m),
+        )
 
     def reset(self, observation=None, world: int | None = None) -> None:  # noqa: ARG002
         if observation is not None:
@@ -66,9 +83,14 @@ class Oracle(LinearLanding):
         except KeyError:
             _check(observation)
             raise
-        return law(
+        a = law(
             observation["target"], true_position, true_velocity, self.gains, self.damping
         ) - self.feed_forward * np.asarray(wind)
+        if self.gate.gate_height_m == 0:
+            return a
+        rel = np.asarray(true_position) - np.asarray(observation["target"])
+        raise_m = self.gate.kz * descent_gate_m(rel, self.gate)
+        return np.concatenate([a[..., 0:2], a[..., 2:3] + raise_m], axis=-1)
 
 
 def _check(observation) -> None:
@@ -81,5 +103,5 @@ def _check(observation) -> None:
 
 
 def make(context) -> Oracle:  # noqa: ARG001 - needs nothing from the context
-    """The ``oracle`` agent with the tuned gains."""
+    """The ``oracle`` agent with the tuned gains and ``pd_dob``'s descent gate."""
     return Oracle()

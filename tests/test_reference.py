@@ -96,6 +96,37 @@ def test_oracle_names_the_missing_privileged_observations():
         oracle.Oracle().act(obs)
 
 
+def test_oracle_flies_pd_dobs_descent_gate_on_the_true_error():
+    """Fails if the oracle's gate is not pd_dob's constants, if it changes x or y, if it raises
+    a_z by other than kz * descent_gate_m of the true (not the believed) horizontal error, or
+    if gate_height_m = 0 differs from the gateless law."""
+    from baselines import pd_dob
+    from baselines.features import descent_gate_m
+
+    obs = {k: v[0] for k, v in _obs(1, seed=5).items()}
+    obs["true_position"] = np.array([0.04, -0.03, 0.2])
+    obs["position"] = np.array([0.5, 0.5, 0.2])  # a belief far off: the gate must not read it
+    gated, plain = oracle.Oracle(), oracle.Oracle(gate_height_m=0.0)
+    g = gated.gate
+    assert (g.gate_height_m, g.gate_error_m, g.gate_width_m) == (
+        pd_dob.GATE_HEIGHT_M,
+        pd_dob.GATE_ERROR_M,
+        pd_dob.GATE_WIDTH_M,
+    )
+    a, b = gated.act(obs), plain.act(obs)
+    np.testing.assert_array_equal(a[0:2], b[0:2])
+    raise_m = oracle.KZ * descent_gate_m(obs["true_position"] - obs["target"], g)[0]
+    assert raise_m > 0
+    np.testing.assert_allclose(a[2] - b[2], raise_m, rtol=0, atol=1e-15)
+    err = obs["target"] - obs["true_position"]
+    want = (
+        np.array([oracle.KP_PER_S, oracle.KP_PER_S, oracle.KZ]) * err
+        - np.array([oracle.KV_S, oracle.KV_S, oracle.KVZ_S]) * obs["true_velocity"]
+        - np.array([oracle.KW_S, oracle.KW_S, 0.0]) * obs["wind_velocity"]
+    )
+    np.testing.assert_allclose(b, want, rtol=0, atol=1e-15)
+
+
 def test_torchrl_pd_policy_gives_the_agents_actions():
     """Fails if the torch ``pd`` policy's action differs from the numpy agent's on the same
     (float32) observations, or make_torchrl_policy does not pick it."""

@@ -1,5 +1,7 @@
 """Tunes the gains of the classical reference ``pd`` and of the ``oracle`` on training seeds.
 
+The oracle's stages fly it without the descent gate (it takes ``pd_dob``'s gate afterwards).
+
     .venv/bin/python -m leaderboard.studies.tune_reference [--seeds 50] [--worlds 50]
 
 Training seeds only: task seeds 0..N-1 of the five drift-free wind tasks (land_calm ..
@@ -281,7 +283,9 @@ def main(argv=None) -> int:
     )
     print(f"\nchosen pd gains: {g} -> {1000 * r['mean_m']:.1f} mm on the training seeds")
     orc = Tuner(seeds, args.worlds, privileged=True, first_seed=first)
-    om = lambda h: Oracle(h["kp"], h["kv"], h["kz"], h["kvz"], h["kw"])  # noqa: E731
+    om = lambda h: Oracle(  # noqa: E731
+        h["kp"], h["kv"], h["kz"], h["kvz"], h["kw"], gate_height_m=0.0
+    )
     h = {**g, "kw": 0.0}
     h, _ = _stage(
         orc,
