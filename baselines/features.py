@@ -380,15 +380,23 @@ def prior_action(position_m, target_m, velocity_m_s, amap: ActionMap, xp=np, dis
     else:
         g = xp.as_tensor((amap.kp, amap.kp, amap.kz), dtype=rel.dtype, device=rel.device)
         h = xp.as_tensor((amap.kv, amap.kv, amap.kvz), dtype=rel.dtype, device=rel.device)
-    a = law(target_m, position_m, velocity_m_s, g, h)
-    if amap.gate_height_m > 0:
-        a = _cat(xp, [a[..., 0:2], a[..., 2:3] + amap.kz * descent_gate_m(rel, amap, xp)])
+    a = with_descent_gate(law(target_m, position_m, velocity_m_s, g, h), rel, amap, xp)
     if amap.kd_s2 == 0:
         return a
     if disturbance_m_s2 is None:
         raise ValueError("a prior with kd_s2 > 0 needs the disturbance estimate")
     ff = -amap.kd_s2 * disturbance_m_s2[..., 0:2]
     return a + _cat(xp, [ff, xp.zeros_like(ff[..., 0:1])])
+
+
+def with_descent_gate(action_m, rel_position_m, amap: ActionMap, xp=np):
+    """``action_m`` ((..., 3), m) with its z raised by kz * :func:`descent_gate_m` of position -
+    target (m); ``action_m`` itself when the map has no gate.
+    """
+    if amap.gate_height_m == 0:
+        return action_m
+    raise_m = amap.kz * descent_gate_m(rel_position_m, amap, xp)
+    return _cat(xp, [action_m[..., 0:2], action_m[..., 2:3] + raise_m])
 
 
 def descent_gate_m(rel_position_m, amap: ActionMap, xp=np):

@@ -5,7 +5,7 @@ belief, plus a wind feed-forward that moves the set-point against the wind at th
 
     a = g (T - p_true) - h v_true - kw w_xy,    a_z += kz h_gate(e_xy)
 
-with ``pd_dob``'s descent gate h_gate (:func:`baselines.features.descent_gate_m`, its constants
+with ``pd_dob``'s descent gate h_gate (:func:`baselines.features.with_descent_gate`, its constants
 from :mod:`baselines.pd_dob`) on the true horizontal error, so the oracle lands at least as
 carefully as the best onboard reference.
 
@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from baselines.features import ActionMap, descent_gate_m
+from baselines.features import ActionMap, with_descent_gate
 from baselines.pd import LinearLanding, law
 from baselines.pd_dob import GATE_ERROR_M, GATE_HEIGHT_M, GATE_WIDTH_M
 
@@ -86,11 +86,8 @@ class Oracle(LinearLanding):
         a = law(
             observation["target"], true_position, true_velocity, self.gains, self.damping
         ) - self.feed_forward * np.asarray(wind)
-        if self.gate.gate_height_m == 0:
-            return a
         rel = np.asarray(true_position) - np.asarray(observation["target"])
-        raise_m = self.gate.kz * descent_gate_m(rel, self.gate)
-        return np.concatenate([a[..., 0:2], a[..., 2:3] + raise_m], axis=-1)
+        return with_descent_gate(a, rel, self.gate)
 
 
 def _check(observation) -> None:

@@ -56,8 +56,8 @@ def test_near_target_rescaling():
 
 
 def test_rescaling_can_spare_the_height():
-    """Fails if ``rescale_z = False`` shrinks the residual's z, stops shrinking its x and y, or
-    if torch and numpy differ there."""
+    """Fails if ``rescale_z = False`` shrinks the residual's z, stops shrinking its x and y, if
+    torch and numpy differ there, or if the config takes a non-boolean ``rescale_z``."""
     torch = pytest.importorskip("torch")
     xy = ActionMap(action_bound_m=0.5, u_scale_m=0.1, radius_m=0.3, min_scale=0.1, rescale_z=False)
     d = np.array([[2.0, 0, 0], [0.15, 0, 0], [0, 0.003, 0]])
@@ -68,6 +68,12 @@ def test_rescaling_can_spare_the_height():
     np.testing.assert_allclose(a[:, 2], [0.1, 0.1, 0.1])
     t = [torch.as_tensor(x) for x in (u, d, np.zeros((3, 3)))]
     np.testing.assert_allclose(to_action(t[0], t[1], t[2], xy, xp=torch).numpy(), a)
+    from baselines.sac import utils
+
+    cfg = utils.load_config(overrides={"action": {"rescale_z": False}})
+    assert cfg["action"]["rescale_z"] is False
+    with pytest.raises(utils.ConfigError, match="action.rescale_z"):
+        utils.load_config(overrides={"action": {"rescale_z": 1}})
 
 
 def test_descent_gate_in_the_linear_prior_torch_and_numpy():

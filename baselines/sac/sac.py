@@ -408,7 +408,7 @@ def resume_or_start(folder: Path, seed: int, parts: SACParts, progress: bool) ->
 def training_meta(run: Run, counters: dict) -> dict:
     """The manifest's ``training`` table: how and how far the policy was trained."""
     cfg = run.cfg
-    out = {
+    return {
         "command": run.command,
         "seed": int(run.seed),
         "config": cfg,
@@ -420,10 +420,6 @@ def training_meta(run: Run, counters: dict) -> dict:
         "wall_s": round(counters["wall_s"], 1),
         "cpu_s": round(counters["cpu_s"], 1),
     }
-    scales = utils.drift_scale_range(cfg)
-    if scales is not None:  # the per-episode drifting belief of the training worlds
-        out["drift_scale_range"] = list(scales)
-    return out
 
 
 def deployed(run: Run, parts: SACParts, state: TrainState) -> dict[str, np.ndarray]:

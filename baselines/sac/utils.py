@@ -220,8 +220,6 @@ def _check_tasks_and_network(cfg: dict, path: str) -> None:
     f = cfg["features"]
     _need(f["disturbance_tau_s"] >= 0, path, "features.disturbance_tau_s", "must be >= 0")
     _need(f["disturbance_scale_m_s2"] > 0, path, "features.disturbance_scale_m_s2", "must be > 0")
-    for key in ("rescale", "rescale_z"):
-        _need(isinstance(cfg["action"][key], bool), path, f"action.{key}", "must be true or false")
     _need(
         isinstance(cfg["critic"]["privileged"], bool),
         path,

@@ -37,6 +37,14 @@ from suite.landing import TARGET_M
 EPISODES_PER_AIRFRAME = 10
 
 
+def airframe_seeds(airframe: int) -> range:
+    """The task seeds of an airframe's episodes in the drift-task studies:
+    ``EPISODES_PER_AIRFRAME * airframe`` onwards.
+    """
+    first = EPISODES_PER_AIRFRAME * int(airframe)
+    return range(first, first + EPISODES_PER_AIRFRAME)
+
+
 def decompose(task: str, agent: str, airframes, checkpoint: str | None = None) -> dict:
     """Per-episode radial error (m), the two horizontal parts (m, world frame) and whether the
     firmware cut the motors, of ``agent`` (a ``+corr`` agent calibrates with the protocol's
@@ -46,8 +54,7 @@ def decompose(task: str, agent: str, airframes, checkpoint: str | None = None) -
     for af in airframes:
         env = suite.load("crazyflie", task, task_kwargs={"airframe": int(af)})
         ag = make_agent(agent, AgentContext(task=task, airframe=int(af), checkpoint=checkpoint))
-        first = EPISODES_PER_AIRFRAME * int(af)
-        for seed in range(first, first + EPISODES_PER_AIRFRAME):
+        for seed in airframe_seeds(af):
             rec = intrinsic.land(env, ag, seed)
             d = intrinsic.final_belief(env, ag) - TARGET_M
             radial.append(rec["radial_error_m"])

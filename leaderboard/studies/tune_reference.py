@@ -54,13 +54,13 @@ from baselines.pd_dob import (
     DisturbanceObserverLanding,
     onboard_disturbance,
 )
+from leaderboard.studies import drift_decomposition
 from suite.batched.vector import VectorLanding
 
 TASKS = ("land_calm", "land_light", "land_moderate", "land_strong", "land_extreme")
 #: the drift tasks and training airframes of ``--gate`` (never the protocol's 100..109)
 GATE_DRIFT_TASKS = ("land_calm_drift", "land_extreme_drift")
 GATE_AIRFRAMES = range(10, 30)
-GATE_EPISODES_PER_AIRFRAME = 10
 MISSING_M = 4.0  # the protocol's score of an episode without a finite radial error
 
 
@@ -83,14 +83,16 @@ class Tuner:
         self.vecs = {t: VectorLanding(t, nworlds=worlds, task_kwargs=kw) for t in TASKS}
         self.seeds = list(range(first_seed, first_seed + seeds))
 
+    tasks = TASKS
+
+    def records(self, agent) -> dict[str, list[dict]]:
+        """The agent's episode records per task."""
+        return {t: vec.run(agent, self.seeds) for t, vec in self.vecs.items()}
+
     def evaluate(self, agent) -> dict:
-        per_task, allrecs = {}, []
-        self._last = {}
-        for t, vec in self.vecs.items():
-            recs = self._last[t] = vec.run(agent, self.seeds)
-            per_task[t] = _score(recs)[0]
-            allrecs += recs
-        mean, landed = _score(allrecs)
+        by_task = self.records(agent)
+        per_task = {t: _score(recs)[0] for t, recs in by_task.items()}
+        mean, landed = _score([r for recs in by_task.values() for r in recs])
         return {"mean_m": mean, "landed": landed, "per_task_m": per_task}
 
 
@@ -101,7 +103,7 @@ class DriftTuner(Tuner):
 
     def __init__(self, seeds: int, worlds: int, first_seed: int):
         super().__init__(seeds, worlds, privileged=False, first_seed=first_seed)
-        n = GATE_EPISODES_PER_AIRFRAME
+        n = drift_decomposition.EPISODES_PER_AIRFRAME
         self.drift = {
             (t, af): (
                 VectorLanding(t, nworlds=n, task_kwargs={"airframe": af}),
@@ -112,22 +114,15 @@ class DriftTuner(Tuner):
         }
         self.tasks = (*TASKS, *GATE_DRIFT_TASKS)
 
-    def evaluate(self, agent) -> dict:
-        out = super().evaluate(agent)
-        per_task, allrecs = dict(out["per_task_m"]), []
-        for t in TASKS:
-            allrecs += self._last[t]
+    def records(self, agent) -> dict[str, list[dict]]:
+        out = super().records(agent)
         for t in GATE_DRIFT_TASKS:
-            recs = []
+            out[t] = []
             for af in GATE_AIRFRAMES:
                 vec, model = self.drift[(t, af)]
-                first = GATE_EPISODES_PER_AIRFRAME * af
-                seeds = range(first, first + GATE_EPISODES_PER_AIRFRAME)
-                recs += vec.run(CorrectedAgent(copy.deepcopy(agent), model), seeds)
-            per_task[t] = _score(recs)[0]
-            allrecs += recs
-        mean, landed = _score(allrecs)
-        return {"mean_m": mean, "landed": landed, "per_task_m": per_task}
+                seeds = drift_decomposition.airframe_seeds(af)
+                out[t] += vec.run(CorrectedAgent(copy.deepcopy(agent), model), seeds)
+        return out
 
 
 def _table(rows, keys, tasks=TASKS) -> str:
@@ -156,7 +151,7 @@ def _stage(tuner, make, base: dict, grid: dict, title: str):
     print(
         f"\n### {title}\n\nfixed: {', '.join(f'{k} {base[k]:g}' for k in base if k not in grid)}\n"
     )
-    print(_table(rows, keys, getattr(tuner, "tasks", TASKS)), flush=True)
+    print(_table(rows, keys, tuner.tasks), flush=True)
     print(
         f"\nbest: {', '.join(f'{k} {v:g}' for k, v in best[0].items())}: "
         f"{1000 * best[1]['mean_m']:.1f} mm",
