@@ -141,13 +141,32 @@ class DisturbanceObserverPolicy(AgentPolicy):
         super().__init__(agent if agent is not None else pd_dob.make(None), keys=self.OBS)
 
 
+class MeanU(torch.nn.Module):
+    """An ensemble's deterministic u from the features: (tanh(loc_0) + ... + tanh(loc_{K-1}))
+    / K, summed in member order (each member an actor's MLP and parameter extractor).
+    """
+
+    def __init__(self, nets):
+        super().__init__()
+        self.nets = torch.nn.ModuleList(nets)
+
+    def forward(self, observation):
+        u = None
+        for net in self.nets:
+            uk = torch.tanh(net(observation)[0])
+            u = uk if u is None else u + uk
+        return u / len(self.nets)
+
+
 def sac_policy(checkpoint=None) -> TensorDictSequential:
-    """A SAC checkpoint (default: the shipped one) as a deterministic torch policy."""
+    """A SAC checkpoint (default: the shipped one) as a deterministic torch policy; an
+    ensemble's (:mod:`baselines.sac.ensemble`) acts on the mean of its members' u.
+    """
     from torchrl.envs.utils import ExplorationType
 
     from baselines.sac import PRETRAINED, utils
     from baselines.sac import checkpoint as ckpt
-    from baselines.sac.policy import NumpyPolicy
+    from baselines.sac.policy import NumpyPolicy, member_prefix
 
     manifest = ckpt.read_manifest(checkpoint or PRETRAINED)
     tensors = ckpt.read_tensors(manifest, ckpt.POLICY_FILE)
@@ -158,10 +177,21 @@ def sac_policy(checkpoint=None) -> TensorDictSequential:
         "network": {"hidden": list(net["hidden"]), "activation": net["activation"]},
         "features": {"disturbance_tau_s": 0.0 if dist is None else dist.tau_s},
     }
-    actor = utils.make_actor(cfg, interaction=ExplorationType.DETERMINISTIC)
-    utils.load_actor_tensors(actor, tensors)
-    actor.eval()
-    return utils.make_policy(actor, checked.action_map, checked.norm)
+    actors = []
+    for k in range(checked.members):
+        prefix = member_prefix(k, checked.members)
+        actor = utils.make_actor(cfg, interaction=ExplorationType.DETERMINISTIC)
+        utils.load_actor_tensors(
+            actor, {n[len(prefix) :]: t for n, t in tensors.items() if n.startswith(prefix)}
+        )
+        actor.eval()
+        actors.append(actor)
+    if len(actors) == 1:
+        return utils.make_policy(actors[0], checked.action_map, checked.norm)
+    mean_u = TensorDictModule(
+        MeanU([a.module[0].module for a in actors]), in_keys=["observation"], out_keys=["u"]
+    )
+    return TensorDictSequential(mean_u, utils.make_action_map(checked.action_map, checked.norm))
 
 
 def make_torchrl_policy(name: str, context=None):

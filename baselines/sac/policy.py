@@ -3,8 +3,11 @@
 The actor is an MLP from the features (:mod:`baselines.features`) to the location and scale
 of a tanh-squashed Gaussian; acting deterministically takes u = tanh(location), as torchrl's
 ``TanhNormal`` does in deterministic mode, and maps u to the position difference with the
-checkpoint's :class:`~baselines.features.ActionMap`. Everything is computed in float32, as
-in torch, and works on one observation ((k,) arrays) or a batch ((n, k) arrays).
+checkpoint's :class:`~baselines.features.ActionMap`. A checkpoint may hold an ensemble of K
+such actors (``network.members`` = K, tensors ``member{k}.layer{i}.*``, written by
+:mod:`baselines.sac.ensemble`): then u is the members' mean, (u_0 + ... + u_{K-1}) / K, summed
+in member order. Everything is computed in float32, as in torch, and works on one observation
+((k,) arrays) or a batch ((n, k) arrays).
 """
 
 from __future__ import annotations
@@ -34,8 +37,24 @@ ACTIVATIONS = {
 }
 
 
+def members_of(manifest: dict) -> int:
+    """How many actors the checkpoint averages (``network.members``; 1 when absent)."""
+    net = manifest.get("network")
+    k = net.get("members", 1) if isinstance(net, dict) else 1
+    if isinstance(k, bool) or not isinstance(k, int) or k < 1:
+        raise ckpt.CheckpointError(
+            f"{manifest['_folder']}: network.members is {k!r}, expected a whole number >= 1"
+        )
+    return k
+
+
+def member_prefix(k: int, members: int) -> str:
+    """The tensor-name prefix of member k: none for a single actor, else ``member{k}.``."""
+    return "" if members == 1 else f"member{k}."
+
+
 def _network_layers(manifest: dict, n_features: int) -> list[tuple[str, int, int]]:
-    """(name, inputs, outputs) of each linear layer the manifest's network implies."""
+    """(name, inputs, outputs) of each linear layer of one actor the manifest's network implies."""
     net = manifest.get("network")
     if not isinstance(net, dict):
         raise ckpt.CheckpointError(f"{manifest['_folder']}: manifest has no 'network' table")
@@ -86,8 +105,11 @@ class NumpyPolicy:
                 "estimate, which the features do not have (malformed)"
             )
         layers = _network_layers(manifest, self.norm.n_features)
+        self.members = members_of(manifest)
+        prefixes = [member_prefix(k, self.members) for k in range(self.members)]
         expected = {
-            f"{n}.{k}": (o, i) if k == "weight" else (o,)
+            f"{p}{n}.{k}": (o, i) if k == "weight" else (o,)
+            for p in prefixes
             for n, i, o in layers
             for k in ("weight", "bias")
         }
@@ -96,21 +118,25 @@ class NumpyPolicy:
                 f"{folder}/{ckpt.POLICY_FILE}: tensors {sorted(tensors)}, the manifest's network "
                 f"needs {sorted(expected)} (mismatched checkpoint)"
             )
-        self.weights, self.biases = [], []
-        for name, _, _ in layers:
-            w, b = tensors[f"{name}.weight"], tensors[f"{name}.bias"]
-            for key, t in ((f"{name}.weight", w), (f"{name}.bias", b)):
-                if tuple(t.shape) != expected[key] or t.dtype != np.float32:
-                    raise ckpt.CheckpointError(
-                        f"{folder}/{ckpt.POLICY_FILE}: {key} is {t.dtype}{list(t.shape)}, "
-                        f"expected float32{list(expected[key])} (mismatched checkpoint)"
-                    )
-                if not np.all(np.isfinite(t)):
-                    raise ckpt.CheckpointError(
-                        f"{folder}/{ckpt.POLICY_FILE}: {key} has non-finite values"
-                    )
-            self.weights.append(np.ascontiguousarray(w.T))
-            self.biases.append(b)
+        for key, t in sorted(tensors.items()):
+            if tuple(t.shape) != expected[key] or t.dtype != np.float32:
+                raise ckpt.CheckpointError(
+                    f"{folder}/{ckpt.POLICY_FILE}: {key} is {t.dtype}{list(t.shape)}, "
+                    f"expected float32{list(expected[key])} (mismatched checkpoint)"
+                )
+            if not np.all(np.isfinite(t)):
+                raise ckpt.CheckpointError(
+                    f"{folder}/{ckpt.POLICY_FILE}: {key} has non-finite values"
+                )
+        # per member: the layers' transposed weights and biases
+        self.actors = [
+            (
+                [np.ascontiguousarray(tensors[f"{p}{n}.weight"].T) for n, _, _ in layers],
+                [tensors[f"{p}{n}.bias"] for n, _, _ in layers],
+            )
+            for p in prefixes
+        ]
+        self.weights, self.biases = self.actors[0]
         self.activation = ACTIVATIONS[manifest["network"]["activation"]]
 
     @classmethod
@@ -134,20 +160,31 @@ class NumpyPolicy:
                     f"{np.shape(observation[k])}, the policy was trained on {shape} (mismatched)"
                 )
 
-    def network_output(self, feats: np.ndarray) -> np.ndarray:
-        """The MLP on (k,) or (n, k) features. Every row goes through the same (1, k) @ (k, h)
-        product (a stacked matmul over rows), so row i of a batch equals that row alone bit for
-        bit: a (n, k) @ (k, h) product would let the BLAS block the rows and round differently.
+    def network_output(self, feats: np.ndarray, member: int = 0) -> np.ndarray:
+        """One member's MLP on (k,) or (n, k) features. Every row goes through the same
+        (1, k) @ (k, h) product (a stacked matmul over rows), so row i of a batch equals that row
+        alone bit for bit: a (n, k) @ (k, h) product would let the BLAS block the rows and round
+        differently.
         """
+        weights, biases = self.actors[member]
         x = np.asarray(feats, dtype=np.float32)
         lead = x.shape[:-1]
         x = x.reshape(-1, 1, x.shape[-1])
-        last = len(self.weights) - 1
-        for i, (w, b) in enumerate(zip(self.weights, self.biases, strict=True)):
+        last = len(weights) - 1
+        for i, (w, b) in enumerate(zip(weights, biases, strict=True)):
             x = np.matmul(x, w) + b
             if i < last:
                 x = self.activation(x)
         return x.reshape(*lead, x.shape[-1])
+
+    def u_of_features(self, feats: np.ndarray) -> np.ndarray:
+        """The deterministic u in [-1, 1]^3: tanh(loc), averaged over the members in order."""
+        u = np.tanh(self.network_output(feats)[..., :ACTION_DIM])
+        if self.members == 1:
+            return u
+        for k in range(1, self.members):
+            u = u + np.tanh(self.network_output(feats, k)[..., :ACTION_DIM])
+        return u / np.float32(self.members)
 
     def float_observation(self, observation) -> dict:
         """The observation keys the policy reads, as float32 arrays (what it computes on)."""
@@ -175,13 +212,13 @@ class NumpyPolicy:
         (:func:`baselines.features.disturbance_step`) when the policy reads it.
         """
         obs = self._inputs(observation, steps, disturbance)
-        return np.tanh(self.network_output(features(obs, self.norm))[..., :ACTION_DIM])
+        return self.u_of_features(features(obs, self.norm))
 
     def act(self, observation, steps=0, disturbance=None) -> np.ndarray:
         """Position difference (m), (3,) or (n, 3), computed in float32, returned as float64."""
         obs = self._inputs(observation, steps, disturbance)
         feats = features(obs, self.norm)
-        u = np.tanh(self.network_output(feats)[..., :ACTION_DIM])
+        u = self.u_of_features(feats)
         a = to_action(
             u,
             obs["position"],

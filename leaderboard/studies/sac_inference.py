@@ -6,7 +6,7 @@ Times, at the given batch size, one control step's policy computation (features,
 action map) on three paths: the numpy path that ``crazyland eval`` uses; the torch policy as
 torchrl runs it (a ``TensorDictSequential`` on a TensorDict); and the bare torch MLP on a
 tensor (the network alone, no TensorDict). Medians over interleaved rounds in one process, torch
-on one thread; also the multiply-accumulate count of the network.
+on one thread; also the multiply-accumulate count of the network (all members of an ensemble).
 """
 
 from __future__ import annotations
@@ -45,7 +45,8 @@ def measure(checkpoint=None, batch: int = 1, rounds: int = 15, calls: int = 400)
         dist = np.zeros((*shape, 6), dtype=np.float32)
         tobs[DISTURBANCE_KEY] = torch.zeros((*shape, 2))
     td = TensorDict(tobs, batch_size=list(shape))
-    mlp = tpol[0].module[0].module  # the actor's nn.Sequential (MLP + NormalParamExtractor)
+    # the actor's nn.Sequential (MLP + NormalParamExtractor); an ensemble's: all members' MLPs
+    mlp = tpol[0].module if npol.members > 1 else tpol[0].module[0].module
     x = features(tobs, npol.norm, xp=torch)
 
     def f_numpy():
@@ -72,7 +73,7 @@ def measure(checkpoint=None, batch: int = 1, rounds: int = 15, calls: int = 400)
                     f()
                 samples[k].append((time.perf_counter() - t0) / calls * 1e6)
     sizes = [npol.weights[0].shape[0]] + [w.shape[1] for w in npol.weights]
-    macs = sum(a * b for a, b in zip(sizes[:-1], sizes[1:], strict=True))
+    macs = npol.members * sum(a * b for a, b in zip(sizes[:-1], sizes[1:], strict=True))
     return {
         "batch": batch,
         "threads": 1,
@@ -81,7 +82,10 @@ def measure(checkpoint=None, batch: int = 1, rounds: int = 15, calls: int = 400)
         **{k: round(statistics.median(v), 2) for k, v in samples.items()},
         "network_layers": sizes,
         "multiply_accumulates": macs,
-        "parameters": sum(w.size + b.size for w, b in zip(npol.weights, npol.biases, strict=True)),
+        "members": npol.members,
+        "parameters": sum(
+            w.size + b.size for ws, bs in npol.actors for w, b in zip(ws, bs, strict=True)
+        ),
         "checkpoint": str(path),
     }
 

@@ -1,0 +1,177 @@
+"""Ensembles of SAC policies (baselines/sac/ensemble.py, ``crazyland ensemble``): one checkpoint
+of K actors acting on the mean of their u, in numpy and in torch, and the inputs it refuses."""
+
+from __future__ import annotations
+
+import json
+import shutil
+
+import numpy as np
+import pytest
+
+from baselines.features import (
+    DISTURBANCE_KEY,
+    OBSERVATION_SHAPES,
+    STEP_KEY,
+    disturbance_of,
+    features,
+    to_action,
+)
+from baselines.sac import PRETRAINED
+from baselines.sac import checkpoint as ckpt
+from baselines.sac.policy import NumpyPolicy, SACAgent, member_prefix, members_of
+from leaderboard.cli import main
+
+
+def _observations(n, seed=0):
+    rng = np.random.default_rng(seed)
+    obs = {k: rng.normal(size=(n, *s)) for k, s in OBSERVATION_SHAPES.items()}
+    obs["position"] = rng.uniform([-1, -1, 0], [1, 1, 2], size=(n, 3))
+    obs["position"][:5] *= 0.01
+    obs["rotor_speeds"] = rng.uniform(1200, 1800, size=(n, 4))
+    obs["target"] = np.zeros((n, 3))
+    return obs
+
+
+def _write_member(folder, seed: int, action_change: dict | None = None):
+    """A single-actor checkpoint: the shipped policy's first actor, perturbed by a seeded draw."""
+    man = ckpt.read_manifest(PRETRAINED)
+    tensors = ckpt.read_tensors(man, ckpt.POLICY_FILE)
+    prefix = member_prefix(0, members_of(man))
+    rng = np.random.default_rng(seed)
+    mine = {
+        n[len(prefix) :]: (t + rng.normal(0, 0.05, t.shape)).astype(np.float32)
+        for n, t in tensors.items()
+        if n.startswith(prefix)
+    }
+    man = {k: v for k, v in man.items() if k not in ("_folder", "files")}
+    man["network"] = {k: v for k, v in man["network"].items() if k != "members"}
+    man["training"] = {"command": f"synthetic member {seed}", "seed": seed, "episodes": 10}
+    if action_change:
+        man["action"] = {**man["action"], "map": {**man["action"]["map"], **action_change}}
+    return ckpt.write_checkpoint(folder, man, {ckpt.POLICY_FILE: mine})
+
+
+@pytest.fixture(scope="module")
+def members(tmp_path_factory):
+    root = tmp_path_factory.mktemp("ens")
+    return [_write_member(root / f"m{s}", s) for s in range(3)]
+
+
+def test_the_ensemble_acts_on_the_mean_of_its_members_u(members, tmp_path, capsys):
+    """Fails if the CLI does not write a checkpoint whose u is the members' mean u (float32,
+    summed in member order), whose action is the action map of that mean, or whose manifest does
+    not record the members' count, origins, policy hashes and summed episodes."""
+    out = tmp_path / "ens"
+    assert main(["ensemble", *map(str, members), "-o", str(out)]) == 0
+    ens = NumpyPolicy.load(out)
+    singles = [NumpyPolicy.load(m) for m in members]
+    obs = _observations(32)
+    steps = np.arange(32) * 5
+    dist = np.random.default_rng(1).normal(size=(32, 6)).astype(np.float32)
+    us = [p.u(obs, steps, dist) for p in singles]
+    expected = (us[0] + us[1] + us[2]) / np.float32(3)
+    assert ens.members == 3
+    assert np.array_equal(ens.u(obs, steps, dist), expected)
+    assert not np.array_equal(ens.u(obs, steps, dist), us[0])
+    o32 = ens.float_observation(obs)
+    o32[STEP_KEY] = steps.reshape(-1, 1).astype(np.float32)
+    o32[DISTURBANCE_KEY] = dist[:, 0:2]
+    a = to_action(
+        expected,
+        o32["position"],
+        o32["target"],
+        ens.action_map,
+        velocity_m_s=o32["velocity"],
+        disturbance_m_s2=disturbance_of(features(o32, ens.norm), ens.norm),
+    )
+    assert np.array_equal(ens.act(obs, steps, dist), a.astype(np.float64))
+    man = json.loads((out / ckpt.MANIFEST).read_text())
+    assert man["network"]["members"] == 3
+    assert [m["seed"] for m in man["training"]["members"]] == [0, 1, 2]
+    assert [m["policy_sha256"] for m in man["training"]["members"]] == [
+        json.loads((m / ckpt.MANIFEST).read_text())["files"][ckpt.POLICY_FILE]["sha256"]
+        for m in members
+    ]
+    assert man["training"]["episodes"] == 30
+    assert man["training"]["command"].startswith("crazyland ensemble ")
+
+
+def test_an_ensemble_agent_batched_equals_each_world_alone(members, tmp_path):
+    """Fails if a batched ensemble agent's row differs in any bit from that world flown alone."""
+    out = tmp_path / "ens"
+    assert main(["ensemble", *map(str, members[:2]), "-o", str(out)]) == 0
+    obs = _observations(6, seed=2)
+    batched, alone = SACAgent(NumpyPolicy.load(out)), SACAgent(NumpyPolicy.load(out))
+    for w in range(6):
+        batched.reset({k: v[w] for k, v in obs.items()}, world=w)
+    rows = batched.act(obs, worlds=np.arange(6))
+    for w in range(6):
+        alone.reset({k: v[w] for k, v in obs.items()})
+        assert np.array_equal(rows[w], alone.act({k: v[w] for k, v in obs.items()}))
+
+
+def test_the_torch_policy_of_an_ensemble_agrees_with_numpy(members, tmp_path):
+    """Fails if the torch policy of an ensemble acts differently from the numpy path beyond
+    float32 rounding (it would then average something else, or one member only)."""
+    torch = pytest.importorskip("torch")
+    from tensordict import TensorDict
+
+    from baselines.torchrl_policies import sac_policy
+
+    out = tmp_path / "ens"
+    assert main(["ensemble", *map(str, members), "-o", str(out)]) == 0
+    npol = NumpyPolicy.load(out)
+    obs = _observations(16, seed=3)
+    steps = np.arange(16) * 3
+    td = TensorDict(
+        {k: torch.as_tensor(v, dtype=torch.float32) for k, v in obs.items()}, batch_size=[16]
+    )
+    td["step_count"] = torch.as_tensor(steps).reshape(16, 1)
+    dist = np.zeros((16, 6), dtype=np.float32)
+    if npol.norm.disturbance is not None:
+        td["disturbance"] = torch.zeros(16, 2)
+    td["observation"] = features({k: td[k] for k in td.keys()}, npol.norm, xp=torch)
+    with torch.no_grad():
+        a_torch = sac_policy(out)(td)["action"].numpy()
+    a_numpy = npol.act(obs, steps, dist if npol.norm.disturbance is not None else None)
+    np.testing.assert_allclose(a_numpy, a_torch, atol=2e-6)
+    one = NumpyPolicy.load(members[0]).act(obs, steps, dist)
+    assert np.abs(one - a_numpy).max() > 1e-4
+
+
+def test_bad_ensembles_are_refused_by_name_and_nothing_is_written(members, tmp_path, capsys):
+    """Fails if a member listed twice, members of different recipes, a single member, an
+    ensemble as a member, an existing -o folder, or a tampered member is accepted, if the
+    message does not name the problem's file or field, if the exit code is not 2, or if a
+    refused command leaves an output folder (or changes an existing one)."""
+    a, b = map(str, members[:2])
+    other = str(_write_member(tmp_path / "other", 7, {"kp": 1.5}))
+    ens = tmp_path / "ens"
+    assert main(["ensemble", a, b, "-o", str(ens)]) == 0
+    kept = tmp_path / "kept"
+    kept.mkdir()
+    (kept / "notes.txt").write_text("mine")
+    tampered = tmp_path / "tampered"
+    shutil.copytree(b, tampered)
+    data = bytearray((tampered / ckpt.POLICY_FILE).read_bytes())
+    data[-1] ^= 1
+    (tampered / ckpt.POLICY_FILE).write_bytes(bytes(data))
+    cases = [
+        ([a, a], "listed twice"),
+        ([a, other], "'action' table differs"),
+        ([a], "at least 2"),
+        ([str(ens), a], "already an ensemble of 2"),
+        ([a, str(tampered)], "sha256 differs"),
+    ]
+    for i, (args, needle) in enumerate(cases):
+        out = tmp_path / f"out{i}"
+        capsys.readouterr()
+        assert main(["ensemble", *args, "-o", str(out)]) == 2, needle
+        err = capsys.readouterr().err
+        assert needle in err and err.count("\n") == 1, err
+        assert not out.exists(), needle
+    capsys.readouterr()
+    assert main(["ensemble", a, b, "-o", str(kept)]) == 2
+    assert "already exists" in capsys.readouterr().err
+    assert (kept / "notes.txt").read_text() == "mine" and len(list(kept.iterdir())) == 1
