@@ -16,15 +16,24 @@ from baselines.sac import PRETRAINED
 
 def test_sac_is_registered_with_the_shipped_policy():
     """Fails if `sac` is not a registered agent, if its default (the shipped policy) does not
-    load or record its training command, seed, budget, prior and training reward, if the files
-    are not small, or if it does not act inside the task's action box."""
+    load as the ensemble of four seeds of one recipe, or does not record each member's
+    training command, seed, budget and policy hash, its prior (pd_dob's gated law) and its
+    training reward, if the files are not small, or if it does not act inside the task's
+    action box."""
     assert "sac" in baselines.AGENTS
     agent = baselines.make_agent("sac")
     man = agent.policy.manifest
-    assert man["training"]["command"].startswith("crazyland train sac")
-    assert man["training"]["seed"] == 0 and man["training"]["episodes"] <= 1372
+    assert agent.policy.members == 4 and man["network"]["members"] == 4
+    assert man["training"]["command"].startswith("crazyland ensemble ")
+    members = man["training"]["members"]
+    assert [m["seed"] for m in members] == [0, 1, 2, 3]
+    assert len({m["policy_sha256"] for m in members}) == 4
+    for m in members:
+        assert m["command"].startswith("crazyland train sac") and "--episodes 600" in m["command"]
+        assert m["episodes"] <= 600
     assert man["action"]["map"]["prior"] == "linear"  # a residual on the linear law
-    assert man["reward"]["training"]["kind"] == "task"  # trained on the task's own reward
+    assert man["action"]["map"]["gate_height_m"] == 0.07  # with pd_dob's descent gate
+    assert man["reward"]["training"]["kind"] == "precision"  # recorded, never evaluated
     assert sum(p.stat().st_size for p in PRETRAINED.iterdir()) < 4_000_000
     rng = np.random.default_rng(0)
     obs = {k: rng.normal(size=s) for k, s in OBSERVATION_SHAPES.items()}

@@ -71,11 +71,17 @@ def ensemble_manifest(manifests: list[dict], command: str) -> dict:
         }
         for k, m in enumerate(manifests)
     ]
-    training = {"command": command, "members": members}
+    training: dict = {
+        "command": command,
+        "summed": "episodes, frames, updates, wall_s, cpu_s: over the members, each up to "
+        "its checkpoint",
+        "members": members,
+    }
     for field in SUMMED:
         values = [m.get("training", {}).get(field) for m in manifests]
         if all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in values):
-            training[field] = sum(values)
+            total = sum(values)
+            training[field] = round(total, 6) if isinstance(total, float) else total
     out = {k: v for k, v in first.items() if k not in ("_folder", "files", "training", "source")}
     out["network"] = {**first["network"], "members": len(manifests)}
     out["action"] = {
