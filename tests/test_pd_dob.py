@@ -185,3 +185,22 @@ def test_gate_tuning_refuses_two_stages_at_once(capsys):
         tune_reference.main(["--dob", "--gate"])
     assert e.value.code == 2
     assert "--dob and --gate" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    "args, needle",
+    [
+        (["--seeds", "0"], "--first-seed and --seeds"),
+        (["--gate", "--first-seed", "99990", "--seeds", "20"], "--first-seed and --seeds"),
+        (["--worlds", "0"], "--worlds 0"),
+    ],
+)
+def test_tuning_refuses_bad_seed_ranges_and_world_counts(args, needle, capsys):
+    """Fails if a seed range outside the training seeds or a world count below 1 does not stop
+    ``tune_reference`` with exit code 2 and a message naming the option, before any flight."""
+    from leaderboard.studies import tune_reference
+
+    with pytest.raises(SystemExit) as e:
+        tune_reference.main(args)
+    assert e.value.code == 2
+    assert needle in capsys.readouterr().err

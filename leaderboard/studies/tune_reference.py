@@ -239,10 +239,9 @@ def main(argv=None) -> int:
     seeds = args.seeds if args.seeds is not None else (100 if one else 50)
     first = args.first_seed if args.first_seed is not None else (1000 if one else 0)
     if not (seeds >= 1 and first >= 0 and first + seeds <= 100000):
-        raise SystemExit(
-            "tune_reference: error: --first-seed and --seeds must keep the seeds in 0..99999 "
-            "(training seeds)"
-        )
+        ap.error("--first-seed and --seeds must keep the seeds in 0..99999 (training seeds)")
+    if args.worlds < 1:
+        ap.error(f"--worlds {args.worlds}: must be at least 1")
     if one:
         t0 = time.perf_counter()
         (tune_dob if args.dob else tune_gate)(seeds, args.worlds, first)
