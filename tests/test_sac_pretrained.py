@@ -64,3 +64,28 @@ def test_shipped_policy_evaluates_deterministically_without_torch(tmp_path):
     assert runs[0].stdout == runs[1].stdout
     records = json.loads(runs[0].stdout)
     assert [e["seed"] for e in records] == [3, 4]
+
+
+def test_the_shipped_policy_reproduces_its_protocol_records():
+    """Fails if the shipped ensemble, re-run on a few protocol episodes (a drift-free task and,
+    through `sac+corr`, a drift task), does not give the committed board's records, byte for
+    byte on the platform that recorded them (the policy or its inference changed, or the board
+    is stale)."""
+    from pathlib import Path
+
+    from records import assert_reproduces
+
+    from leaderboard import protocol as protocol_lib
+    from leaderboard.runner.episodes import AgentSpec, run_episodes
+
+    results = Path(__file__).resolve().parents[1] / "leaderboard" / "results"
+    proto = protocol_lib.load()
+    tol = float(proto.verification["tolerance"])
+    for agent, task in (("sac", "land_extreme"), ("sac+corr", "land_calm_drift")):
+        doc = json.loads((results / f"{agent}.json").read_text())
+        assert doc["protocol"]["sha256"] == proto.sha256
+        want = {(e["task"], e["seed"]): e for e in doc["episodes"]}
+        eps = proto.episodes(task)[:2]
+        got = run_episodes(proto, AgentSpec(agent), eps, backend="vector", worlds=2)
+        for e, r in zip(eps, got, strict=True):
+            assert_reproduces(r, want[(e.task, e.seed)], doc, tol)
