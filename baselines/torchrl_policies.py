@@ -11,7 +11,8 @@
   :class:`AgentPolicy` on its observation keys (one disturbance estimate per row, restarted
   where ``is_init``), in float64 like the numpy agent, the action in the observation's dtype;
 - :func:`sac_policy`: a SAC checkpoint on the torch path: the same actor module that training
-  uses, in deterministic mode, followed by the checkpoint's action map;
+  uses, in deterministic mode (an ensemble's: the mean u of its members' actors), followed by
+  the checkpoint's action map;
 - :class:`AgentPolicy`: any registered crazyland agent (``reset``/``act`` on observation dicts),
   e.g. the ``+corr`` agents, called with numpy arrays; it resets the agent (each row's world of
   a batched tensordict) on ``is_init``.

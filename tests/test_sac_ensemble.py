@@ -33,7 +33,7 @@ def _observations(n, seed=0):
     return obs
 
 
-def _write_member(folder, seed: int, action_change: dict | None = None):
+def _write_member(folder, seed: int, action_change: dict | None = None, extra: dict | None = None):
     """A single-actor checkpoint: the shipped policy's first actor, perturbed by a seeded draw."""
     man = ckpt.read_manifest(PRETRAINED)
     tensors = ckpt.read_tensors(man, ckpt.POLICY_FILE)
@@ -49,6 +49,7 @@ def _write_member(folder, seed: int, action_change: dict | None = None):
     man["training"] = {"command": f"synthetic member {seed}", "seed": seed, "episodes": 10}
     if action_change:
         man["action"] = {**man["action"], "map": {**man["action"]["map"], **action_change}}
+    man.update(extra or {})
     return ckpt.write_checkpoint(folder, man, {ckpt.POLICY_FILE: mine})
 
 
@@ -97,6 +98,20 @@ def test_the_ensemble_acts_on_the_mean_of_its_members_u(members, tmp_path, capsy
     assert man["training"]["command"].startswith("crazyland ensemble ")
 
 
+def test_a_run_folder_member_brings_only_its_policy(members, tmp_path):
+    """Fails if a member given as a run folder (its LATEST training checkpoint) is not read,
+    or if its checkpoint-only tables (the training state's) reach the ensemble's manifest."""
+    run = tmp_path / "run"
+    _write_member(run / "checkpoints" / "ep000007", 9, extra={"training_state": {"kept": 1}})
+    (run / "checkpoints" / "LATEST").write_text("ep000007\n")
+    out = tmp_path / "ens"
+    assert main(["ensemble", str(members[0]), str(run), "-o", str(out)]) == 0
+    man = json.loads((out / ckpt.MANIFEST).read_text())
+    assert "training_state" not in man and list(man["files"]) == [ckpt.POLICY_FILE]
+    assert man["training"]["members"][1]["from"].endswith("ep000007")
+    assert NumpyPolicy.load(out).members == 2
+
+
 def test_an_ensemble_agent_batched_equals_each_world_alone(members, tmp_path):
     """Fails if a batched ensemble agent's row differs in any bit from that world flown alone."""
     out = tmp_path / "ens"
@@ -142,7 +157,8 @@ def test_the_torch_policy_of_an_ensemble_agrees_with_numpy(members, tmp_path):
 
 def test_bad_ensembles_are_refused_by_name_and_nothing_is_written(members, tmp_path, capsys):
     """Fails if a member listed twice, members of different recipes, a single member, an
-    ensemble as a member, an existing -o folder, or a tampered member is accepted, if the
+    ensemble as a member, a tampered member, an existing -o folder or one inside a member's
+    folder is accepted, if the
     message does not name the problem's file or field, if the exit code is not 2, or if a
     refused command leaves an output folder (or changes an existing one)."""
     a, b = map(str, members[:2])
@@ -175,3 +191,7 @@ def test_bad_ensembles_are_refused_by_name_and_nothing_is_written(members, tmp_p
     assert main(["ensemble", a, b, "-o", str(kept)]) == 2
     assert "already exists" in capsys.readouterr().err
     assert (kept / "notes.txt").read_text() == "mine" and len(list(kept.iterdir())) == 1
+    before = sorted(p.name for p in members[0].iterdir())
+    assert main(["ensemble", a, b, "-o", str(members[0] / "ens")]) == 2
+    assert "inside the member checkpoint" in capsys.readouterr().err
+    assert sorted(p.name for p in members[0].iterdir()) == before

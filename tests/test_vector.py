@@ -75,17 +75,21 @@ def test_batched_sac_equals_single_episodes():
 
 
 def test_sac_forward_rows_equal_single_rows():
-    """Fails if row i of a batched forward pass of the SAC network is not bit-equal to the same
-    observation passed alone, for batch sizes that BLAS would block differently.
+    """Fails if row i of a batched forward pass of any member of the SAC network, or of the
+    members' mean u, is not bit-equal to the same observation passed alone, for batch sizes
+    that BLAS would block differently.
     """
     policy = make_agent("sac").policy
     inputs = int(policy.manifest["network"]["inputs"])
     rng = np.random.default_rng(0)
     for n in (1, 2, 7, 64, 513):
         feats = rng.normal(size=(n, inputs)).astype(np.float32)
-        out = policy.network_output(feats)
+        outs = [policy.network_output(feats, k) for k in range(policy.members)]
+        u = policy.u_of_features(feats)
         for i in (0, n // 2, n - 1):
-            assert np.array_equal(out[i], policy.network_output(feats[i]))
+            for k, out in enumerate(outs):
+                assert np.array_equal(out[i], policy.network_output(feats[i], k))
+            assert np.array_equal(u[i], policy.u_of_features(feats[i]))
 
 
 def test_records_round_np_float64_like_float():

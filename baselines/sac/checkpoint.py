@@ -6,7 +6,8 @@ A checkpoint is a folder::
                                normalisation, action bound and map, network sizes), how it was
                                made (training command, config, seed, commit, software) and the
                                sha256 and size of every file below
-    policy.safetensors         the actor's weights (float32): all that evaluation reads
+    policy.safetensors         the actor's weights (float32; an ensemble's: every member's):
+                               all that evaluation reads
     training_state.safetensors (training checkpoints only) critics, target critics, entropy
                                temperature, optimiser moments, random-generator states and the
                                replay buffer, for resuming

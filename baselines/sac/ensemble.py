@@ -16,6 +16,7 @@ import os
 from pathlib import Path
 
 from baselines.sac import checkpoint as ckpt
+from suite.versions import software_versions
 
 #: the manifest tables every member must share exactly (one recipe)
 SHARED = ("algorithm", "observation", "action", "network", "reward", "critic")
@@ -67,6 +68,7 @@ def ensemble_manifest(manifests: list[dict], command: str) -> dict:
             "from": m["_folder"],
             "policy_sha256": shas[k],
             "source": m.get("source"),
+            "software": m.get("software"),
             **m.get("training", {}),
         }
         for k, m in enumerate(manifests)
@@ -82,7 +84,7 @@ def ensemble_manifest(manifests: list[dict], command: str) -> dict:
         if all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in values):
             total = sum(values)
             training[field] = round(total, 6) if isinstance(total, float) else total
-    out = {k: v for k, v in first.items() if k not in ("_folder", "files", "training", "source")}
+    out = {"format": first["format"], **{table: first[table] for table in SHARED if table in first}}
     out["network"] = {**first["network"], "members": len(manifests)}
     out["action"] = {
         **first["action"],
@@ -92,6 +94,7 @@ def ensemble_manifest(manifests: list[dict], command: str) -> dict:
     }
     out["training"] = training
     out["source"] = ckpt.git_commit()
+    out["software"] = software_versions()
     return out
 
 
@@ -107,8 +110,30 @@ def combine(members: list[str | os.PathLike], command: str) -> tuple[dict, dict]
     return manifest, tensors
 
 
+def check_output(out: str | os.PathLike, manifest: dict) -> None:
+    """Refuse an output folder that exists and is not empty, or that lies in a member's folder.
+
+    Raises:
+        CheckpointError: naming the folder.
+    """
+    out = Path(out)
+    if out.exists() and (not out.is_dir() or any(out.iterdir())):
+        raise ckpt.CheckpointError(
+            f"{out}: already exists and is not an empty folder (choose a new one)"
+        )
+    where = out.resolve()
+    for m in manifest["training"]["members"]:
+        folder = Path(m["from"]).resolve()
+        if where == folder or folder in where.parents:
+            raise ckpt.CheckpointError(
+                f"{out}: inside the member checkpoint {m['from']} (choose a folder outside the "
+                "members)"
+            )
+
+
 def write_ensemble(out: str | os.PathLike, manifest: dict, tensors: dict) -> Path:
     """Write :func:`combine`'s ensemble as the checkpoint folder ``out`` (temporary folder,
-    then rename).
+    then rename), after :func:`check_output`.
     """
+    check_output(out, manifest)
     return ckpt.write_checkpoint(out, manifest, {ckpt.POLICY_FILE: tensors})

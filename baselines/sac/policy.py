@@ -136,7 +136,6 @@ class NumpyPolicy:
             )
             for p in prefixes
         ]
-        self.weights, self.biases = self.actors[0]
         self.activation = ACTIVATIONS[manifest["network"]["activation"]]
 
     @classmethod
@@ -160,7 +159,13 @@ class NumpyPolicy:
                     f"{np.shape(observation[k])}, the policy was trained on {shape} (mismatched)"
                 )
 
-    def network_output(self, feats: np.ndarray, member: int = 0) -> np.ndarray:
+    @property
+    def layer_sizes(self) -> list[int]:
+        """One actor's layer widths, inputs to outputs (every member has the same)."""
+        weights = self.actors[0][0]
+        return [weights[0].shape[0], *(w.shape[1] for w in weights)]
+
+    def network_output(self, feats: np.ndarray, member: int) -> np.ndarray:
         """One member's MLP on (k,) or (n, k) features. Every row goes through the same
         (1, k) @ (k, h) product (a stacked matmul over rows), so row i of a batch equals that row
         alone bit for bit: a (n, k) @ (k, h) product would let the BLAS block the rows and round
@@ -179,7 +184,7 @@ class NumpyPolicy:
 
     def u_of_features(self, feats: np.ndarray) -> np.ndarray:
         """The deterministic u in [-1, 1]^3: tanh(loc), averaged over the members in order."""
-        u = np.tanh(self.network_output(feats)[..., :ACTION_DIM])
+        u = np.tanh(self.network_output(feats, 0)[..., :ACTION_DIM])
         if self.members == 1:
             return u
         for k in range(1, self.members):

@@ -25,19 +25,15 @@ def run(args) -> int:
     import shlex
     from pathlib import Path
 
-    from leaderboard.cli.common import CLIError, writable_folder
+    from baselines.sac.ensemble import check_output, combine, write_ensemble
+    from leaderboard.cli.common import writable_folder
 
-    if len(args.members) < 2:
-        raise CLIError(f"an ensemble needs at least 2 checkpoints, got {len(args.members)}")
     out = Path(args.out)
-    if out.exists() and (not out.is_dir() or any(out.iterdir())):
-        raise CLIError(f"-o {out}: already exists and is not an empty folder (choose a new one)")
-    from baselines.sac.ensemble import combine, write_ensemble
-
     command = "crazyland ensemble " + " ".join(
         shlex.quote(a) for a in [*args.members, "-o", args.out]
     )
     manifest, tensors = combine(args.members, command)  # every member checked first
+    check_output(out, manifest)
     writable_folder(out, "-o")
     folder = write_ensemble(out, manifest, tensors)
     print(f"wrote {folder}: an ensemble of {len(args.members)} policies")

@@ -296,7 +296,7 @@ def readme(protocol: Protocol, entries: list[dict], excluded: list[tuple[str, st
         if refs:
             lines += [
                 "",
-                "Not ranked (told privileged information no onboard sensor has: an upper bound): "
+                "Not ranked (told privileged information no onboard sensor has): "
                 + "; ".join(
                     f"{md_code(d['agent']['name'])} IQM "
                     f"{_mm(d['aggregate']['iqm_radial_error_m'])} "
@@ -609,7 +609,7 @@ def _references_html(refs: list[dict], replays: dict[str, str]) -> str:
             ]
         )
     return (
-        "<h2>Not ranked: upper bound</h2>"
+        "<h2>Not ranked: the oracle reference</h2>"
         '<p class="small">Told the true state and the true wind at the drone (privileged '
         "observations no onboard sensor has): how much of the wind's and the drift's effect "
         "is left to remove. Shown in the plots and per-task tables; it takes no rank and is "

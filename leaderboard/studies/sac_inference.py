@@ -45,7 +45,8 @@ def measure(checkpoint=None, batch: int = 1, rounds: int = 15, calls: int = 400)
         dist = np.zeros((*shape, 6), dtype=np.float32)
         tobs[DISTURBANCE_KEY] = torch.zeros((*shape, 2))
     td = TensorDict(tobs, batch_size=list(shape))
-    # the actor's nn.Sequential (MLP + NormalParamExtractor); an ensemble's: all members' MLPs
+    # the actor's nn.Sequential (MLP + NormalParamExtractor); an ensemble's MeanU: every
+    # member's MLP, tanh and the mean
     mlp = tpol[0].module if npol.members > 1 else tpol[0].module[0].module
     x = features(tobs, npol.norm, xp=torch)
 
@@ -72,7 +73,7 @@ def measure(checkpoint=None, batch: int = 1, rounds: int = 15, calls: int = 400)
                 for _ in range(calls):
                     f()
                 samples[k].append((time.perf_counter() - t0) / calls * 1e6)
-    sizes = [npol.weights[0].shape[0]] + [w.shape[1] for w in npol.weights]
+    sizes = npol.layer_sizes
     macs = npol.members * sum(a * b for a, b in zip(sizes[:-1], sizes[1:], strict=True))
     return {
         "batch": batch,
