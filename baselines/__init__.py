@@ -5,7 +5,7 @@ reference ``pd`` (:mod:`baselines.pd`) with its disturbance-observer variant ``p
 (:mod:`baselines.pd_dob`), and the ``+corr`` twin of each
 (:mod:`baselines.correction`): the twins are registered explicitly here. ``oracle``
 (:mod:`baselines.oracle`) is told the true state and wind (task argument ``privileged``): an
-upper bound, registered unranked. The registry itself is :mod:`baselines.registry`.
+reference, registered unranked. The registry itself is :mod:`baselines.registry`.
 """
 
 from __future__ import annotations

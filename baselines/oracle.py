@@ -1,4 +1,4 @@
-"""``oracle``: an upper bound told the true state and the true wind, not eligible for ranking.
+"""``oracle``: a reference told the true state and the true wind, not eligible for ranking.
 
 The tuned linear law of :mod:`baselines.pd` on the true position and velocity instead of the
 belief, plus a wind feed-forward that moves the set-point against the wind at the drone:
@@ -6,14 +6,14 @@ belief, plus a wind feed-forward that moves the set-point against the wind at th
     a = g (T - p_true) - h v_true - kw w_xy,    a_z += kz h_gate(e_xy)
 
 with ``pd_dob``'s descent gate h_gate (:func:`baselines.features.with_descent_gate`, its constants
-from :mod:`baselines.pd_dob`) on the true horizontal error, so the oracle lands at least as
-carefully as the best onboard reference.
+from :mod:`baselines.pd_dob`) on the true horizontal error.
 
 It reads the privileged observations (``true_position``, ``true_velocity``, ``wind_velocity``)
 that a task gives only with ``privileged=True`` (:mod:`suite.landing`); its registry entry asks
 for them, and the leaderboard runner passes that task argument for it. No onboard sensor
-measures these: the oracle shows how much of the wind's and the drift's effect is left to
-remove, and takes no rank. Its gains come from ``leaderboard/studies/tune_reference.py``
+measures these: on the drift tasks the oracle shows how much of the drift's effect is left to
+remove (on the drift-free tasks onboard agents land closer: docs/benchmark.md), and it takes no
+rank. Its gains come from ``leaderboard/studies/tune_reference.py``
 (training seeds only, without the gate; docs/benchmark.md).
 """
 
