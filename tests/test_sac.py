@@ -14,6 +14,8 @@ import pytest
 
 pytest.importorskip("torchrl")
 
+from sac_inputs import random_observations  # noqa: E402
+
 from baselines.features import OBSERVATION_SHAPES  # noqa: E402
 from baselines.sac import checkpoint as ckpt  # noqa: E402
 from baselines.sac.policy import NumpyPolicy, SACAgent  # noqa: E402
@@ -78,16 +80,6 @@ def tiny_run(tmp_path_factory):
         == 0
     )
     return root, run
-
-
-def random_observations(n, seed=0):
-    rng = np.random.default_rng(seed)
-    obs = {k: rng.normal(size=(n, *s)) for k, s in OBSERVATION_SHAPES.items()}
-    obs["position"] = rng.uniform([-1, -1, 0], [1, 1, 2], size=(n, 3))
-    obs["position"][:5] *= 0.01  # some right at the pad, inside the rescaling radius
-    obs["rotor_speeds"] = rng.uniform(1200, 1800, size=(n, 4))
-    obs["target"] = np.zeros((n, 3))
-    return obs
 
 
 def test_tiny_training_writes_a_complete_run(tiny_run):

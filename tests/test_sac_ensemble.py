@@ -8,10 +8,10 @@ import shutil
 
 import numpy as np
 import pytest
+from sac_inputs import random_observations
 
 from baselines.features import (
     DISTURBANCE_KEY,
-    OBSERVATION_SHAPES,
     STEP_KEY,
     disturbance_of,
     features,
@@ -21,16 +21,6 @@ from baselines.sac import PRETRAINED
 from baselines.sac import checkpoint as ckpt
 from baselines.sac.policy import NumpyPolicy, SACAgent, member_prefix, members_of
 from leaderboard.cli import main
-
-
-def _observations(n, seed=0):
-    rng = np.random.default_rng(seed)
-    obs = {k: rng.normal(size=(n, *s)) for k, s in OBSERVATION_SHAPES.items()}
-    obs["position"] = rng.uniform([-1, -1, 0], [1, 1, 2], size=(n, 3))
-    obs["position"][:5] *= 0.01
-    obs["rotor_speeds"] = rng.uniform(1200, 1800, size=(n, 4))
-    obs["target"] = np.zeros((n, 3))
-    return obs
 
 
 def _write_member(folder, seed: int, action_change: dict | None = None, extra: dict | None = None):
@@ -67,7 +57,7 @@ def test_the_ensemble_acts_on_the_mean_of_its_members_u(members, tmp_path, capsy
     assert main(["ensemble", *map(str, members), "-o", str(out)]) == 0
     ens = NumpyPolicy.load(out)
     singles = [NumpyPolicy.load(m) for m in members]
-    obs = _observations(32)
+    obs = random_observations(32)
     steps = np.arange(32) * 5
     dist = np.random.default_rng(1).normal(size=(32, 6)).astype(np.float32)
     us = [p.u(obs, steps, dist) for p in singles]
@@ -116,7 +106,7 @@ def test_an_ensemble_agent_batched_equals_each_world_alone(members, tmp_path):
     """Fails if a batched ensemble agent's row differs in any bit from that world flown alone."""
     out = tmp_path / "ens"
     assert main(["ensemble", *map(str, members[:2]), "-o", str(out)]) == 0
-    obs = _observations(6, seed=2)
+    obs = random_observations(6, seed=2)
     batched, alone = SACAgent(NumpyPolicy.load(out)), SACAgent(NumpyPolicy.load(out))
     for w in range(6):
         batched.reset({k: v[w] for k, v in obs.items()}, world=w)
@@ -137,7 +127,7 @@ def test_the_torch_policy_of_an_ensemble_agrees_with_numpy(members, tmp_path):
     out = tmp_path / "ens"
     assert main(["ensemble", *map(str, members), "-o", str(out)]) == 0
     npol = NumpyPolicy.load(out)
-    obs = _observations(16, seed=3)
+    obs = random_observations(16, seed=3)
     steps = np.arange(16) * 3
     td = TensorDict(
         {k: torch.as_tensor(v, dtype=torch.float32) for k, v in obs.items()}, batch_size=[16]
