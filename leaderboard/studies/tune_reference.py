@@ -226,10 +226,16 @@ def tune_gate(seeds: int, worlds: int, first_seed: int) -> dict:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument(
-        "--seeds", type=int, default=None, help="training seeds per task (50; --dob 100)"
+        "--seeds",
+        type=int,
+        default=None,
+        help="training seeds per drift-free task (50; --dob and --gate 100); --gate's drift "
+        "tasks always fly airframes 10-29, 10 seeds each",
     )
-    ap.add_argument("--first-seed", type=int, default=None, help="the first (0; --dob 1000)")
-    ap.add_argument("--worlds", type=int, default=50)
+    ap.add_argument(
+        "--first-seed", type=int, default=None, help="the first (0; --dob and --gate 1000)"
+    )
+    ap.add_argument("--worlds", type=int, default=50, help="worlds per drift-free task")
     ap.add_argument("--dob", action="store_true", help="tune only pd_dob's kd")
     ap.add_argument("--gate", action="store_true", help="tune only pd_dob's descent gate")
     args = ap.parse_args(argv)
