@@ -235,7 +235,35 @@ def test_resume_continues_from_the_last_checkpoint(tiny_run, tmp_path, capsys):
         str(copy),
         "--quiet",
     )
-    assert code == 2 and "another config or seed" in err
+    assert code == 2 and "another config or seed" in err and "differs: seed" in err
+
+
+def test_a_run_recorded_before_a_config_key_existed_resumes(tiny_run, tmp_path, capsys):
+    """Fails if a run folder whose config.json lacks keys added since (here the descent gate's
+    and the training reward's) does not resume with the defaults of those keys, or if a config
+    that really differs is accepted or not named in the refusal."""
+    root, run = tiny_run
+    copy = tmp_path / "run"
+    shutil.copytree(run, copy)
+    cfg_path = copy / "config.json"
+    recorded = json.loads(cfg_path.read_text())
+    for key in ("gate_height_m", "gate_error_m", "gate_width_m"):
+        del recorded["config"]["action"][key]
+    del recorded["config"]["train_reward"]
+    cfg_path.write_text(json.dumps(recorded))
+    args = ["train", "sac", "--config", str(root / "tiny.toml"), "--seed", "3"]
+    args += ["--threads", "1", "-o", str(copy), "--quiet"]
+    assert main([*args, "--frames", "450"]) == 0
+    assert json.loads((copy / "summary.json").read_text())["frames"] >= 450
+    other = tmp_path / "other.toml"
+    other.write_text((root / "tiny.toml").read_text() + '\n[train_reward]\nkind = "precision"\n')
+    code, err = run_cli(
+        capsys,
+        *[str(other) if a == str(root / "tiny.toml") else a for a in args],
+        "--frames",
+        "500",
+    )
+    assert code == 2 and "differs: train_reward.kind" in err
 
 
 def test_training_state_round_trips(tiny_run):

@@ -337,17 +337,27 @@ def make_budget(cfg: dict, episodes: int | None, frames: int | None) -> Budget:
 def claim_run_folder(folder: Path, cfg: dict, seed: int, command: str) -> None:
     """Writes ``config.json``, after checking that the folder holds no other run.
 
+    A config recorded before a key existed compares with that key at its default (every key
+    added to ``config.toml`` defaults to the behaviour from before it), so such a run resumes.
+
     Raises:
-        RunFolderError: when ``config.json`` records another config or seed.
+        RunFolderError: when ``config.json`` records another config or seed (the differing
+            keys named).
     """
     identity = {"config": cfg, "seed": int(seed)}
     cfg_path = folder / "config.json"
     if cfg_path.exists():
         old = json.loads(cfg_path.read_text())
-        if {"config": old.get("config"), "seed": old.get("seed")} != identity:
+        recorded = old.get("config")
+        if isinstance(recorded, dict):
+            recorded = utils.with_defaults(recorded)
+        if {"config": recorded, "seed": old.get("seed")} != identity:
+            differ = utils.config_differences(recorded, cfg) if isinstance(recorded, dict) else []
+            differ += ["seed"] if old.get("seed") != int(seed) else []
+            shown = ", ".join(differ[:6]) + (", ..." if len(differ) > 6 else "")
             raise RunFolderError(
                 f"{folder}: this run folder was started with another config or "
-                "seed; give another -o or the same arguments"
+                f"seed (differs: {shown or 'config'}); give another -o or the same arguments"
             )
     write_json(cfg_path, {**identity, "command": command})
 

@@ -160,6 +160,35 @@ def _merge(base: dict, over: dict, where: str, path: str) -> dict:
     return out
 
 
+def with_defaults(cfg: dict, defaults: dict | None = None) -> dict:
+    """``cfg`` with every key it lacks taken from the default config (``defaults``: that
+    config's table at this level), recursively; its own keys, known or not, are kept. A run
+    recorded before a key existed thus reads as the defaults that reproduce it.
+    """
+    if defaults is None:
+        defaults = load_config()
+    out = copy.deepcopy(cfg)
+    for k, v in defaults.items():
+        if k not in out:
+            out[k] = copy.deepcopy(v)
+        elif isinstance(v, dict) and isinstance(out[k], dict):
+            out[k] = with_defaults(out[k], v)
+    return out
+
+
+def config_differences(a: dict, b: dict, where: str = "") -> list[str]:
+    """The dotted keys whose values differ between two configs (present in only one included)."""
+    out = []
+    for k in sorted(set(a) | set(b)):
+        key = f"{where}.{k}" if where else k
+        x, y = a.get(k), b.get(k)
+        if isinstance(x, dict) and isinstance(y, dict):
+            out += config_differences(x, y, key)
+        elif x != y or (k in a) != (k in b):
+            out.append(key)
+    return out
+
+
 def load_config(path: str | os.PathLike | None = None, overrides: dict | None = None) -> dict:
     """The default config, with a user TOML file and then ``overrides`` merged over it."""
     with open(CONFIG_PATH, "rb") as f:
