@@ -36,7 +36,7 @@ KW_S = 0.01  # wind feed-forward (action m per m/s of wind)
 PRIVILEGED_KEYS = ("true_position", "true_velocity", "wind_velocity")
 
 DESCRIPTION = (
-    "Oracle upper bound, not ranked: the tuned linear law on the true state with a feed-forward "
+    "Oracle reference, not ranked: the tuned linear law on the true state with a feed-forward "
     "of the true wind at the drone and pd_dob's descent gate (privileged observations no "
     "onboard sensor has)"
 )
