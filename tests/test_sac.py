@@ -239,8 +239,9 @@ def test_resume_continues_from_the_last_checkpoint(tiny_run, tmp_path, capsys):
 
 
 def test_a_run_recorded_before_a_config_key_existed_resumes(tiny_run, tmp_path, capsys):
-    """Fails if a run folder whose config.json lacks keys added since (here the descent gate's
-    and the training reward's) does not resume with the defaults of those keys, or if a config
+    """Fails if a run folder whose config.json lacks keys added since (here the descent gate's,
+    the training reward's and the actor's own sizes) does not resume with what those keys meant
+    before (the defaults; for the actor, network.hidden), or if a config
     that really differs is accepted or not named in the refusal."""
     root, run = tiny_run
     copy = tmp_path / "run"
@@ -250,6 +251,7 @@ def test_a_run_recorded_before_a_config_key_existed_resumes(tiny_run, tmp_path, 
     for key in ("gate_height_m", "gate_error_m", "gate_width_m"):
         del recorded["config"]["action"][key]
     del recorded["config"]["train_reward"]
+    del recorded["config"]["network"]["actor_hidden"]  # absent: the actor had network.hidden
     cfg_path.write_text(json.dumps(recorded))
     args = ["train", "sac", "--config", str(root / "tiny.toml"), "--seed", "3"]
     args += ["--threads", "1", "-o", str(copy), "--quiet"]

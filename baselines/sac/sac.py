@@ -337,8 +337,8 @@ def make_budget(cfg: dict, episodes: int | None, frames: int | None) -> Budget:
 def claim_run_folder(folder: Path, cfg: dict, seed: int, command: str) -> None:
     """Writes ``config.json``, after checking that the folder holds no other run.
 
-    A config recorded before a key existed compares with that key at its default (every key
-    added to ``config.toml`` defaults to the behaviour from before it), so such a run resumes.
+    A config recorded before a key existed compares as :func:`utils.with_defaults` reads it (the
+    values that reproduce it), so such a run resumes.
 
     Raises:
         RunFolderError: when ``config.json`` records another config or seed (the differing

@@ -160,19 +160,27 @@ def _merge(base: dict, over: dict, where: str, path: str) -> dict:
     return out
 
 
-def with_defaults(cfg: dict, defaults: dict | None = None) -> dict:
-    """``cfg`` with every key it lacks taken from the default config (``defaults``: that
-    config's table at this level), recursively; its own keys, known or not, are kept. A run
-    recorded before a key existed thus reads as the defaults that reproduce it.
-    """
-    if defaults is None:
-        defaults = load_config()
+def _fill(cfg: dict, defaults: dict) -> dict:
+    """``cfg`` with every key it lacks taken from ``defaults``, recursively (its own kept)."""
     out = copy.deepcopy(cfg)
     for k, v in defaults.items():
         if k not in out:
             out[k] = copy.deepcopy(v)
         elif isinstance(v, dict) and isinstance(out[k], dict):
-            out[k] = with_defaults(out[k], v)
+            out[k] = _fill(out[k], v)
+    return out
+
+
+def with_defaults(cfg: dict) -> dict:
+    """A recorded config as the code reads it today: every key it lacks takes its default, but
+    ``network.actor_hidden`` the recorded ``network.hidden`` (what an absent one meant, as
+    :func:`actor_hidden` reads it). A run recorded before a key existed thus reads as the values
+    that reproduce it; its own keys, known or not, are kept.
+    """
+    out = _fill(cfg, load_config())
+    net = cfg.get("network")
+    if isinstance(net, dict) and "actor_hidden" not in net and "hidden" in net:
+        out["network"]["actor_hidden"] = copy.deepcopy(net["hidden"])
     return out
 
 
