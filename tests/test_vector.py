@@ -84,11 +84,10 @@ def test_sac_forward_rows_equal_single_rows():
     rng = np.random.default_rng(0)
     for n in (1, 2, 7, 64, 513):
         feats = rng.normal(size=(n, inputs)).astype(np.float32)
-        outs = [policy.network_output(feats, k) for k in range(policy.members)]
+        outs = policy.network_outputs(feats)
         u = policy.u_of_features(feats)
         for i in (0, n // 2, n - 1):
-            for k, out in enumerate(outs):
-                assert np.array_equal(out[i], policy.network_output(feats[i], k))
+            assert np.array_equal(outs[:, i], policy.network_outputs(feats[i]))
             assert np.array_equal(u[i], policy.u_of_features(feats[i]))
 
 

@@ -16,6 +16,7 @@ import os
 from pathlib import Path
 
 from baselines.sac import checkpoint as ckpt
+from baselines.sac.policy import NumpyPolicy, members_of
 from suite.versions import software_versions
 
 #: the manifest tables every member must share exactly (one recipe)
@@ -26,8 +27,6 @@ SUMMED = ("episodes", "frames", "updates", "wall_s", "cpu_s")
 
 def _member(path: str | os.PathLike) -> tuple[dict, dict]:
     """A member's manifest and actor tensors, after every check the numpy path makes."""
-    from baselines.sac.policy import NumpyPolicy, members_of
-
     manifest = ckpt.read_manifest(path)
     if members_of(manifest) != 1:
         raise ckpt.CheckpointError(

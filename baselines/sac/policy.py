@@ -128,13 +128,16 @@ class NumpyPolicy:
                 raise ckpt.CheckpointError(
                     f"{folder}/{ckpt.POLICY_FILE}: {key} has non-finite values"
                 )
-        # per member: the layers' transposed weights and biases
-        self.actors = [
-            (
-                [np.ascontiguousarray(tensors[f"{p}{n}.weight"].T) for n, _, _ in layers],
-                [tensors[f"{p}{n}.bias"] for n, _, _ in layers],
-            )
-            for p in prefixes
+        # per layer, every member's: transposed weights (K, 1, in, out), biases (K, 1, 1, out);
+        # each member's matrix C-contiguous, so that numpy hands it to the BLAS as it would a
+        # single actor's (the same bits)
+        self.weights = [
+            np.stack([np.ascontiguousarray(tensors[f"{p}{n}.weight"].T) for p in prefixes])[:, None]
+            for n, _, _ in layers
+        ]
+        self.biases = [
+            np.stack([tensors[f"{p}{n}.bias"] for p in prefixes])[:, None, None]
+            for n, _, _ in layers
         ]
         self.activation = ACTIVATIONS[manifest["network"]["activation"]]
 
@@ -162,34 +165,32 @@ class NumpyPolicy:
     @property
     def layer_sizes(self) -> list[int]:
         """One actor's layer widths, inputs to outputs (every member has the same)."""
-        weights = self.actors[0][0]
-        return [weights[0].shape[0], *(w.shape[1] for w in weights)]
+        return [self.weights[0].shape[-2], *(w.shape[-1] for w in self.weights)]
 
-    def network_output(self, feats: np.ndarray, member: int) -> np.ndarray:
-        """One member's MLP on (k,) or (n, k) features. Every row goes through the same
-        (1, k) @ (k, h) product (a stacked matmul over rows), so row i of a batch equals that row
-        alone bit for bit: a (n, k) @ (k, h) product would let the BLAS block the rows and round
-        differently.
+    def network_outputs(self, feats: np.ndarray) -> np.ndarray:
+        """Every member's MLP on (k,) or (n, k) features: (K, 6) or (K, n, 6), in one stacked
+        matmul per layer. Every row of every member goes through the same (1, k) @ (k, h)
+        product, so row i of a batch equals that row alone bit for bit (a (n, k) @ (k, h)
+        product would let the BLAS block the rows and round differently), and member k equals
+        that actor alone.
         """
-        weights, biases = self.actors[member]
         x = np.asarray(feats, dtype=np.float32)
         lead = x.shape[:-1]
-        x = x.reshape(-1, 1, x.shape[-1])
-        last = len(weights) - 1
-        for i, (w, b) in enumerate(zip(weights, biases, strict=True)):
+        x = x.reshape(1, -1, 1, x.shape[-1])
+        last = len(self.weights) - 1
+        for i, (w, b) in enumerate(zip(self.weights, self.biases, strict=True)):
             x = np.matmul(x, w) + b
             if i < last:
                 x = self.activation(x)
-        return x.reshape(*lead, x.shape[-1])
+        return x.reshape(self.members, *lead, x.shape[-1])
 
     def u_of_features(self, feats: np.ndarray) -> np.ndarray:
         """The deterministic u in [-1, 1]^3: tanh(loc), averaged over the members in order."""
-        u = np.tanh(self.network_output(feats, 0)[..., :ACTION_DIM])
-        if self.members == 1:
-            return u
+        t = np.tanh(self.network_outputs(feats)[..., :ACTION_DIM])
+        u = t[0]
         for k in range(1, self.members):
-            u = u + np.tanh(self.network_output(feats, k)[..., :ACTION_DIM])
-        return u / np.float32(self.members)
+            u = u + t[k]
+        return u if self.members == 1 else u / np.float32(self.members)
 
     def float_observation(self, observation) -> dict:
         """The observation keys the policy reads, as float32 arrays (what it computes on)."""

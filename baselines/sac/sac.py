@@ -349,10 +349,9 @@ def claim_run_folder(folder: Path, cfg: dict, seed: int, command: str) -> None:
     if cfg_path.exists():
         old = json.loads(cfg_path.read_text())
         recorded = old.get("config")
-        if isinstance(recorded, dict):
-            recorded = utils.with_defaults(recorded)
+        recorded = utils.with_defaults(recorded) if isinstance(recorded, dict) else {}
         if {"config": recorded, "seed": old.get("seed")} != identity:
-            differ = utils.config_differences(recorded, cfg) if isinstance(recorded, dict) else []
+            differ = utils.config_differences(recorded, cfg)
             differ += ["seed"] if old.get("seed") != int(seed) else []
             shown = ", ".join(differ[:6]) + (", ..." if len(differ) > 6 else "")
             raise RunFolderError(

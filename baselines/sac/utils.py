@@ -180,7 +180,7 @@ def with_defaults(cfg: dict) -> dict:
     out = _fill(cfg, load_config())
     net = cfg.get("network")
     if isinstance(net, dict) and "actor_hidden" not in net and "hidden" in net:
-        out["network"]["actor_hidden"] = copy.deepcopy(net["hidden"])
+        out["network"]["actor_hidden"] = actor_hidden(cfg)
     return out
 
 

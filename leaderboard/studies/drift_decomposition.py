@@ -24,13 +24,12 @@ from __future__ import annotations
 
 import argparse
 import math
-from pathlib import Path
 
 import numpy as np
 
 import suite
 from baselines import AGENTS, AgentContext, make_agent
-from baselines.sac.checkpoint import MANIFEST
+from baselines.sac.checkpoint import CheckpointError, resolve
 from leaderboard.studies import intrinsic
 from suite.landing import TARGET_M
 
@@ -80,8 +79,11 @@ def main(argv=None) -> None:
     first, end = args.airframes
     if not 0 <= first < end:
         ap.error(f"--airframes: need 0 <= FIRST < END, got {first} {end}")
-    if args.checkpoint is not None and not (Path(args.checkpoint) / MANIFEST).is_file():
-        ap.error(f"--checkpoint: no {MANIFEST} in {args.checkpoint}")
+    if args.checkpoint is not None:
+        try:
+            resolve(args.checkpoint)
+        except CheckpointError as e:
+            ap.error(f"--checkpoint: {e}")
     airframes = range(first, end)
     out = {}
     for a in agents:

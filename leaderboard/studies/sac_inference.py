@@ -84,9 +84,7 @@ def measure(checkpoint=None, batch: int = 1, rounds: int = 15, calls: int = 400)
         "network_layers": sizes,
         "multiply_accumulates": macs,
         "members": npol.members,
-        "parameters": sum(
-            w.size + b.size for ws, bs in npol.actors for w, b in zip(ws, bs, strict=True)
-        ),
+        "parameters": sum(w.size + b.size for w, b in zip(npol.weights, npol.biases, strict=True)),
         "checkpoint": str(path),
     }
 
