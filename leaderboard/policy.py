@@ -6,8 +6,8 @@ the hashes, names and shapes against the manifest), :func:`check_folder` makes s
 folder holds nothing else, that the manifest is strict JSON listing only plain file names in
 the folder, and that every safetensors file has a well-formed header whose tensors fit the file
 exactly. A pickle or a ``torch.save`` archive is recognised by its first bytes and refused by
-name: nothing in a submission is ever unpickled or executed. Text notes (README, logs) may sit
-beside them; they are never read.
+name: nothing in a submission is ever unpickled or executed. Text notes (README, logs, the
+training recipe) may sit beside them; they are never read.
 """
 
 from __future__ import annotations
@@ -40,8 +40,9 @@ DTYPES = {
 }
 PICKLE_PREFIXES = (b"\x80\x02", b"\x80\x03", b"\x80\x04", b"\x80\x05")
 ZIP_PREFIX = b"PK\x03\x04"
-#: other files a policy folder may hold: text that nothing reads (a README, the training log)
-NOTES = (".md", ".txt", ".csv", ".json")
+#: other files a policy folder may hold: text that nothing reads (a README, the training log,
+#: the training recipe)
+NOTES = (".md", ".txt", ".csv", ".json", ".toml")
 
 
 class PolicyError(ValueError):

@@ -18,6 +18,7 @@ from leaderboard import protocol as protocol_lib
 from leaderboard.board import Board
 from leaderboard.cli import main
 
+ROOT = Path(__file__).resolve().parent.parent
 SMALL = Path(__file__).parent / "data" / "protocol-small.json"
 
 
@@ -538,6 +539,14 @@ def test_well_formed_policy_folder_passes_the_precheck(tmp_path):
     """Fails if a real safetensors file and manifest are refused by the pre-check."""
     m = policy.check_folder(_policy_folder(tmp_path / "ok"))
     assert m["format"] == "crazyland-sac-policy-v1"
+
+
+def test_the_shipped_policy_folder_passes_the_precheck():
+    """Fails if a file of the shipped SAC policy's folder (its recipe, training logs and notes
+    included) is refused by the pre-check, so that the folder cannot be submitted as it is.
+    """
+    m = policy.check_folder(ROOT / "baselines" / "sac" / "pretrained")
+    assert set(m["files"]) == {"policy.safetensors"}
 
 
 @pytest.mark.parametrize(
