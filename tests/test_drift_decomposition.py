@@ -59,3 +59,41 @@ def test_bad_input_is_refused_naming_the_field(argv, field, capsys):
         study.main(argv)
     assert e.value.code == 2
     assert field in capsys.readouterr().err
+
+
+def test_protocol_seeds_are_the_board_s_episodes():
+    """Fails if ``--protocol`` flies other episodes than the board's: the protocol's airframes
+    in their blocks of seeds, and, flown by ``dslpid`` and by the oracle (which needs its
+    privileged observations), the radial errors its results files record for airframe 100.
+    """
+    import json
+    from pathlib import Path
+
+    from leaderboard import protocol as protocol_lib
+
+    task = "land_calm_drift"
+    proto = protocol_lib.load(protocol_lib.CURRENT)
+    seeds = study.protocol_seeds(proto, task)
+    assert list(seeds) == list(range(100, 110))
+    assert seeds[100] == list(range(100000, 100010))
+    assert seeds[109] == list(range(100090, 100100))
+    for agent in ("dslpid", "oracle"):
+        d = study.decompose(task, agent, [100], seeds=seeds)
+        path = Path(__file__).resolve().parents[1] / "leaderboard" / "results" / f"{agent}.json"
+        board = json.loads(path.read_text())
+        want = [
+            e["radial_error_m"]
+            for e in board["episodes"]
+            if e["task"] == task and e["airframe"] == 100
+        ]
+        np.testing.assert_allclose(d["radial_m"], want, rtol=0, atol=1e-9)
+    # the oracle lands on the truth, so what the belief would have missed is most of nothing
+    assert np.mean(d["residual_m"]) > 3 * np.mean(d["radial_m"])
+
+
+def test_protocol_and_airframes_together_are_refused(capsys):
+    """Fails if ``--protocol`` with ``--airframes`` runs (one of them would be ignored)."""
+    with pytest.raises(SystemExit) as e:
+        study.main(["land_calm_drift", "--protocol", "--airframes", "0", "1"])
+    assert e.value.code == 2
+    assert "--protocol" in capsys.readouterr().err
