@@ -52,6 +52,11 @@ from the random walk over a 3 s flight: the uncorrected landing misses by severa
 more than with a perfect estimate (each effect's share is measured by ``crazyland
 intrinsic``; see docs/intrinsic.md).
 
+The model has no error from the drone's rotation (a real Flow deck's optical flow sees it and
+the estimator must remove it): the body-frame errors are the same at any yaw rate, so a
+spinning drone would average them out (docs/intrinsic.md, "Limits and choices"). The tasks
+hold the start yaw.
+
 The belief starts equal to the truth at the reset (the drone was placed at a surveyed point);
 the yaw error starts at zero. The random walk is drawn from a generator seeded once per episode
 from the task's generator, after the task's own draws, so the episode depends only on its seed
