@@ -36,9 +36,11 @@ from baselines.error_model import (
 from baselines.error_model import load as load_model
 from baselines.registry import AGENTS, make_agent, register
 from suite import crazyflie, drift
+from suite.landing import LandingConfig
 
 SUFFIX = "+corr"
-DEFAULT_CONTROL_DT_S = 0.02  # the landing tasks' 50 Hz
+#: the landing tasks' default control step (s)
+DEFAULT_CONTROL_DT_S = LandingConfig().control_dt_s
 
 
 def euler_matrix(euler_rad) -> np.ndarray:
@@ -246,7 +248,8 @@ def register_corrected(base_name: str) -> None:
 
     def factory(context):
         model = model_for(context)
-        return CorrectedAgent(make_agent(base_name, context), model, name=name)
+        dt_s = context.landing_config().control_dt_s
+        return CorrectedAgent(make_agent(base_name, context), model, dt_s, name=name)
 
     register(
         name,

@@ -54,12 +54,12 @@ DESCRIPTION = (
 )
 
 
-def onboard_disturbance(tau_s: float = TAU_S) -> Disturbance:
-    """The estimate's settings for the landing tasks: their control step (s), and the gravity
-    (m/s^2) and hover rotor speed (rad/s) of their parameter set (every crazyland task flies
-    :class:`suite.landing.LandingConfig`'s defaults).
+def onboard_disturbance(tau_s: float = TAU_S, config: LandingConfig | None = None) -> Disturbance:
+    """The estimate's settings for a landing task of configuration ``config`` (default: the
+    benchmark tasks' :class:`suite.landing.LandingConfig`): its control step (s), and the
+    gravity (m/s^2) and hover rotor speed (rad/s) of its parameter set.
     """
-    cfg = LandingConfig()
+    cfg = config if config is not None else LandingConfig()
     return Disturbance.for_airframe(tau_s, cfg.control_dt_s, params_lib.load(cfg.params))
 
 
@@ -141,8 +141,8 @@ class DisturbanceObserverLanding:
         )
 
 
-def make(context) -> DisturbanceObserverLanding:  # noqa: ARG001 - needs nothing from the context
-    """The ``pd_dob`` agent with ``pd``'s gains, the tuned kd and the tuned descent gate (the
-    context changes nothing).
+def make(context) -> DisturbanceObserverLanding:
+    """The ``pd_dob`` agent with ``pd``'s gains, the tuned kd and the tuned descent gate; its
+    disturbance estimate takes the control step and parameter set of the context's task.
     """
-    return DisturbanceObserverLanding(onboard_disturbance())
+    return DisturbanceObserverLanding(onboard_disturbance(config=context.landing_config()))

@@ -18,13 +18,16 @@ from dataclasses import dataclass, field
 from types import MappingProxyType
 from typing import Any
 
+from suite.landing import LandingConfig
+
 
 @dataclass(frozen=True)
 class AgentContext:
     """What an agent factory may use.
 
-    The task, the airframe, a checkpoint, an error-model file, a seed and agent-specific
-    options.
+    The task, the airframe, a checkpoint, an error-model file, a seed, agent-specific options
+    and the task's configuration (``landing``, a :class:`suite.landing.LandingConfig`: its
+    parameter set and control rate; None: the landing tasks' defaults).
     """
 
     task: str | None = None
@@ -33,6 +36,11 @@ class AgentContext:
     correction: str | None = None
     seed: int = 0
     options: dict[str, Any] = field(default_factory=dict)
+    landing: LandingConfig | None = None
+
+    def landing_config(self) -> LandingConfig:
+        """The task's configuration (the landing tasks' defaults when none is given)."""
+        return self.landing if self.landing is not None else LandingConfig()
 
 
 @dataclass(frozen=True)

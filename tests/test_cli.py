@@ -494,3 +494,35 @@ def test_eval_parses_the_parameter_set_once(monkeypatch, capsys):
     monkeypatch.setattr(params_lib, "from_dict", lambda *a, **k: calls.append(1) or real(*a, **k))
     assert main([*EVAL, "--episodes", "1", "--params", "cf2x_pybullet"]) == 0
     assert len(calls) == 1
+
+
+@pytest.mark.parametrize("command", ["eval", "fly"])
+def test_the_agent_gets_the_task_s_parameter_set(command, monkeypatch, tmp_path):
+    """Fails if ``crazyland eval`` or ``fly`` with ``--params`` builds the agent without the
+    task's configuration (``AgentContext.landing``): ``pd_dob`` would then estimate the
+    disturbance with the default set's hover rotor speed.
+    """
+    import baselines
+    from leaderboard.cli import eval_cmd, fly_cmd
+
+    seen = []
+    real = baselines.make_agent
+
+    def spy(name, context=None):
+        seen.append(context)
+        return real(name, context)
+
+    class Stop(Exception):
+        pass
+
+    def stop(*args, **kwargs):
+        raise Stop
+
+    monkeypatch.setattr(baselines, "make_agent", spy)
+    monkeypatch.setattr(eval_cmd, "evaluate_named", stop)
+    monkeypatch.setattr(fly_cmd.simulated, "fly", stop)
+    argv = [command, "--agent", "pd_dob", "--task", "land_calm", "--params", "nanobench-fitted"]
+    if command == "fly":
+        argv += ["--log", str(tmp_path / "f.csv")]
+    main(argv)
+    assert seen and all(c.landing.params == "nanobench-fitted" for c in seen)

@@ -204,3 +204,27 @@ def test_tuning_refuses_bad_seed_ranges_and_world_counts(args, needle, capsys):
         tune_reference.main(args)
     assert e.value.code == 2
     assert needle in capsys.readouterr().err
+
+
+def test_the_estimate_takes_the_task_s_parameter_set_and_control_step():
+    """Fails if ``pd_dob`` (or its ``+corr`` twin) builds its disturbance estimate from the
+    default parameter set and control step when the task flies another set or rate: under
+    ``crazyland eval --params`` the thrust acceleration would use the wrong hover rotor speed.
+    """
+    from baselines import AgentContext, make_agent
+    from suite import params as params_lib
+    from suite.landing import LandingConfig
+
+    cfg = LandingConfig(params="nanobench-fitted", control_rate_hz=100.0)
+    other = params_lib.load("nanobench-fitted")
+    for name in ("pd_dob", "pd_dob+corr"):
+        agent = make_agent(name, AgentContext(task="land_calm", landing=cfg))
+        dist = getattr(agent, "base", agent).dist
+        assert dist.hover_rotor_speed_rad_s == other.hover_rotor_speed_rad_s
+        assert dist.gravity_m_s2 == other.gravity_m_s2
+        assert dist.control_dt_s == 0.01
+    corrected = make_agent("pd_dob+corr", AgentContext(task="land_calm", landing=cfg))
+    assert corrected.control_dt_s == 0.01
+    default = make_agent("pd_dob", AgentContext(task="land_calm")).dist
+    assert default == pd_dob.onboard_disturbance()
+    assert default.hover_rotor_speed_rad_s != other.hover_rotor_speed_rad_s

@@ -112,13 +112,14 @@ def run(args) -> int:
     if args.params is not None:
         kwargs["params"] = args.params
     kwargs.update(baselines.agent_task_kwargs(args.agent))  # an oracle's privileged observations
-    suite.load("crazyflie", args.task, task_kwargs=dict(kwargs))  # task, airframe, parameters
+    env = suite.load("crazyflie", args.task, task_kwargs=dict(kwargs))  # task, airframe, params
     ctx = baselines.AgentContext(
         task=args.task,
         airframe=args.airframe,
         checkpoint=args.checkpoint,
         correction=args.correction,
         seed=args.seed,
+        landing=env.task.config,
     )
     baselines.make_agent(args.agent, ctx)  # the agent's name, checkpoint and error model
     result = evaluate_named(

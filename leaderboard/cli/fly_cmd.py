@@ -79,7 +79,8 @@ def run(args) -> int:
             f"--inputs pwm: parameter set {env.physics.params.name!r} has no battery effect (a "
             "PWM log carries vbat); give --inputs rpm or a set with [battery]"
         )
-    baselines.make_agent(args.agent, baselines.AgentContext(task=args.task))  # the agent, early
+    landing = env.task.config  # the parameter set and control rate the agent flies with
+    baselines.make_agent(args.agent, baselines.AgentContext(task=args.task, landing=landing))
 
     def target(seed: int) -> Path:
         if args.episodes == 1:
@@ -88,7 +89,7 @@ def run(args) -> int:
 
     for seed in range(args.seed, args.seed + args.episodes):
         path = target(seed)
-        ctx = baselines.AgentContext(task=args.task, seed=seed)
+        ctx = baselines.AgentContext(task=args.task, seed=seed, landing=landing)
         agent = baselines.make_agent(args.agent, ctx)
         log = simulated.fly(
             agent, args.task, seed, agent_name=args.agent, params=args.params, inputs=args.inputs
