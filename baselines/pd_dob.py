@@ -141,8 +141,10 @@ class DisturbanceObserverLanding:
         )
 
 
-def make(context) -> DisturbanceObserverLanding:
+def make(context=None) -> DisturbanceObserverLanding:
     """The ``pd_dob`` agent with ``pd``'s gains, the tuned kd and the tuned descent gate; its
-    disturbance estimate takes the control step and parameter set of the context's task.
+    disturbance estimate takes the control step and parameter set of the context's task (no
+    context: the landing tasks' defaults).
     """
-    return DisturbanceObserverLanding(onboard_disturbance(config=context.landing_config()))
+    config = context.landing_config() if context is not None else None
+    return DisturbanceObserverLanding(onboard_disturbance(config=config))

@@ -205,7 +205,7 @@ def make_torchrl_policy(name: str, context=None):
     if name == "pd":
         return pd_policy()
     if name == "pd_dob":
-        return DisturbanceObserverPolicy()
+        return DisturbanceObserverPolicy(baselines.make_agent(name, context))
     if name == "sac":
         return sac_policy(context.checkpoint)
     return AgentPolicy(baselines.make_agent(name, context))
