@@ -36,7 +36,7 @@ from suite.landing import LandingConfig
 
 #: the feed-forward gain chosen by leaderboard/studies/tune_reference.py --dob (docs/benchmark.md)
 KD_S2 = 0.05  # set-point m per m/s^2 of the disturbance estimate
-#: the estimate's low-pass time constant (s), the SAC feature's (docs/sac.md, round 3)
+#: the estimate's low-pass time constant (s), the SAC feature's (docs/sac.md)
 TAU_S = 0.1
 #: the descent gate chosen by leaderboard/studies/tune_reference.py --gate (docs/benchmark.md):
 #: the height target rises by up to GATE_HEIGHT_M while the believed horizontal error exceeds

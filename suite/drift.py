@@ -41,7 +41,8 @@ The height: a Crazyflie measures its height above the floor absolutely (the Flow
 time-of-flight ranger), so its vertical error does not accumulate like the horizontal one: the
 estimator pulls it back to the truth with the time constant tau_z. (Without that, a belief a
 few centimetres above the truth keeps a DSLPID-flown drone hovering in ground effect, never
-reaching the firmware's cut-off height, and one below it slams into the floor: measured.)
+reaching the firmware's cut-off height, and one below it slams into the floor;
+docs/intrinsic.md.)
 Body-frame drift along body z still reaches the world's horizontal plane whenever the drone is
 tilted.
 

@@ -73,8 +73,8 @@ def bootstrap_ci(
     """Percentile-bootstrap interval of ``stat`` over the finite ``values`` (seeded,
     deterministic; :func:`suite.stats.bootstrap` with one draw of all values).
 
-    ``vectorized``: ``stat(matrix, axis=1)`` computes all resamples in one call (same numbers,
-    about 20x faster than one call per resample).
+    ``vectorized``: ``stat(matrix, axis=1)`` computes all resamples in one call (the same
+    numbers as one call per resample).
     """
     x = np.asarray([v for v in values if v is not None and math.isfinite(v)], dtype=float)
     if len(x) == 0:

@@ -317,10 +317,12 @@ class LinearRate:
 class IncrementalCorrection:
     """The live correction: the predicted error, updated in O(1) at every control step.
 
-    ``reset(v, R)`` at the first sample, then ``update(v, R, dt_s)`` at each later one; the
-    attribute ``error_m`` is the running trapezoid integral of :class:`LinearRate`'s rate (the
-    same sum the calibration uses), and ``rate_m_s`` the rate at the last sample. The state is
-    three 3-vectors and the time, whatever N was.
+    ``reset(v, R)`` at the first sample, then ``update(v, R, dt_s)`` at each later one, with
+    ``v`` the believed velocity (m/s, world frame) and ``R`` the believed body-to-world
+    rotation matrix; the attribute ``error_m`` (m, world frame) is the running trapezoid
+    integral of :class:`LinearRate`'s rate (the same sum the calibration uses), and
+    ``rate_m_s`` (m/s, world frame) the rate at the last sample. The state is three 3-vectors
+    and the time, whatever N was.
     """
 
     def __init__(self, rate: LinearRate):
@@ -344,11 +346,13 @@ class IncrementalCorrection:
         return out
 
     def reset(self, v, R) -> None:
+        """Starts the integral at 0 at the first sample (``v`` m/s world, ``R`` body to world)."""
         self.error_m = np.zeros(3)
         self.time_s = 0.0
         self.rate_m_s = self._rate(v, R)
 
     def update(self, v, R, dt_s: float) -> None:
+        """Advances the integral by one trapezoid step of ``dt_s`` seconds to this sample."""
         self.time_s += dt_s
         rate = self._rate(v, R)
         self.error_m = self.error_m + (0.5 * dt_s) * (rate + self.rate_m_s)

@@ -46,10 +46,10 @@ def _openblas():
 def single_threaded_blas():
     """Run numpy's OpenBLAS on one thread inside the block, then restore its thread count.
 
-    The SVD of a 90 x 500 design matrix takes ~10 ms on one thread and 1-2.5 s on two when
-    the machine's cores are busy (OpenBLAS threads spin-waiting for each other; measured on
-    the project's shared 2-core machine). With another BLAS this does nothing (only speed is
-    at stake, never a result: the thread count does not change the factorization's maths).
+    On busy cores OpenBLAS's threads spin-wait for each other, which makes the SVD of a small
+    design matrix much slower than on one thread (docs/intrinsic.md, "Onboard cost"). With
+    another BLAS this does nothing (only speed is at stake, never a result: the thread count
+    does not change the factorization's maths).
     """
     api = _openblas()
     if api is None:

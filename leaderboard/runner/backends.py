@@ -288,7 +288,7 @@ def _run_ray(chunks, address, done, worlds: int = 1, threads: int = 0) -> None:
             check_ray_address(address)
         kwargs = {"address": address} if address else {}
         # no runtime_env: Ray already sets OMP_NUM_THREADS to a task's num_cpus (1), and a
-        # runtime_env costs a second worker start-up (measured: init 3.3 s instead of 2.1 s)
+        # runtime_env costs a second worker start-up (docs/design.md)
         ray.init(include_dashboard=False, logging_level="WARNING", log_to_driver=False, **kwargs)
         started = True
     try:

@@ -80,9 +80,8 @@ class VortexSampling:
     drifting horizontally at up to 0.2 m/s per axis. With the paper's w_max in [0, 2] 1/s a
     single vortex then peaks at w_max * r * exp(-1/2): 0.30 m/s per 1/s of w_max at the
     smallest radius and 1.21 m/s per 1/s at the largest (see :func:`intensity_table`).
-    The radii were chosen by measurement: with r <= 0.8 m even w_max = 2 moved the dslpid
-    baseline's mean landing error by under 2 mm, because Eq. 5's drag is only about 5.6 mN
-    per m/s of airspeed at hover.
+    Why the radii reach 2 m (smaller vortices barely move a landing, as Eq. 5's drag is
+    small at hover): docs/design.md.
     """
 
     count_min: int = 2
