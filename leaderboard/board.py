@@ -8,7 +8,9 @@ Layout (the project's ``leaderboard/`` by default; ``--out`` / ``--leaderboard``
     replays/<agent>.rrd    one rerun replay per built-in agent (written by crazyland bench)
     .lock                  the file lock that serializes writers
 
-Every change happens under the lock: write the results file (temporary file, then rename),
+A folder whose README.md or index.html was not rendered here (:meth:`Board.check_pages`, by the
+pages' generated header) is not a board: nothing is written into it. Every change happens
+under the lock: write the results file (temporary file, then rename),
 then regenerate both pages from every results file on disk, so two concurrent submissions
 both land and the pages always show every entry. Readers never see a half-written file.
 """
@@ -24,11 +26,19 @@ from leaderboard.protocol import Protocol
 from leaderboard.render import pages as render
 
 DEFAULT_ROOT = Path(__file__).resolve().parent
+#: the pages a board writes beside its results
+PAGES = ("README.md", "index.html")
 LOCK_TIMEOUT_S = 600.0
 
 
 class LockTimeoutError(OSError):
     """The leaderboard's lock stayed held by another writer for too long."""
+
+
+class ForeignPageError(ValueError):
+    """A README.md or index.html in the folder that is not a page of a board: rebuilding the
+    pages would replace a file someone else wrote.
+    """
 
 
 class EntryExistsError(ValueError):
@@ -80,16 +90,42 @@ class Board:
             lock.release()
 
     # ---- reading ----
+    def check_pages(self) -> None:
+        """Refuses a folder whose README.md or index.html was not rendered by
+        :mod:`leaderboard.render.pages` (its header, :func:`~leaderboard.render.pages.rendered`),
+        before anything is written: a ForeignPageError naming the file. A folder without them
+        (new) and a board's own pages pass.
+        """
+        for name in PAGES:
+            path = self.root / name
+            if not (path.exists() or path.is_symlink()):
+                continue
+            try:
+                with path.open("rb") as f:
+                    opening = f.read(render.SIGNATURE_BYTES).decode("utf-8", errors="replace")
+            except OSError:
+                opening = ""
+            if not render.rendered(name, opening):
+                raise ForeignPageError(
+                    f"{path}: not a leaderboard page written by crazyland (it would be "
+                    f"replaced), so {self.root} is not a leaderboard folder; give an empty or "
+                    "new folder, or move the file away"
+                )
+
     def entries(self) -> tuple[list[dict], list[tuple[str, str]]]:
         """(entries of this board's protocol, [(file, why it is not shown)] for the others)."""
         shown, excluded = [], []
         for p in sorted(self.results_dir.glob("*.json")):
             try:
                 doc = results.load(p)
-                name = doc["protocol"]["name"]
-            except (results.ResultsError, KeyError, TypeError) as e:
+            except results.ResultsError as e:
                 excluded.append((p.name, f"unreadable ({e})"))
                 continue
+            missing = _protocol_missing(doc)
+            if missing:
+                excluded.append((p.name, f"unreadable ({missing})"))
+                continue
+            name = doc["protocol"]["name"]
             if name != self.protocol.name or doc["protocol"].get("sha256") != self.protocol.sha256:
                 excluded.append(
                     (
@@ -121,6 +157,8 @@ class Board:
         )
 
     def rebuild(self, new: dict | None = None) -> None:
+        """Writes ``new`` (when given) and both pages (:meth:`check_pages` first)."""
+        self.check_pages()
         readme, page = self.render(new)  # everything computed before anything is written
         if new is not None:
             results.write(self.path_for(new["agent"]["name"]), new)
@@ -137,3 +175,16 @@ class Board:
             )
         self.rebuild(new=doc)
         return path
+
+
+def _protocol_missing(doc) -> str:
+    """What a results document lacks to be sorted by protocol ("" when nothing)."""
+    if not isinstance(doc, dict):
+        return f"a JSON {type(doc).__name__}, not an object"
+    if "protocol" not in doc:
+        return "no 'protocol' field"
+    if not isinstance(doc["protocol"], dict):
+        return "'protocol' is not an object"
+    if not isinstance(doc["protocol"].get("name"), str):
+        return "no 'protocol.name' string"
+    return ""

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import copy
+import html
 import json
 from pathlib import Path
 
@@ -492,3 +493,74 @@ def test_bench_on_a_full_disk_exits_2_and_leaves_no_temporary_file(
     assert ("dslpid.rrd" if replay else "dslpid.json") in err, err
     assert not [p for p in out.rglob("*") if p.name.endswith(".tmp")]
     assert not list(out.rglob("*.json")) and not list(out.rglob("*.rrd"))
+
+
+# ---------------------------------------------------------------- pages of another kind
+@pytest.mark.parametrize("page", ["README.md", "index.html"])
+def test_bench_never_replaces_pages_it_did_not_write(tmp_path, capsys, page):
+    """Fails if `bench --pages --out DIR` (or a run into DIR) replaces a README.md or
+    index.html that crazyland did not render (DIR is not a leaderboard), or refuses without
+    naming the file and exit 2, or writes anything into DIR.
+    """
+    folder = tmp_path / "project"
+    folder.mkdir()
+    (folder / page).write_text("# my project\n\nHand-written.\n")
+    for argv in (["--pages"], ["--quiet", "--no-replay"]):
+        code = main(["bench", *argv, "--protocol", str(SMALL), "--out", str(folder)])
+        err = capsys.readouterr().err
+        assert code == 2 and str(folder / page) in err and "not a leaderboard page" in err, err
+        assert sorted(p.name for p in folder.iterdir()) == [page]
+        assert (folder / page).read_text() == "# my project\n\nHand-written.\n"
+
+
+def test_a_board_s_own_pages_are_rebuilt(small_board, small, tmp_path, capsys):
+    """Fails if the pages crazyland renders (a new folder's, the small board's, the project's
+    committed leaderboard/README.md and index.html) are not recognised as its own, so that
+    `bench --pages` would refuse a real board.
+    """
+    import shutil
+
+    root = Path(render.__file__).resolve().parents[1]
+    for name in ("README.md", "index.html"):
+        with (root / name).open("rb") as f:
+            assert render.rendered(name, f.read(render.SIGNATURE_BYTES).decode()), name
+    new = tmp_path / "new"
+    assert main(["bench", "--pages", "--protocol", str(SMALL), "--out", str(new)]) == 0
+    assert main(["bench", "--pages", "--protocol", str(SMALL), "--out", str(new)]) == 0
+    board = tmp_path / "copy"
+    shutil.copytree(small_board, board)
+    for name in ("README.md", "index.html"):  # the project's pages in place of the small's
+        shutil.copy(root / name, board / name)
+    Board(board, small).check_pages()
+    assert main(["bench", "--pages", "--protocol", str(SMALL), "--out", str(board)]) == 0
+    assert (board / "README.md").read_bytes() == (small_board / "README.md").read_bytes()
+    assert not render.rendered("README.md", "# crazyland leaderboard: protocol x\n\nmine\n\n")
+    assert not render.rendered("index.html", "<!DOCTYPE html>\n<html><title>x</title>")
+
+
+@pytest.mark.parametrize(
+    "text,why",
+    [
+        ("{}", "no 'protocol' field"),
+        ('{"protocol": 3}', "'protocol' is not an object"),
+        ('{"protocol": {}}', "no 'protocol.name' string"),
+        ("[]", "a JSON list, not an object"),
+    ],
+)
+def test_a_results_file_without_a_protocol_says_what_is_missing(
+    small_board, small, tmp_path, text, why
+):
+    """Fails if a results file without its protocol is listed as a bare KeyError text
+    ("unreadable ('protocol')") rather than what it lacks, or breaks the page.
+    """
+    import shutil
+
+    board_dir = tmp_path / "b"
+    shutil.copytree(small_board, board_dir)
+    (board_dir / "results" / "empty.json").write_text(text)
+    board = Board(board_dir, small)
+    board.rebuild()
+    readme = (board_dir / "README.md").read_text()
+    assert f"- `empty.json`: unreadable ({why})" in readme.split("## Not shown")[1]
+    page = (board_dir / "index.html").read_text()
+    assert f"empty.json: unreadable ({html.escape(why)})" in page

@@ -35,6 +35,39 @@ from leaderboard.render import svg
 
 REFERENCE_AGENT = "dslpid"
 
+#: The first line of every README.md rendered here starts with README_TITLE and its third line
+#: with README_GENERATED; every index.html opens with HTML_HEAD and has HTML_TITLE in its head:
+#: what tells the pages of a board from files someone else wrote (:func:`rendered`).
+README_TITLE = "# crazyland leaderboard: protocol "
+README_GENERATED = (
+    "Generated from `results/*.json` by `crazyland bench` and `crazyland submit`; do not "
+    "edit by hand."
+)
+HTML_HEAD = (
+    '<!DOCTYPE html>\n<html lang="en"><head><meta charset="utf-8">\n<title>crazyland leaderboard: '
+)
+HTML_TITLE = "<h1>crazyland leaderboard <small>protocol "
+#: the opening of a page that holds its signature (the title comes after the inline CSS and
+#: script, about 1.3 kB in)
+SIGNATURE_BYTES = 65_536
+
+
+def rendered(name: str, opening: str) -> bool:
+    """Whether a board page called ``name`` (``README.md`` or ``index.html``) whose first
+    :data:`SIGNATURE_BYTES` bytes are ``opening`` is one :func:`readme` or :func:`html` wrote.
+    """
+    if name == "README.md":
+        lines = opening.split("\n", 3)
+        return (
+            len(lines) > 3
+            and lines[0].startswith(README_TITLE)
+            and lines[1] == ""
+            and lines[2].startswith(README_GENERATED)
+        )
+    if name == "index.html":
+        return opening.startswith(HTML_HEAD) and HTML_TITLE in opening
+    return False
+
 
 def _mm(x, digits: int = 1) -> str:
     return "-" if x is None else f"{1000 * x:.{digits}f}"
@@ -249,10 +282,9 @@ def readme(protocol: Protocol, entries: list[dict], excluded: list[tuple[str, st
     shown = entries + refs
     tasks = [t for t in protocol.task_names if any(t in d["summaries"] for d in shown)]
     lines = [
-        f"# crazyland leaderboard: protocol {protocol.name}",
+        f"{README_TITLE}{protocol.name}",
         "",
-        "Generated from `results/*.json` by `crazyland bench` and `crazyland submit`; do not "
-        "edit by hand. `index.html` beside this file has the same tables and the plots.",
+        f"{README_GENERATED} `index.html` beside this file has the same tables and the plots.",
         "",
         f"Protocol `{protocol.name}` (`protocol/{protocol.name}.json`, sha256 "
         f"`{protocol.sha256[:12]}`): {len(protocol.task_names)} tasks x "
@@ -684,11 +716,9 @@ def html(
     shown_names = [d["agent"]["name"] for d in shown]
     tasks = [t for t in protocol.task_names if any(t in d["summaries"] for d in shown)]
     out = [
-        "<!DOCTYPE html>",
-        '<html lang="en"><head><meta charset="utf-8">',
-        f"<title>crazyland leaderboard: {escape(protocol.name)}</title>",
+        f"{HTML_HEAD}{escape(protocol.name)}</title>",
         f"<style>{_CSS}</style><script>{_SELFTEST}</script></head><body>",
-        f"<h1>crazyland leaderboard <small>protocol {escape(protocol.name)}</small></h1>",
+        f"{HTML_TITLE}{escape(protocol.name)}</small></h1>",
         f'<p class="small">{escape(protocol.raw.get("description", ""))} Protocol file sha256 '
         f"<code>{protocol.sha256[:12]}</code>. Radial landing error: xy distance of the true "
         "position at touchdown from the pad centre, mm; [brackets]: bootstrap 95 % intervals. "
