@@ -24,6 +24,7 @@ atomically; concurrent submissions are serialized and all land.
 from __future__ import annotations
 
 import hashlib
+import os
 import re
 import tempfile
 from collections.abc import Callable
@@ -85,6 +86,12 @@ def submit_results(
         raise SubmissionRejected(f"{path}: {e}") from None
     name = doc["agent"]["name"]
     source = doc["agent"]["source"]
+    entry = board.path_for(name)
+    if entry.exists() and os.path.samefile(path, entry):
+        raise SubmissionRejected(
+            f"{path}: the leaderboard's own entry for {name!r} (the file it would write); "
+            "submit a copy of it from outside the leaderboard folder"
+        )
     if source == "builtin" and name not in baselines.AGENTS:
         raise SubmissionRejected(
             f"{path}: $.agent.source: 'builtin', but no agent {name!r} is "

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
@@ -526,3 +527,294 @@ def test_the_agent_gets_the_task_s_parameter_set(command, monkeypatch, tmp_path)
         argv += ["--log", str(tmp_path / "f.csv")]
     main(argv)
     assert seen and all(c.landing.params == "nanobench-fitted" for c in seen)
+
+
+# ---------------------------------------------------------------- an output that is an input
+NANOBENCH = Path(__file__).resolve().parent.parent / "assets" / "data" / "nanobench"
+SET = (
+    Path(__file__).resolve().parent.parent
+    / "assets"
+    / "crazyflie"
+    / "params"
+    / "cf2x_pybullet.toml"
+)
+
+
+def _logs(tmp_path: Path, n: int = 3) -> Path:
+    """A folder with ``n`` of the shipped NanoBench flights (copies)."""
+    import shutil
+
+    logs = tmp_path / "logs"
+    logs.mkdir()
+    for f in sorted(NANOBENCH.glob("*.parquet"))[:n]:
+        shutil.copy(f, logs / f.name)
+    return logs
+
+
+SAME_PATH = [
+    (["model", "--params", "{x}", "-o", "{x}"], "x.toml", "model", ["-o", "--params"]),
+    (["model", "--params", "{x}", "-o", "{link}"], "x.toml", "model", ["-o", "--params"]),
+    (
+        ["eval", "--agent", "dslpid+corr", "--task", "land_calm", "--correction", "{x}"]
+        + ["--json", "{x}"],
+        "m.json",
+        "eval",
+        ["--json", "--correction"],
+    ),
+    (["eval", *EVAL[1:], "--params", "{x}", "--json", "{x}"], "x.toml", "eval", ["--json"]),
+    (
+        ["replay", "--agent", "dslpid+corr", "--task", "land_calm", "--seed", "0"]
+        + ["--correction", "{x}", "-o", "{x}"],
+        "m.rrd",
+        "replay",
+        ["-o", "--correction"],
+    ),
+    (
+        ["fly", "--agent", "dslpid", "--task", "land_calm", "--params", "{x}", "--log", "{x}"],
+        "x.toml",
+        "fly",
+        ["--log", "--params"],
+    ),
+    (["perf", "--quick", "--params", "{x}", "--json", "{x}"], "x.toml", "perf", ["--json"]),
+    (["sysid", "{logs}", "--params", "{x}", "--params-out", "{x}"], "x.toml", "sysid", []),
+    (["sysid", "{logs}", "--json", "{log}"], None, "sysid", ["--json", "LOGS"]),
+    (["sysid", "{logs}", "--report", "{log}"], None, "sysid", ["--report", "LOGS"]),
+    (["sysid", "{log}", "{log2}", "{log3}", "--json", "{log2}"], None, "sysid", ["LOGS"]),
+    (["submit", "{x}", "--leaderboard", "{dir}"], "README.md", "submit", ["FILE"]),
+    (
+        ["intrinsic", "--quick", "--json", "{dir}/i.json", "--real-data", "{dir}"],
+        "a.csv",
+        "intrinsic",
+        ["--real-data"],
+    ),
+]
+
+
+@pytest.mark.parametrize("argv,name,command,needles", SAME_PATH)
+def test_an_output_that_is_an_input_is_refused(
+    tmp_path, capsys, monkeypatch, argv, name, command, needles
+):
+    """Fails if an output path that names one of the command's input files (the same path, or
+    a symbolic link to it) is not refused on one line naming both options, exit 2, before the
+    work; or if the input file is changed (model -o X.toml overwrote --params X.toml; eval
+    --json M.json the error model; sysid --params-out P.toml the set under test).
+    """
+    monkeypatch.chdir(tmp_path)
+    logs = _logs(tmp_path)
+    first, second, third = sorted(logs.iterdir())
+    folder = tmp_path / "dir"
+    folder.mkdir()
+    x = None
+    if name is not None:
+        x = (folder if command in ("submit", "intrinsic") else tmp_path) / name
+        text = SET.read_text().replace('name = "cf2x_pybullet"', f'name = "{x.stem}"')
+        x.write_text(text if name.endswith(".toml") else "keep\n")
+        (tmp_path / "link").symlink_to(x)
+    subs = {
+        "{x}": str(x),
+        "{link}": str(tmp_path / "link"),
+        "{logs}": str(logs),
+        "{log}": str(first),
+        "{log2}": str(second),
+        "{log3}": str(third),
+        "{dir}": str(folder),
+    }
+    argv = [subs.get(a, a) for a in argv]
+    argv = [a.replace("{dir}", str(folder)) for a in argv]
+    before = {p: p.read_bytes() for p in tmp_path.rglob("*") if p.is_file()}
+    _no_work(monkeypatch, WORK[command])
+    if command == "sysid":
+        _no_work(monkeypatch, "suite.sysid.validate:validate")
+        _no_work(monkeypatch, "suite.flightlog:load_many")
+    err = _one_line_exit_2(capsys, argv, "one path", "overwrite", *needles)
+    if command == "sysid" and "--params-out" in argv:
+        assert "--params-out" in err and "--params" in err.replace("--params-out", "")
+    assert {p: p.read_bytes() for p in tmp_path.rglob("*") if p.is_file()} == before
+
+
+def test_same_file_sees_links_and_other_spellings(tmp_path):
+    """Fails if the shared path check misses a hard link, a relative spelling or a symbolic
+    link, or calls two different files (or a file and a new path) the same.
+    """
+    from leaderboard.cli.common import same_file
+
+    a = tmp_path / "a.json"
+    a.write_text("{}")
+    (tmp_path / "hard.json").hardlink_to(a)
+    (tmp_path / "soft.json").symlink_to(a)
+    (tmp_path / "b.json").write_text("{}")
+    assert same_file(a, tmp_path / "hard.json")
+    assert same_file(a, tmp_path / "soft.json")
+    assert same_file(a, tmp_path / "sub" / ".." / "a.json")
+    assert not same_file(a, tmp_path / "b.json")
+    assert not same_file(a, tmp_path / "new.json")
+    assert same_file(tmp_path / "new.json", tmp_path / "." / "new.json")
+
+
+# ---------------------------------------------------------------- options a run ignores
+SYSID = ["sysid", "{logs}", "--quiet"]
+
+
+@pytest.mark.parametrize(
+    "argv,needles",
+    [
+        ([*SYSID, "--window", "inf"], ["--window", "finite"]),
+        ([*SYSID, "--horizon", "inf"], ["--horizon", "finite"]),
+        ([*SYSID, "--window", "1e300"], ["--window", "at most 3600"]),
+        ([*SYSID, "--horizon", "nan"], ["--horizon", "finite"]),
+        ([*SYSID, "--holdout", "0.3"], ["--holdout", "only with --validate"]),
+        ([*SYSID, "--name", "mine"], ["--name", "only with --params-out or --report"]),
+        (["sysid", "{log}", "--quiet"], ["LOGS", "at least 2 flights", "{log}"]),
+        (["sysid", "{log}", "{log}x", "--quiet"], ["LOGS", "{log}x"]),
+        (["sysid", "{log}", "{log2}", "--validate"], ["LOGS", "at least 3 flights"]),
+    ],
+)
+def test_sysid_refuses_what_it_cannot_use_before_the_work(
+    tmp_path, capsys, monkeypatch, argv, needles
+):
+    """Fails if sysid takes an infinite or huge --window / --horizon (OverflowError, exit 1,
+    after the logs were read), ignores --holdout without --validate or --name without an
+    output that it names, or reports too few flights without naming LOGS and the file.
+    """
+    logs = _logs(tmp_path)
+    first, second, _ = sorted(logs.iterdir())
+    subs = {"{logs}": str(logs), "{log}": str(first), "{log2}": str(second)}
+    argv = [subs.get(a, a.replace("{log}", str(first))) for a in argv]
+    needles = [subs.get(n, n.replace("{log}", str(first))) for n in needles]
+    for target in (WORK["sysid"], "suite.sysid.validate:validate", "suite.flightlog:load_many"):
+        _no_work(monkeypatch, target)
+    _one_line_exit_2(capsys, argv, *needles)
+
+
+@pytest.mark.parametrize(
+    "argv,needles",
+    [
+        (["perf", "--scaling", "--quick", "--steps", "5"], ["--steps", "--scaling"]),
+        (
+            ["perf", "--scaling", "--quick", "--steps", "5", "--repeats", "3"]
+            + ["--batch-worlds", "8"],
+            ["--steps, --repeats, --batch-worlds", "not used by --scaling"],
+        ),
+        (["perf", "--scaling", "--batch-worlds", "8"], ["--batch-worlds"]),
+        (["perf", "--quick", "--steps", "5"], ["--steps", "--quick"]),
+        (["perf", "--quick", "--repeats", "3"], ["--repeats", "--quick"]),
+        (["perf", "--quick", "--batch-worlds", "128"], ["--batch-worlds 128", "at most 64"]),
+    ],
+)
+def test_perf_refuses_options_its_mode_does_not_use(capsys, monkeypatch, argv, needles):
+    """Fails if perf silently drops --steps / --repeats / --batch-worlds in a mode that sets
+    them itself (--scaling; --quick) and starts measuring, instead of one line naming them.
+    """
+    _no_work(monkeypatch, "leaderboard.perf:run")
+    _no_work(monkeypatch, "leaderboard.perf:scaling")
+    _one_line_exit_2(capsys, argv, *needles)
+
+
+def test_perf_quick_takes_the_worlds_it_is_given(monkeypatch, capsys):
+    """Fails if perf --quick --batch-worlds 8 does not measure 8 worlds, or if the defaults
+    of a quick and a full run change.
+    """
+    from leaderboard import perf
+
+    seen = []
+
+    def run(params, **kw):
+        seen.append(kw)
+        raise KeyboardInterrupt  # stop here: the sizes are what is checked
+
+    monkeypatch.setattr(perf, "run", run)
+    for argv in (["--quick", "--batch-worlds", "8"], ["--quick"], []):
+        assert main(["perf", *argv]) == 130
+    sizes = [(k["steps"], k["repeats"], k["batch_worlds"]) for k in seen]
+    assert sizes == [(10_000, 1, 8), (10_000, 1, 64), (100_000, 5, 1024)]
+
+
+def test_fly_refuses_a_format_its_file_contradicts(tmp_path, capsys, monkeypatch):
+    """Fails if fly --format csv --log x.parquet writes Parquet and drops --format silently,
+    or if a --format that repeats the file's suffix is refused.
+    """
+    monkeypatch.chdir(tmp_path)
+    _no_work(monkeypatch, WORK["fly"])
+    fly = ["fly", "--agent", "dslpid", "--task", "land_calm"]
+    _one_line_exit_2(
+        capsys, [*fly, "--format", "csv", "--log", "x.parquet"], "--format csv", "x.parquet"
+    )
+    _one_line_exit_2(capsys, [*fly, "--format", "parquet", "--log", "x.CSV"], "--format parquet")
+    assert main([*fly, "--format", "csv", "--log", "x.csv"]) == 1  # the work (stubbed) ran
+    assert "ran: the error was not found" in capsys.readouterr().err
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("flag", ["--agents", "--tasks"])
+def test_bench_empty_list_names_its_flag(capsys, monkeypatch, flag):
+    """Fails if `bench --agents ,` (or --tasks) says 'an empty list was given' without the
+    flag it came from.
+    """
+    _no_work(monkeypatch, WORK["bench"])
+    _one_line_exit_2(
+        capsys, ["bench", "--quick", flag, ",", "--out", "unused-dir"], flag, "empty list"
+    )
+
+
+def test_a_stray_argument_points_to_the_command_s_help(capsys):
+    """Fails if `crazyland list extra` sends the user to `crazyland --help` (the top level)
+    rather than `crazyland list --help`, or is not one line with exit 2.
+    """
+    _one_line_exit_2(
+        capsys, ["list", "extra"], "unrecognized arguments: extra", "crazyland list --help"
+    )
+
+
+# ---------------------------------------------------------------- intrinsic --real-data
+@pytest.mark.parametrize("case", ["garbage folder", "bad csv", "json", "one flight"])
+def test_intrinsic_checks_real_data_before_the_study(tmp_path, capsys, monkeypatch, case):
+    """Fails if a --real-data that cannot be read (a folder without logs, a CSV without the
+    schema's columns, a JSON file, one flight: no split) starts the study (it failed after the
+    whole run with 'internal error: FlightLogError', exit 1) instead of one line naming
+    --real-data and the problem, exit 2.
+    """
+    import shutil
+
+    if case == "garbage folder":
+        data = tmp_path / "junk"
+        data.mkdir()
+        (data / "notes.txt").write_text("no flights\n")
+        needle = "no .parquet or .csv"
+    elif case == "bad csv":
+        data = tmp_path / "bad.csv"
+        data.write_text("a,b\n1,2\n")
+        needle = "missing required column"
+    elif case == "json":
+        data = tmp_path / "flights.json"
+        data.write_text('{"t": [0, 1]}')
+        needle = ".json"
+    else:
+        data = tmp_path / "one.parquet"
+        shutil.copy(sorted(NANOBENCH.glob("*.parquet"))[0], data)
+        needle = "at least 2 landed flights"
+    _no_work(monkeypatch, WORK["intrinsic"])
+    argv = ["intrinsic", "--quick", "--quiet", "--json", str(tmp_path / "i.json")]
+    _one_line_exit_2(capsys, [*argv, "--real-data", str(data)], "--real-data", needle)
+    assert not (tmp_path / "i.json").exists()
+
+
+def test_a_flight_log_error_is_an_input_error(tmp_path, capsys, monkeypatch):
+    """Fails if a FlightLogError that reaches the command line (a log that turns bad during a
+    study) is 'internal error' with exit 1 rather than its message with exit 2.
+    """
+    from leaderboard.studies import intrinsic
+    from suite.flightlog import FlightLogError
+
+    def bad(self):
+        raise FlightLogError("flights/x.csv: column 'px' is not numeric")
+
+    monkeypatch.setattr(intrinsic.Study, "run", bad)
+    argv = ["intrinsic", "--quick", "--quiet", "--sections", "rank"]
+    _one_line_exit_2(capsys, [*argv, "--json", str(tmp_path / "i.json")], "flights/x.csv")
+
+
+def test_intrinsic_real_data_needs_its_section(tmp_path, capsys, monkeypatch):
+    """Fails if --real-data is accepted (and ignored) when --sections leaves out real."""
+    _no_work(monkeypatch, WORK["intrinsic"])
+    argv = ["intrinsic", "--quick", "--sections", "rank", "--real-data", str(NANOBENCH)]
+    _one_line_exit_2(capsys, [*argv, "--json", str(tmp_path / "i.json")], "--real-data", "real")

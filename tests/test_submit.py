@@ -705,3 +705,31 @@ def test_policy_folder_is_evaluated_here_and_verified(tiny_policy, tmp_path):
         results.load(tmp_path / "lb2" / "results" / "my-sac.json")["leaderboard"]["status"]
         == "self-reported"
     )
+
+
+@pytest.mark.parametrize("page", ["README.md", "index.html"])
+def test_submit_never_replaces_pages_it_did_not_write(bench_file, tmp_path, capsys, page):
+    """Fails if `submit FILE --leaderboard DIR` replaces a README.md or index.html that
+    crazyland did not render, or refuses without naming the file and exit 2, or writes
+    anything into DIR.
+    """
+    folder = tmp_path / "project"
+    folder.mkdir()
+    (folder / page).write_text("<p>my own page</p>\n")
+    before = snapshot(folder)
+    assert submit(str(bench_file), "--leaderboard", str(folder)) == 2
+    err = capsys.readouterr().err
+    assert str(folder / page) in err and "not a leaderboard page" in err, err
+    assert snapshot(folder) == before and sorted(p.name for p in folder.iterdir()) == [page]
+
+
+def test_the_board_s_own_entry_is_not_submitted_onto_itself(board, capsys):
+    """Fails if `submit DIR/results/NAME.json --leaderboard DIR --replace` (the output file is
+    the input) is taken, or refused without naming the file, or changes the board.
+    """
+    own = board / "results" / "dslpid.json"
+    before = snapshot(board)
+    assert submit(str(own), "--leaderboard", str(board), "--replace") == 2
+    err = capsys.readouterr().err
+    assert str(own) in err and "own entry" in err, err
+    assert snapshot(board) == before

@@ -5,8 +5,10 @@ Each subcommand is a module ``leaderboard/cli/<name>_cmd.py`` with ``NAME``, ``H
 file name), listed in the order of :data:`ORDER` and then alphabetically.
 
 Bad input (an unknown task or agent, a bad number or seed range, a malformed or too deeply
-nested file, an output that cannot be written, a Ray address with no cluster, an option the
-agent does not use) ends with a one-line ``crazyland: error: ...`` on stderr and exit code 2
+nested file, an output that cannot be written or that is one of the command's input files, a
+README.md or index.html that a leaderboard folder's rebuild would replace but crazyland did not
+write, a Ray address with no cluster, an option the agent or the chosen mode does not use)
+ends with a one-line ``crazyland: error: ...`` on stderr and exit code 2
 before the work starts, never a traceback; set ``CRAZYLAND_DEBUG=1`` to see tracebacks of
 internal errors (exit code 1). Output into a closed pipe (``crazyland list --json | head -1``)
 ends quietly with exit code 141, as a command killed by SIGPIPE does.
@@ -35,6 +37,20 @@ def command_modules() -> list[str]:
 class _Parser(argparse.ArgumentParser):
     """An ArgumentParser whose usage errors are one line, like every other crazyland error."""
 
+    def __init__(self, *a, **k):
+        super().__init__(*a, **k)
+        self.commands: dict[str, argparse.ArgumentParser] = {}
+
+    def parse_args(self, args=None, namespace=None):  # type: ignore[override]
+        """As argparse's, but an argument no option takes is the subcommand's usage error
+        (``crazyland list extra``: see ``crazyland list --help``).
+        """
+        parsed, extra = self.parse_known_args(args, namespace)
+        if extra:
+            where = self.commands.get(getattr(parsed, "command", None) or "", self)
+            where.error(f"unrecognized arguments: {' '.join(extra)}")
+        return parsed
+
     def error(self, message: str):
         sub = self.prog.removeprefix("crazyland").strip()
         where = f"{sub}: " if sub else ""
@@ -43,6 +59,7 @@ class _Parser(argparse.ArgumentParser):
 
 
 def build_parser() -> tuple[argparse.ArgumentParser, dict]:
+    """The parser, and each subcommand's module by name (its parser in ``parser.commands``)."""
     parser = _Parser(
         prog="crazyland",
         description="crazyland: precise Crazyflie landing in wind, a MuJoCo/dm_control benchmark",
@@ -56,6 +73,7 @@ def build_parser() -> tuple[argparse.ArgumentParser, dict]:
         p = sub.add_parser(mod.NAME, help=mod.HELP, description=mod.HELP)
         mod.add_arguments(p)
         modules[mod.NAME] = mod
+        parser.commands[mod.NAME] = p
     return parser, modules
 
 

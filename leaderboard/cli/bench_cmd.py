@@ -7,7 +7,9 @@ every task (one progress bar over the whole run), writes
 ``results/<agent>.json`` (status ``verified``: produced here), one rerun replay per agent
 (``replays/<agent>.rrd``, the protocol's replay episode) and regenerates ``README.md`` and
 ``index.html`` of a leaderboard folder, under its file lock: ``bench-results/`` (untracked) by
-default, the project's committed ``leaderboard/`` with ``--update-board``, or ``--out DIR``.
+default, the project's committed ``leaderboard/`` with ``--update-board``, or ``--out DIR``
+(new, empty or a board: a README.md or index.html crazyland did not write is refused before
+the run, :meth:`leaderboard.board.Board.check_pages`).
 
 A protocol task or built-in agent that is not registered here is an error that names it, never
 a silent skip. ``--quick`` and ``--tasks`` make partial runs: they are marked so and never go
@@ -24,8 +26,15 @@ from pathlib import Path
 import baselines
 from leaderboard import protocol as protocol_lib
 from leaderboard import results
-from leaderboard.board import DEFAULT_ROOT, Board, LockTimeoutError
-from leaderboard.cli.common import CLIError, backend_options, fmt_m, table, writable_folder
+from leaderboard.board import DEFAULT_ROOT, PAGES, Board, LockTimeoutError
+from leaderboard.cli.common import (
+    CLIError,
+    backend_options,
+    check_outputs_apart,
+    fmt_m,
+    table,
+    writable_folder,
+)
 from leaderboard.render.pages import ranked, split_rankable
 from leaderboard.runner import episodes as runner
 from leaderboard.runner.episodes import AgentSpec, agent_context, make_environment, run_episodes
@@ -81,14 +90,13 @@ def add_arguments(p) -> None:
     p.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
-def _split(text: str | None) -> list[str] | None:
+def _split(text: str | None, flag: str) -> list[str] | None:
+    """The names of a comma-separated option ``flag`` (None when not given)."""
     if text is None:
         return None
     items = [t.strip() for t in text.split(",") if t.strip()]
     if not items:
-        from leaderboard.cli.common import CLIError
-
-        raise CLIError("an empty list was given")
+        raise CLIError(f"{flag} {text!r}: an empty list was given; name at least one")
     return items
 
 
@@ -123,14 +131,14 @@ class _Plan:
 
 def _check_names(args, proto) -> tuple[list[str], list[str]]:
     """The tasks and agents of the run, each checked against the protocol and the registry."""
-    tasks = _split(args.tasks) or list(proto.task_names)
+    tasks = _split(args.tasks, "--tasks") or list(proto.task_names)
     for t in tasks:
         if t not in proto.task_names:
             raise CLIError(
                 f"--tasks: {t!r} is not a task of protocol {proto.name}; its tasks: "
                 f"{', '.join(proto.task_names)}"
             )
-    agents = _split(args.agents) or list(proto.bench_agents)
+    agents = _split(args.agents, "--agents") or list(proto.bench_agents)
     try:
         if not args.agents:
             proto.check_agents(agents)  # every built-in agent of the protocol, loudly
@@ -163,8 +171,21 @@ def _plan(args) -> _Plan:
             "a partial run (--quick or --tasks) cannot be written into the "
             f"leaderboard ({DEFAULT_ROOT}); pick another --out"
         )
-    writable_folder(out, "--out" if args.out else "the board")
-    plan = _Plan(proto, tasks, agents, partial, out, Board(out, proto), spread, not args.no_replay)
+    flag = "--out" if args.out else "the board"
+    writable_folder(out, flag)
+    board = Board(out, proto)
+    check_outputs_apart(
+        [
+            (
+                "--protocol",
+                args.protocol if args.protocol and Path(args.protocol).is_file() else None,
+            )
+        ],
+        [(flag, out), *((flag, out / p) for p in PAGES), (flag, board.results_dir)]
+        + [(flag, board.path_for(a)) for a in agents],
+    )
+    board.check_pages()  # README.md / index.html of another kind are never replaced
+    plan = _Plan(proto, tasks, agents, partial, out, board, spread, not args.no_replay)
     if args.pages:
         return plan
     try:
@@ -245,6 +266,7 @@ def _write(board: Board, docs: list[dict]) -> None:
     """Writes the results files and rebuilds the pages, under the board's lock."""
     try:
         with board.lock():
+            board.check_pages()  # again: before the first results file is written
             for doc in docs:
                 results.write(board.path_for(doc["agent"]["name"]), doc)
             board.rebuild()

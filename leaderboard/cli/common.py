@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
+from collections.abc import Iterable
 from pathlib import Path
 
 import baselines
@@ -12,8 +14,10 @@ from baselines import UnknownAgentError
 from baselines.correction import SUFFIX
 from baselines.error_model import ErrorModelError
 from baselines.sac.checkpoint import CheckpointError
+from leaderboard.board import ForeignPageError
 from leaderboard.runner.backends import BACKENDS, VECTOR_WORLDS, BackendError
 from suite import TaskArgumentError, UnknownTaskError
+from suite.flightlog import FlightLogError
 from suite.io import OutputPathError, check_writable
 from suite.params import ParameterError
 
@@ -52,6 +56,8 @@ USER_ERRORS = (
     _agent_error(),
     _checkpoint_error(),
     _error_model_error(),
+    FlightLogError,
+    ForeignPageError,
     FileNotFoundError,
     PermissionError,
     IsADirectoryError,
@@ -140,6 +146,71 @@ def writable_folder(path, flag: str) -> Path:
         return check_writable(path, folder=True)
     except OutputPathError as e:
         raise CLIError(f"{flag} {path}: cannot write the output folder: {e}") from None
+
+
+#: (option, path) pairs; a None path is left out
+Paths = Iterable[tuple[str, "str | os.PathLike | None"]]
+
+
+def same_file(a: str | os.PathLike, b: str | os.PathLike) -> bool:
+    """Whether paths ``a`` and ``b`` name one file: :func:`os.path.samefile` where both exist
+    (a symbolic or hard link, another spelling of the path), else their resolved paths.
+    """
+    try:
+        if os.path.exists(a) and os.path.exists(b):
+            return os.path.samefile(a, b)
+    except OSError:
+        pass
+    try:
+        return Path(a).resolve() == Path(b).resolve()
+    except (OSError, RuntimeError):  # a symbolic-link loop
+        return os.path.abspath(a) == os.path.abspath(b)
+
+
+def check_outputs_apart(inputs: Paths, outputs: Paths) -> None:
+    """Refuses, before the work, an output path that names one of the files the command
+    reads (writing it would replace the input): a CLIError naming both options and paths.
+
+    Args:
+        inputs: (option, path) of every file the command reads (a folder's files each with
+            the folder's option).
+        outputs: (option, path) of every file or folder the command writes.
+    """
+    ins = [(flag, p) for flag, p in inputs if p is not None]
+    for out_flag, out in outputs:
+        if out is None:
+            continue
+        for in_flag, src in ins:
+            if same_file(out, src):
+                raise CLIError(
+                    f"{out_flag} {out} and {in_flag} {src} are one path: the output would "
+                    f"overwrite the input; give {out_flag} another path"
+                )
+
+
+def checkpoint_files(path) -> list[Path]:
+    """The files a policy checkpoint (folder, manifest or run folder) is read from: its
+    manifest and tensors (none when ``path`` is None or not a checkpoint, which loading it
+    reports).
+    """
+    if path is None:
+        return []
+    from baselines.sac.checkpoint import MANIFEST, resolve
+
+    try:
+        folder = resolve(path)
+    except CheckpointError:
+        return []
+    return [folder / MANIFEST, *sorted(folder.glob("*.safetensors"))]
+
+
+def params_file(name_or_path) -> Path | None:
+    """The file a parameter-set option (a name or a .toml path) reads, or None for None."""
+    if name_or_path is None:
+        return None
+    from suite.params import resolve_path
+
+    return resolve_path(name_or_path)
 
 
 def check_agent_options(agent: str, checkpoint=None, correction=None) -> None:

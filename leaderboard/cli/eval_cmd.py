@@ -10,9 +10,12 @@ from leaderboard.cli.common import (
     add_backend_arguments,
     backend_options,
     check_agent_options,
+    check_outputs_apart,
     check_seed_range,
+    checkpoint_files,
     episodes_int,
     fmt_m,
+    params_file,
     seed_int,
     table,
     writable_file,
@@ -103,6 +106,14 @@ def run(args) -> int:
     # every check before the first episode: flags, cluster, output, task, parameters, agent
     check_seed_range(args.seed, args.episodes, "--seed", "--episodes")
     spread = backend_options(args)  # flag combinations; a Ray address must answer
+    check_outputs_apart(
+        [
+            ("--params", params_file(args.params)),
+            ("--correction", args.correction),
+            *(("--checkpoint", f) for f in checkpoint_files(args.checkpoint)),
+        ],
+        [("--json", args.json)],
+    )
     if args.json:
         writable_file(args.json, "--json")
     check_agent_options(args.agent, checkpoint=args.checkpoint, correction=args.correction)

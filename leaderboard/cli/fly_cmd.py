@@ -6,8 +6,10 @@ import baselines
 import suite
 from leaderboard.cli.common import (
     CLIError,
+    check_outputs_apart,
     check_seed_range,
     episodes_int,
+    params_file,
     seed_int,
     writable_file,
     writable_folder,
@@ -16,6 +18,8 @@ from suite import flightlog
 from suite.flightlog import simulated
 
 NAME = "fly"
+#: the flight-log formats, the default first
+FORMATS = ("parquet", "csv")
 HELP = (
     "fly an agent on a task and write the flight log (Parquet or CSV, the same schema as real logs)"
 )
@@ -30,7 +34,8 @@ def add_arguments(p) -> None:
         "--log",
         required=True,
         metavar="OUT",
-        help="output .parquet or .csv file; with --episodes > 1 a folder",
+        help="output .parquet or .csv file (its suffix is its format); with --episodes > 1 a "
+        "folder",
     )
     p.add_argument(
         "--episodes",
@@ -53,9 +58,10 @@ def add_arguments(p) -> None:
     )
     p.add_argument(
         "--format",
-        choices=("parquet", "csv"),
-        default="parquet",
-        help="file format inside a folder (default parquet)",
+        choices=FORMATS,
+        default=None,
+        help="with --episodes > 1: the format of the files in the folder (default parquet); "
+        "with one file, its suffix sets the format and --format may only repeat it",
     )
 
 
@@ -64,9 +70,17 @@ def run(args) -> int:
 
     check_seed_range(args.seed, args.episodes, "--seed", "--episodes")
     out = Path(args.log)
+    check_outputs_apart([("--params", params_file(args.params))], [("--log", out)])
+    fmt = args.format or FORMATS[0]
     if args.episodes == 1:
-        if out.suffix.lower() not in (".parquet", ".csv"):
+        if out.suffix.lower() not in tuple(f".{f}" for f in FORMATS):
             raise CLIError(f"--log {out}: give a .parquet or .csv file name")
+        if args.format is not None and out.suffix.lower() != f".{args.format}":
+            raise CLIError(
+                f"--format {args.format} contradicts --log {out}: one log is written in the "
+                "format of its suffix; leave out --format or name the file "
+                f"{out.with_suffix('.' + args.format).name}"
+            )
         writable_file(out, "--log")
     else:
         if out.suffix:
@@ -85,7 +99,7 @@ def run(args) -> int:
     def target(seed: int) -> Path:
         if args.episodes == 1:
             return out
-        return out / f"{args.agent}-{args.task}-seed{seed}.{args.format}"
+        return out / f"{args.agent}-{args.task}-seed{seed}.{fmt}"
 
     for seed in range(args.seed, args.seed + args.episodes):
         path = target(seed)

@@ -16,7 +16,14 @@ plots ``intrinsic_curve_M.png``, ``intrinsic_curve_N.png``, ``intrinsic_main.png
 
 from __future__ import annotations
 
-from leaderboard.cli.common import CLIError, int_in, positive_int, writable_file, writable_folder
+from leaderboard.cli.common import (
+    CLIError,
+    check_outputs_apart,
+    int_in,
+    positive_int,
+    writable_file,
+    writable_folder,
+)
 from leaderboard.studies import intrinsic as study
 from suite.io import atomic_write_bytes, atomic_write_text, write_json
 from suite.progress import Progress
@@ -287,12 +294,43 @@ def write_outputs(result: dict, landings: list[dict], out_dir) -> list[str]:
     return written
 
 
-def run(args) -> int:
+def _check_real_data(path: str) -> None:
+    """Reads the flights of ``path`` as the study's real section does
+    (:func:`baselines.error_model.realdata.load_flights`), before any flight is flown, and
+    needs the 2 landed flights its flight-wise split calibrates and evaluates on.
+    """
+    from baselines.error_model import ErrorModelError, realdata
+    from suite.flightlog import FlightLogError
+
+    try:
+        flights = realdata.load_flights([path])
+    except (FlightLogError, ErrorModelError) as e:
+        raise CLIError(f"--real-data: {e}") from None
+    landed = sum(f.landed for f in flights)
+    if landed < 2:
+        raise CLIError(
+            f"--real-data {path}: {landed} of its {len(flights)} flights landed; the real "
+            "section needs at least 2 landed flights (to calibrate on some and evaluate on "
+            "others)"
+        )
+
+
+def _real_files(path: str | None) -> list:
+    """The flight-log files under ``path`` (as given when it has none: reported later)."""
     from pathlib import Path
 
-    writable_file(args.json, "--json")
-    if args.out:
-        writable_folder(args.out, "--out")
+    from suite.flightlog import FlightLogError, find_logs
+
+    if path is None:
+        return []
+    try:
+        return find_logs([path])
+    except FlightLogError:
+        return [Path(path)]
+
+
+def run(args) -> int:
+    from pathlib import Path
 
     real = args.real_data
     if real is None:
@@ -300,6 +338,15 @@ def run(args) -> int:
         real = str(shipped) if shipped.exists() else None
     elif not Path(real).exists():
         raise CLIError(f"--real-data {real}: no such folder or file")
+    out_dir = Path(args.out) if args.out else Path(args.json).resolve().parent
+    source = "--real-data" if args.real_data else "the shipped real data"
+    check_outputs_apart(
+        [(source, real), *((source, f) for f in _real_files(real))],
+        [("--json", args.json), ("--out" if args.out else "--json's folder", out_dir)],
+    )
+    writable_file(args.json, "--json")
+    if args.out:
+        writable_folder(args.out, "--out")
     kw = {"real_data": real}
     if args.airframes is not None:
         kw["airframes"] = tuple(range(args.airframes))
@@ -318,13 +365,16 @@ def run(args) -> int:
         cfg = study.StudyConfig.quick(**kw) if args.quick else study.StudyConfig(**kw)
     except ValueError as e:
         raise CLIError(str(e)) from None
+    if args.real_data is not None and "real" not in cfg.sections:
+        raise CLIError("--real-data: only with the real section (--sections ...,real)")
+    if cfg.real_data is not None and "real" in cfg.sections:
+        _check_real_data(cfg.real_data)  # before the flights, not after the whole study
     st = study.Study(cfg)
     bar = Progress(st.work(), "intrinsic", enabled=not args.quiet)
     st.progress = lambda n=1, note="": bar.update(n, note)
     result = st.run()
     bar.close()
     write_json(args.json, result)
-    out_dir = Path(args.out) if args.out else Path(args.json).resolve().parent
     written = write_outputs(result, st.landings_csv, out_dir)
     _print_summary(result)
     print(f"wrote {args.json} and {len(written)} data/plot files in {out_dir}")

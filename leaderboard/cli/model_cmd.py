@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from leaderboard.cli.common import CLIError, writable_file
+from leaderboard.cli.common import CLIError, check_outputs_apart, params_file, writable_file
 from suite import model, params
 from suite.io import atomic_write_text
 
@@ -25,6 +25,7 @@ def add_arguments(p) -> None:
 
 def run(args) -> int:
 
+    check_outputs_apart([("--params", params_file(args.params))], [("-o", args.out)])
     if args.out:
         writable_file(args.out, "-o")
     try:

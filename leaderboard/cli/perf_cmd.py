@@ -9,6 +9,11 @@ HELP = (
 )
 
 
+#: the physics steps, timed runs and batched worlds of a full run, and of --quick
+STEPS, REPEATS, BATCH_WORLDS = 100_000, 5, 1024
+QUICK_STEPS, QUICK_REPEATS, QUICK_WORLDS_MAX = 10_000, 1, 64
+
+
 def add_arguments(p) -> None:
     from leaderboard.cli.common import MAX_THREADS, MAX_WORLDS, int_in, positive_int
     from suite import model as model_lib
@@ -18,21 +23,23 @@ def add_arguments(p) -> None:
     p.add_argument(
         "--steps",
         type=positive_int,
-        default=100_000,
-        help="physics steps per timed run (default 100000)",
+        default=None,
+        help=f"physics steps per timed run (default {STEPS}; not with --quick or --scaling)",
     )
     p.add_argument(
         "--repeats",
         type=positive_int,
-        default=5,
-        help="timed runs per measurement, the median is reported (default 5)",
+        default=None,
+        help=f"timed runs per measurement, the median is reported (default {REPEATS}; not "
+        "with --quick or --scaling)",
     )
     p.add_argument("--quick", action="store_true", help="short runs (for a smoke test)")
     p.add_argument(
         "--batch-worlds",
         type=int_in(1, MAX_WORLDS, "each world holds its own MuJoCo data"),
-        default=1024,
-        help="worlds of the batched-physics measurement (default 1024)",
+        default=None,
+        help=f"worlds of the batched-physics measurement (default {BATCH_WORLDS}; --quick: "
+        f"at most {QUICK_WORLDS_MAX}, default {QUICK_WORLDS_MAX}; not with --scaling)",
     )
     p.add_argument(
         "--threads",
@@ -59,9 +66,50 @@ def add_arguments(p) -> None:
     )
 
 
+def _check_mode(args) -> None:
+    """Refuses, before any measuring, the options the chosen mode does not use: --steps,
+    --repeats and --batch-worlds size the default measurement (--batch-worlds up to
+    :data:`QUICK_WORLDS_MAX` with --quick, which sets the steps and runs itself).
+    """
+    from leaderboard.cli.common import CLIError
+
+    given = [
+        flag
+        for flag, value in (
+            ("--steps", args.steps),
+            ("--repeats", args.repeats),
+            ("--batch-worlds", args.batch_worlds),
+        )
+        if value is not None
+    ]
+    if args.scaling and given:
+        raise CLIError(
+            f"{', '.join(given)}: not used by --scaling (it sets its own worlds and runs); "
+            "leave them out"
+        )
+    if args.quick:
+        unused = [f for f in given if f != "--batch-worlds"]
+        if unused:
+            raise CLIError(
+                f"{', '.join(unused)}: not used with --quick ({QUICK_STEPS} steps, "
+                f"{QUICK_REPEATS} run); leave them out or leave out --quick"
+            )
+        if args.batch_worlds is not None and args.batch_worlds > QUICK_WORLDS_MAX:
+            raise CLIError(
+                f"--batch-worlds {args.batch_worlds}: --quick measures at most "
+                f"{QUICK_WORLDS_MAX} worlds; leave out --quick for more"
+            )
+
+
 def run(args) -> int:
     from leaderboard import perf
-    from leaderboard.cli.common import CLIError, table, writable_file
+    from leaderboard.cli.common import (
+        CLIError,
+        check_outputs_apart,
+        params_file,
+        table,
+        writable_file,
+    )
     from suite import model as model_lib
     from suite import params as params_lib
     from suite.io import atomic_write_text, write_json
@@ -72,9 +120,13 @@ def run(args) -> int:
         if not args.scaling:
             raise CLIError("--plot applies to --scaling")
         writable_file(args.plot, "--plot")
+    check_outputs_apart(
+        [("--params", params_file(args.params))], [("--json", args.json), ("--plot", args.plot)]
+    )
     p = params_lib.load(args.params)  # fail early, naming the file and field
     if args.model != model_lib.DEFAULT_MODEL_VERSION and not args.scaling:
         raise CLIError("--model applies to --scaling (perf times both model versions itself)")
+    _check_mode(args)
 
     if args.scaling:
         worlds = (1, 4, 16) if args.quick else (1, 4, 16, 64, 256, 1024, 4096)
@@ -145,9 +197,11 @@ def run(args) -> int:
             atomic_write_text(args.plot, perf.scaling_svg(r))
             print(f"wrote {args.plot}")
         return 0
-    steps, repeats, episodes, worlds = args.steps, args.repeats, 10, args.batch_worlds
+    steps, repeats, episodes = args.steps or STEPS, args.repeats or REPEATS, 10
+    worlds = args.batch_worlds or BATCH_WORLDS
     if args.quick:
-        steps, repeats, episodes, worlds = 10_000, 1, 2, min(worlds, 64)
+        steps, repeats, episodes = QUICK_STEPS, QUICK_REPEATS, 2
+        worlds = args.batch_worlds or QUICK_WORLDS_MAX
     r = perf.run(
         args.params,
         steps=steps,

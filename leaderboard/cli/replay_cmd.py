@@ -15,6 +15,8 @@ from leaderboard import protocol as protocol_lib
 from leaderboard.cli.common import (
     CLIError,
     check_agent_options,
+    check_outputs_apart,
+    checkpoint_files,
     positive_int,
     seed_int,
     writable_file,
@@ -59,6 +61,13 @@ def run(args) -> int:
     out = Path(args.out)
     if out.suffix != ".rrd":
         raise CLIError(f"-o: {out} must end in .rrd")
+    check_outputs_apart(
+        [
+            ("--correction", args.correction),
+            *(("--checkpoint", f) for f in checkpoint_files(args.checkpoint)),
+        ],
+        [("-o", out)],
+    )
     writable_file(out, "-o")
     check_agent_options(args.agent, checkpoint=args.checkpoint, correction=args.correction)
     viewer = None

@@ -18,11 +18,12 @@ from __future__ import annotations
 
 from leaderboard import protocol as protocol_lib
 from leaderboard import verify
-from leaderboard.board import DEFAULT_ROOT, Board, LockTimeoutError
+from leaderboard.board import DEFAULT_ROOT, PAGES, Board, LockTimeoutError
 from leaderboard.cli.common import (
     CLIError,
     add_backend_arguments,
     backend_options,
+    check_outputs_apart,
     nonneg_int,
     writable_folder,
 )
@@ -110,6 +111,12 @@ def run(args) -> int:
         )
     writable_folder(args.leaderboard or DEFAULT_ROOT, "--leaderboard")
     board = Board(args.leaderboard or DEFAULT_ROOT, proto)
+    flag = "--leaderboard"
+    check_outputs_apart(
+        [("FILE", args.file), ("--policy", args.policy)],
+        [(flag, board.root), *((flag, board.root / p) for p in PAGES), (flag, board.results_dir)],
+    )
+    board.check_pages()  # README.md / index.html of another kind are never replaced
     bar = None
     try:
         if args.file:

@@ -11,16 +11,31 @@ HELP = (
 )
 
 
-def _positive_float(text: str) -> float:
+#: The longest --window and --horizon, s: an hour, longer than any flight log a window or a
+#: rollout could span (a finite bound keeps their sample counts whole numbers).
+MAX_SECONDS = 3600.0
+
+
+def _positive_float(text: str, hi: float = MAX_SECONDS, why: str = "") -> float:
+    """An argparse value: a finite number in (0, ``hi``]."""
     import argparse
+    import math
 
     try:
         v = float(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not math.isfinite(v):
+        raise argparse.ArgumentTypeError(f"must be a finite number, got {text}")
     if not v > 0:
         raise argparse.ArgumentTypeError(f"must be positive, got {v}")
+    if v > hi:
+        raise argparse.ArgumentTypeError(f"must be at most {hi:g}{why}, got {text}")
     return v
+
+
+def _seconds(text: str) -> float:
+    return _positive_float(text, MAX_SECONDS, " s (an hour, longer than any flight log)")
 
 
 def add_arguments(p) -> None:
@@ -63,12 +78,12 @@ def add_arguments(p) -> None:
     p.add_argument("--seed", type=nonneg_int, default=0, help="folds and bootstrap (default 0)")
     p.add_argument(
         "--horizon",
-        type=_positive_float,
+        type=_seconds,
         default=0.2,
         help="open-loop rollout horizon of the held-out error, s (default 0.2)",
     )
     p.add_argument(
-        "--window", type=_positive_float, default=0.05, help="residual window, s (default 0.05)"
+        "--window", type=_seconds, default=0.05, help="residual window, s (default 0.05)"
     )
     p.add_argument(
         "--max-effects", type=nonneg_int, default=3, help="most effects to add (default 3)"
@@ -88,19 +103,70 @@ def add_arguments(p) -> None:
     p.add_argument(
         "--holdout",
         type=_fraction,
-        default=0.2,
-        help="with --validate: fraction of the flights held out (default 0.2)",
+        default=None,
+        help=f"with --validate: fraction of the flights held out (default {HOLDOUT})",
     )
     p.add_argument("--quiet", action="store_true", help="no progress lines")
+
+
+#: the default --holdout
+HOLDOUT = 0.2
 
 
 def _fraction(text: str) -> float:
     import argparse
 
-    v = _positive_float(text)
+    v = _positive_float(text, hi=1.0)
     if not v < 1:
         raise argparse.ArgumentTypeError(f"must be below 1, got {v}")
     return v
+
+
+def _check_options(args, out_params) -> None:
+    """The checks of the options against each other, before any output or log is touched:
+    options the run would ignore, an output that is one of the files it reads.
+    """
+    from pathlib import Path
+
+    from leaderboard.cli.common import CLIError, check_outputs_apart, params_file
+    from suite import flightlog
+
+    if args.holdout is not None and not args.validate:
+        raise CLIError("--holdout: only with --validate (the fraction of flights it holds out)")
+    if args.name is not None and out_params is None:
+        raise CLIError(
+            "--name: only with --params-out or --report (it names the parameter set written)"
+        )
+    try:
+        logs = flightlog.find_logs(args.logs)
+    except flightlog.FlightLogError:  # reported after the outputs are checked
+        logs = [Path(p) for p in args.logs]
+    stand = sorted(Path(args.thrust_stand).glob("*.csv")) if args.thrust_stand else []
+    check_outputs_apart(
+        [
+            ("--params", params_file(args.params)),
+            *(("LOGS", f) for f in logs),
+            *(("--thrust-stand", f) for f in stand),
+        ],
+        [("--json", args.json), ("--report", args.report), ("--params-out", out_params)],
+    )
+
+
+def _check_count(args, log_files: list) -> None:
+    """Refuses fewer flights than the run splits by flight, naming LOGS and the files."""
+    from leaderboard.cli.common import CLIError
+
+    need = 3 if args.validate else 2
+    if len(log_files) < need:
+        why = (
+            "--validate: 2 to identify on, 1 held out"
+            if args.validate
+            else "a flight-wise held-out split"
+        )
+        raise CLIError(
+            f"LOGS: need at least {need} flights ({why}), got {len(log_files)}: "
+            + ", ".join(map(str, log_files))
+        )
 
 
 def run(args) -> int:
@@ -117,6 +183,11 @@ def run(args) -> int:
 
     t0 = time.perf_counter()
     params_lib.load(args.params)  # fail early, naming the file and field
+    out_params = args.params_out
+    if out_params is None and args.report:
+        stem = Path(args.params).stem
+        out_params = str(Path(args.report) / f"{args.name or stem + '-fitted'}.toml")
+    _check_options(args, out_params)
     if args.json:
         writable_file(args.json, "--json")
     if args.report:
@@ -124,14 +195,15 @@ def run(args) -> int:
     if args.params_out:
         writable_file(args.params_out, "--params-out")
     try:
-        logs = flightlog.load_many(args.logs)
+        log_files = flightlog.find_logs(args.logs)
+    except flightlog.FlightLogError as e:
+        raise CLIError(f"LOGS: {e}") from None
+    _check_count(args, log_files)
+    try:
+        logs = flightlog.load_many(log_files)
         stand = thrust_stand.read_folder(args.thrust_stand) if args.thrust_stand else None
     except flightlog.FlightLogError as e:
         raise CLIError(str(e)) from None
-    out_params = args.params_out
-    if out_params is None and args.report:
-        stem = Path(args.params).stem
-        out_params = str(Path(args.report) / f"{args.name or stem + '-fitted'}.toml")
     if out_params is not None:
         out_params = Path(out_params)
         if out_params.suffix != ".toml":
@@ -160,7 +232,13 @@ def run(args) -> int:
             from suite.sysid import validate
 
             validation = validate.validate(
-                logs, args.params, cfg, stand, args.holdout, args.name, progress=say
+                logs,
+                args.params,
+                cfg,
+                stand,
+                HOLDOUT if args.holdout is None else args.holdout,
+                args.name,
+                progress=say,
             )
             result = validation.result
         else:
