@@ -66,7 +66,8 @@ def add_arguments(p) -> None:
     p.add_argument(
         "--name",
         default=None,
-        help="name of the new parameter set (default: the file name of --params-out)",
+        help="with --params-out or --report: name of the new parameter set (default: the "
+        "file name of --params-out)",
     )
     p.add_argument(
         "--thrust-stand",
@@ -80,10 +81,14 @@ def add_arguments(p) -> None:
         "--horizon",
         type=_seconds,
         default=0.2,
-        help="open-loop rollout horizon of the held-out error, s (default 0.2)",
+        help=f"open-loop rollout horizon of the held-out error, s (default 0.2, at most "
+        f"{MAX_SECONDS:g})",
     )
     p.add_argument(
-        "--window", type=_seconds, default=0.05, help="residual window, s (default 0.05)"
+        "--window",
+        type=_seconds,
+        default=0.05,
+        help=f"residual window, s (default 0.05, at most {MAX_SECONDS:g})",
     )
     p.add_argument(
         "--max-effects", type=nonneg_int, default=3, help="most effects to add (default 3)"
