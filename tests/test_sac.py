@@ -5,6 +5,8 @@ test trains for real."""
 from __future__ import annotations
 
 import json
+import math
+import re
 import shutil
 import subprocess
 import sys
@@ -538,3 +540,121 @@ def test_training_reward_is_recorded_and_never_evaluated(tmp_path):
     other = copy.deepcopy(man)
     other["reward"]["training"] = {"kind": "task"}
     assert run_episode(env, SACAgent(NumpyPolicy(other, tensors)), seed) == rec
+
+
+def test_train_refuses_a_folder_of_other_files(tmp_path, capsys):
+    """Fails if ``crazyland train`` trains into a non-empty -o folder that is not a run folder
+    (no config.json), so overwriting the user's metrics.csv, if the refusal does not exit 2
+    naming the folder, or if an absent or empty folder is refused."""
+    from baselines.sac import config
+
+    out = tmp_path / "mine"
+    out.mkdir()
+    (out / "metrics.csv").write_text("my,own\n1,2\n")
+    code, err = run_cli(capsys, "train", "sac", "--episodes", "1", "-o", str(out), "--quiet")
+    assert code == 2 and str(out) in err and "metrics.csv" in err
+    assert (out / "metrics.csv").read_text() == "my,own\n1,2\n"
+    assert sorted(p.name for p in out.iterdir()) == ["metrics.csv"]
+    cfg = config.load_config()
+    config.check_run_folder(tmp_path / "absent", cfg, 0)
+    (tmp_path / "empty").mkdir()
+    config.check_run_folder(tmp_path / "empty", cfg, 0)
+
+
+@pytest.mark.parametrize("text", ["{garbage", "[1, 2]", "\xff"])
+def test_a_broken_run_record_is_named(tmp_path, capsys, text):
+    """Fails if an -o folder whose config.json is not valid JSON, not a JSON object or not
+    UTF-8 gives anything but exit 2 with a message naming DIR/config.json, or if the refusal
+    changes the file."""
+    out = tmp_path / "run"
+    out.mkdir()
+    (out / "config.json").write_bytes(text.encode("latin-1"))
+    code, err = run_cli(capsys, "train", "sac", "--episodes", "1", "-o", str(out), "--quiet")
+    assert code == 2 and str(out / "config.json") in err
+    assert (out / "config.json").read_bytes() == text.encode("latin-1")
+
+
+@pytest.mark.parametrize(
+    ("toml", "key"),
+    [
+        ("[eval]\nepisodes = -1\n", "eval.episodes"),
+        ("[eval]\nevery_episodes = 0\n", "eval.every_episodes"),
+        ("[eval]\nseed = -3\n", "eval.seed"),
+        ("[eval]\nseed = 4294967290\n", "eval.seed"),
+        ("[eval]\ntasks = []\n", "eval.tasks"),
+        ("[optim]\nlr = inf\n", "optim.lr"),
+        ("[optim]\nalpha_init = 0.0\n", "optim.alpha_init"),
+        ('[optim]\ntarget_entropy = "low"\n', "optim.target_entropy"),
+        ("[optim]\nactor_start_frames = -1\n", "optim.actor_start_frames"),
+        ("[collector]\ninit_random_frames = -5\n", "collector.init_random_frames"),
+        ("[collector]\nepisodes = -1\n", "collector.episodes"),
+        ("[env]\nw_max_range_per_s = [2.0, 1.0]\n", "env.w_max_range_per_s"),
+        ("[network]\ninit_scale = nan\n", "network.init_scale"),
+        ("[checkpoint]\nkeep = 0\n", "checkpoint.keep"),
+    ],
+)
+def test_impossible_config_values_are_refused_before_training(tmp_path, capsys, toml, key):
+    """Fails if ``crazyland train --config`` accepts an impossible value (a count below its
+    least meaningful value, a rate of 0, inf or nan, seeds past 2^32 - 1, an empty task list),
+    if the refusal does not exit 2 naming the key and the file, or if it leaves a run folder."""
+    bad = tmp_path / "bad.toml"
+    bad.write_text(toml)
+    out = tmp_path / "run"
+    code, err = run_cli(capsys, "train", "sac", "--config", str(bad), "-o", str(out), "--quiet")
+    assert code == 2 and key in err and str(bad) in err
+    assert not out.exists()
+
+
+def _numeric_keys(table: dict, where: str = ""):
+    """Every number of a config table and the lists of numbers, as (dotted key, value)."""
+    for k, v in table.items():
+        key = f"{where}.{k}" if where else k
+        if isinstance(v, dict):
+            yield from _numeric_keys(v, key)
+        elif isinstance(v, (int, float, list)) and not isinstance(v, bool):
+            yield key, v
+
+
+def test_every_numeric_config_key_is_range_checked():
+    """Fails if some number of baselines/sac/config.toml (each count, rate, gain, size, seed and
+    each list of them) takes nan (a float) or -1 (a whole number) without a ConfigError naming
+    it: a key added to the config without a check."""
+    import copy
+
+    from baselines.sac import config
+
+    base = config.load_config()
+    keys = list(_numeric_keys(base))
+    assert len(keys) > 40
+    for key, v in keys:
+        if isinstance(v, list) and not v:
+            continue
+        table, name = key.split(".")
+        cfg = copy.deepcopy(base)
+        if isinstance(v, list):
+            bad = [math.nan if isinstance(x, float) else -1 for x in v]
+        else:
+            bad = math.nan if isinstance(v, float) else -1
+        cfg[table][name] = bad
+        with pytest.raises(config.ConfigError, match=re.escape(key)):
+            config.check_config(cfg, "c.toml")
+
+
+def test_train_refuses_bad_input_before_loading_torch(tmp_path):
+    """Fails if ``crazyland train`` imports torch or torchrl before it has checked the config
+    file, the budget and the run folder (every refusal then waits for them to load)."""
+    script = (
+        "import sys\n"
+        "from leaderboard.cli import main\n"
+        "code = main(['train', 'sac', '--config', sys.argv[1], '-o', sys.argv[2]])\n"
+        "print(code, 'torch' in sys.modules, 'torchrl' in sys.modules)\n"
+    )
+    for toml in ("[eval]\nepisodes = -1\n", "[collector]\nepisodes = 0\n"):
+        (tmp_path / "c.toml").write_text(toml)
+        r = subprocess.run(
+            [sys.executable, "-c", script, str(tmp_path / "c.toml"), str(tmp_path / "r")],
+            capture_output=True,
+            text=True,
+            timeout=120,
+        )
+        assert r.stdout.split() == ["2", "False", "False"], r.stdout + r.stderr

@@ -46,7 +46,6 @@ from __future__ import annotations
 
 import csv
 import io
-import json
 import math
 import os
 import time
@@ -60,6 +59,10 @@ import torch
 from baselines.features import OBSERVATION_SHAPES, ActionMap, FeatureNorm
 from baselines.sac import checkpoint as ckpt
 from baselines.sac import utils
+from baselines.sac.config import RUN_CONFIG, check_run_folder
+from baselines.sac.config import Budget as Budget
+from baselines.sac.config import RunFolderError as RunFolderError
+from baselines.sac.config import make_budget as make_budget
 from baselines.sac.policy import NumpyPolicy
 from baselines.sac.train_reward import describe as describe_train_reward
 from suite.io import atomic_write_text, write_json
@@ -88,10 +91,6 @@ EVAL_FIELDS = (
     "success_rate",
     "return_mean",
 )
-
-
-class RunFolderError(ValueError):
-    """A run folder that belongs to another run (different config or seed)."""
 
 
 def _software() -> dict:
@@ -229,30 +228,6 @@ class PeriodicEval:
 
 
 # ---- what the steps share ----
-@dataclass(frozen=True)
-class Budget:
-    """The training budget: episodes or frames (None or 0: no limit of that kind)."""
-
-    episodes: int | None
-    frames: int | None
-
-    @property
-    def total(self) -> int:
-        """The progress bar's total: episodes if budgeted, else frames."""
-        return self.episodes or self.frames
-
-    def done(self, counters: dict) -> int:
-        """How much of :attr:`total` the counters have used."""
-        return counters["episodes"] if self.episodes else counters["frames"]
-
-    def left(self, counters: dict) -> bool:
-        """Whether the counters are still under the budget."""
-        return not (
-            (self.episodes and counters["episodes"] >= self.episodes)
-            or (self.frames and counters["frames"] >= self.frames)
-        )
-
-
 @dataclass
 class SACParts:
     """The torchrl pieces of a run: training env, agent, loss module, optimisers, buffer."""
@@ -320,45 +295,15 @@ class TrainState:
 
 
 # ---- setting up ----
-def make_budget(cfg: dict, episodes: int | None, frames: int | None) -> Budget:
-    """The budget: the arguments, or with neither the config's ``collector`` budget.
-
-    Raises:
-        utils.ConfigError: when there is no budget at all.
-    """
-    if episodes is None and frames is None:
-        episodes = int(cfg["collector"]["episodes"]) or None
-        frames = int(cfg["collector"]["frames"]) or None
-    if not episodes and not frames:
-        raise utils.ConfigError("no budget: set collector.episodes or collector.frames")
-    return Budget(episodes, frames)
-
-
 def claim_run_folder(folder: Path, cfg: dict, seed: int, command: str) -> None:
-    """Writes ``config.json``, after checking that the folder holds no other run.
-
-    A config recorded before a key existed compares as :func:`utils.with_defaults` reads it (the
-    values that reproduce it), so such a run resumes.
+    """Writes ``config.json``, after :func:`baselines.sac.config.check_run_folder` checks that
+    the folder holds no other run and no files that are not a run's.
 
     Raises:
-        RunFolderError: when ``config.json`` records another config or seed (the differing
-            keys named).
+        RunFolderError: when the folder holds another run or other files.
     """
-    identity = {"config": cfg, "seed": int(seed)}
-    cfg_path = folder / "config.json"
-    if cfg_path.exists():
-        old = json.loads(cfg_path.read_text())
-        recorded = old.get("config")
-        recorded = utils.with_defaults(recorded) if isinstance(recorded, dict) else {}
-        if {"config": recorded, "seed": old.get("seed")} != identity:
-            differ = utils.config_differences(recorded, cfg)
-            differ += ["seed"] if old.get("seed") != int(seed) else []
-            shown = ", ".join(differ[:6]) + (", ..." if len(differ) > 6 else "")
-            raise RunFolderError(
-                f"{folder}: this run folder was started with another config or "
-                f"seed (differs: {shown or 'config'}); give another -o or the same arguments"
-            )
-    write_json(cfg_path, {**identity, "command": command})
+    check_run_folder(folder, cfg, seed)
+    write_json(folder / RUN_CONFIG, {"config": cfg, "seed": int(seed), "command": command})
 
 
 def make_sac_parts(cfg: dict, seed: int) -> SACParts:

@@ -12,16 +12,12 @@ replay on tensordict storage (prioritized replay needs torchrl's compiled extens
 not load with torch 2.13); ``make_collector`` torchrl's ``Collector``; ``make_sac_optimizer``
 Adam for actor, critics and temperature; ``make_logger`` the TensorBoard writer.
 
-Configuration: :func:`load_config` reads ``config.toml`` next to this file and merges a user
-file over it (unknown keys and wrong types are errors that name the key and the file).
+Configuration: :mod:`baselines.sac.config` (torch-free) reads, merges and checks it;
+:func:`load_config`, :func:`check_config`, :class:`ConfigError` and the rest are re-exported here.
 """
 
 from __future__ import annotations
 
-import copy
-import math
-import os
-import tomllib
 from pathlib import Path
 
 import numpy as np
@@ -44,9 +40,29 @@ from baselines.features import (
     disturbance_of,
     to_action,
 )
+from baselines.sac.config import (
+    CONFIG_PATH,
+    ConfigError,
+    action_map,
+    actor_hidden,
+    check_config,
+    config_differences,
+    load_config,
+    with_defaults,
+)
 from baselines.torchrl_env import N_PRIVILEGED, PRIVILEGED_KEY, default_norm, make_torchrl_env
 
-CONFIG_PATH = Path(__file__).with_name("config.toml")
+__all__ = [
+    "CONFIG_PATH",
+    "ConfigError",
+    "action_map",
+    "actor_hidden",
+    "check_config",
+    "config_differences",
+    "load_config",
+    "with_defaults",
+]
+
 ACTIVATIONS = {"relu": nn.ReLU, "tanh": nn.Tanh, "elu": nn.ELU}
 #: what the replay buffer keeps of each transition
 BUFFER_KEYS = (
@@ -133,205 +149,6 @@ def n_step_transitions(batch, n: int, gamma: float):
         out.set(PRIVILEGED_KEY, td.get(PRIVILEGED_KEY))
         out.set(("next", PRIVILEGED_KEY), nxt.get(PRIVILEGED_KEY)[rows, last])
     return out.reshape(-1)
-
-
-class ConfigError(ValueError):
-    """A config file with an unknown key, a wrong type or an impossible value."""
-
-
-# ---- configuration ----
-def _merge(base: dict, over: dict, where: str, path: str) -> dict:
-    out = copy.deepcopy(base)
-    for k, v in over.items():
-        key = f"{where}.{k}" if where else k
-        if k not in base:
-            raise ConfigError(f"{path}: unknown key {key!r}; valid: {', '.join(sorted(base))}")
-        if isinstance(base[k], dict):
-            if not isinstance(v, dict):
-                raise ConfigError(f"{path}: {key} must be a table")
-            out[k] = _merge(base[k], v, key, path)
-            continue
-        ok = type(v) is type(base[k]) or (isinstance(base[k], float) and type(v) is int)
-        if not ok:
-            raise ConfigError(
-                f"{path}: {key} must be {type(base[k]).__name__}, got {type(v).__name__} {v!r}"
-            )
-        out[k] = float(v) if isinstance(base[k], float) else v
-    return out
-
-
-def _fill(cfg: dict, defaults: dict) -> dict:
-    """``cfg`` with every key it lacks taken from ``defaults``, recursively (its own kept)."""
-    out = copy.deepcopy(cfg)
-    for k, v in defaults.items():
-        if k not in out:
-            out[k] = copy.deepcopy(v)
-        elif isinstance(v, dict) and isinstance(out[k], dict):
-            out[k] = _fill(out[k], v)
-    return out
-
-
-def with_defaults(cfg: dict) -> dict:
-    """A recorded config as the code reads it today: every key it lacks takes its default, but
-    ``network.actor_hidden`` the recorded ``network.hidden`` (what an absent one meant, as
-    :func:`actor_hidden` reads it). A run recorded before a key existed thus reads as the values
-    that reproduce it; its own keys, known or not, are kept.
-    """
-    out = _fill(cfg, load_config())
-    net = cfg.get("network")
-    if isinstance(net, dict) and "actor_hidden" not in net and "hidden" in net:
-        out["network"]["actor_hidden"] = actor_hidden(cfg)
-    return out
-
-
-def config_differences(a: dict, b: dict, where: str = "") -> list[str]:
-    """The dotted keys whose values differ between two configs (present in only one included)."""
-    out = []
-    for k in sorted(set(a) | set(b)):
-        key = f"{where}.{k}" if where else k
-        x, y = a.get(k), b.get(k)
-        if isinstance(x, dict) and isinstance(y, dict):
-            out += config_differences(x, y, key)
-        elif x != y or (k in a) != (k in b):
-            out.append(key)
-    return out
-
-
-def load_config(path: str | os.PathLike | None = None, overrides: dict | None = None) -> dict:
-    """The default config, with a user TOML file and then ``overrides`` merged over it."""
-    with open(CONFIG_PATH, "rb") as f:
-        cfg = tomllib.load(f)
-    if path is not None:
-        try:
-            with open(path, "rb") as f:
-                user = tomllib.load(f)
-        except tomllib.TOMLDecodeError as e:
-            raise ConfigError(f"{path}: not valid TOML ({e})") from None
-        cfg = _merge(cfg, user, "", str(path))
-    if overrides:
-        cfg = _merge(cfg, overrides, "", "overrides")
-    check_config(cfg, str(path or CONFIG_PATH))
-    return cfg
-
-
-def _need(cond: bool, path: str, key: str, msg: str) -> None:
-    """Raises :class:`ConfigError` ``PATH: KEY MSG`` unless ``cond``."""
-    if not cond:
-        raise ConfigError(f"{path}: {key} {msg}")
-
-
-def _check_tasks_and_network(cfg: dict, path: str) -> None:
-    """Checks the ``env``, ``eval`` and ``network`` tables."""
-    import suite
-
-    tasks = [t for _, t in suite.ALL_TASKS]
-    _need(cfg["env"]["task"] in tasks, path, "env.task", f"must be one of {', '.join(tasks)}")
-    for t in cfg["eval"]["tasks"]:
-        _need(t in tasks, path, "eval.tasks", f"has unknown task {t!r}")
-    rng = cfg["env"]["w_max_range_per_s"]
-    _need(len(rng) in (0, 2), path, "env.w_max_range_per_s", "must be [] or [lo, hi]")
-    dr = cfg["env"]["drift_scale_range"]
-    _need(
-        len(dr) == 2
-        and all(type(x) in (int, float) and math.isfinite(x) for x in dr)
-        and 0 <= dr[0] <= dr[1],
-        path,
-        "env.drift_scale_range",
-        "must be [lo, hi] with 0 <= lo <= hi",
-    )
-    _need(cfg["env"]["reward_scale"] > 0, path, "env.reward_scale", "must be positive")
-    net = cfg["network"]
-    _need(
-        all(isinstance(h, int) and h > 0 for h in net["hidden"]),
-        path,
-        "network.hidden",
-        "must be positive integers",
-    )
-    _need(
-        all(isinstance(h, int) and h > 0 for h in net["actor_hidden"]),
-        path,
-        "network.actor_hidden",
-        "must be positive integers ([]: a linear actor)",
-    )
-    _need(net["init_scale"] > 0, path, "network.init_scale", "must be positive")
-    f = cfg["features"]
-    _need(f["disturbance_tau_s"] >= 0, path, "features.disturbance_tau_s", "must be >= 0")
-    _need(f["disturbance_scale_m_s2"] > 0, path, "features.disturbance_scale_m_s2", "must be > 0")
-    _need(
-        isinstance(cfg["critic"]["privileged"], bool),
-        path,
-        "critic.privileged",
-        "must be true or false",
-    )
-    _need(
-        net["activation"] in ACTIVATIONS,
-        path,
-        "network.activation",
-        f"must be one of {', '.join(ACTIVATIONS)}",
-    )
-
-
-def _check_collector_and_optim(cfg: dict, path: str) -> None:
-    """Checks the ``collector``, ``optim``, ``replay`` and ``checkpoint`` tables."""
-    col, o = cfg["collector"], cfg["optim"]
-    for key in ("frames_per_batch", "envs", "threads"):
-        ok = isinstance(col[key], int) and not isinstance(col[key], bool) and col[key] > 0
-        _need(ok, path, f"collector.{key}", "must be a positive integer")
-    kinds = ("batched", "parallel")
-    _need(col["env_kind"] in kinds, path, "collector.env_kind", "must be 'batched' or 'parallel'")
-    _need(
-        col["frames_per_batch"] % col["envs"] == 0,
-        path,
-        "collector.frames_per_batch",
-        "must be a multiple of collector.envs",
-    )
-    for key in ("batch_size", "lr", "utd_ratio"):
-        _need(o[key] > 0, path, f"optim.{key}", "must be positive")
-    _need(0 < o["gamma"] <= 1, path, "optim.gamma", "must be in (0, 1]")
-    _need(
-        isinstance(o["n_steps"], int) and o["n_steps"] >= 1,
-        path,
-        "optim.n_steps",
-        "must be an integer >= 1",
-    )
-    _need(0 <= o["policy_ema"] < 1, path, "optim.policy_ema", "must be in [0, 1)")
-    _need(o["actor_lr"] >= 0, path, "optim.actor_lr", "must be >= 0 (0: optim.lr)")
-    losses = ("l2", "smooth_l1", "l1")
-    _need(o["loss_function"] in losses, path, "optim.loss_function", "must be l2, smooth_l1 or l1")
-    _need(0 < o["tau"] <= 1, path, "optim.tau", "must be in (0, 1]")
-    _need(
-        cfg["replay"]["size"] >= o["batch_size"],
-        path,
-        "replay.size",
-        "must be at least optim.batch_size",
-    )
-    for key in ("every_episodes", "keep"):
-        _need(cfg["checkpoint"][key] > 0, path, f"checkpoint.{key}", "must be positive")
-    tr = cfg["train_reward"]
-    _need(
-        tr["kind"] in ("task", "precision"),
-        path,
-        "train_reward.kind",
-        "must be 'task' or 'precision'",
-    )
-    for key in ("weight", "scale_m", "cap_m"):
-        _need(tr[key] > 0, path, f"train_reward.{key}", "must be positive")
-
-
-def check_config(cfg: dict, path: str) -> None:
-    """Raises :class:`ConfigError` naming ``path`` and the key of the first impossible value."""
-    _check_tasks_and_network(cfg, path)
-    _check_collector_and_optim(cfg, path)
-    try:
-        action_map(cfg, 1.0)
-    except ValueError as e:
-        raise ConfigError(f"{path}: [action] {e}") from None
-    _need(
-        cfg["action"]["kd_s2"] == 0 or cfg["features"]["disturbance_tau_s"] > 0,
-        path,
-        "action.kd_s2",
-        "needs features.disturbance_tau_s > 0 (the estimate it feeds forward)",
-    )
 
 
 def task_kwargs(cfg: dict) -> dict:
@@ -454,30 +271,6 @@ def make_parallel_environment(cfg: dict, seed: int | None = None):
     return env
 
 
-def action_map(cfg: dict, action_bound_m: float) -> ActionMap:
-    """The config's action map for a task with this action bound (m)."""
-    a = cfg["action"]
-    u_scale = float(a["u_scale_m"]) or float(action_bound_m)
-    return ActionMap(
-        action_bound_m=float(action_bound_m),
-        u_scale_m=u_scale,
-        rescale=bool(a["rescale"]),
-        rescale_z=bool(a["rescale_z"]),
-        radius_m=float(a["radius_m"]),
-        min_scale=float(a["min_scale"]),
-        prior=a["prior"],
-        prior_fraction=float(a["prior_fraction"]),
-        kp=float(a["kp"]),
-        kv=float(a["kv"]),
-        kz=float(a["kz"]),
-        kvz=float(a["kvz"]),
-        kd_s2=float(a["kd_s2"]),
-        gate_height_m=float(a["gate_height_m"]),
-        gate_error_m=float(a["gate_error_m"]),
-        gate_width_m=float(a["gate_width_m"]),
-    )
-
-
 def _mlp(cfg: dict, inputs: int, outputs: int, hidden: list[int] | None = None) -> MLP:
     cells = list(cfg["network"]["hidden"] if hidden is None else hidden)
     return MLP(
@@ -486,11 +279,6 @@ def _mlp(cfg: dict, inputs: int, outputs: int, hidden: list[int] | None = None) 
         num_cells=cells,
         activation_class=ACTIVATIONS[cfg["network"]["activation"]],
     )
-
-
-def actor_hidden(cfg: dict) -> list[int]:
-    """The actor's hidden layer sizes ([] : a linear actor)."""
-    return list(cfg["network"].get("actor_hidden", cfg["network"]["hidden"]))
 
 
 def make_actor(

@@ -66,9 +66,18 @@ def run(args) -> int:
     import shlex
     import warnings
 
+    from baselines.sac import config as sac_config
     from leaderboard.cli.common import CLIError, writable_folder
 
+    # the config, the budget and the run folder are checked before torch and torchrl load
     writable_folder(args.out, "-o")
+    try:
+        over = {k: v for k, v in (("envs", args.envs), ("env_kind", args.env_kind)) if v}
+        cfg = sac_config.load_config(args.config, overrides={"collector": over} if over else None)
+        sac_config.make_budget(cfg, args.episodes, args.frames)
+        sac_config.check_run_folder(args.out, cfg, args.seed)
+    except (sac_config.ConfigError, sac_config.RunFolderError) as e:
+        raise CLIError(str(e)) from None
     try:
         import torch  # noqa: F401
         import torchrl  # noqa: F401
@@ -80,11 +89,6 @@ def run(args) -> int:
     logging.getLogger("torchrl").setLevel(logging.WARNING)
     from baselines.sac import checkpoint, sac, utils
 
-    try:
-        over = {k: v for k, v in (("envs", args.envs), ("env_kind", args.env_kind)) if v}
-        cfg = utils.load_config(args.config, overrides={"collector": over} if over else None)
-    except utils.ConfigError as e:
-        raise CLIError(str(e)) from None
     command = "crazyland " + " ".join(shlex.quote(a) for a in _argv(args))
     try:
         summary = sac.train(
