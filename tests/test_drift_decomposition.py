@@ -61,6 +61,47 @@ def test_bad_input_is_refused_naming_the_field(argv, field, capsys):
     assert field in capsys.readouterr().err
 
 
+def _broken_checkpoint(tmp_path) -> str:
+    broken = tmp_path / "ckpt"
+    broken.mkdir()
+    (broken / "manifest.json").write_text("{not json")
+    return str(broken)
+
+
+def _pretrained(tmp_path) -> str:
+    from baselines.sac import PRETRAINED
+
+    return str(PRETRAINED)
+
+
+@pytest.mark.parametrize(
+    ("argv", "field"),
+    [
+        (["land_foo_drift", "--airframes", "0", "1"], "task"),
+        (["land_calm_drift", "--checkpoint", _broken_checkpoint], "--checkpoint"),
+        (["land_calm_drift", "--agents", "sac", "--checkpoint", _broken_checkpoint], "manifest"),
+        (["land_calm_drift", "--agents", "pd_dob+corr", "--checkpoint", _pretrained], "loads"),
+    ],
+)
+def test_bad_task_or_checkpoint_is_refused_before_flying(
+    argv, field, tmp_path, capsys, monkeypatch
+):
+    """Fails if an unregistered ``*_drift`` task name, a checkpoint folder whose manifest is
+    broken, or a --checkpoint that none of --agents loads (it would be silently ignored)
+    reaches the flying, or is refused with anything but exit code 2 and a message naming the
+    field."""
+
+    def flown(*a, **k):
+        raise AssertionError("decompose() ran on bad input")
+
+    monkeypatch.setattr(study, "decompose", flown)
+    argv = [a(tmp_path) if callable(a) else a for a in argv]
+    with pytest.raises(SystemExit) as e:
+        study.main(argv)
+    assert e.value.code == 2
+    assert field in capsys.readouterr().err
+
+
 def test_protocol_seeds_are_the_board_s_episodes():
     """Fails if ``--protocol`` flies other episodes than the board's: the protocol's airframes
     in their blocks of seeds, and, flown by ``dslpid`` and by the oracle (which needs its

@@ -23,7 +23,8 @@ standard error::
 An agent told the truth (the oracle) flies on it, so its residual is what the belief would
 have missed along a true path flown almost straight to the target: the error of a landing
 perfect in the belief's frame. ``--checkpoint`` is handed to the learned agents (a ``sac``
-checkpoint folder; the others ignore it). docs/sac.md (rounds 5-7 and "What limits it on the
+checkpoint folder, loaded once up front to check it; the others ignore it, and it is refused
+when no agent listed loads one). docs/sac.md (rounds 5-7 and "What limits it on the
 drift tasks") quotes its figures.
 """
 
@@ -36,7 +37,8 @@ import numpy as np
 
 import suite
 from baselines import AGENTS, AgentContext, agent_task_kwargs, make_agent
-from baselines.sac.checkpoint import CheckpointError, resolve
+from baselines.sac.checkpoint import CheckpointError
+from baselines.sac.policy import NumpyPolicy
 from leaderboard import protocol as protocol_lib
 from leaderboard.studies import intrinsic
 from suite.landing import TARGET_M
@@ -107,6 +109,10 @@ def main(argv=None) -> None:
     )
     ap.add_argument("--checkpoint", default=None, help="policy folder for the learned agents")
     args = ap.parse_args(argv)
+    tasks = [t for _, t in suite.ALL_TASKS]
+    if args.task not in tasks:
+        drift = ", ".join(t for t in tasks if t.endswith("_drift"))
+        ap.error(f"task: unknown task {args.task!r}; the drift tasks: {drift}")
     if not args.task.endswith("_drift"):
         ap.error(f"task: {args.task!r} is not a drift task")
     agents = [a for a in args.agents.split(",") if a]
@@ -129,8 +135,14 @@ def main(argv=None) -> None:
             ap.error(f"--airframes: need 0 <= FIRST < END, got {first} {end}")
         airframes = range(first, end)
     if args.checkpoint is not None:
+        if not any(AGENTS[a].loads_checkpoint for a in agents):
+            learned = ", ".join(a for a, spec in AGENTS.items() if spec.loads_checkpoint)
+            ap.error(
+                f"--checkpoint: no agent of --agents {args.agents} loads a checkpoint "
+                f"(the learned agents: {learned})"
+            )
         try:
-            resolve(args.checkpoint)
+            NumpyPolicy.load(args.checkpoint)
         except CheckpointError as e:
             ap.error(f"--checkpoint: {e}")
     out = {}
