@@ -280,3 +280,36 @@ def test_bad_online_options_are_refused_naming_them(argv, flag, capsys):
         L.parse_args(argv)
     assert exc.value.code == 2
     assert flag in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    ("argv", "flag"),
+    [
+        (["--quick", "--seed", "-5"], "--seed"),
+        (["--quick", "--eval-seed", "-5"], "--eval-seed"),
+        (["--quick", "--collect-seed", "-5"], "--collect-seed"),
+        (["--eval-seed", "4294967290"], "--eval-seed"),
+        (["--compare", "foo"], "--compare"),
+        (["--compare", "sac,pd_dob+corr"], "--compare"),
+        (["--ridges", "inf"], "--ridges"),
+        (["--ridges", "1e-3,nan"], "--ridges"),
+        (["--sigma", "inf"], "--sigma"),
+        (["--sigma", "0"], "--sigma"),
+    ],
+)
+def test_bad_seeds_agents_and_numbers_are_refused_naming_them(argv, flag, capsys):
+    """Fails if a negative seed or one whose episodes run past 2^32 - 1, a --compare agent the
+    study cannot fly, or a --ridges or --sigma value that is inf, nan (or a sigma of 0: no
+    exploration) is accepted instead of exit code 2 with a message naming the option."""
+    with pytest.raises(SystemExit) as exc:
+        L.parse_args(argv)
+    assert exc.value.code == 2
+    assert flag in capsys.readouterr().err
+
+
+def test_default_options_pass_the_checks():
+    """Fails if the up-front checks refuse the study's defaults (its agents, ridges, sigma and
+    seeds) or a ridge of 0 (plain LSTDQ)."""
+    args = L.parse_args(["--ridges", "0,1e-3"])
+    assert args.compare == ["sac", "pd_dob", "dslpid"] and args.ridges == [0.0, 1e-3]
+    assert args.sigma == 0.5 and args.seed == 0

@@ -40,6 +40,7 @@ from __future__ import annotations
 
 import argparse
 import itertools
+import math
 import time
 
 import numpy as np
@@ -585,6 +586,46 @@ def _flag(key: str) -> str:
     return "--frames (--transitions)" if key == "frames" else "--" + key.replace("_", "-")
 
 
+def flyable_agents() -> list[str]:
+    """The agents ``--compare`` takes: those built with no task, airframe or error model and
+    flown on the task's own observations (not the ``+corr`` agents, not the oracle).
+    """
+    from baselines import AGENTS
+    from baselines.correction import SUFFIX
+
+    return [a for a, spec in AGENTS.items() if not spec.task_kwargs and not a.endswith(SUFFIX)]
+
+
+def _check_numbers(ap, args) -> None:
+    """Refuses, via ``ap.error``, a --sigma or --ridges value that is not finite or not
+    positive (a ridge of 0 is allowed: plain LSTDQ), and seeds outside 0 .. 2^32 - 1 (numpy's
+    generators take no negative seed; every episode's seed must fit in 32 bits).
+    """
+    from leaderboard.cli.common import SEED_MAX, CLIError, check_seed_range
+
+    try:
+        args.ridges = [float(x) for x in args.ridges.split(",") if x]
+    except ValueError:
+        ap.error(f"--ridges must be comma-separated numbers, got {args.ridges!r}")
+    if not args.ridges or not all(math.isfinite(r) and r >= 0 for r in args.ridges):
+        ap.error(f"--ridges: each must be a finite number >= 0 (at least one), got {args.ridges}")
+    if not (math.isfinite(args.sigma) and args.sigma > 0):
+        ap.error(
+            f"--sigma must be a finite number > 0 (the exploration's spread), got {args.sigma:g}"
+        )
+    for key in ("seed", "collect_seed", "eval_seed"):
+        v = getattr(args, key)
+        if not 0 <= v <= SEED_MAX:
+            ap.error(f"{_flag(key)} must be in 0 .. {SEED_MAX} (2^32 - 1), got {v}")
+    try:
+        check_seed_range(args.eval_seed, args.episodes, "--eval-seed", "--episodes")
+        # every world starts an episode, and each frame ends at most one
+        check_seed_range(args.collect_seed, args.frames + args.worlds, "--collect-seed",
+                         "--frames + --worlds")  # fmt: skip
+    except CLIError as e:
+        ap.error(str(e))
+
+
 def parse_args(argv=None):
     """The study's command line."""
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
@@ -622,20 +663,19 @@ def parse_args(argv=None):
         if getattr(args, key) is None:
             setattr(args, key, default)
     args.compare = [a for a in args.compare.split(",") if a]
+    flyable = flyable_agents()
+    unknown = [a for a in args.compare if a not in flyable]
+    if unknown:
+        ap.error(f"--compare: cannot fly {', '.join(unknown)}; it takes {', '.join(flyable)}")
     for key in ("frames", "iterations", "update_every", "val_episodes", "episodes", "worlds"):
         if getattr(args, key) < 1:
             ap.error(f"{_flag(key)} must be at least 1")
-    try:
-        args.ridges = [float(x) for x in args.ridges.split(",") if x]
-    except ValueError:
-        ap.error(f"--ridges must be comma-separated numbers, got {args.ridges!r}")
-    if not args.sigma >= 0 or not args.ridges or not min(args.ridges) >= 0:
-        ap.error("--sigma and every --ridges value must be >= 0 (at least one ridge)")
+    _check_numbers(ap, args)
     if not 0.0 <= args.epsilon <= 1.0:
         ap.error(f"--epsilon must be a probability in [0, 1], got {args.epsilon:g}")
     if not 0.0 < args.decay <= 1.0:
         ap.error(f"--decay must be in (0, 1] (a factor per 1,000 transitions), got {args.decay:g}")
-    if args.quick:
+    if args.quick:  # smaller than any checked value: the checks above still hold
         args.frames, args.iterations, args.val_episodes = 2_000, 2, 2
         args.episodes, args.worlds, args.compare = 2, 20, []
         args.ridges = args.ridges[:1]
