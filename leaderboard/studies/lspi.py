@@ -565,6 +565,8 @@ def run_study(args) -> dict:
 
 
 TASKS = ("land_calm", "land_extreme")
+#: the largest seed: numpy's RandomState, which seeds every episode, takes 0 .. 2^32 - 1
+SEED_MAX = 2**32 - 1
 
 
 #: options that only one of the two learners reads, and their defaults
@@ -601,8 +603,6 @@ def _check_numbers(ap, args) -> None:
     positive (a ridge of 0 is allowed: plain LSTDQ), and seeds outside 0 .. 2^32 - 1 (numpy's
     generators take no negative seed; every episode's seed must fit in 32 bits).
     """
-    from leaderboard.cli.common import SEED_MAX, CLIError, check_seed_range
-
     try:
         args.ridges = [float(x) for x in args.ridges.split(",") if x]
     except ValueError:
@@ -613,17 +613,15 @@ def _check_numbers(ap, args) -> None:
         ap.error(
             f"--sigma must be a finite number > 0 (the exploration's spread), got {args.sigma:g}"
         )
-    for key in ("seed", "collect_seed", "eval_seed"):
+    # every world starts an episode, and each frame ends at most one
+    episodes = {"seed": 1, "collect_seed": args.frames + args.worlds, "eval_seed": args.episodes}
+    for key, count in episodes.items():
         v = getattr(args, key)
-        if not 0 <= v <= SEED_MAX:
-            ap.error(f"{_flag(key)} must be in 0 .. {SEED_MAX} (2^32 - 1), got {v}")
-    try:
-        check_seed_range(args.eval_seed, args.episodes, "--eval-seed", "--episodes")
-        # every world starts an episode, and each frame ends at most one
-        check_seed_range(args.collect_seed, args.frames + args.worlds, "--collect-seed",
-                         "--frames + --worlds")  # fmt: skip
-    except CLIError as e:
-        ap.error(str(e))
+        if not 0 <= v <= SEED_MAX - count + 1:
+            ap.error(
+                f"{_flag(key)} must be in 0 .. {SEED_MAX - count + 1} (its {count} seed(s) "
+                f"end at most at 2^32 - 1, the largest seed), got {v}"
+            )
 
 
 def parse_args(argv=None):
