@@ -17,6 +17,10 @@ import statistics
 import sys
 import time
 
+#: the largest --batch: the study's memory grows linearly with the batch, and this bound keeps
+#: the process within a few GB
+MAX_BATCH = 65_536
+
 
 def measure(checkpoint=None, batch: int = 1, rounds: int = 15, calls: int = 400) -> dict:
     import numpy as np
@@ -89,12 +93,52 @@ def measure(checkpoint=None, batch: int = 1, rounds: int = 15, calls: int = 400)
     }
 
 
-def main(argv=None) -> int:
+def parse_args(argv=None) -> argparse.Namespace:
+    """The study's command line, checked before any measuring: --checkpoint loads as a policy,
+    --json can be written, --batch is in 1 .. :data:`MAX_BATCH`.
+    """
+    from suite.io import OutputPathError, check_writable
+
+    def batch_size(text: str) -> int:
+        try:
+            v = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+        if not 1 <= v <= MAX_BATCH:
+            raise argparse.ArgumentTypeError(f"must be in 1 .. {MAX_BATCH}, got {v}")
+        return v
+
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--checkpoint", default=None)
-    p.add_argument("--batch", type=int, default=1)
-    p.add_argument("--json", default=None)
+    p.add_argument(
+        "--checkpoint", default=None, help="a SAC checkpoint or run folder (default: shipped)"
+    )
+    p.add_argument(
+        "--batch",
+        type=batch_size,
+        default=1,
+        help=f"observations per call, 1 to {MAX_BATCH:,} (memory grows with it; default 1)",
+    )
+    p.add_argument("--json", default=None, help="also write the figures to this JSON file")
     args = p.parse_args(argv)
+    if args.checkpoint is not None:
+        from baselines.sac.checkpoint import CheckpointError
+        from baselines.sac.policy import NumpyPolicy
+
+        try:
+            NumpyPolicy.load(args.checkpoint)
+        except CheckpointError as e:
+            p.error(f"--checkpoint: {e}")
+    if args.json is not None:
+        try:
+            check_writable(args.json)
+        except OutputPathError as e:
+            p.error(f"--json {args.json}: cannot write the output: {e}")
+    return args
+
+
+def main(argv=None) -> int:
+    """``python -m leaderboard.studies.sac_inference``: measures and prints the figures."""
+    args = parse_args(argv)
     r = measure(args.checkpoint, args.batch)
     print(json.dumps(r, indent=2))
     if args.json:
