@@ -591,6 +591,7 @@ def test_a_broken_run_record_is_named(tmp_path, capsys, text):
         ("[env]\nw_max_range_per_s = [2.0, 1.0]\n", "env.w_max_range_per_s"),
         ("[network]\ninit_scale = nan\n", "network.init_scale"),
         ("[checkpoint]\nkeep = 0\n", "checkpoint.keep"),
+        ("[collector]\nenvs = 100000\nframes_per_batch = 100000\n", "collector.envs"),
     ],
 )
 def test_impossible_config_values_are_refused_before_training(tmp_path, capsys, toml, key):

@@ -24,6 +24,8 @@ CONFIG_PATH = Path(__file__).with_name("config.toml")
 ACTIVATION_NAMES = ("relu", "tanh", "elu")
 #: the largest evaluation seed: numpy's RandomState, which seeds every episode, takes 0 .. 2^32 - 1
 SEED_MAX = 2**32 - 1
+#: the most training environments (``collector.envs``): one environment or process each
+MAX_ENVS = 1024
 
 
 class ConfigError(ValueError):
@@ -222,7 +224,13 @@ def _check_collector_and_optim(cfg: dict, path: str) -> None:
     col, o = cfg["collector"], cfg["optim"]
     for key in ("frames_per_batch", "envs", "threads"):
         ok = isinstance(col[key], int) and not isinstance(col[key], bool) and col[key] > 0
-        _need(ok, path, f"collector.{key}", "must be a positive integer")
+        _need(ok, path, f"collector.{key}", f"must be a positive integer, got {col[key]!r}")
+    _need(
+        col["envs"] <= MAX_ENVS,
+        path,
+        "collector.envs",
+        f"must be at most {MAX_ENVS} (one environment or process each), got {col['envs']}",
+    )
     kinds = ("batched", "parallel")
     _need(col["env_kind"] in kinds, path, "collector.env_kind", "must be 'batched' or 'parallel'")
     _need(

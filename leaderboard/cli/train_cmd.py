@@ -6,11 +6,10 @@ NAME = "train"
 HELP = "train a learned agent (sac) with torchrl; resumes from RUN_DIR's last checkpoint"
 
 ALGORITHMS = ("sac",)
-#: the most training environments (--envs)
-MAX_ENVS = 1024
 
 
 def add_arguments(p) -> None:
+    from baselines.sac.config import MAX_ENVS
     from leaderboard.cli.common import MAX_THREADS, int_in, positive_int, seed_int
 
     p.add_argument("algorithm", choices=ALGORITHMS, help="what to train")
