@@ -185,3 +185,19 @@ def test_bad_ensembles_are_refused_by_name_and_nothing_is_written(members, tmp_p
     assert main(["ensemble", a, b, "-o", str(members[0] / "ens")]) == 2
     assert "inside the member checkpoint" in capsys.readouterr().err
     assert sorted(p.name for p in members[0].iterdir()) == before
+
+
+def test_a_written_checkpoint_folder_has_a_normal_folder_s_mode(members, tmp_path):
+    """Fails if a checkpoint folder (a member here, the ensemble the CLI writes) keeps the
+    private mode (0700) of the temporary folder it is written into, instead of the mode a
+    plain mkdir would give under the process's umask.
+    """
+    import os
+
+    mask = os.umask(0o022)
+    os.umask(mask)
+    want = 0o777 & ~mask
+    out = tmp_path / "ens"
+    assert main(["ensemble", *map(str, members), "-o", str(out)]) == 0
+    for folder in (members[0], out):
+        assert (os.stat(folder).st_mode & 0o777) == want, oct(os.stat(folder).st_mode)
