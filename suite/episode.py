@@ -12,6 +12,9 @@ from typing import Any
 
 import numpy as np
 
+#: the largest task seed: numpy's ``RandomState`` takes seeds 0 .. 2^32 - 1
+SEED_MAX = 2**32 - 1
+
 
 def episode_seeds(seed: int, episodes: int) -> Iterator[int]:
     """The seeds ``seed, seed + 1, ..., seed + episodes - 1``, one at a time."""

@@ -618,8 +618,9 @@ def _numeric_keys(table: dict, where: str = ""):
 
 def test_every_numeric_config_key_is_range_checked():
     """Fails if some number of baselines/sac/config.toml (each count, rate, gain, size, seed and
-    each list of them) takes nan (a float) or -1 (a whole number) without a ConfigError naming
-    it: a key added to the config without a check."""
+    each list of them) takes nan or -1.0 (a float) or -1 (a whole number) without a ConfigError
+    naming it: a key added to the config without a check (-1.0 catches a float key whose only
+    check is the blanket finiteness one)."""
     import copy
 
     from baselines.sac import config
@@ -631,14 +632,17 @@ def test_every_numeric_config_key_is_range_checked():
         if isinstance(v, list) and not v:
             continue
         table, name = key.split(".")
-        cfg = copy.deepcopy(base)
-        if isinstance(v, list):
-            bad = [math.nan if isinstance(x, float) else -1 for x in v]
-        else:
-            bad = math.nan if isinstance(v, float) else -1
-        cfg[table][name] = bad
-        with pytest.raises(config.ConfigError, match=re.escape(key)):
-            config.check_config(cfg, "c.toml")
+        floats = isinstance(v, float) or (isinstance(v, list) and isinstance(v[0], float))
+        for bad_float in (math.nan, -1.0) if floats else (math.nan,):
+            cfg = copy.deepcopy(base)
+            if isinstance(v, list):
+                bad = [bad_float if isinstance(x, float) else -1 for x in v]
+            else:
+                bad = bad_float if isinstance(v, float) else -1
+            cfg[table][name] = bad
+            named = rf"{re.escape(key)}|\[{table}\].*\b{name}\b"  # table.name or [table] name
+            with pytest.raises(config.ConfigError, match=named):
+                config.check_config(cfg, "c.toml")
 
 
 def test_train_refuses_bad_input_before_loading_torch(tmp_path):
@@ -659,3 +663,11 @@ def test_train_refuses_bad_input_before_loading_torch(tmp_path):
             timeout=120,
         )
         assert r.stdout.split() == ["2", "False", "False"], r.stdout + r.stderr
+
+
+def test_the_config_s_activations_are_the_ones_the_networks_build():
+    """Fails if the torch-free config check (baselines.sac.config) accepts an activation that
+    the torch networks or the numpy policy cannot build, or refuses one they can."""
+    from baselines.sac import config, policy, utils
+
+    assert set(config.ACTIVATION_NAMES) == set(utils.ACTIVATIONS) == set(policy.ACTIVATIONS)

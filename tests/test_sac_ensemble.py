@@ -194,10 +194,12 @@ def test_a_written_checkpoint_folder_has_a_normal_folder_s_mode(members, tmp_pat
     """
     import os
 
-    mask = os.umask(0o022)
-    os.umask(mask)
-    want = 0o777 & ~mask
-    out = tmp_path / "ens"
-    assert main(["ensemble", *map(str, members), "-o", str(out)]) == 0
-    for folder in (members[0], out):
-        assert (os.stat(folder).st_mode & 0o777) == want, oct(os.stat(folder).st_mode)
+    mask = os.umask(0o022)  # a umask under which mkdtemp's 0700 differs from a plain mkdir's
+    try:
+        out = tmp_path / "ens"
+        assert main(["ensemble", *map(str, members), "-o", str(out)]) == 0
+        member = _write_member(tmp_path / "m", 7)
+    finally:
+        os.umask(mask)
+    for folder in (member, out):
+        assert (os.stat(folder).st_mode & 0o777) == 0o755, oct(os.stat(folder).st_mode)

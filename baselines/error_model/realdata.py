@@ -48,6 +48,8 @@ LANDED_SPEED_M_S = 0.1
 FLEW_HEIGHT_M = 0.3
 PATH_STRIDE_S = 0.1
 DEFAULT_FOLDS = 5
+#: the fewest landed flights the flight-wise split calibrates and evaluates on
+MIN_LANDED_FLIGHTS = 2
 MODELS = ("spherical", "body3", "rich", "lag", "spherical+lag")
 
 
@@ -187,7 +189,7 @@ def evaluate(
     landed = sorted([f for f in flights if f.landed], key=lambda f: f.flight.flight_id)
     others = [f for f in flights if not f.landed]
     folds = min(folds, len(landed))
-    if folds < 2:
+    if folds < MIN_LANDED_FLIGHTS:
         raise ErrorModelError(
             f"{len(landed)} landed flight(s): need at least 2 to calibrate on "
             "some and evaluate on others"

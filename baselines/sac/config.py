@@ -18,12 +18,11 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from baselines.features import ActionMap
+from suite.episode import SEED_MAX
 
 CONFIG_PATH = Path(__file__).with_name("config.toml")
 #: the hidden layers' activations (``network.activation``)
 ACTIVATION_NAMES = ("relu", "tanh", "elu")
-#: the largest evaluation seed: numpy's RandomState, which seeds every episode, takes 0 .. 2^32 - 1
-SEED_MAX = 2**32 - 1
 #: the most training environments (``collector.envs``): one environment or process each
 MAX_ENVS = 1024
 

@@ -17,6 +17,7 @@ from baselines.sac.checkpoint import CheckpointError
 from leaderboard.board import ForeignPageError
 from leaderboard.runner.backends import BACKENDS, VECTOR_WORLDS, BackendError
 from suite import TaskArgumentError, UnknownTaskError
+from suite.episode import SEED_MAX
 from suite.flightlog import FlightLogError
 from suite.io import OutputPathError, check_writable
 from suite.params import ParameterError
@@ -70,9 +71,6 @@ def error(message: str, code: int = 2) -> int:
     return code
 
 
-#: The largest task or airframe seed: numpy's RandomState, which seeds every episode, takes
-#: seeds 0 .. 2^32 - 1.
-SEED_MAX = 2**32 - 1
 #: The most episodes one command runs: every record is held in memory until the run ends.
 MAX_EPISODES = 1_000_000
 #: A bound for counts that size work (steps, frames), far above any use.

@@ -307,11 +307,11 @@ def _check_real_data(path: str) -> None:
     except (FlightLogError, ErrorModelError) as e:
         raise CLIError(f"--real-data: {e}") from None
     landed = sum(f.landed for f in flights)
-    if landed < 2:
+    if landed < realdata.MIN_LANDED_FLIGHTS:
         raise CLIError(
             f"--real-data {path}: {landed} of its {len(flights)} flights landed; the real "
-            "section needs at least 2 landed flights (to calibrate on some and evaluate on "
-            "others)"
+            f"section needs at least {realdata.MIN_LANDED_FLIGHTS} landed flights (to "
+            "calibrate on some and evaluate on others)"
         )
 
 

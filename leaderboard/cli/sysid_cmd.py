@@ -160,8 +160,9 @@ def _check_options(args, out_params) -> None:
 def _check_count(args, log_files: list) -> None:
     """Refuses fewer flights than the run splits by flight, naming LOGS and the files."""
     from leaderboard.cli.common import CLIError
+    from suite.sysid import trace, validate
 
-    need = 3 if args.validate else 2
+    need = validate.MIN_FLIGHTS if args.validate else trace.MIN_FLIGHTS
     if len(log_files) < need:
         why = (
             "--validate: 2 to identify on, 1 held out"

@@ -55,6 +55,7 @@ from baselines.features import (
     features,
     to_action,
 )
+from suite.episode import SEED_MAX
 
 #: the SAC recipe's reward scale and discount
 REWARD_SCALE = 0.01
@@ -565,8 +566,6 @@ def run_study(args) -> dict:
 
 
 TASKS = ("land_calm", "land_extreme")
-#: the largest seed: numpy's RandomState, which seeds every episode, takes 0 .. 2^32 - 1
-SEED_MAX = 2**32 - 1
 
 
 #: options that only one of the two learners reads, and their defaults

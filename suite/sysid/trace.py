@@ -76,6 +76,8 @@ class SysidConfig:
     strong_explained: float = 0.5
 
 
+#: the fewest flights of a flight-wise held-out split
+MIN_FLIGHTS = 2
 #: Candidate effects: name -> (what it is, whether the simulator can express it)
 CANDIDATES: dict[str, tuple[str, bool]] = {
     "ground_effect": ("Shi et al. ground effect, extra thrust c (r_p / 4h)^2 per rotor", True),
@@ -777,9 +779,9 @@ def prepare(
     params_path = params_lib.resolve_path(params).resolve()
     p = params_lib.load(params_path)
     p, mass_known, mass_from_logs = _logged_mass(p, logs)
-    if len(logs) < 2:
+    if len(logs) < MIN_FLIGHTS:
         raise SysidError(
-            f"need at least 2 flights for a flight-wise held-out split, got {len(logs)}"
+            f"need at least {MIN_FLIGHTS} flights for a flight-wise held-out split, got {len(logs)}"
         )
     kinds = {log.input_kind for log in logs}
     if len(kinds) > 1:

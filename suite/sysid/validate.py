@@ -28,6 +28,8 @@ from suite.sysid.trace import SysidConfig, SysidResult, identify, plain
 
 #: how many held-out flights get a plot of simulated against measured positions
 PLOT_FLIGHTS = 3
+#: the fewest flights a validation takes: 2 to identify on, 1 held out
+MIN_FLIGHTS = 3
 
 
 @dataclass
@@ -48,7 +50,7 @@ def split_flights(n: int, fraction: float, seed: int) -> tuple[list[int], list[i
     """(training, held-out) flight indices: a seeded permutation, ``fraction`` of the flights
     (at least 1) held out, at least 2 left for training.
     """
-    if n < 3:
+    if n < MIN_FLIGHTS:
         raise SysidError(
             f"--validate needs at least 3 flights (2 to identify on, 1 held out), got {n}"
         )
