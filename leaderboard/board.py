@@ -21,7 +21,7 @@ import sys
 from contextlib import contextmanager
 from pathlib import Path
 
-from leaderboard import results
+from leaderboard import results, validate
 from leaderboard.protocol import Protocol
 from leaderboard.render import pages as render
 
@@ -136,6 +136,10 @@ class Board:
                     )
                 )
                 continue
+            broken = _not_renderable(doc)
+            if broken:
+                excluded.append((p.name, f"not a valid results file ({broken})"))
+                continue
             shown.append(doc)
         return shown, excluded
 
@@ -175,6 +179,23 @@ class Board:
             )
         self.rebuild(new=doc)
         return path
+
+
+#: what the pages read of an entry beyond the schema's required fields
+RENDERED_FIELDS = ("summaries", "aggregate")
+
+
+def _not_renderable(doc: dict) -> str:
+    """Why an entry of this board's protocol cannot be shown ("" when it can): the first
+    schema problem (:func:`leaderboard.validate.check_schema`, with its JSON path), or a field
+    the pages read that is absent.
+    """
+    try:
+        validate.check_schema(doc)
+    except results.ResultsError as e:
+        return str(e)
+    missing = [k for k in RENDERED_FIELDS if k not in doc]
+    return f"no {' or '.join(repr(k) for k in missing)}" if missing else ""
 
 
 def _protocol_missing(doc) -> str:

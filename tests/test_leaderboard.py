@@ -564,3 +564,38 @@ def test_a_results_file_without_a_protocol_says_what_is_missing(
     assert f"- `empty.json`: unreadable ({why})" in readme.split("## Not shown")[1]
     page = (board_dir / "index.html").read_text()
     assert f"empty.json: unreadable ({html.escape(why)})" in page
+
+
+@pytest.mark.parametrize(
+    "drop,why",
+    [
+        ("agent", "$: 'agent' is a required property"),
+        ("episodes", "$: 'episodes' is a required property"),
+        ("aggregate", "no 'aggregate'"),
+        ("summaries", "no 'summaries'"),
+    ],
+)
+def test_a_broken_results_file_of_the_protocol_is_listed_not_rendered(
+    small_board, small, tmp_path, drop, why
+):
+    """Fails if a results file of the board's own protocol that breaks the schema or lacks a
+    field the pages read (dropped here from a real entry) crashes the rebuild (a KeyError in
+    the renderer), is shown as an entry, or is listed without the reason.
+    """
+    import shutil
+
+    board_dir = tmp_path / "b"
+    shutil.copytree(small_board, board_dir)
+    entry = sorted((board_dir / "results").glob("*.json"))[0]
+    doc = json.loads(entry.read_text())
+    doc.pop(drop)
+    if drop != "agent":
+        doc["agent"]["name"] = "broken"
+    (board_dir / "results" / "broken.json").write_text(json.dumps(doc))
+    board = Board(board_dir, small)
+    shown, excluded = board.entries()
+    assert ("broken.json", f"not a valid results file ({why})") in excluded
+    assert len(shown) == len(list((small_board / "results").glob("*.json")))
+    board.rebuild()
+    readme = (board_dir / "README.md").read_text()
+    assert f"- `broken.json`: not a valid results file ({why})" in readme.split("## Not shown")[1]
