@@ -26,15 +26,14 @@ def run(args) -> int:
     from pathlib import Path
 
     from baselines.sac.ensemble import check_output, combine, write_ensemble
-    from leaderboard.cli.common import check_outputs_apart, writable_folder
+    from leaderboard.cli.common import writable_folder
 
     out = Path(args.out)
     command = "crazyland ensemble " + " ".join(
         shlex.quote(a) for a in [*args.members, "-o", args.out]
     )
-    check_outputs_apart([("CHECKPOINT", m) for m in args.members], [("-o", out)])
     manifest, tensors = combine(args.members, command)  # every member checked first
-    check_output(out, manifest)
+    check_output(out, manifest)  # not a member's folder, nor inside one, nor a non-empty one
     writable_folder(out, "-o")
     folder = write_ensemble(out, manifest, tensors)
     print(f"wrote {folder}: an ensemble of {len(args.members)} policies")

@@ -35,7 +35,7 @@ def _positive_float(text: str, hi: float = MAX_SECONDS, why: str = "") -> float:
 
 
 def _seconds(text: str) -> float:
-    return _positive_float(text, MAX_SECONDS, " s (an hour, longer than any flight log)")
+    return _positive_float(text, why=" s (an hour, longer than any flight log)")
 
 
 def add_arguments(p) -> None:
@@ -127,14 +127,13 @@ def _fraction(text: str) -> float:
     return v
 
 
-def _check_options(args, out_params) -> None:
+def _check_options(args, out_params, logs: list) -> None:
     """The checks of the options against each other, before any output or log is touched:
-    options the run would ignore, an output that is one of the files it reads.
+    options the run would ignore, an output that is one of the files it reads (``logs``).
     """
     from pathlib import Path
 
     from leaderboard.cli.common import CLIError, check_outputs_apart, params_file
-    from suite import flightlog
 
     if args.holdout is not None and not args.validate:
         raise CLIError("--holdout: only with --validate (the fraction of flights it holds out)")
@@ -142,10 +141,6 @@ def _check_options(args, out_params) -> None:
         raise CLIError(
             "--name: only with --params-out or --report (it names the parameter set written)"
         )
-    try:
-        logs = flightlog.find_logs(args.logs)
-    except flightlog.FlightLogError:  # reported after the outputs are checked
-        logs = [Path(p) for p in args.logs]
     stand = sorted(Path(args.thrust_stand).glob("*.csv")) if args.thrust_stand else []
     check_outputs_apart(
         [
@@ -193,17 +188,19 @@ def run(args) -> int:
     if out_params is None and args.report:
         stem = Path(args.params).stem
         out_params = str(Path(args.report) / f"{args.name or stem + '-fitted'}.toml")
-    _check_options(args, out_params)
+    try:
+        log_files, log_error = flightlog.find_logs(args.logs), None
+    except flightlog.FlightLogError as e:  # reported after the outputs are checked
+        log_files, log_error = [Path(p) for p in args.logs], e
+    _check_options(args, out_params, log_files)
     if args.json:
         writable_file(args.json, "--json")
     if args.report:
         writable_folder(args.report, "--report")
     if args.params_out:
         writable_file(args.params_out, "--params-out")
-    try:
-        log_files = flightlog.find_logs(args.logs)
-    except flightlog.FlightLogError as e:
-        raise CLIError(f"LOGS: {e}") from None
+    if log_error is not None:
+        raise CLIError(f"LOGS: {log_error}") from None
     _check_count(args, log_files)
     try:
         logs = flightlog.load_many(log_files)

@@ -36,10 +36,11 @@ import math
 import numpy as np
 
 import suite
-from baselines import AGENTS, AgentContext, agent_task_kwargs, make_agent
+from baselines import AGENTS, AgentContext, make_agent
 from baselines.sac.checkpoint import CheckpointError
 from baselines.sac.policy import NumpyPolicy
 from leaderboard import protocol as protocol_lib
+from leaderboard.runner.episodes import make_environment
 from leaderboard.studies import intrinsic
 from suite.landing import TARGET_M
 from suite.metrics import bootstrap_ci
@@ -78,10 +79,9 @@ def decompose(
     """
     radial, residual, own, cut = [], [], [], []
     for af in airframes:
-        kwargs = {"airframe": int(af), **agent_task_kwargs(agent)}
-        env = suite.load("crazyflie", task, task_kwargs=kwargs)
+        env = make_environment(task, int(af), agent)  # with an oracle's privileged observations
         ag = make_agent(agent, AgentContext(task=task, airframe=int(af), checkpoint=checkpoint))
-        for seed in (seeds or {}).get(int(af), airframe_seeds(af)):
+        for seed in airframe_seeds(af) if seeds is None else seeds[int(af)]:
             rec = intrinsic.land(env, ag, seed)
             d = intrinsic.final_belief(env, ag) - TARGET_M
             radial.append(rec["radial_error_m"])
