@@ -149,23 +149,28 @@ class Board:
         return {p.stem: f"replays/{p.name}" for p in sorted(self.replays_dir.glob("*.rrd"))}
 
     # ---- writing (call with the lock held) ----
-    def render(self, new: dict | None = None) -> tuple[str, str]:
-        """Both pages from the entries on disk (with ``new`` in place of its namesake)."""
+    def render(self, *new: dict) -> tuple[str, str]:
+        """Both pages from the entries on disk (with each ``new`` entry in place of its
+        namesake).
+        """
         shown, excluded = self.entries()
-        if new is not None:
-            shown = [d for d in shown if d["agent"]["name"] != new["agent"]["name"]] + [new]
-            excluded = [(f, w) for f, w in excluded if f != f"{new['agent']['name']}.json"]
+        files = {self.path_for(d["agent"]["name"]).name for d in new}
+        shown = [d for d in shown if self.path_for(d["agent"]["name"]).name not in files]
+        shown += new
+        excluded = [(f, w) for f, w in excluded if f not in files]
         return (
             render.readme(self.protocol, shown, excluded),
             render.html(self.protocol, shown, excluded, self.replays()),
         )
 
-    def rebuild(self, new: dict | None = None) -> None:
-        """Writes ``new`` (when given) and both pages (:meth:`check_pages` first)."""
+    def rebuild(self, *new: dict) -> None:
+        """Writes the ``new`` entries (none: only the pages) and both pages
+        (:meth:`check_pages` first).
+        """
         self.check_pages()
-        readme, page = self.render(new)  # everything computed before anything is written
-        if new is not None:
-            results.write(self.path_for(new["agent"]["name"]), new)
+        readme, page = self.render(*new)  # everything computed before anything is written
+        for doc in new:
+            results.write(self.path_for(doc["agent"]["name"]), doc)
         results.write_text(self.root / "README.md", readme)
         results.write_text(self.root / "index.html", page)
 
@@ -177,7 +182,7 @@ class Board:
                 f"the leaderboard already has an entry {doc['agent']['name']!r}"
                 f" ({path}); --replace replaces it"
             )
-        self.rebuild(new=doc)
+        self.rebuild(doc)
         return path
 
 

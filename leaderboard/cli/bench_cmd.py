@@ -266,10 +266,7 @@ def _write(board: Board, docs: list[dict]) -> None:
     """Writes the results files and rebuilds the pages, under the board's lock."""
     try:
         with board.lock():
-            board.check_pages()  # again: before the first results file is written
-            for doc in docs:
-                results.write(board.path_for(doc["agent"]["name"]), doc)
-            board.rebuild()
+            board.rebuild(*docs)
     except LockTimeoutError as e:
         raise CLIError(f"results not written: {e}") from None
     except OSError as e:
