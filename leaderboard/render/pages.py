@@ -643,9 +643,10 @@ def _references_html(refs: list[dict], replays: dict[str, str]) -> str:
     return (
         "<h2>Not ranked: the oracle reference</h2>"
         '<p class="small">Told the true state and the true wind at the drone (privileged '
-        "observations no onboard sensor has): how much of the wind's and the drift's effect "
-        "is left to remove. Shown in the plots and per-task tables; it takes no rank and is "
-        "never the P(better) reference.</p>" + _table_html(head, rows, "references")
+        "observations no onboard sensor has): on the drift tasks, what the belief's drift "
+        "costs; on the drift-free tasks onboard agents may land closer, so it is a reference, "
+        "not a bound. Shown in the plots and per-task tables; it takes no rank and is never "
+        "the P(better) reference.</p>" + _table_html(head, rows, "references")
     )
 
 
